@@ -1,0 +1,51 @@
+"""railldv: train-borne laser Doppler vibrometer measurement of railway track.
+
+Simulate the train-track-LDV system and speckle noise, separate sleeper
+vibration from speckle noise, study speed dependence, and process recordings,
+after Zeng, Núñez & Li (2024), doi:10.1111/mice.13150.
+
+The public API is imported lazily so that ``import railldv`` stays fast and
+the numba kernels compile only when used.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from railldv.config import (
+    RailLdvConfig,
+    SeparationParams,
+    load_config,
+    preset_names,
+)
+from railldv.provenance import package_version
+
+__version__ = package_version()
+
+# public name -> module that defines it
+_LAZY: dict[str, str] = {
+    "simulate_track": "railldv.dynamics",
+    "TrackRun": "railldv.dynamics",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'railldv' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])
+
+
+__all__ = [
+    "RailLdvConfig",
+    "SeparationParams",
+    "__version__",
+    "load_config",
+    "preset_names",
+    *_LAZY,
+]

@@ -1,0 +1,5 @@
+"""``python -m railldv`` runs the command line."""
+
+from railldv.cli import main
+
+main()

@@ -1,0 +1,75 @@
+"""``railldv bench``: measured throughput, each row beside a baseline timed in the same run.
+
+A suite is a module in this package with ``run(quick: bool) -> list[BenchRow]``
+and is listed in :data:`SUITES`. Timings take the best of several repeats
+after a warm-up call (numba compilation is reported separately where it
+matters), on one core unless a row says otherwise.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+# suite name -> module
+SUITES: dict[str, str] = {}
+
+
+@dataclass
+class BenchRow:
+    """One benchmark result.
+
+    ``throughput`` is in ``unit`` (e.g. "steps/s"); ``baseline`` is the same
+    quantity for the straightforward implementation measured in the same run,
+    and ``ratio`` = throughput / baseline.
+    """
+
+    suite: str
+    name: str
+    throughput: float
+    unit: str
+    baseline: float | None = None
+    baseline_name: str = ""
+    seconds: float | None = None
+    notes: str = ""
+    extra: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def ratio(self) -> float | None:
+        if self.baseline is None or self.baseline <= 0:
+            return None
+        return self.throughput / self.baseline
+
+
+def best_time(fn: Callable[[], object], *, repeat: int = 5, min_total_s: float = 0.2) -> float:
+    """Best wall time of ``fn()`` over ``repeat`` runs (more runs while under ``min_total_s``)."""
+    best = float("inf")
+    total = 0.0
+    runs = 0
+    while runs < repeat or (total < min_total_s and runs < 50 * repeat):
+        start = time.perf_counter()
+        fn()
+        elapsed = time.perf_counter() - start
+        best = min(best, elapsed)
+        total += elapsed
+        runs += 1
+    return best
+
+
+def run_suites(names: list[str] | None = None, *, quick: bool = False) -> list[BenchRow]:
+    """Run the named suites (all by default) and return their rows."""
+    from railldv.errors import InvalidParameterError
+
+    chosen = list(SUITES) if not names else names
+    unknown = [n for n in chosen if n not in SUITES]
+    if unknown:
+        raise InvalidParameterError(
+            f"unknown bench suite(s) {', '.join(unknown)}; choose from {', '.join(SUITES)}"
+        )
+    rows: list[BenchRow] = []
+    for name in chosen:
+        module = importlib.import_module(SUITES[name])
+        rows.extend(module.run(quick=quick))
+    return rows

@@ -1,0 +1,64 @@
+"""The ``railldv`` command line.
+
+Each command lives in its own module; this one builds the app and turns
+railldv errors into one clear line and exit code 2 (never a traceback for a
+user's mistake).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from railldv.errors import RailLdvError
+
+app = typer.Typer(
+    name="railldv",
+    help="Train-borne LDV measurement of railway track: simulate, separate, study, process.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+
+def _register() -> None:
+    from railldv.cli import bench_cmd, config_cmd
+
+    app.add_typer(config_cmd.app, name="config")
+    app.command("bench")(bench_cmd.bench)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from railldv.provenance import package_version
+
+        typer.echo(package_version())
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", help="Print the version and exit.", callback=_print_version,
+        is_eager=True,
+    ),
+) -> None:
+    """Train-borne LDV measurement of railway track."""
+
+
+_register()
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point: railldv errors become one line and exit code 2."""
+    from railldv.cli._common import err_console
+
+    try:
+        app(args=argv)
+    except RailLdvError as exc:
+        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        err_console.print("[bold red]interrupted[/]")
+        sys.exit(130)

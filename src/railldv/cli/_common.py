@@ -1,0 +1,80 @@
+"""Shared CLI pieces: config options, progress bars, output folders."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, TypeVar
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from railldv.config import RailLdvConfig, load_config, parse_override
+
+console = Console()
+err_console = Console(stderr=True)
+
+T = TypeVar("T")
+
+ConfigOption = Annotated[
+    str,
+    typer.Option(
+        "--config",
+        "-c",
+        help="Preset name (vtrack, vtrack-lab, ballasted) or a TOML file.",
+    ),
+]
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        help="Override one key, e.g. --set track.support_scatter=0 (repeatable).",
+    ),
+]
+
+
+def resolve_config(config: str, overrides: list[str] | None) -> RailLdvConfig:
+    """Load ``config`` and apply ``--set`` overrides."""
+    parsed = dict(parse_override(text) for text in overrides or [])
+    return load_config(config, overrides=parsed or None)
+
+
+@contextmanager
+def progress_bar(description: str, total: float | None) -> Iterator[Progress]:
+    """A rich progress bar on stderr; the task id is ``progress.tasks[0].id``."""
+    progress = Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=err_console,
+        transient=False,
+    )
+    with progress:
+        progress.add_task(description, total=total)
+        yield progress
+
+
+def track(items: Iterable[T], description: str, total: int | None = None) -> Iterator[T]:
+    """Iterate over ``items`` with a progress bar."""
+    with progress_bar(description, total) as progress:
+        task = progress.tasks[0].id
+        for item in items:
+            yield item
+            progress.advance(task)
+
+
+def ensure_out_dir(out: Path) -> Path:
+    """Create the output folder (parents too) and return it."""
+    out.mkdir(parents=True, exist_ok=True)
+    return out

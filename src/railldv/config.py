@@ -1,0 +1,413 @@
+"""Parameter models (pydantic) and configuration loading.
+
+A configuration is a :class:`RailLdvConfig`: one section per physical
+sub-system, every field in SI units with the paper's symbol in its description.
+Presets are TOML files embedded in the package (``railldv/presets``);
+``vtrack`` is Table A1 and Table B1 of Zeng, Núñez & Li (2024) exactly.
+
+A user TOML file names ``preset = "..."`` and overrides only the keys it lists::
+
+    preset = "vtrack"
+    [track]
+    support_scatter = 0.0
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from railldv.errors import ConfigError, InvalidParameterError
+
+GRAVITY_M_S2 = 9.81
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class VehicleParams(_Section):
+    """Quarter vehicle (Eqs. 1-2)."""
+
+    mass_kg: float = Field(50.0, gt=0, description="m_v, vehicle (sprung) mass [kg]")
+    suspension_stiffness_n_per_m: float = Field(
+        230e3, gt=0, description="k_v, suspension stiffness [N/m]"
+    )
+    suspension_damping_n_s_per_m: float = Field(
+        100.0, ge=0, description="c_v, suspension damping [N s/m]"
+    )
+    wheel_mass_kg: float = Field(40.0, gt=0, description="m_w, wheel mass incl. axle box [kg]")
+    wheel_radius_m: float = Field(0.065, gt=0, description="r_w, wheel radius [m]")
+    static_preload_n: float = Field(
+        0.0, ge=0, description="extra static load on the vehicle mass, downward [N]"
+    )
+
+    @property
+    def static_load_n(self) -> float:
+        """Total static wheel load W = (m_v + m_w) g + preload [N]."""
+        return (self.mass_kg + self.wheel_mass_kg) * GRAVITY_M_S2 + self.static_preload_n
+
+    @property
+    def hertz_coefficient(self) -> float:
+        """G = 4.57 r_w^-0.149 x 1e-8 [m/N^(2/3)] (Eq. 5)."""
+        return 4.57 * self.wheel_radius_m**-0.149 * 1e-8
+
+
+class RailParams(_Section):
+    """Simply supported Euler-Bernoulli rail (Eq. 4, Appendix A)."""
+
+    mass_per_length_kg_per_m: float = Field(
+        3.51, gt=0, description="m_r, rail mass per unit length [kg/m]"
+    )
+    second_moment_of_area_m4: float = Field(
+        50803e-12, gt=0, description="I, second moment of area [m^4]"
+    )
+    elastic_modulus_pa: float = Field(205.1e9, gt=0, description="E, elastic modulus [Pa]")
+    n_modes: int = Field(25, ge=1, le=400, description="n_m, number of Ritz sine modes [-]")
+
+    @property
+    def bending_stiffness_n_m2(self) -> float:
+        """EI [N m^2]."""
+        return self.elastic_modulus_pa * self.second_moment_of_area_m4
+
+
+class TrackParams(_Section):
+    """Discrete supports: rail pads, rigid sleepers, sleeper pads (Eq. 3)."""
+
+    n_sleepers: int = Field(25, ge=1, le=10_000, description="n_s, number of sleepers [-]")
+    sleeper_mass_kg: float = Field(1.15, gt=0, description="m_s, sleeper mass [kg]")
+    sleeper_width_m: float = Field(0.04, gt=0, description="d, sleeper width [m]")
+    sleeper_spacing_m: float = Field(0.1258, gt=0, description="d_s, sleeper spacing [m]")
+    rail_pad_stiffness_n_per_m: float = Field(
+        200e6, gt=0, description="k_r, rail pad stiffness [N/m]"
+    )
+    rail_pad_damping_n_s_per_m: float = Field(
+        1.9e3, ge=0, description="c_r, rail pad damping [N s/m]"
+    )
+    sleeper_pad_stiffness_n_per_m: float = Field(
+        10e6, gt=0, description="k_s, sleeper pad / ballast stiffness [N/m]"
+    )
+    sleeper_pad_damping_n_s_per_m: float = Field(
+        860.0, ge=0, description="c_s, sleeper pad / ballast damping [N s/m]"
+    )
+    support_scatter: float = Field(
+        0.05,
+        ge=0,
+        le=0.3,
+        description="relative standard deviation of k_r, c_r, k_s, c_s per sleeper "
+        "(Section 5.1 uses 0.05; 0 gives the nominal track) [-]",
+    )
+
+    @model_validator(mode="after")
+    def _width_fits(self) -> TrackParams:
+        if self.sleeper_width_m >= self.sleeper_spacing_m:
+            raise ValueError(
+                f"track.sleeper_width_m ({self.sleeper_width_m}) must be smaller than "
+                f"track.sleeper_spacing_m ({self.sleeper_spacing_m})"
+            )
+        return self
+
+    @property
+    def rail_length_m(self) -> float:
+        """l = n_s d_s [m] (Appendix A)."""
+        return self.n_sleepers * self.sleeper_spacing_m
+
+
+class IrregularityParams(_Section):
+    """Vertical rail irregularity: white noise through a low-pass Butterworth (Section 2.3)."""
+
+    enabled: bool = Field(True, description="false gives a smooth rail")
+    noise_power_dbw: float = Field(
+        -120.0,
+        le=0,
+        description="P_r, power of the white noise per grid sample, 10 log10(variance/1 m^2) "
+        "[dBW]",
+    )
+    passband_wavelength_m: float = Field(
+        0.010, gt=0, description="lambda_pass, passband edge wavelength [m]"
+    )
+    stopband_wavelength_m: float = Field(
+        0.0004, gt=0, description="lambda_stop, stopband edge wavelength [m]"
+    )
+    stopband_attenuation_db: float = Field(55.0, gt=0, description="h_stop [dB]")
+    passband_ripple_db: float = Field(
+        1.0, gt=0, lt=3.01, description="allowed loss at lambda_pass [dB]"
+    )
+    grid_spacing_m: float = Field(
+        5e-5,
+        gt=0,
+        description="spacing of the fixed spatial grid the profile is generated on [m]",
+    )
+
+    @model_validator(mode="after")
+    def _wavelengths(self) -> IrregularityParams:
+        if self.stopband_wavelength_m >= self.passband_wavelength_m:
+            raise ValueError(
+                "irregularity.stopband_wavelength_m must be shorter than "
+                "irregularity.passband_wavelength_m (low-pass in wavenumber)"
+            )
+        if self.grid_spacing_m >= self.stopband_wavelength_m / 2:
+            raise ValueError(
+                f"irregularity.grid_spacing_m ({self.grid_spacing_m}) must be below half of "
+                f"irregularity.stopband_wavelength_m ({self.stopband_wavelength_m}) to resolve it"
+            )
+        return self
+
+
+class LdvParams(_Section):
+    """Train-borne LDV geometry and acquisition (Eq. 6)."""
+
+    laser_wheel_offset_m: float = Field(
+        0.063, description="Delta x, laser spot position ahead of the contact point [m]"
+    )
+    sampling_rate_hz: float = Field(
+        100e3, gt=0, description="sampling rate of the LDV velocity signal [Hz]"
+    )
+
+
+class SimulationParams(_Section):
+    """Time integration (Newmark-beta) and run extent."""
+
+    time_step_s: float = Field(1e-5, gt=0, le=1e-3, description="Delta t, time step [s]")
+    newmark_gamma: float = Field(0.5, ge=0.5, le=1.0, description="gamma [-]")
+    newmark_beta: float = Field(0.25, ge=0.25, le=0.5, description="beta [-]")
+    x_start_m: float = Field(0.0, ge=0, description="x_0, initial contact position [m]")
+    x_end_m: float | None = Field(
+        None, gt=0, description="final contact position [m]; default the rail length"
+    )
+
+
+class SpeckleParams(_Section):
+    """Speckle-translation model (Section 2.1, Appendix B, Table B1)."""
+
+    wavelength_m: float = Field(1550e-9, gt=0, description="lambda, laser wavelength [m]")
+    spot_diameter_m: float = Field(0.19e-3, gt=0, description="w, laser spot diameter [m]")
+    detector_speckles: float = Field(
+        2.0, gt=0, le=64, description="A, speckles covered by the photodetector length [-]"
+    )
+    distance_m: float = Field(2.7, gt=0, description="R, target-photodetector distance [m]")
+    grid_along: int = Field(200, ge=1, le=10_000, description="m, grids along translation [-]")
+    grid_across: int = Field(100, ge=1, le=10_000, description="n, grids across [-]")
+    cutoff_hz: float = Field(100e3, gt=0, description="f_C, front-end low-pass cut-off [Hz]")
+    reference_phase_rad: float = Field(0.0, description="theta_R, reference beam phase [rad]")
+    mean_intensity: float = Field(1.0, gt=0, description="<I_S>, mean speckle intensity [-]")
+
+    @property
+    def speckle_size_m(self) -> float:
+        """l_C = lambda R / (pi w) (Eq. B.6) [m]."""
+        return self.wavelength_m * self.distance_m / (math.pi * self.spot_diameter_m)
+
+    def correlation_time_s(self, speed_m_s: float) -> float:
+        """tau_C = (1/|v|) (1/w^2 + 1/l_C^2)^(-1/2) (Eq. B.9) [s]."""
+        if not speed_m_s > 0:
+            raise InvalidParameterError(f"speed must be > 0 m/s, got {speed_m_s}")
+        w, lc = self.spot_diameter_m, self.speckle_size_m
+        return (1.0 / w**2 + 1.0 / lc**2) ** -0.5 / speed_m_s
+
+
+class SeparationParams(_Section):
+    """Vibration-noise separation (Section 3.1); defaults from Section 3.2."""
+
+    spike_percent: float = Field(
+        25.0, ge=0, lt=100, description="P%, share of samples labelled as large spikes [%]"
+    )
+    ar_order: int = Field(20, ge=0, le=200, description="p_A, ARIMA autoregressive order [-]")
+    diff_order: int = Field(1, ge=0, le=2, description="d_A, ARIMA differencing order [-]")
+    ma_order: int = Field(1, ge=0, le=10, description="q_A, ARIMA moving-average order [-]")
+    f_low_hz: float = Field(
+        0.0, ge=0, description="f_L, band-pass low cut-off (0 gives a low-pass) [Hz]"
+    )
+    f_high_hz: float = Field(2000.0, gt=0, description="f_H, band-pass high cut-off [Hz]")
+    filter_order: int = Field(
+        4, ge=1, le=12, description="Butterworth order of each zero-phase filter [-]"
+    )
+    arima_backend: Literal["numba", "statsmodels"] = Field(
+        "numba", description="numba: fast conditional fit; statsmodels: exact MLE"
+    )
+
+    @model_validator(mode="after")
+    def _band(self) -> SeparationParams:
+        if self.f_low_hz >= self.f_high_hz:
+            raise ValueError(
+                f"separation.f_low_hz ({self.f_low_hz}) must be below "
+                f"separation.f_high_hz ({self.f_high_hz})"
+            )
+        return self
+
+
+class RailLdvConfig(_Section):
+    """The whole configuration: one section per sub-system."""
+
+    preset: str | None = Field(None, description="preset this configuration started from")
+    vehicle: VehicleParams = VehicleParams()
+    rail: RailParams = RailParams()
+    track: TrackParams = TrackParams()
+    irregularity: IrregularityParams = IrregularityParams()
+    ldv: LdvParams = LdvParams()
+    simulation: SimulationParams = SimulationParams()
+    speckle: SpeckleParams = SpeckleParams()
+    separation: SeparationParams = SeparationParams()
+
+    @model_validator(mode="after")
+    def _run_extent(self) -> RailLdvConfig:
+        length = self.track.rail_length_m
+        sim = self.simulation
+        x_end = length if sim.x_end_m is None else sim.x_end_m
+        if sim.x_start_m >= length:
+            raise ValueError(
+                f"simulation.x_start_m ({sim.x_start_m}) must lie on the rail (length {length} m)"
+            )
+        if not sim.x_start_m < x_end <= length:
+            raise ValueError(
+                f"simulation.x_end_m ({x_end}) must be above simulation.x_start_m "
+                f"({sim.x_start_m}) and at most the rail length {length} m"
+            )
+        return self
+
+    @property
+    def x_end_m(self) -> float:
+        """Resolved final contact position [m]."""
+        sim = self.simulation
+        return self.track.rail_length_m if sim.x_end_m is None else sim.x_end_m
+
+    def to_toml(self) -> str:
+        """The resolved configuration as TOML (loadable by :func:`load_config`)."""
+        from railldv.tomlio import dumps
+
+        return dumps(self.model_dump(exclude_none=True))
+
+    def with_overrides(self, overrides: dict[str, Any]) -> RailLdvConfig:
+        """A copy with dotted-key overrides applied, e.g. ``{"track.support_scatter": 0}``."""
+        data = self.model_dump(exclude_none=True)
+        _merge(data, _dotted_to_nested(overrides))
+        return _validate(data, source="overrides")
+
+
+PRESETS = ("vtrack", "vtrack-lab", "ballasted")
+
+
+def preset_names() -> tuple[str, ...]:
+    """Names of the embedded presets."""
+    return PRESETS
+
+
+def _read_preset(name: str) -> dict[str, Any]:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; choose one of: {', '.join(PRESETS)}")
+    text = resources.files("railldv.presets").joinpath(f"{name}.toml").read_text("utf-8")
+    data = tomllib.loads(text)
+    base = data.pop("preset", None)
+    if base is not None and base != name:
+        # A preset may itself derive from another (vtrack-lab from vtrack).
+        parent = _read_preset(base)
+        _merge(parent, data)
+        data = parent
+    data["preset"] = name
+    return data
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> None:
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _merge(base[key], value)
+        else:
+            base[key] = value
+
+
+def _dotted_to_nested(overrides: dict[str, Any]) -> dict[str, Any]:
+    nested: dict[str, Any] = {}
+    for dotted, value in overrides.items():
+        parts = dotted.split(".")
+        if len(parts) != 2 or not all(parts):
+            raise ConfigError(f"override key {dotted!r} must look like 'section.key'")
+        nested.setdefault(parts[0], {})[parts[1]] = value
+    return nested
+
+
+def _format_validation_error(exc: ValidationError, source: str) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"]) or "(config)"
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            lines.append(f"{loc}: unknown key (check the spelling; see 'railldv config show')")
+        else:
+            got = err.get("input")
+            shown = "" if isinstance(got, dict) else f" (got {got!r})"
+            lines.append(f"{loc}: {msg}{shown}")
+    return f"invalid configuration from {source}: " + "; ".join(lines)
+
+
+def _validate(data: dict[str, Any], source: str) -> RailLdvConfig:
+    try:
+        return RailLdvConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_validation_error(exc, source)) from None
+
+
+def load_config(
+    source: str | Path | RailLdvConfig | None = "vtrack",
+    overrides: dict[str, Any] | None = None,
+) -> RailLdvConfig:
+    """Load a configuration from a preset name, a TOML file or an existing config.
+
+    Parameters
+    ----------
+    source
+        A preset name (``"vtrack"``, ``"vtrack-lab"``, ``"ballasted"``), a path
+        to a TOML file, a :class:`RailLdvConfig`, or None for ``"vtrack"``.
+        A TOML file may name ``preset = "..."`` (default ``"vtrack"``) and
+        overrides only the keys it lists.
+    overrides
+        Dotted keys applied last, e.g. ``{"irregularity.enabled": False}``.
+
+    Raises
+    ------
+    ConfigError
+        Unknown preset, unreadable file, unknown key or out-of-range value; the
+        message names the key.
+    """
+    if isinstance(source, RailLdvConfig):
+        config = source
+    else:
+        name = "vtrack" if source is None else str(source)
+        if name in PRESETS:
+            config = _validate(_read_preset(name), source=f"preset {name!r}")
+        else:
+            config = _validate(_read_toml_file(Path(name)), source=str(name))
+    return config.with_overrides(overrides) if overrides else config
+
+
+def _read_toml_file(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise ConfigError(
+            f"{path}: no such preset or file; presets are {', '.join(PRESETS)}, "
+            "or give the path of a TOML file"
+        )
+    try:
+        user = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    base_name = user.pop("preset", "vtrack")
+    if not isinstance(base_name, str):
+        raise ConfigError(f"{path}: preset must be a string naming one of {', '.join(PRESETS)}")
+    data = _read_preset(base_name)
+    _merge(data, user)
+    return data
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse a CLI override ``section.key=value`` (value in TOML syntax, or a bare string)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"override {text!r} must look like section.key=value")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key.strip(), value
