@@ -12,7 +12,7 @@ from railldv.errors import InvalidParameterError, ParallelError
 from railldv.parallel import Execution, run_tasks
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _tasks import fail_on_three, noisy_sum  # noqa: E402
+from _tasks import fail_on_three, noisy_sum
 
 TASKS = [(11, i) for i in range(7)]
 
