@@ -125,7 +125,9 @@ def _dask_client(execution: Execution):
     try:
         from distributed import Client, LocalCluster
     except ImportError:  # pragma: no cover - dask is a core dependency
-        raise ParallelError("dask.distributed is not installed: pip install 'dask[distributed]'") from None
+        raise ParallelError(
+            "dask.distributed is not installed: pip install 'dask[distributed]'"
+        ) from None
     if execution.scheduler is not None:
         try:
             return Client(execution.scheduler, timeout=f"{execution.connect_timeout_s}s"), None
@@ -135,7 +137,9 @@ def _dask_client(execution: Execution):
                 "address and that 'dask scheduler' is running there"
             ) from None
         except ValueError as exc:
-            raise ParallelError(f"bad Dask scheduler address {execution.scheduler!r}: {exc}") from None
+            raise ParallelError(
+                f"bad Dask scheduler address {execution.scheduler!r}: {exc}"
+            ) from None
     cluster = LocalCluster(
         n_workers=execution.dask_local,
         threads_per_worker=1,
