@@ -1,0 +1,82 @@
+"""The HTML report of a speed study: the answer first, then the evidence."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from railldv.config import RailLdvConfig
+from railldv.report import Report
+from railldv.studies.settings import StudySettings
+
+
+def _optimum_sentence(result) -> str:
+    opt = result.optimum
+    band = (f"{opt['band_low_kmh']:g}–{opt['band_high_kmh']:g} km/h"
+            if opt["band_low_kmh"] != opt["band_high_kmh"] else f"{opt['band_low_kmh']:g} km/h")
+    return (
+        f"Highest median SNR at {opt['optimal_speed_kmh']:g} km/h "
+        f"({opt['median_snr_db']:.1f} dB); {int(round(100 * opt['band_level']))} % bootstrap "
+        f"band over sleepers and seeds: {band}."
+    )
+
+
+def _recommendation_sentence(result, settings: StudySettings) -> str:
+    rec = result.recommendation
+    if rec is None:
+        return "No tuning sweeps were run."
+    return (
+        f"Recommended separation setting for this configuration: P = {rec['spike_percent']:g} %, "
+        f"p_A = {rec['ar_order']} (mean of vibration and noise correlations {rec['score']:.3f}, "
+        f"{rec['cpu_time_s'] * 1e3:.2f} ms CPU per segment), the best score among settings "
+        f"costing at most {settings.cost_budget_factor:g}× the paper's P = 25 %, p_A = 20 "
+        f"(score {rec['reference_score']:.3f})."
+    )
+
+
+def _method_pivot(performance: pd.DataFrame, column: str) -> pd.DataFrame:
+    pivot = performance.pivot(index="speed_kmh", columns="method", values=column)
+    order = [m for m in ("separation", "raw", "direct", "median", "wavelet", "hampel")
+             if m in pivot.columns]
+    return pivot[order].reset_index()
+
+
+def build_report(result, config: RailLdvConfig, settings: StudySettings) -> Report:
+    """Assemble the study report (figures referenced relative to the report)."""
+    report = Report(f"railldv speed study: {config.preset or 'custom'} configuration")
+    report.paragraph(_optimum_sentence(result), css_class="key")
+    report.paragraph(_recommendation_sentence(result, settings))
+    report.heading("Speed-dependent characteristics (Fig. 11a)")
+    report.figure("snr_vs_speed.png", "RMS of full response, LDV fragment and speckle noise, "
+                  "and SNR (true and estimated) against speed: mean ± std over sleepers.")
+    lin = result.noise_linearity
+    if lin:
+        report.paragraph(
+            f"Speckle-noise RMS against speed: linear fit R² = {lin['r2']:.3f}, slope "
+            f"{lin['slope'] * 1e3:.3f} mm/s per km/h. Median-SNR local minima at "
+            f"{result.snr_extrema['minima_kmh'] or 'none'} km/h, maxima at "
+            f"{result.snr_extrema['maxima_kmh'] or 'none'} km/h (the paper's simulation: "
+            "minimum near 4 km/h, maximum at 10–15 km/h)."
+        )
+    report.table(result.snr_summary[["speed_kmh", "rms_vibration_full_mean",
+                                     "rms_vibration_ldv_mean", "rms_noise_mean",
+                                     "snr_db_median", "snr_db_estimated_median"]],
+                 caption="Per-speed summary (RMS in m/s, SNR in dB)", float_format=".4g")
+    report.heading("Separation performance (Table 1)")
+    report.figure("table1.png", "Correlation of separated vibration and noise with the truth; "
+                  "the paper's Table 1 dashed.")
+    if not result.paper_comparison.empty:
+        report.table(result.paper_comparison, caption="railldv beside the paper's Table 1")
+    report.table(_method_pivot(result.performance, "vibration_corr_mean"),
+                 caption="Vibration correlation by method (mean over sleepers)")
+    report.table(_method_pivot(result.performance, "noise_corr_mean"),
+                 caption="Noise correlation by method (mean over sleepers)")
+    if not result.tuning.empty:
+        report.heading("Parameter tuning (Fig. 7)")
+        report.figure("tuning.png", "Correlations, RMS errors and CPU time against P% and p_A.")
+        report.table(result.tuning[["sweep", "spike_percent", "ar_order",
+                                    "vibration_corr_mean", "noise_corr_mean", "score",
+                                    "cpu_time_s_mean"]], caption="Tuning sweeps",
+                     float_format=".4g")
+    report.heading("Study settings")
+    report.code(settings.model_dump_json(indent=2))
+    return report

@@ -1,0 +1,129 @@
+"""One study task: one track simulation at one (speed, seed), serving all its sleepers.
+
+For every analysed sleeper the task takes the Eq. 6 fragment, adds its own
+speckle-noise realisation, separates the sum with the configured method, the
+baselines and the tuning sweeps, and returns plain row dictionaries (small,
+cheap to send back from a worker). Random streams are keyed by (seed,
+"speckle", sleeper), so a sleeper sees the same speckle pattern at every
+speed (the same surface) and the result does not depend on which worker ran
+the task.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from railldv.metrics import pearson_correlation, rms, rms_error, snr_db
+
+from railldv.config import RailLdvConfig
+from railldv.studies.settings import StudySettings
+
+
+@dataclass(frozen=True)
+class SpeedTask:
+    """Inputs of :func:`run_speed_task` (pickled to workers)."""
+
+    config: RailLdvConfig
+    speed_kmh: float
+    seed: int
+    sleepers: tuple[int, ...]
+    settings: StudySettings
+    tune: bool
+
+
+def _scores(vibration: np.ndarray, noise: np.ndarray, est_vibration: np.ndarray,
+            est_noise: np.ndarray) -> dict[str, float]:
+    return {
+        "vibration_corr": pearson_correlation(est_vibration, vibration),
+        "noise_corr": pearson_correlation(est_noise, noise),
+        "vibration_rms_error": rms_error(est_vibration, vibration),
+        "noise_rms_error": rms_error(est_noise, noise),
+    }
+
+
+def _method_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config) -> tuple[
+    list[dict[str, Any]], Any
+]:
+    from railldv.separation import baselines, separate
+
+    sep = separate(signal, fs_hz, config.separation)
+    rows = [{**base, "method": "separation", **_scores(vibration, noise, sep.vibration,
+                                                        sep.noise)}]
+    # "raw": the unseparated signal taken as the estimate of both components (Fig. 7a).
+    rows.append({**base, "method": "raw", **_scores(vibration, noise, signal, signal)})
+    for name in base["_baselines"]:
+        result = baselines.run_baseline(name, signal, fs_hz, config.separation)
+        rows.append({**base, "method": name,
+                     **_scores(vibration, noise, result.vibration, result.noise)})
+    for row in rows:
+        row.pop("_baselines", None)
+    return rows, sep
+
+
+def _tuning_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config,
+                 settings: StudySettings) -> list[dict[str, Any]]:
+    from railldv.separation import separate
+
+    sweeps = [("spike_percent", p, 20) for p in settings.spike_percents]
+    sweeps += [("ar_order", 25.0, q) for q in settings.ar_orders]
+    rows = []
+    for sweep, percent, order in sweeps:
+        params = config.separation.model_copy(update={"spike_percent": percent,
+                                                      "ar_order": order})
+        start = time.process_time()
+        sep = separate(signal, fs_hz, params)
+        cpu = time.process_time() - start
+        rows.append({**base, "sweep": sweep, "spike_percent": float(percent),
+                     "ar_order": int(order), "cpu_time_s": cpu,
+                     **_scores(vibration, noise, sep.vibration, sep.noise)})
+    return rows
+
+
+def _warm_up(fs_hz: float, config: RailLdvConfig) -> None:
+    """Compile (or load) the separation kernels so CPU times exclude compilation."""
+    from railldv.separation import separate
+
+    t = np.arange(2048) / fs_hz
+    separate(np.sin(2 * np.pi * 300 * t) * 1e-3, fs_hz, config.separation)
+
+
+def run_speed_task(task: SpeedTask) -> dict[str, list[dict[str, Any]]]:
+    """Simulate one pass and score every requested sleeper. Returns row lists per table."""
+    from railldv.speckle import simulate_speckle
+
+    from railldv import simulate_track
+
+    config, settings = task.config, task.settings
+    run = simulate_track(config, task.speed_kmh, seed=task.seed,
+                         record_sleepers=task.sleepers)
+    fs_hz = 1.0 / config.simulation.time_step_s
+    if task.tune:
+        _warm_up(fs_hz, config)
+    half_width = settings.response_half_width_spacings * config.track.sleeper_spacing_m
+    out: dict[str, list[dict[str, Any]]] = {"performance": [], "tuning": [], "snr": []}
+    for sleeper in task.sleepers:
+        vibration = run.fragment(sleeper)
+        noise = simulate_speckle(config, task.speed_kmh, vibration.size / fs_hz, fs_hz=fs_hz,
+                                 seed=task.seed, task=sleeper)[: vibration.size]
+        signal = vibration + noise
+        base = {"speed_kmh": task.speed_kmh, "seed": task.seed, "sleeper": sleeper,
+                "n_samples": int(vibration.size)}
+        rows, sep = _method_rows({**base, "_baselines": settings.baselines}, vibration, noise,
+                                 signal, fs_hz, config)
+        out["performance"].extend(rows)
+        _, full = run.response_window(sleeper, half_width)
+        out["snr"].append({
+            **base,
+            "rms_vibration_full": rms(full),
+            "rms_vibration_ldv": rms(vibration),
+            "rms_noise": rms(noise),
+            "snr_db": snr_db(vibration, noise),
+            "snr_db_estimated": snr_db(sep.vibration, sep.noise),
+        })
+        if task.tune:
+            out["tuning"].extend(_tuning_rows(base, vibration, noise, signal, fs_hz, config,
+                                              settings))
+    return out
