@@ -15,7 +15,7 @@ def _optimum_sentence(result) -> str:
             if opt["band_low_kmh"] != opt["band_high_kmh"] else f"{opt['band_low_kmh']:g} km/h")
     return (
         f"Highest median SNR at {opt['optimal_speed_kmh']:g} km/h "
-        f"({opt['median_snr_db']:.1f} dB); {int(round(100 * opt['band_level']))} % bootstrap "
+        f"({opt['median_snr_db']:.1f} dB); {round(100 * opt['band_level'])} % bootstrap "
         f"band over sleepers and seeds: {band}."
     )
 
