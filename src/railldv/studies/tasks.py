@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from railldv.metrics import pearson_correlation, rms, rms_error, snr_db
 
 from railldv.config import RailLdvConfig
+from railldv.metrics import pearson_correlation, rms, rms_error, snr_db
 from railldv.studies.settings import StudySettings
 
 
@@ -92,9 +92,8 @@ def _warm_up(fs_hz: float, config: RailLdvConfig) -> None:
 
 def run_speed_task(task: SpeedTask) -> dict[str, list[dict[str, Any]]]:
     """Simulate one pass and score every requested sleeper. Returns row lists per table."""
-    from railldv.speckle import simulate_speckle
-
     from railldv import simulate_track
+    from railldv.speckle import simulate_speckle
 
     config, settings = task.config, task.settings
     run = simulate_track(config, task.speed_kmh, seed=task.seed,

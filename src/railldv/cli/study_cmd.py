@@ -1,0 +1,90 @@
+"""``railldv study``: the main job. Which separation setting, which speed, for my track and LDV."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+
+
+def study(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")],
+    config: ConfigOption = "vtrack",
+    overrides: SetOption = None,
+    speeds: Annotated[
+        str | None,
+        typer.Option(help="Speeds in km/h: start:stop:step (1:20:1) or a list (2,4,8)."),
+    ] = None,
+    sleepers: Annotated[int, typer.Option(help="Middle sleepers analysed per run.")] = 9,
+    seeds: Annotated[int, typer.Option(help="Track and noise realisations per speed.")] = 1,
+    seed: Annotated[int, typer.Option(help="Base seed of every random draw.")] = 0,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="A few speeds and fewer sweep points (about a minute).")
+    ] = False,
+    workers: Annotated[
+        int | None, typer.Option(help="Local worker processes (default: all cores; 1 = serial).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Address of a Dask scheduler, e.g. tcp://host:8786.")
+    ] = None,
+    dask_local: Annotated[
+        int | None, typer.Option(help="Start a Dask LocalCluster with this many workers.")
+    ] = None,
+) -> None:
+    """Separation performance (Table 1), tuning (Fig. 7) and SNR against speed (Fig. 11a)."""
+    from railldv.parallel import Execution
+    from railldv.studies import StudySettings, quick_settings, run_study
+    from railldv.studies.settings import middle_sleepers, parse_speeds
+
+    cfg = resolve_config(config, overrides)
+    chosen = {"n_sleepers": sleepers, "n_seeds": seeds, "seed": seed}
+    if speeds is not None:
+        chosen["speeds_kmh"] = parse_speeds(speeds)
+    settings = _settings(quick, chosen, StudySettings, quick_settings)
+    middle_sleepers(cfg.track.n_sleepers, settings.n_sleepers)  # fail before any work
+    execution = Execution(workers=workers, scheduler=scheduler, dask_local=dask_local)
+    n_tasks = len(settings.speeds_kmh) * settings.n_seeds
+    console.print(f"study: {len(settings.speeds_kmh)} speeds × {settings.n_seeds} seed(s) × "
+                  f"{settings.n_sleepers} sleepers on {execution.describe()}")
+    with progress_bar("simulating and separating", n_tasks) as bar:
+        task_id = bar.tasks[0].id
+        result = run_study(cfg, settings, out, execution,
+                           progress=lambda done, total: bar.update(task_id, completed=done))
+    _print_summary(result, out)
+
+
+def _settings(quick, chosen, settings_cls, quick_fn):
+    from pydantic import ValidationError
+
+    from railldv.errors import InvalidParameterError
+
+    try:
+        return quick_fn(**chosen) if quick else settings_cls(**chosen)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise InvalidParameterError(f"{where}: {first['msg'].removeprefix('Value error, ')}")\
+            from None
+
+
+def _print_summary(result, out: Path) -> None:
+    opt = result.optimum
+    table = Table(title="railldv study")
+    table.add_column("result")
+    table.add_column("value")
+    table.add_row("optimal speed", f"{opt['optimal_speed_kmh']:g} km/h "
+                  f"(band {opt['band_low_kmh']:g}–{opt['band_high_kmh']:g} km/h, "
+                  f"median SNR {opt['median_snr_db']:.1f} dB)")
+    rec = result.recommendation
+    if rec is not None:
+        table.add_row("recommended separation",
+                      f"P = {rec['spike_percent']:g} %, p_A = {rec['ar_order']} "
+                      f"(score {rec['score']:.3f})")
+    if result.noise_linearity:
+        table.add_row("speckle RMS linear in speed", f"R² = {result.noise_linearity['r2']:.3f}")
+    table.add_row("report", str(out / "report.html"))
+    console.print(table)
