@@ -1,4 +1,4 @@
-"""Speed studies: separation performance (Table 1), tuning (Fig. 7), SNR against speed (Fig. 11a)."""
+"""Speed studies: separation performance (Table 1), tuning (Fig. 7), SNR vs speed (Fig. 11a)."""
 
 from railldv.studies.runner import StudyResult, compute_study, run_study, write_study
 from railldv.studies.settings import StudySettings, parse_speeds, quick_settings
