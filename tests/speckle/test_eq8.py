@@ -7,7 +7,12 @@ import pytest
 
 from railldv.config import load_config
 from railldv.speckle import draw_pattern, simulate_speckle_diagnostics, speckle_geometry
-from railldv.speckle.kernels import _window_exact, detector_field, phase_increments
+from railldv.speckle.kernels import (
+    _window_exact,
+    detector_field,
+    first_restart,
+    phase_increments,
+)
 from railldv.speckle.reference import brute_force_intensity, brute_force_theta, brute_force_xi
 
 CASES = {
@@ -38,7 +43,8 @@ def test_theta_m_matches_brute_force_sum_over_speckles(case):
     g = speckle_geometry(params, 2.0)
     j0, n = -3 * g.grid_along - 5, 8 * g.grid_along
     last = (j0 + n + g.detector_along_cells) // g.grid_along + 1
-    pattern = draw_pattern(params, g, j0 // g.grid_along - 1, last, seed=4, task=case)
+    first = first_restart(j0) // g.grid_along  # the sliding sum starts at an exact restart
+    pattern = draw_pattern(params, g, first, last, seed=4, task=case)
     steps = np.arange(j0, j0 + n, max(1, g.grid_along // 25))
     field = fast_field(params, g, pattern, j0, n)[steps - j0]
     theta_fast = np.arctan2(field.imag, field.real)

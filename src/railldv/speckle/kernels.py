@@ -7,9 +7,15 @@ import math
 import numpy as np
 from numba import njit
 
-# Steps between exact restarts of the sliding sum. The restart is anchored at absolute
-# step numbers (multiples of this), so the field does not depend on where a run starts.
+# Steps between exact restarts of the sliding sum. Restarts sit at absolute step numbers
+# (multiples of this), so the field at a step does not depend on where a run starts.
 RESTART_STEPS = 256
+
+
+@njit(cache=True)
+def first_restart(j0):
+    """The exact restart at or before step ``j0`` that a sliding sum from j0 starts at."""
+    return (j0 // RESTART_STEPS) * RESTART_STEPS
 
 
 @njit(cache=True)
@@ -30,23 +36,27 @@ def _slide(column_sums, first_column, m, d_m, j0, n_steps, out_field, out_delta)
     """Field at steps j0 ... j0 + n_steps - 1 into ``out_field`` (if it has that size) and
     the wrapped phase increments theta_M(j) - theta_M(j - 1), j > j0, into ``out_delta``.
 
-    Cell column c belongs to speckle column c // m; the entering (j + d_m - 1) and
-    leaving (j - 1) cells are tracked as (column, cell within column) pairs.
+    The sum restarts exactly at every multiple of RESTART_STEPS (also before j0), so the
+    field at step j is the same number whatever j0 is. Cell column c belongs to speckle
+    column c // m; the entering (j + d_m - 1) and leaving (j - 1) cells are tracked as
+    (column, cell within column) pairs.
     """
+    start = first_restart(j0)
+    last = (j0 + n_steps + d_m - 2) // m  # cells up to j0 + n_steps - 1 + d_m - 1
+    if start // m < first_column or last >= first_column + column_sums.size:
+        raise ValueError("the pattern does not cover the detector's path")
     keep_field = out_field.size == n_steps
     half_pi = 0.5 * math.pi
     w = 0.0 + 0.0j
     s_in = r_in = s_out = r_out = 0
-    for i in range(n_steps):
-        j = j0 + i
-        if i == 0 or j % RESTART_STEPS == 0:
+    for j in range(start, j0 + n_steps):
+        if j % RESTART_STEPS == 0:
             w_new = _window_exact(column_sums, first_column, m, d_m, j)
             c_in = j + d_m
-            c_out = j
             s_in = c_in // m
             r_in = c_in - s_in * m
-            s_out = c_out // m
-            r_out = c_out - s_out * m
+            s_out = j // m
+            r_out = j - s_out * m
         else:
             w_new = w + column_sums[s_in - first_column] - column_sums[s_out - first_column]
             r_in += 1
@@ -57,7 +67,8 @@ def _slide(column_sums, first_column, m, d_m, j0, n_steps, out_field, out_delta)
             if r_out == m:
                 r_out = 0
                 s_out += 1
-        if keep_field:
+        i = j - j0
+        if keep_field and i >= 0:
             out_field[i] = w_new
         if i > 0:
             # angle of w_new / w: the increment without forming theta_M itself

@@ -39,7 +39,7 @@ from railldv.speckle.frontend import (
     resampler,
 )
 from railldv.speckle.geometry import SpeckleGeometry, speckle_geometry
-from railldv.speckle.kernels import detector_field, phase_increments
+from railldv.speckle.kernels import detector_field, first_restart, phase_increments
 from railldv.speckle.pattern import SpecklePattern, TaskKey, draw_pattern
 from railldv.units import check_positive
 
@@ -79,10 +79,10 @@ def _step_range(plan: _Plan, t_first_s: float, t_last_s: float) -> tuple[int, in
 
 
 def _column_range(plan: _Plan, j_a: int, j_b: int) -> tuple[int, int]:
-    """Pattern columns touched by theta_M at steps j_a - H - 1 ... j_b + H."""
+    """Pattern columns the sliding sum touches for theta_M at steps j_a - H - 1 ... j_b + H."""
     g = plan.geometry
     half = (plan.taps.size - 1) // 2
-    first_cell = j_a - half - 1
+    first_cell = first_restart(j_a - half - 1)
     last_cell = j_b + half + g.detector_along_cells - 1
     return first_cell // g.grid_along, last_cell // g.grid_along
 
