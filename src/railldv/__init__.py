@@ -27,6 +27,11 @@ __version__ = package_version()
 _LAZY: dict[str, str] = {
     "simulate_track": "railldv.dynamics",
     "TrackRun": "railldv.dynamics",
+    "simulate_speckle": "railldv.speckle",
+    "simulate_speckle_diagnostics": "railldv.speckle",
+    "SpeckleDiagnostics": "railldv.speckle",
+    "add_speckle_noise": "railldv.speckle",
+    "SimulatedLdvSignal": "railldv.speckle",
 }
 
 

@@ -126,9 +126,9 @@ def resample_at(x, t0_s, dt_s, t_out_s, half_width_s, table, gain):
     out = np.empty(t_out_s.size)
     for k in range(t_out_s.size):
         u = (t_out_s[k] - t0_s) / dt_s
-        j_mid = int(math.floor(u))
-        j_lo = max(int(math.ceil(u - reach)), 0)
-        j_hi = min(int(math.floor(u + reach)), x.size - 1)
+        j_mid = math.floor(u)
+        j_lo = max(math.ceil(u - reach), 0)
+        j_hi = min(math.floor(u + reach), x.size - 1)
         acc = 0.0
         # left half: t_j <= t_k, table position falls as j rises
         pos = (u - j_lo) * step
