@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from railldv.config import load_config
 from railldv.speckle import draw_pattern, simulate_speckle_diagnostics, speckle_geometry
@@ -117,3 +119,32 @@ def test_reference_phase_and_mean_intensity_do_not_change_xi():
     )
     np.testing.assert_allclose(d1.intensity_modulus, np.sqrt(7.0) * d0.intensity_modulus,
                                rtol=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    m=st.integers(1, 12),
+    n=st.integers(1, 9),
+    area=st.floats(0.3, 3.5),
+    j0=st.integers(-400, 400),
+    seed=st.integers(0, 2**16),
+)
+def test_box_sum_equals_brute_force_for_any_grid(m, n, area, j0, seed):
+    """Property: for any grid, detector size and start, Eq. 8 and Eq. B.5 agree."""
+    params = load_config(
+        "vtrack",
+        overrides={"speckle.grid_along": m, "speckle.grid_across": n,
+                   "speckle.detector_speckles": area},
+    ).speckle
+    assume(round(area * m) >= 1 and round(area * n) >= 1)
+    g = speckle_geometry(params, 3.0)
+    n_steps = 3 * m + 5
+    last = (j0 + n_steps + g.detector_along_cells) // m + 1
+    pattern = draw_pattern(params, g, first_restart(j0) // m, last, seed=seed)
+    field = fast_field(params, g, pattern, j0, n_steps)
+    steps = np.arange(j0, j0 + n_steps)
+    theta = np.arctan2(field.imag, field.real)
+    ref = brute_force_theta(pattern, g, steps)
+    assert np.max(np.abs(wrapped_mod_pi(theta - ref))) < 1e-12
+    np.testing.assert_allclose(np.abs(field) * g.cell_area_m2,
+                               brute_force_intensity(pattern, g, steps), rtol=1e-12)

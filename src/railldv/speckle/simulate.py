@@ -237,7 +237,8 @@ def simulate_speckle_diagnostics(
     """As :func:`simulate_speckle`, keeping theta_M, |I_M| and xi before and after filtering.
 
     Internal arrays cover the output window plus the resampler's reach on both sides
-    and are held in memory whole (about 50 bytes per internal step).
+    and are held in memory whole (about 100 bytes per internal step; m / tau_C steps per
+    second of signal, 5.85 million at 20 km/h with Table B1).
     """
     fs = config.ldv.sampling_rate_hz if fs_hz is None else fs_hz
     n_out = _check_run(duration_s, fs)
