@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -47,6 +48,9 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path):
         raise RuntimeError("crash mid-write")
     assert dest.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["result.txt"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert dest.stat().st_mode & 0o777 == 0o666 & ~umask
     with pytest.raises(StoreError, match="exists"), atomic_path(dest, overwrite=False):
         pass
 
