@@ -23,10 +23,12 @@ app = typer.Typer(
 
 
 def _register() -> None:
-    from railldv.cli import bench_cmd, config_cmd
+    from railldv.cli import bench_cmd, config_cmd, import_cmd, query_cmd
 
     app.add_typer(config_cmd.app, name="config")
     app.command("bench")(bench_cmd.bench)
+    app.command("import")(import_cmd.import_recording)
+    app.command("query")(query_cmd.query)
 
 
 def _print_version(value: bool) -> None:

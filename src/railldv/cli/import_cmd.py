@@ -1,0 +1,53 @@
+"""``railldv import``: convert a source recording (CSV, TDMS, MAT) to the canonical HDF5."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from railldv.cli._common import console
+from railldv.errors import StoreError
+
+
+def import_recording(
+    src: Annotated[Path, typer.Argument(help="Source file (.csv, .tdms, .mat).")],
+    mapping: Annotated[
+        Path, typer.Option("--mapping", "-m", help="TOML file naming the source channels.")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Canonical recording to write (.h5).")],
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace OUT if it exists.")
+    ] = False,
+    recording_id: Annotated[
+        str | None, typer.Option("--id", help="Recording id (default: mapping, else file stem).")
+    ] = None,
+    compression: Annotated[
+        str | None, typer.Option("--compression", help="HDF5 compression: gzip or lzf.")
+    ] = None,
+) -> None:
+    """Import SRC through the channel mapping and write the canonical recording OUT."""
+    from railldv.recordings.io import convert_recording
+    from railldv.recordings.sync import SyncWarning, synchronise
+
+    if out.exists() and not force:
+        raise StoreError(f"{out} exists; pass --force to replace it")
+    if compression not in (None, "gzip", "lzf"):
+        raise StoreError(f"--compression must be gzip or lzf, got {compression!r}")
+    rec = convert_recording(src, mapping, out, overwrite=force, recording_id=recording_id,
+                            compression=compression)
+    ldv = rec.ldv_velocity
+    console.print(
+        f"wrote {out}: recording {rec.recording_id!r}, LDV {ldv.n_samples} samples at "
+        f"{ldv.fs_hz:g} Hz ({ldv.duration_s:.3f} s), {rec.n_sleepers} sleepers, "
+        f"{len(rec.ldv_reference_times_s)} reference objects",
+        highlight=False,
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SyncWarning)
+        sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
+    console.print(f"clock sync {sync.summary()}", highlight=False)
+    for warning in caught:
+        console.print(f"[yellow]warning:[/] {warning.message}", highlight=False)
