@@ -38,7 +38,8 @@ def synthetic_recording(*, fs_hz: float = 5000.0, duration_s: float = 8.0,
     speed = lambda t: (15 + 10 * t / duration_s) / 3.6  # noqa: E731
     ldv_sleepers = passage_times(speed, SPACING_M, duration_s - 0.5)
     cam_sleepers = (ldv_sleepers - offset_s) / (1 + drift)
-    refs = ldv_sleepers[[3, 20, 40, len(ldv_sleepers) - 5]]
+    m = len(ldv_sleepers)
+    refs = ldv_sleepers[[1, m // 3, 2 * m // 3, m - 2]]
     velocity = 1e-3 * rng.standard_normal(n).astype(np.float32)
     rec = Recording(
         recording_id="synthetic-A",

@@ -181,7 +181,9 @@ class _Reader:
                 self.fail(f"{obj}: attribute {key!r} is missing")
             return None
         value = node.attrs[key]
-        return value.decode() if isinstance(value, bytes) else value
+        if isinstance(value, bytes):
+            return value.decode()
+        return value.item() if isinstance(value, np.generic) else value
 
     def number(self, obj: str, key: str, *, positive: bool, required: bool = True) -> Any:
         value = self.attr(obj, key, required=required)

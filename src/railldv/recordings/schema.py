@@ -231,7 +231,8 @@ def times_problems(name: str, times: Any, minimum: int) -> list[str]:
         if back.size:
             i = int(back[0])
             problems.append(f"{name}: times must increase strictly; index {i + 1} "
-                            f"({arr[i + 1]!r}) is not after index {i} ({arr[i]!r})")
+                            f"({float(arr[i + 1])!r}) is not after index {i} "
+                            f"({float(arr[i])!r})")
     return problems
 
 

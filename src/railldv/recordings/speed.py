@@ -3,8 +3,11 @@
 With a uniform sleeper spacing d_s the laser spot is at ``x_i = i d_s`` at the
 centre time ``t_i`` of sleeper ``i``; the speed at ``t_i`` is ``dx/dt`` there,
 taken by the second-order finite difference on the non-uniform time grid
-(``numpy.gradient``, exact for a constant acceleration). Speeds are km/h at
-the interface and m/s inside.
+(``numpy.gradient``, central inside, one-sided at the two end sleepers; exact
+for a constant acceleration). Timing noise sigma in the centre times gives a
+relative speed error of about ``0.7 sigma / dt`` inside and ``2.5 sigma / dt``
+at the two ends (``dt`` the time between sleepers). Speeds are km/h at the
+interface and m/s inside.
 """
 
 from __future__ import annotations

@@ -223,6 +223,11 @@ def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
         acc = _sampled(sources, m.trackside, m.trackside.channels,
                        ACCELERATION_FACTORS[m.trackside.units], ACCELERATION_UNITS,
                        "trackside")
+        if acc.data.shape[1] != len(m.trackside.sleeper_indices):
+            raise RecordingError(
+                f"trackside: {acc.data.shape[1]} accelerometer column(s) but "
+                f"{len(m.trackside.sleeper_indices)} sleeper_indices; give one index per column"
+            )
         trackside = Trackside(acc, np.asarray(m.trackside.sleeper_indices, np.int64))
     rec_id = recording_id or m.recording_id or src.stem
     return Recording(

@@ -160,11 +160,6 @@ class ImportMapping(_Strict):
         if not self.camera.from_encoder and self.ldv.reference_times is None:
             raise ValueError("ldv.reference_times is required (the reference objects in "
                              "the LDV clock)")
-        if self.trackside is not None and len(self.trackside.channels) != len(
-            self.trackside.sleeper_indices
-        ):
-            raise ValueError("trackside.channels and trackside.sleeper_indices must have "
-                             "the same length")
         return self
 
 
