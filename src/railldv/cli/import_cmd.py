@@ -43,11 +43,11 @@ def import_recording(
         f"wrote {out}: recording {rec.recording_id!r}, LDV {ldv.n_samples} samples at "
         f"{ldv.fs_hz:g} Hz ({ldv.duration_s:.3f} s), {rec.n_sleepers} sleepers, "
         f"{len(rec.ldv_reference_times_s)} reference objects",
-        highlight=False,
+        highlight=False, soft_wrap=True,
     )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SyncWarning)
         sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
-    console.print(f"clock sync {sync.summary()}", highlight=False)
+    console.print(f"clock sync {sync.summary()}", highlight=False, soft_wrap=True)
     for warning in caught:
-        console.print(f"[yellow]warning:[/] {warning.message}", highlight=False)
+        console.print(f"[yellow]warning:[/] {warning.message}", highlight=False, soft_wrap=True)
