@@ -27,6 +27,10 @@ __version__ = package_version()
 _LAZY: dict[str, str] = {
     "simulate_track": "railldv.dynamics",
     "TrackRun": "railldv.dynamics",
+    "Recording": "railldv.recordings",
+    "read_recording": "railldv.recordings",
+    "write_recording": "railldv.recordings",
+    "synchronise": "railldv.recordings",
 }
 
 

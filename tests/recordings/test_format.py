@@ -71,6 +71,17 @@ def test_lazy_reads_only_what_is_asked(tmp_path, make_recording):
     _same(pickle.loads(pickle.dumps(data))[5:9], full[5:9])
     with pytest.raises(RecordingError, match=r"long\.h5.*outside"):
         read_ldv_chunk(path, 199_990, 200_010)
+    np.testing.assert_allclose(lazy.ldv_velocity.times_s(10, 12), [10 / 20000, 11 / 20000])
+
+
+def test_check_samples_finds_nan_written_by_another_tool(tmp_path, recording):
+    path = write_recording(tmp_path / "other.h5", recording)
+    _corrupt(path, lambda f: f["ldv/body_acceleration"].__setitem__((70_000 % 40_000, 1),
+                                                                     np.nan))
+    read_recording(path)  # structure is fine; samples are not scanned by default
+    with pytest.raises(RecordingError, match=r"other\.h5: .*/ldv/body_acceleration: "
+                       r"non-finite sample \(NaN/inf\) at index 30000"):
+        read_recording(path, check_samples=True)
 
 
 def test_write_is_atomic_and_refuses_overwrite(tmp_path, recording):

@@ -17,8 +17,9 @@ The processing pipeline uses, per recording::
     metrics = combine_segment_results(plan.weights, rms_vib, rms_noise)
 """
 
-from railldv.recordings.hdf5 import LazyDataset, read_ldv_chunk, read_recording, write_recording
+from railldv.recordings.hdf5 import LazyDataset, read_ldv_chunk, write_recording
 from railldv.recordings.lab import sleeper_times_from_encoder, spot_position_m
+from railldv.recordings.reader import read_recording
 from railldv.recordings.schema import (
     FORMAT_NAME,
     FORMAT_VERSION,

@@ -3,7 +3,8 @@
 A recording is one HDF5 file (see ``docs/recording-format.md``). This module
 defines what it holds, as thin dataclasses, and :func:`recording_problems`, the
 checks every recording must pass whether it was just imported or read back.
-Reading and writing live in :mod:`railldv.recordings.hdf5`.
+Writing is in :mod:`railldv.recordings.hdf5`, validated reading in
+:mod:`railldv.recordings.reader`.
 
 Two clocks appear in a field recording: the LDV data acquisition clock (every
 sampled channel, ``/ldv/reference_times_s``) and the camera clock
@@ -65,12 +66,6 @@ class Channel:
     def end_s(self) -> float:
         """Time just after the last sample, t0 + n / fs [s]."""
         return self.t0_s + self.duration_s
-
-    def index_at(self, time_s: float | np.ndarray) -> np.ndarray:
-        """Index of the sample at or just before ``time_s`` (may lie outside the channel)."""
-        return np.floor((np.asarray(time_s, float) - self.t0_s) * self.fs_hz + 1e-9).astype(
-            np.int64
-        )
 
     def times_s(self, start: int = 0, stop: int | None = None) -> np.ndarray:
         """Times of samples ``start:stop`` [s]."""

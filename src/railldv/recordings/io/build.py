@@ -259,6 +259,6 @@ def convert_recording(src: str | os.PathLike, mapping: ImportMapping | str | os.
     """Import ``src`` and write it to ``out`` (atomic, streamed); return the lazy re-read."""
     with mapped_recording(src, mapping, recording_id=recording_id) as rec:
         write_recording(out, rec, overwrite=overwrite, compression=compression)
-    from railldv.recordings.hdf5 import read_recording
+    from railldv.recordings.reader import read_recording
 
     return read_recording(out)
