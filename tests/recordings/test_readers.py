@@ -252,6 +252,20 @@ def test_source_errors_name_file_and_channel(tmp_path):
         import_recording(tmp_path / "x.dat", minimal_mapping(tmp_path))
 
 
+def test_tdms_non_numeric_channel(tmp_path):
+    src = tmp_path / "stamps.tdms"
+    stamps = np.datetime64("2024-01-01T00:00:00") + np.arange(100) * np.timedelta64(1, "ms")
+    with TdmsWriter(src) as writer:
+        writer.write_segment([ChannelObject("g", "v", np.zeros(100)),
+                              ChannelObject("g", "t", stamps)])
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(MINIMAL.replace('velocity = "v"', 'velocity = "g/v"')
+                       .replace("fs_hz = 1000", 'fs_from = "g/t"'))
+    with pytest.raises(RecordingError, match=r"ldv\.fs_from: channel 'g/t' holds "
+                       r"datetime64\[us\] values, not numbers"):
+        import_recording(src, mapping)
+
+
 def minimal_mapping(tmp_path):
     path = tmp_path / "minimal.toml"
     path.write_text(MINIMAL)

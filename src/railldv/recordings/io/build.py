@@ -165,7 +165,7 @@ def _sampled(sources: _Sources, section: Any, names: list[str], factor: float,
         fs, t0 = float(section.fs_hz), 0.0
     elif section.fs_from is not None:
         fs, t0 = rate_from_time(source, section.fs_from, TIME_FACTORS[section.time_units],
-                                field)
+                                f"{field.split('.')[0]}.fs_from")
     else:
         fs, t0 = source.rate_hint(names[0])
         if fs is None:

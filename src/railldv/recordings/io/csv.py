@@ -25,9 +25,9 @@ class CsvSource(Source):
         super().__init__(path)
         options = options or CsvOptions()
         try:
+            # pandas' C parser: numeric columns come out as float64 without text copies.
             frame = pd.read_csv(path, sep=options.delimiter, skiprows=options.skip_rows,
-                                comment=options.comment, skipinitialspace=True,
-                                dtype=str, keep_default_na=False)
+                                comment=options.comment, skipinitialspace=True)
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
                 OSError) as exc:
             raise RecordingError(f"{path}: cannot read as CSV ({exc})") from None
@@ -40,17 +40,17 @@ class CsvSource(Source):
     def channel(self, name: str, field: str = "channel") -> np.ndarray:
         if name not in self.frame.columns:
             raise self.missing(name, field)
-        text = self.frame[name].str.strip()
-        # Ragged columns: cut the empty cells at the end.
-        filled = np.flatnonzero(text.to_numpy() != "")
-        text = text.iloc[: filled[-1] + 1 if filled.size else 0]
-        values = pd.to_numeric(text.replace("", "nan"), errors="coerce")
-        bad = np.flatnonzero(values.isna().to_numpy() & ~text.str.lower().isin(
-            ["", "nan"]).to_numpy())
+        column = self.frame[name]
+        values = pd.to_numeric(column, errors="coerce")
+        bad = np.flatnonzero(values.isna().to_numpy() & column.notna().to_numpy())
         if bad.size:
             row = int(bad[0])
             raise RecordingError(
                 f"{self.path}: {field}: column {name!r} row {row + 1} holds "
-                f"{text.iloc[row]!r}, not a number"
+                f"{str(column.iloc[row]).strip()!r}, not a number"
             )
-        return values.to_numpy(np.float64)
+        out = values.to_numpy(np.float64)
+        # Ragged columns: cut the empty cells at the end (an empty cell inside stays NaN
+        # and is reported when the recording is checked).
+        filled = np.flatnonzero(~np.isnan(out))
+        return out[: filled[-1] + 1 if filled.size else 0]

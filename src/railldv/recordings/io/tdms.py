@@ -55,7 +55,13 @@ class TdmsSource(Source):
             raise self.missing(name, field) from None
 
     def channel(self, name: str, field: str = "channel") -> _LazyTdmsChannel:
-        return _LazyTdmsChannel(self._lookup(name, field))
+        channel = self._lookup(name, field)
+        if np.dtype(channel.dtype).kind not in "fiub":
+            raise RecordingError(
+                f"{self.path}: {field}: channel {name!r} holds {channel.dtype} values, not "
+                "numbers (for a timestamp channel give fs_hz, or rely on wf_increment)"
+            )
+        return _LazyTdmsChannel(channel)
 
     def rate_hint(self, name: str) -> tuple[float | None, float]:
         props = self._lookup(name, "channel").properties
