@@ -185,10 +185,9 @@ def read_recording(path: str | os.PathLike, *, lazy: bool = True,
         reader.problems += recording_problems(rec)
         if check_samples and not reader.problems:
             reader.problems += _sample_problems(rec)
-    if reader.problems:
-        unique = dict.fromkeys(reader.problems)  # the same check may run twice
+    if reader.problems or rec is None:
+        unique = dict.fromkeys(reader.problems or ["incomplete file"])  # checks may repeat
         raise RecordingError(f"{path}: invalid railldv recording: " + "; ".join(unique))
-    assert rec is not None
     rec.source = str(path)
     return rec
 
