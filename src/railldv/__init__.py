@@ -32,6 +32,10 @@ _LAZY: dict[str, str] = {
     "SpeckleDiagnostics": "railldv.speckle",
     "add_speckle_noise": "railldv.speckle",
     "SimulatedLdvSignal": "railldv.speckle",
+    "Recording": "railldv.recordings",
+    "read_recording": "railldv.recordings",
+    "write_recording": "railldv.recordings",
+    "synchronise": "railldv.recordings",
 }
 
 
