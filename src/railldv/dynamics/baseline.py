@@ -1,0 +1,107 @@
+"""Straightforward reference integrator: NumPy per step, physical coordinates.
+
+The whole system (z_v, z_w, rail modes, sleepers) in one set of matrices, the
+textbook displacement form of Newmark-beta with the effective stiffness
+K_eff = K + a0 M + a1 C inverted once, and a Python loop over steps. It shares
+nothing with the fast path except the model matrices, so agreement between the
+two checks the fast algebra. It is the bench baseline and the tests' reference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from railldv.dynamics.model import StaticState, TrackModel, VehicleModel
+from railldv.dynamics.solver import Integration, empty_integration, record_initial
+
+
+def _contact_force(compression_free: float, compliance: float, g: float) -> float:
+    """Solve F = ((d - s F)/G)^1.5 by bisection-safeguarded Newton in F (plain Python)."""
+    if compression_free <= 0.0:
+        return 0.0
+    lo, hi = 0.0, (compression_free / g) ** 1.5  # F(0) - h(d) < 0 < F(hi) - h(d - s hi)
+    f = hi
+    for _ in range(200):
+        delta = compression_free - compliance * f
+        h = (delta / g) ** 1.5 if delta > 0 else 0.0
+        resid = f - h
+        if resid > 0:
+            hi = f
+        else:
+            lo = f
+        dh = 1.5 * math.sqrt(delta / g) / g * compliance if delta > 0 else 0.0
+        newton = f - resid / (1.0 + dh)
+        f_next = newton if lo < newton < hi else 0.5 * (lo + hi)
+        if abs(f_next - f) <= 1e-15 * max(f, 1e-300):
+            return f_next
+        f = f_next
+    return f
+
+
+def integrate_baseline(
+    track: TrackModel,
+    vehicle: VehicleModel,
+    static: StaticState,
+    x_contact: np.ndarray,
+    irregularity: np.ndarray,
+    recorded: np.ndarray,
+    ldv_sleeper: np.ndarray,
+    dt: float,
+    gamma: float,
+    beta: float,
+) -> Integration:
+    """Same contract as :func:`railldv.dynamics.solver.integrate` (plus dt, gamma, beta).
+
+    Incremental displacement form: K_eff du = f_{n+1} - K u_n + M (a2 v_n + a3 a_n)
+    + C (a4 v_n + a5 a_n), then a_{n+1} = a0 du - a2 v_n - a3 a_n and
+    v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1}).
+    """
+    nm = track.n_modes
+    n = 2 + track.n_dof
+    m, c, k = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    m[:2, :2], c[:2, :2], k[:2, :2] = vehicle.mass, vehicle.damping, vehicle.stiffness
+    m[2:, 2:], c[2:, 2:], k[2:, 2:] = track.mass, track.damping, track.stiffness
+    gravity = np.zeros(n)
+    gravity[:2] = vehicle.gravity_force
+    a0, a1 = 1.0 / (beta * dt * dt), gamma / (beta * dt)
+    a2, a3 = 1.0 / (beta * dt), 1.0 / (2.0 * beta) - 1.0
+    a4, a5 = gamma / beta - 1.0, dt / 2.0 * (gamma / beta - 2.0)
+    k_eff_inv = np.linalg.inv(k + a0 * m + a1 * c)
+    g = vehicle.hertz_coefficient
+    sleepers = 2 + nm + np.asarray(recorded)
+    rail_rows = track.sleeper_shapes[recorded]
+
+    def load(x: float) -> np.ndarray:
+        # generalised force of a unit contact force: up on the wheel, down on the rail
+        b = np.zeros(n)
+        b[1] = -1.0
+        b[2 : 2 + nm] = track.shapes(np.array([x]))[0]
+        return b
+
+    out = empty_integration(x_contact.size, recorded.size)
+    record_initial(out, track, static, float(x_contact[0]), recorded, int(ldv_sleeper[0]))
+    u = np.concatenate([static.vehicle_displacement, static.track_displacement])
+    v = np.zeros(n)
+    acc = np.linalg.solve(m, gravity + load(x_contact[0]) * static.contact_force_n - k @ u)
+    for i in range(1, x_contact.size):
+        b = load(x_contact[i])
+        rhs = gravity - k @ u + m @ (a2 * v + a3 * acc) + c @ (a4 * v + a5 * acc)
+        du_free = k_eff_inv @ rhs
+        unit = k_eff_inv @ b
+        compression_free = -(b @ (u + du_free)) - irregularity[i]
+        f = _contact_force(compression_free, float(b @ unit), g)
+        du = du_free + unit * f
+        acc_new = a0 * du - a2 * v - a3 * acc
+        v = v + dt * ((1.0 - gamma) * acc + gamma * acc_new)
+        u, acc = u + du, acc_new
+        out.contact_force[i] = f
+        out.vehicle_displacement[i], out.wheel_displacement[i] = u[0], u[1]
+        out.rail_displacement_contact[i] = b[2 : 2 + nm] @ u[2 : 2 + nm]
+        out.sleeper_displacement[i] = u[sleepers]
+        out.sleeper_velocity[i] = v[sleepers]
+        out.rail_displacement[i] = rail_rows @ u[2 : 2 + nm]
+        spot = ldv_sleeper[i]
+        out.ldv_velocity[i] = v[2 + nm + spot] if spot >= 0 else np.nan
+    return out

@@ -1,0 +1,108 @@
+"""Vertical rail irregularity z_e(x): white noise through a low-pass Butterworth (Section 2.3).
+
+The profile lives on a FIXED spatial grid (``irregularity.grid_spacing_m``)
+covering the whole rail plus a margin, so one seed is one physical track,
+sampled the same way at every speed. Gaussian white noise of variance
+10^(P_r/10) m^2 per grid sample is filtered by a low-pass Butterworth IIR
+designed in wavenumber (cycles per metre) with ``scipy.signal.buttord`` /
+``butter`` (SOS) from lambda_pass, lambda_stop, h_stop and the allowed
+passband loss. A warm-up stretch of filtered noise is discarded first, so the
+profile is stationary from x = 0 (no start transient).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from railldv.config import IrregularityParams
+from railldv.rng import generator
+
+#: Grid samples added beyond each end of the rail, for interpolation at the ends.
+MARGIN_SAMPLES = 16
+#: The warm-up lasts until the filter's slowest pole has decayed by this factor.
+WARMUP_DECAY = 1e-15
+
+
+@dataclass(frozen=True)
+class IrregularityProfile:
+    """z_e on a uniform grid x_k = start_m + k spacing_m [m]."""
+
+    start_m: float
+    spacing_m: float
+    z_m: np.ndarray
+
+    @property
+    def x_m(self) -> np.ndarray:
+        return self.start_m + self.spacing_m * np.arange(self.z_m.size)
+
+    def at(self, x_m: np.ndarray) -> np.ndarray:
+        """z_e(x) by linear interpolation between grid samples [m]."""
+        return np.interp(np.asarray(x_m, dtype=float), self.x_m, self.z_m)
+
+
+def sampling_wavenumber(params: IrregularityParams) -> float:
+    """Grid sampling rate in wavenumber, 1 / grid_spacing [1/m]."""
+    return 1.0 / params.grid_spacing_m
+
+
+def design_filter(params: IrregularityParams) -> np.ndarray:
+    """Second-order sections of the low-pass Butterworth in wavenumber (1/lambda).
+
+    The order is the smallest that loses at most ``passband_ripple_db`` at
+    1/lambda_pass and attenuates at least ``stopband_attenuation_db`` at
+    1/lambda_stop (``scipy.signal.buttord``).
+    """
+    fs = sampling_wavenumber(params)
+    order, natural = signal.buttord(
+        1.0 / params.passband_wavelength_m,
+        1.0 / params.stopband_wavelength_m,
+        params.passband_ripple_db,
+        params.stopband_attenuation_db,
+        fs=fs,
+    )
+    return signal.butter(order, natural, btype="low", output="sos", fs=fs)
+
+
+def noise_variance_m2(params: IrregularityParams) -> float:
+    """Variance of the white noise per grid sample, 10^(P_r/10) [m^2]."""
+    return 10.0 ** (params.noise_power_dbw / 10.0)
+
+
+def designed_psd(params: IrregularityParams, wavenumber: np.ndarray) -> np.ndarray:
+    """One-sided PSD of the designed profile, 2 sigma^2 dx |H(k)|^2 [m^2 / (1/m)]."""
+    sos = design_filter(params)
+    _, h = signal.sosfreqz(sos, worN=np.asarray(wavenumber, dtype=float),
+                           fs=sampling_wavenumber(params))
+    return 2.0 * noise_variance_m2(params) * params.grid_spacing_m * np.abs(h) ** 2
+
+
+def warmup_samples(sos: np.ndarray) -> int:
+    """Samples for the filter's initial state to decay by ``WARMUP_DECAY``."""
+    _, poles, _ = signal.sos2zpk(sos)
+    radius = float(np.max(np.abs(poles))) if poles.size else 0.0
+    if radius <= 0.0:
+        return 0
+    return math.ceil(math.log(WARMUP_DECAY) / math.log(radius))
+
+
+def generate_profile(params: IrregularityParams, length_m: float, seed: int):
+    """The rail irregularity over [0, length_m] (plus margins) for ``seed``.
+
+    With ``params.enabled`` false the rail is smooth (z_e = 0). The draws come
+    from ``railldv.rng.generator(seed, "irregularity")``.
+    """
+    dx = params.grid_spacing_m
+    n_grid = math.ceil(length_m / dx) + 1 + 2 * MARGIN_SAMPLES
+    start = -MARGIN_SAMPLES * dx
+    if not params.enabled:
+        return IrregularityProfile(start, dx, np.zeros(n_grid))
+    sos = design_filter(params)
+    n_warm = warmup_samples(sos)
+    noise = generator(seed, "irregularity").standard_normal(n_warm + n_grid)
+    noise *= math.sqrt(noise_variance_m2(params))
+    profile = signal.sosfilt(sos, noise)[n_warm:]
+    return IrregularityProfile(start, dx, np.ascontiguousarray(profile))

@@ -1,0 +1,251 @@
+"""The train-track model of Section 2.1 and Appendix A as matrices (z positive downward, SI).
+
+Track degrees of freedom, in this order: the rail's Ritz modal coordinates
+``q_1..q_nm`` (Eq. A.2; mass-normalised, so their mass matrix is the identity)
+followed by the sleeper displacements ``z_s1..z_sns`` (Eq. 3). The quarter
+vehicle (Eqs. 1-2) is a separate two-DOF system ``(z_v, z_w)``; the two parts
+interact only through the Hertz contact force (Eq. 5).
+
+Sleeper ``i`` (0-based) sits at ``x_si = (i + 1/2) d_s``, the paper's
+``(i - 1/2) d_s`` with 1-based ``i``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from railldv.config import GRAVITY_M_S2, RailLdvConfig, RailParams, TrackParams, VehicleParams
+from railldv.rng import generator
+
+#: Scattered support parameters are clipped at this fraction of their nominal value,
+#: so that a rare far-tail draw cannot make a pad stiffness zero or negative.
+SUPPORT_FLOOR_FRACTION = 0.01
+
+SUPPORT_FIELDS = (
+    "rail_pad_stiffness_n_per_m",
+    "rail_pad_damping_n_s_per_m",
+    "sleeper_pad_stiffness_n_per_m",
+    "sleeper_pad_damping_n_s_per_m",
+)
+
+
+@dataclass(frozen=True)
+class Supports:
+    """Per-sleeper support parameters k_ri, c_ri, k_si, c_si (Eq. 3), arrays of length n_s."""
+
+    rail_pad_stiffness_n_per_m: np.ndarray
+    rail_pad_damping_n_s_per_m: np.ndarray
+    sleeper_pad_stiffness_n_per_m: np.ndarray
+    sleeper_pad_damping_n_s_per_m: np.ndarray
+
+    @classmethod
+    def nominal(cls, track: TrackParams) -> Supports:
+        """Every sleeper with the nominal values of ``track``."""
+        n = track.n_sleepers
+        return cls(*(np.full(n, float(getattr(track, name))) for name in SUPPORT_FIELDS))
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in SUPPORT_FIELDS}
+
+
+def draw_supports(track: TrackParams, seed: int) -> Supports:
+    """Per-sleeper supports ~ Gaussian(nominal, support_scatter x nominal) (Section 5.1).
+
+    The draws come from ``generator(seed, "support")`` in a fixed order (a
+    4 x n_s standard-normal array, rows k_r, c_r, k_s, c_s), so a seed gives the
+    same track for any speed. Values are clipped at
+    ``SUPPORT_FLOOR_FRACTION`` x nominal. ``support_scatter = 0`` gives the
+    nominal values exactly.
+    """
+    nominal = Supports.nominal(track)
+    if track.support_scatter == 0:
+        return nominal
+    draws = generator(seed, "support").standard_normal((4, track.n_sleepers))
+    values = []
+    for row, name in enumerate(SUPPORT_FIELDS):
+        base = getattr(nominal, name)
+        scattered = base * (1.0 + track.support_scatter * draws[row])
+        values.append(np.maximum(scattered, SUPPORT_FLOOR_FRACTION * base))
+    return Supports(*values)
+
+
+def sleeper_positions(track: TrackParams) -> np.ndarray:
+    """Sleeper centres x_si = (i + 1/2) d_s for 0-based i [m]."""
+    return (np.arange(track.n_sleepers) + 0.5) * track.sleeper_spacing_m
+
+
+def mode_shapes(x_m: np.ndarray, n_modes: int, length_m: float, mass_per_length: float):
+    """Z_h(x) = sqrt(2/(m_r l)) sin(h pi x / l), h = 1..n_m (Eq. A.1), shape (len(x), n_m)."""
+    x = np.asarray(x_m, dtype=float).reshape(-1, 1)
+    h = np.arange(1, n_modes + 1)
+    return np.sqrt(2.0 / (mass_per_length * length_m)) * np.sin(h * np.pi * x / length_m)
+
+
+def rail_modal_frequencies_rad_s(rail: RailParams, length_m: float) -> np.ndarray:
+    """Free (unsupported) rail mode frequencies (h pi / l)^2 sqrt(EI / m_r) [rad/s]."""
+    h = np.arange(1, rail.n_modes + 1)
+    return (h * np.pi / length_m) ** 2 * np.sqrt(
+        rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
+    )
+
+
+@dataclass(frozen=True)
+class TrackModel:
+    """Mass, damping and stiffness of the track part (Eq. 3 and Eq. A.3)."""
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    n_modes: int
+    length_m: float
+    mass_per_length: float
+    sleeper_positions_m: np.ndarray
+    modal_stiffness: np.ndarray  #: EI/m_r (h pi / l)^4 of each free rail mode [1/s^2]
+    sleeper_mass_kg: float
+    supports: Supports
+
+    @property
+    def n_dof(self) -> int:
+        return self.mass.shape[0]
+
+    @property
+    def sleeper_shapes(self) -> np.ndarray:
+        """Z(x_si), shape (n_s, n_m): the rail's modal displacement at each sleeper."""
+        return self.shapes(self.sleeper_positions_m)
+
+    @property
+    def mode_scale(self) -> float:
+        """sqrt(2 / (m_r l)), the amplitude of every mode shape."""
+        return float(np.sqrt(2.0 / (self.mass_per_length * self.length_m)))
+
+    def shapes(self, x_m: np.ndarray) -> np.ndarray:
+        """Mode shapes Z(x), shape (len(x), n_m)."""
+        return mode_shapes(x_m, self.n_modes, self.length_m, self.mass_per_length)
+
+    def load_vector(self, x_m: float) -> np.ndarray:
+        """Generalised force of a unit downward point load on the rail at ``x_m``."""
+        f = np.zeros(self.n_dof)
+        f[: self.n_modes] = self.shapes(np.array([x_m]))[0]
+        return f
+
+    def static_deflection(self, load_n: float, x_m: float) -> np.ndarray:
+        """Static track state K^-1 f under a point load ``load_n`` at ``x_m``."""
+        return np.linalg.solve(self.stiffness, self.load_vector(x_m) * load_n)
+
+
+def assemble_track(
+    rail: RailParams,
+    track: TrackParams,
+    supports: Supports,
+    *,
+    n_modes: int | None = None,
+) -> TrackModel:
+    """Assemble M, C, K of the rail modes plus sleepers (Eq. A.3 and Eq. 3).
+
+    ``n_modes`` overrides ``rail.n_modes`` (for convergence studies). Support
+    arrays may be zero (an unsupported rail) for checks of the rail modes.
+    """
+    nm = rail.n_modes if n_modes is None else int(n_modes)
+    ns = track.n_sleepers
+    length = track.rail_length_m
+    xs = sleeper_positions(track)
+    zs = mode_shapes(xs, nm, length, rail.mass_per_length_kg_per_m)  # (ns, nm)
+    omega2 = (np.arange(1, nm + 1) * np.pi / length) ** 4 * (
+        rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
+    )
+
+    def coupled(pad: np.ndarray, below: np.ndarray, modal_diag: np.ndarray) -> np.ndarray:
+        out = np.zeros((nm + ns, nm + ns))
+        out[:nm, :nm] = np.diag(modal_diag) + zs.T @ (pad[:, None] * zs)
+        out[:nm, nm:] = -zs.T * pad[None, :]
+        out[nm:, :nm] = out[:nm, nm:].T
+        out[nm:, nm:] = np.diag(pad + below)
+        return out
+
+    stiffness = coupled(
+        supports.rail_pad_stiffness_n_per_m, supports.sleeper_pad_stiffness_n_per_m, omega2
+    )
+    damping = coupled(
+        supports.rail_pad_damping_n_s_per_m, supports.sleeper_pad_damping_n_s_per_m,
+        np.zeros(nm),
+    )
+    mass = np.diag(np.concatenate([np.ones(nm), np.full(ns, track.sleeper_mass_kg)]))
+    return TrackModel(mass, damping, stiffness, nm, length, rail.mass_per_length_kg_per_m, xs,
+                      omega2, track.sleeper_mass_kg, supports)
+
+
+@dataclass(frozen=True)
+class VehicleModel:
+    """Quarter vehicle (Eqs. 1-2), DOFs (z_v, z_w), with gravity and the static preload."""
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    gravity_force: np.ndarray
+    static_load_n: float
+    hertz_coefficient: float
+
+
+def assemble_vehicle(vehicle: VehicleParams) -> VehicleModel:
+    """M, C, K and the constant (gravity + preload) force of the quarter vehicle."""
+    k, c = vehicle.suspension_stiffness_n_per_m, vehicle.suspension_damping_n_s_per_m
+    coupling = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    gravity = np.array(
+        [
+            vehicle.mass_kg * GRAVITY_M_S2 + vehicle.static_preload_n,
+            vehicle.wheel_mass_kg * GRAVITY_M_S2,
+        ]
+    )
+    return VehicleModel(
+        mass=np.diag([vehicle.mass_kg, vehicle.wheel_mass_kg]),
+        damping=c * coupling,
+        stiffness=k * coupling,
+        gravity_force=gravity,
+        static_load_n=vehicle.static_load_n,
+        hertz_coefficient=vehicle.hertz_coefficient,
+    )
+
+
+def hertz_force(compression_m: float, hertz_coefficient: float) -> float:
+    """F_c = (delta / G)^(3/2) for delta > 0, else 0 (Eq. 5) [N]."""
+    return (compression_m / hertz_coefficient) ** 1.5 if compression_m > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class StaticState:
+    """Static equilibrium under the vehicle weight with the wheel at x0."""
+
+    track_displacement: np.ndarray
+    vehicle_displacement: np.ndarray  # (z_v, z_w)
+    contact_force_n: float
+    hertz_compression_m: float
+
+
+def static_equilibrium(
+    track_model: TrackModel, vehicle_model: VehicleModel, x0_m: float, irregularity_m: float
+) -> StaticState:
+    """Exact static state: track under W at x0, Hertz compression G W^(2/3), suspension.
+
+    W = (m_v + m_w) g + preload is carried by the contact; the suspension carries
+    m_v g + preload. The track is linear, so its static problem is one solve.
+    """
+    load = vehicle_model.static_load_n
+    u_track = track_model.static_deflection(load, x0_m)
+    shape_at_contact = track_model.shapes(np.array([x0_m]))[0]
+    rail_at_contact = float(shape_at_contact @ u_track[: track_model.n_modes])
+    compression = vehicle_model.hertz_coefficient * load ** (2.0 / 3.0)
+    z_w = rail_at_contact + irregularity_m + compression
+    suspension = vehicle_model.gravity_force[0] / vehicle_model.stiffness[0, 0]
+    return StaticState(u_track, np.array([z_w + suspension, z_w]), load, compression)
+
+
+def build_models(config: RailLdvConfig, seed: int) -> tuple[TrackModel, VehicleModel, Supports]:
+    """Track (with this seed's support scatter) and vehicle models for ``config``."""
+    supports = draw_supports(config.track, seed)
+    return (
+        assemble_track(config.rail, config.track, supports),
+        assemble_vehicle(config.vehicle),
+        supports,
+    )

@@ -1,0 +1,246 @@
+"""The production integrator: Newmark-beta in physical coordinates, using the track's structure.
+
+The track's Newmark step in acceleration form is S a_{n+1} = f_{n+1} - K u~ - C v~
+(S = M + gamma dt C + beta dt^2 K, u~ and v~ the Newmark predictors). The track
+couples the rail modes q and the sleepers z only through the pads at the
+sleepers, Zs = Z(x_s), so with pad force p = k_r (Zs u~_q - u~_z) + c_r (Zs v~_q - v~_z):
+
+    K u~ + C v~ = (Omega u~_q + Zs^T p,  -p + k_s u~_z + c_s v~_z),
+    S = [[I + beta dt^2 Omega + Zs^T Sigma Zs, -Zs^T Sigma], [-Sigma Zs, D]],
+
+Sigma = diag(gamma dt c_r + beta dt^2 k_r) and D diagonal. Eliminating the
+sleepers (block Gauss elimination, exact) leaves T = I + beta dt^2 Omega +
+Zs^T (Sigma - Sigma^2 D^-1) Zs on the modes; with w = Sigma D^-1 r_z - p,
+
+    a_q = T^-1 (-Omega u~_q + Zs^T w) + F T^-1 Z(x_{n+1}),
+    a_z = D^-1 (r_z + Sigma Zs a_q).
+
+So one step costs one (n_m + n_s)^2 matrix-vector product plus O(n) work: the
+rail at the sleepers (Zs u_q, Zs v_q, Zs a_q) is carried along by the same
+linear Newmark updates instead of being recomputed, and the contact terms
+T^-1 Z(x_{n+1}) are computed per block of steps with BLAS. This is the same
+Newmark step as the textbook form, rearranged; the tests compare it with
+:mod:`railldv.dynamics.baseline` and the diagonal recurrence of
+:mod:`railldv.dynamics.modal`. It was measured faster than the latter (see
+``railldv bench dynamics``), whose per-step projections in and out of modal space
+cost more than this one product.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from railldv.dynamics.kernels import mode_shape_rows, newmark_block
+from railldv.dynamics.model import StaticState, TrackModel, VehicleModel
+from railldv.dynamics.newmark import newmark_affine
+from railldv.errors import SimulationError
+
+#: Steps per block of the BLAS stages.
+BLOCK_STEPS = 2048
+#: The product's row length is padded with zeros to a multiple of this (vectorisation).
+PAD_TO = 32
+
+ProgressCallback = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class VehicleOperator:
+    """The quarter vehicle's own Newmark step y_{n+1} = a y_n + b0 f_n + b1 f_{n+1}."""
+
+    a: np.ndarray
+    b0: np.ndarray
+    b1: np.ndarray
+    gravity: np.ndarray
+    hertz_coefficient: float
+
+
+def build_vehicle_operator(vehicle: VehicleModel, dt: float, gamma: float, beta: float):
+    """Not diagonalised: out of contact the vehicle has a rigid-body mode."""
+    a, b0, b1 = newmark_affine(vehicle.mass, vehicle.damping, vehicle.stiffness, dt, gamma, beta)
+    return VehicleOperator(a, b0, b1, vehicle.gravity_force, vehicle.hertz_coefficient)
+
+
+@dataclass
+class Integration:
+    """Integrator output on the time base n = 0..N (per-sleeper arrays: recorded sleepers)."""
+
+    contact_force: np.ndarray
+    wheel_displacement: np.ndarray
+    vehicle_displacement: np.ndarray
+    rail_displacement_contact: np.ndarray
+    sleeper_displacement: np.ndarray
+    sleeper_velocity: np.ndarray
+    rail_displacement: np.ndarray
+    ldv_velocity: np.ndarray
+    max_contact_iterations: int
+
+
+def empty_integration(n_t: int, n_rec: int) -> Integration:
+    """Preallocated output arrays."""
+    return Integration(
+        *(np.empty(n_t) for _ in range(4)),
+        *(np.empty((n_t, n_rec)) for _ in range(3)),
+        np.empty(n_t),
+        0,
+    )
+
+
+def record_initial(out: Integration, track: TrackModel, static: StaticState, x0: float,
+                   recorded: np.ndarray, ldv_sleeper0: int) -> None:
+    """Row 0 of the outputs: the static state."""
+    nm = track.n_modes
+    u = static.track_displacement
+    out.contact_force[0] = static.contact_force_n
+    out.vehicle_displacement[0], out.wheel_displacement[0] = static.vehicle_displacement
+    out.rail_displacement_contact[0] = track.shapes(np.array([x0]))[0] @ u[:nm]
+    out.sleeper_displacement[0] = u[nm + recorded]
+    out.sleeper_velocity[0] = 0.0
+    out.rail_displacement[0] = (track.sleeper_shapes @ u[:nm])[recorded]
+    out.ldv_velocity[0] = 0.0 if ldv_sleeper0 >= 0 else np.nan
+
+
+def padded(n: int) -> int:
+    """``n`` rounded up to a multiple of :data:`PAD_TO`."""
+    return -(-n // PAD_TO) * PAD_TO
+
+
+@dataclass(frozen=True)
+class TrackStepOperator:
+    """Matrices of the structured Newmark step (see the module docstring), zero-padded:
+    rail modes to ``mp`` and sleepers to ``sp`` entries."""
+
+    top: np.ndarray  # (mp, mp + sp): (u~_q, w) -> a_q = T^-1 (-Omega u~_q + Zs^T w)
+    t_inv: np.ndarray  # (mp, mp)
+    sleeper_shapes: np.ndarray  # Zs (sp, mp)
+    supports: np.ndarray  # (6, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D
+    coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt
+    n_modes: int
+    n_sleepers: int
+
+    @property
+    def mp(self) -> int:
+        return self.t_inv.shape[0]
+
+    def pad_state(self, u: np.ndarray) -> np.ndarray:
+        """Track vector (modes, sleepers) in the padded layout."""
+        out = np.zeros(self.top.shape[1])
+        out[: self.n_modes] = u[: self.n_modes]
+        out[self.mp : self.mp + self.n_sleepers] = u[self.n_modes :]
+        return out
+
+
+def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
+    """Form T^-1 and the step's matrix for this track and time step."""
+    nm, ns = track.n_modes, track.sleeper_positions_m.size
+    mp, sp = padded(nm), padded(ns)
+    sup = track.supports
+    k_r, c_r = sup.rail_pad_stiffness_n_per_m, sup.rail_pad_damping_n_s_per_m
+    k_s, c_s = sup.sleeper_pad_stiffness_n_per_m, sup.sleeper_pad_damping_n_s_per_m
+    cb, cg = beta * dt * dt, gamma * dt
+    sigma = cg * c_r + cb * k_r
+    d = track.sleeper_mass_kg + cg * (c_r + c_s) + cb * (k_r + k_s)
+    zs = track.sleeper_shapes
+    omega2 = track.modal_stiffness
+    t = np.diag(1.0 + cb * omega2) + zs.T @ ((sigma - sigma * sigma / d)[:, None] * zs)
+    t_inv = np.linalg.inv(t)
+    t_inv = 0.5 * (t_inv + t_inv.T)  # T is symmetric: remove round-off asymmetry
+    top = np.zeros((mp, mp + sp))
+    top[:nm, :nm] = -t_inv * omega2[None, :]
+    top[:nm, mp : mp + ns] = t_inv @ zs.T
+    t_pad = np.zeros((mp, mp))
+    t_pad[:nm, :nm] = t_inv
+    zs_pad = np.zeros((sp, mp))
+    zs_pad[:ns, :nm] = zs
+    supports = np.zeros((6, sp))
+    supports[:, :ns] = np.vstack([k_r, c_r, k_s, c_s, sigma, 1.0 / d])
+    return TrackStepOperator(
+        top=top,
+        t_inv=t_pad,
+        sleeper_shapes=zs_pad,
+        supports=supports,
+        coef=np.array([dt, dt * dt * (0.5 - beta), dt * (1.0 - gamma), cb, cg]),
+        n_modes=nm,
+        n_sleepers=ns,
+    )
+
+
+def integrate(
+    track: TrackModel,
+    step: TrackStepOperator,
+    vehicle_op: VehicleOperator,
+    static: StaticState,
+    x_contact: np.ndarray,
+    irregularity: np.ndarray,
+    recorded: np.ndarray,
+    ldv_sleeper: np.ndarray,
+    *,
+    progress: ProgressCallback | None = None,
+    block_steps: int = BLOCK_STEPS,
+) -> Integration:
+    """Integrate from the static state over the contact positions ``x_contact`` (n_t,).
+
+    ``irregularity`` is z_e at each position, ``recorded`` the sleepers whose
+    response is stored, ``ldv_sleeper`` the sleeper under the LDV spot (-1: none).
+    """
+    nm, mp = track.n_modes, step.mp
+    n_t, n_steps = x_contact.size, x_contact.size - 1
+    out = empty_integration(n_t, recorded.size)
+    record_initial(out, track, static, float(x_contact[0]), recorded, int(ldv_sleeper[0]))
+
+    zs = step.sleeper_shapes
+    f0 = track.load_vector(float(x_contact[0])) * static.contact_force_n
+    u0 = static.track_displacement
+    state = np.vstack([
+        step.pad_state(u0),
+        np.zeros(step.top.shape[1]),
+        step.pad_state(np.linalg.solve(track.mass, f0 - track.stiffness @ u0)),
+    ])
+    proj = np.empty((3, zs.shape[0]))
+    xbuf = np.zeros(step.top.shape[1])
+    aq_free, pa_free = np.zeros(mp), np.zeros(zs.shape[0])
+    veh_y = np.array([*static.vehicle_displacement, 0.0, 0.0])
+
+    nb_max = min(block_steps, max(n_steps, 1))
+    z_block = np.zeros((nb_max + 1, mp))
+    g_q = np.empty((nb_max, mp))
+    zs_g = np.empty((nb_max, zs.shape[0]))
+    f_prev, worst = float(static.contact_force_n), 0
+    for start in range(0, n_steps, block_steps):
+        stop = min(start + block_steps, n_steps)
+        nb = stop - start
+        zb = z_block[: nb + 1]
+        mode_shape_rows(x_contact[start : stop + 1], nm, track.length_m, track.mode_scale, zb)
+        np.dot(zb[1:], step.t_inv, out=g_q[:nb])
+        np.dot(g_q[:nb], zs.T, out=zs_g[:nb])
+        # re-project the rail onto the sleepers exactly once per block (no drift)
+        np.dot(state[:, :mp], zs.T, out=proj)
+        sl = slice(start + 1, stop + 1)
+        f_prev, w = newmark_block(
+            step.top, zs, step.supports, step.coef, state, proj, xbuf, aq_free, pa_free,
+            zb[1:], g_q[:nb], zs_g[:nb], irregularity[sl], ldv_sleeper[sl],
+            vehicle_op.a, vehicle_op.b0, vehicle_op.b1, vehicle_op.gravity, veh_y, f_prev,
+            vehicle_op.hertz_coefficient,
+            out.contact_force[sl], out.wheel_displacement[sl], out.vehicle_displacement[sl],
+            out.rail_displacement_contact[sl], recorded, out.sleeper_displacement[sl],
+            out.sleeper_velocity[sl], out.rail_displacement[sl], out.ldv_velocity[sl],
+        )
+        check_block(w, f_prev, state, x_contact[stop])
+        worst = max(worst, w)
+        if progress is not None:
+            progress(stop, n_steps)
+    out.max_contact_iterations = worst
+    return out
+
+
+def check_block(worst: int, force: float, state: np.ndarray, x_m: float) -> None:
+    """Raise SimulationError if a contact solve failed or the state became non-finite."""
+    if worst < 0:
+        raise SimulationError(f"the Hertz contact solve did not converge near x = {x_m:.6g} m")
+    if not (np.isfinite(force) and np.isfinite(state).all()):
+        raise SimulationError(
+            f"the simulation became non-finite near x = {x_m:.6g} m; "
+            "reduce simulation.time_step_s"
+        )
