@@ -154,7 +154,18 @@ def run_from_integration(setup: PassSetup, result: Integration) -> TrackRun:
 
 def integrate_pass(setup: PassSetup, method: str = "structured",
                    progress: ProgressCallback | None = None) -> Integration:
-    """Run one of the integrators in :data:`METHODS` on a prepared pass."""
+    """Run one of the integrators in :data:`METHODS` on a prepared pass.
+
+    BLAS is held to one thread: the per-block products are small, and extra BLAS
+    threads only contend for the cores (measured several times slower on a busy machine).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _integrate(setup, method, progress)
+
+
+def _integrate(setup: PassSetup, method: str, progress: ProgressCallback | None) -> Integration:
     sim = setup.config.simulation
     dt, gamma, beta = sim.time_step_s, sim.newmark_gamma, sim.newmark_beta
     args = (setup.static, setup.x_contact, setup.irregularity, setup.recorded, setup.ldv_sleeper)

@@ -1,0 +1,53 @@
+"""``railldv simulate``: one wheel pass over the track, written as HDF5 plus a PNG."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+
+
+def output_paths(out: Path) -> tuple[Path, Path]:
+    """(run.h5, run.png): ``out`` itself if it ends in .h5, else files inside folder ``out``."""
+    h5 = out if out.suffix.lower() in {".h5", ".hdf5"} else out / "run.h5"
+    return h5, h5.with_suffix(".png")
+
+
+def simulate(
+    speed: Annotated[float, typer.Option("--speed", "-v", help="Train speed [km/h].")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", "-o", help="Output folder (writes run.h5 and run.png) or .h5 file."),
+    ],
+    config: ConfigOption = "vtrack",
+    overrides: SetOption = None,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Track seed (irregularity, support scatter).")
+    ] = 0,
+) -> None:
+    """Simulate the train-track-LDV system at one speed (Section 2.1 of the paper)."""
+    from railldv.dynamics import simulate_track
+    from railldv.dynamics.plot import plot_run
+    from railldv.units import check_speed_kmh
+
+    check_speed_kmh(speed)
+    cfg = resolve_config(config, overrides)
+    h5, png = output_paths(out)
+    start = time.perf_counter()
+    with progress_bar(f"simulating {speed:g} km/h", None) as bar:
+        task = bar.tasks[0].id
+
+        def report(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        run = simulate_track(cfg, speed, seed=seed, progress=report)
+    elapsed = time.perf_counter() - start
+    run.to_hdf5(h5)
+    plot_run(run, png)
+    console.print(
+        f"{run.t.size - 1:,} steps in {elapsed:.2f} s; wrote {h5} and {png}", highlight=False
+    )
