@@ -54,16 +54,23 @@ def design_filter(params: IrregularityParams) -> np.ndarray:
 
     The order is the smallest that loses at most ``passband_ripple_db`` at
     1/lambda_pass and attenuates at least ``stopband_attenuation_db`` at
-    1/lambda_stop (``scipy.signal.buttord``).
+    1/lambda_stop (``scipy.signal.buttord``). The natural wavenumber is then
+    set so that the attenuation at 1/lambda_stop is exactly h_stop (the
+    stopband is matched exactly, as MATLAB's ``designfilt`` does for
+    Butterworth designs; ``buttord`` alone would match the passband edge and
+    overshoot h_stop by rounding up the order); the loss at 1/lambda_pass is
+    then at most the allowed ripple.
     """
     fs = sampling_wavenumber(params)
-    order, natural = signal.buttord(
-        1.0 / params.passband_wavelength_m,
-        1.0 / params.stopband_wavelength_m,
-        params.passband_ripple_db,
-        params.stopband_attenuation_db,
-        fs=fs,
+    k_pass, k_stop = 1.0 / params.passband_wavelength_m, 1.0 / params.stopband_wavelength_m
+    order, _ = signal.buttord(
+        k_pass, k_stop, params.passband_ripple_db, params.stopband_attenuation_db, fs=fs
     )
+    # bilinear transform: match the analogue prototype at the pre-warped stopband edge
+    warped_stop = math.tan(math.pi * k_stop / fs)
+    stop_gain = 10.0 ** (params.stopband_attenuation_db / 10.0) - 1.0
+    warped_natural = warped_stop / stop_gain ** (1.0 / (2 * order))
+    natural = fs / math.pi * math.atan(warped_natural)
     return signal.butter(order, natural, btype="low", output="sos", fs=fs)
 
 

@@ -67,7 +67,8 @@ def contact_positions(config: RailLdvConfig, speed_m_s: float) -> np.ndarray:
             f"the run from x = {x0} m to {config.x_end_m} m is shorter than one time step "
             f"at this speed ({dx:.3g} m); lengthen it or lower the speed"
         )
-    return x0 + dx * np.arange(n_steps + 1)
+    # clip round-off (the step count allows 1e-12 relative slack) so x_N <= x_end
+    return np.minimum(x0 + dx * np.arange(n_steps + 1), config.x_end_m)
 
 
 def _recorded(config: RailLdvConfig, sleepers: Sequence[int] | None) -> np.ndarray:

@@ -1,0 +1,81 @@
+"""Hertz contact (Eq. 5): the implicit solve, static compression, loss and recovery of contact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from railldv.config import load_config
+from railldv.dynamics import simulate_track
+from railldv.dynamics.baseline import _contact_force
+from railldv.dynamics.kernels import solve_contact
+
+G_VTRACK = 4.57 * 0.065**-0.149 * 1e-8
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    compression=st.floats(1e-10, 1e-3),
+    compliance=st.floats(1e-15, 1e-7),
+    g=st.floats(1e-8, 1e-7),
+)
+def test_implicit_contact_solve_is_exact(compression, compliance, g):
+    force, iterations = solve_contact(compression, compliance, g)
+    assert iterations > 0
+    delta = compression - compliance * force
+    assert force > 0 and delta > 0
+    assert force == pytest.approx((delta / g) ** 1.5, rel=1e-13)
+    assert force == pytest.approx(_contact_force(compression, compliance, g), rel=1e-12)
+
+
+def test_no_contact_force_without_compression():
+    for compression in (0.0, -1e-6, -1.0):
+        assert solve_contact(compression, 1e-10, G_VTRACK) == (0.0, 0)
+        assert _contact_force(compression, 1e-10, G_VTRACK) == 0.0
+
+
+def _compression(run):
+    return run.wheel_displacement - run.rail_displacement_contact - run.irregularity
+
+
+def test_start_is_static_with_hertz_compression_g_w_two_thirds():
+    cfg = load_config("vtrack", {"simulation.x_start_m": 0.8, "simulation.x_end_m": 0.9,
+                                 "vehicle.static_preload_n": 300.0})
+    run = simulate_track(cfg, 10.0, seed=2, sleepers=[6])
+    weight = cfg.vehicle.static_load_n
+    assert weight == pytest.approx(90 * 9.81 + 300)
+    assert run.contact_force[0] == weight
+    assert _compression(run)[0] == pytest.approx(G_VTRACK * weight ** (2 / 3), rel=1e-12)
+    # no drop transient: on a smooth rail the force stays at the static load
+    # (a wheel released from an unloaded state would swing by ~100 % of W)
+    smooth = cfg.with_overrides({"irregularity.enabled": False, "track.support_scatter": 0.0})
+    start = simulate_track(smooth, 2.0, sleepers=[6]).contact_force[:200]
+    assert np.max(np.abs(start / weight - 1)) < 1e-3  # measured 5e-5
+
+
+@pytest.fixture(scope="module")
+def rough_pass():
+    """A rail rough enough (-85 dBW instead of -120 dBW) for the wheel to jump."""
+    cfg = load_config("vtrack", {"irregularity.noise_power_dbw": -85.0, "simulation.x_end_m": 1.5})
+    return simulate_track(cfg, 20.0, seed=1, sleepers=[0])
+
+
+def test_contact_is_lost_and_recovered_on_a_rough_rail(rough_pass):
+    force = rough_pass.contact_force
+    assert np.all(force >= 0)
+    airborne = force == 0
+    assert airborne.any()
+    starts = np.flatnonzero(np.diff(airborne.astype(int)) == 1)
+    ends = np.flatnonzero(np.diff(airborne.astype(int)) == -1)
+    assert starts.size >= 2 and ends.size >= 2  # several separate jumps, each landing
+    assert not airborne[-1] or ends[-1] > starts[0]
+    # off the rail the wheel is above it; on the rail Eq. 5 holds exactly
+    compression = _compression(rough_pass)
+    assert np.all(compression[airborne] <= 0)
+    touching = ~airborne
+    np.testing.assert_allclose(force[touching],
+                               (compression[touching] / G_VTRACK) ** 1.5, rtol=1e-9)
+    # impacts after landing exceed the static load
+    assert force.max() > 2 * load_config("vtrack").vehicle.static_load_n

@@ -1,0 +1,156 @@
+"""TrackRun: what the LDV sees (Eq. 6), windows, speed scaling, storage and bad input."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+from railldv.config import load_config
+from railldv.dynamics import METHODS, TrackRun, simulate_track
+from railldv.errors import ConfigError, InvalidParameterError, RecordingError
+
+
+@pytest.fixture(scope="module")
+def run():
+    cfg = load_config("vtrack", {"simulation.x_end_m": 2.0})
+    return simulate_track(cfg, 15.0, seed=3)
+
+
+def test_time_base_and_positions(run):
+    dt = run.config.simulation.time_step_s
+    n = run.t.size
+    np.testing.assert_allclose(run.t, np.arange(n) * dt, rtol=0, atol=0)
+    np.testing.assert_allclose(np.diff(run.x_contact), 15.0 / 3.6 * dt, rtol=1e-9)
+    assert run.x_contact[-1] <= 2.0 < run.x_contact[-1] + 15.0 / 3.6 * dt
+    assert run.sleeper_displacement.shape == (n, 25)
+    assert run.rail_displacement.shape == run.sleeper_velocity.shape == (n, 25)
+
+
+def test_ldv_sees_the_sleeper_under_the_spot(run):
+    d, offset = run.config.track.sleeper_width_m, run.config.ldv.laser_wheel_offset_m
+    spot = run.x_contact + offset
+    on = run.ldv_sleeper >= 0
+    idx = run.ldv_sleeper[on]
+    # Eq. 6: x_si - d/2 < x_c + dx < x_si + d/2, and nowhere else
+    assert np.all(np.abs(spot[on] - run.sleeper_positions[idx]) < d / 2)
+    gaps = np.min(np.abs(spot[~on, None] - run.sleeper_positions[None, :]), axis=1)
+    assert np.all(gaps >= d / 2 - 1e-12)
+    assert np.isnan(run.ldv_velocity[~on]).all()
+    np.testing.assert_array_equal(run.ldv_velocity[on], run.sleeper_velocity[on, idx])
+    # the spot crosses the sleepers in order, each for d / v
+    frag = run.fragment(8)
+    assert frag.t.size == pytest.approx(d / (15.0 / 3.6) / run.time_step_s, abs=1.5)
+    np.testing.assert_array_equal(frag.velocity, run.sleeper_velocity[run.ldv_sleeper == 8, 8])
+    assert run.fragment(24).t.size == 0  # the run ends before the spot reaches it
+
+
+def test_response_window_is_plus_minus_one_and_a_half_spacings(run):
+    window = run.response_window(5)
+    xs, ds = run.sleeper_positions[5], run.config.track.sleeper_spacing_m
+    inside = np.abs(run.x_contact - xs) <= 1.5 * ds
+    np.testing.assert_array_equal(window.t, run.t[inside])
+    np.testing.assert_array_equal(window.velocity, run.sleeper_velocity[inside, 5])
+    assert run.response_window(5, 0.1).t.size < window.t.size
+
+
+def test_recording_fewer_sleepers_changes_nothing_else(run):
+    few = simulate_track(run.config, 15.0, seed=3, sleepers=[12, 4])
+    np.testing.assert_array_equal(few.recorded_sleepers, [12, 4])
+    np.testing.assert_array_equal(few.sleeper_velocity, run.sleeper_velocity[:, [12, 4]])
+    np.testing.assert_array_equal(few.rail_displacement, run.rail_displacement[:, [12, 4]])
+    np.testing.assert_array_equal(few.contact_force, run.contact_force)
+    np.testing.assert_array_equal(few.ldv_velocity, run.ldv_velocity)
+    assert few.column(4) == 1
+    with pytest.raises(InvalidParameterError, match="not recorded"):
+        few.response_window(7)
+
+
+def test_support_parameters_are_recorded(run):
+    k_r = run.supports.rail_pad_stiffness_n_per_m
+    assert k_r.shape == (25,)
+    assert 0.02 < k_r.std() / 200e6 < 0.09  # 5 % scatter in Table A1's vtrack preset
+    same = simulate_track(run.config, 30.0, seed=3, sleepers=[0])
+    np.testing.assert_array_equal(same.supports.sleeper_pad_damping_n_s_per_m,
+                                  run.supports.sleeper_pad_damping_n_s_per_m)
+
+
+def test_sleeper_velocity_grows_in_proportion_to_speed_on_a_smooth_rail(smooth_nominal):
+    """Quasi-static regime: z_s depends on x_c only, so dz_s/dt = v dz_s/dx."""
+    rms = []
+    for speed in (2.5, 5.0, 10.0, 20.0, 40.0):
+        r = simulate_track(smooth_nominal, speed, sleepers=[12])
+        rms.append(np.sqrt(np.mean(r.response_window(12).velocity ** 2)))
+    rms = np.array(rms)
+    assert np.all(np.diff(rms) > 0)
+    np.testing.assert_allclose(rms[1:] / rms[:-1], 2.0, rtol=0.03)
+
+
+def test_hdf5_round_trip_is_exact(run, tmp_path):
+    path = run.to_hdf5(tmp_path / "pass.h5")
+    back = TrackRun.from_hdf5(path)
+    assert back.config == run.config
+    assert (back.seed, back.speed_kmh) == (run.seed, run.speed_kmh)
+    for name in ("t", "x_contact", "contact_force", "wheel_displacement", "vehicle_displacement",
+                 "irregularity", "rail_displacement_contact", "rail_displacement",
+                 "sleeper_displacement", "sleeper_velocity", "recorded_sleepers",
+                 "sleeper_positions", "ldv_velocity", "ldv_sleeper"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(run, name), err_msg=name)
+    for name, values in run.supports.as_dict().items():
+        np.testing.assert_array_equal(getattr(back.supports, name), values)
+    with h5py.File(path) as f:
+        assert "rail_pad_stiffness_n_per_m = 200000000.0" in f.attrs["config_toml"]
+        assert f.attrs["railldv_version"]
+    np.testing.assert_array_equal(back.fragment(3).velocity, run.fragment(3).velocity)
+
+
+def test_reading_something_else_names_the_file_and_field(run, tmp_path):
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5 at all")
+    with pytest.raises(RecordingError, match="junk.h5"):
+        TrackRun.from_hdf5(junk)
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = np.arange(3)
+    with pytest.raises(RecordingError, match="other.h5.*format"):
+        TrackRun.from_hdf5(other)
+    broken = run.to_hdf5(tmp_path / "broken.h5")
+    with h5py.File(broken, "a") as f:
+        del f["sleeper_velocity"]
+    with pytest.raises(RecordingError, match="broken.h5.*'sleeper_velocity'"):
+        TrackRun.from_hdf5(broken)
+    with h5py.File(broken, "a") as f:
+        f["sleeper_velocity"] = np.zeros((3, 25))
+    with pytest.raises(RecordingError, match="'sleeper_velocity' has shape"):
+        TrackRun.from_hdf5(broken)
+    with pytest.raises(RecordingError, match="missing.h5"):
+        TrackRun.from_hdf5(tmp_path / "missing.h5")
+
+
+@pytest.mark.parametrize("speed", [0, -3.0, float("nan"), float("inf"), "fast", None])
+def test_invalid_speeds_are_refused(speed):
+    with pytest.raises(InvalidParameterError, match="speed_kmh"):
+        simulate_track("vtrack", speed)
+
+
+def test_invalid_arguments_and_config_values_are_refused():
+    with pytest.raises(ConfigError, match="track.support_scatter"):
+        simulate_track(load_config("vtrack", {"track.support_scatter": 2.0}), 10.0)
+    with pytest.raises(ConfigError, match="simulation.time_step_s"):
+        load_config("vtrack", {"simulation.time_step_s": -1e-5})
+    with pytest.raises(ConfigError, match="no such preset or file"):
+        simulate_track("no-such-track", 10.0)
+    with pytest.raises(InvalidParameterError, match="seed"):
+        simulate_track("vtrack", 10.0, seed=-1)
+    with pytest.raises(InvalidParameterError, match="sleepers"):
+        simulate_track("vtrack", 10.0, sleepers=[25])
+    with pytest.raises(InvalidParameterError, match="sleepers"):
+        simulate_track("vtrack", 10.0, sleepers=[1, 1])
+    with pytest.raises(InvalidParameterError, match="method"):
+        simulate_track("vtrack", 10.0, method="euler")
+    assert "structured" in METHODS
+    short = load_config("vtrack", {"simulation.x_start_m": 1.0, "simulation.x_end_m": 1.0000001})
+    with pytest.raises(InvalidParameterError, match="shorter than one time step"):
+        simulate_track(short, 50.0)
+    with pytest.raises(InvalidParameterError, match="GiB"):
+        simulate_track("vtrack", 0.01)
