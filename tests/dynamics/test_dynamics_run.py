@@ -107,23 +107,23 @@ def test_hdf5_round_trip_is_exact(run, tmp_path):
 def test_reading_something_else_names_the_file_and_field(run, tmp_path):
     junk = tmp_path / "junk.h5"
     junk.write_bytes(b"not hdf5 at all")
-    with pytest.raises(RecordingError, match="junk.h5"):
+    with pytest.raises(RecordingError, match=r"junk\.h5"):
         TrackRun.from_hdf5(junk)
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:
         f["x"] = np.arange(3)
-    with pytest.raises(RecordingError, match="other.h5.*format"):
+    with pytest.raises(RecordingError, match=r"other\.h5.*format"):
         TrackRun.from_hdf5(other)
     broken = run.to_hdf5(tmp_path / "broken.h5")
     with h5py.File(broken, "a") as f:
         del f["sleeper_velocity"]
-    with pytest.raises(RecordingError, match="broken.h5.*'sleeper_velocity'"):
+    with pytest.raises(RecordingError, match=r"broken\.h5.*'sleeper_velocity'"):
         TrackRun.from_hdf5(broken)
     with h5py.File(broken, "a") as f:
         f["sleeper_velocity"] = np.zeros((3, 25))
     with pytest.raises(RecordingError, match="'sleeper_velocity' has shape"):
         TrackRun.from_hdf5(broken)
-    with pytest.raises(RecordingError, match="missing.h5"):
+    with pytest.raises(RecordingError, match=r"missing\.h5"):
         TrackRun.from_hdf5(tmp_path / "missing.h5")
 
 
@@ -134,9 +134,9 @@ def test_invalid_speeds_are_refused(speed):
 
 
 def test_invalid_arguments_and_config_values_are_refused():
-    with pytest.raises(ConfigError, match="track.support_scatter"):
+    with pytest.raises(ConfigError, match=r"track\.support_scatter"):
         simulate_track(load_config("vtrack", {"track.support_scatter": 2.0}), 10.0)
-    with pytest.raises(ConfigError, match="simulation.time_step_s"):
+    with pytest.raises(ConfigError, match=r"simulation\.time_step_s"):
         load_config("vtrack", {"simulation.time_step_s": -1e-5})
     with pytest.raises(ConfigError, match="no such preset or file"):
         simulate_track("no-such-track", 10.0)

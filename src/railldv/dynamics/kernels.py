@@ -19,13 +19,33 @@ _FAST = {"nsz", "arcp", "contract", "reassoc"}
 MAX_CONTACT_ITERATIONS = 60
 
 
+#: mode_shape_rows recomputes the base angle exactly every this many rows.
+RESYNC_ROWS = 32
+
+
 @njit(cache=True)
 def mode_shape_rows(x, n_modes, length, scale, out):
-    """out[k, h] = scale sin((h+1) pi x[k] / length), by complex rotation in h."""
-    for k in range(x.shape[0]):
-        theta = math.pi * x[k] / length
-        c1 = math.cos(theta)
-        s1 = math.sin(theta)
+    """out[k, h] = scale sin((h+1) pi x[k] / length) for uniformly spaced x.
+
+    Both the base angle pi x_k / l (from row to row, recomputed exactly every
+    ``RESYNC_ROWS`` rows and at the last row) and the harmonics h (within a row)
+    advance by complex rotation, so the round-off stays within ~(32 + n_m) eps
+    while no sin/cos is evaluated for most rows.
+    """
+    n = x.shape[0]
+    span = n - 2 if n > 2 else 1
+    d = math.pi * (x[span] - x[0]) / (span * length) if n > 1 else 0.0
+    cd = math.cos(d)
+    sd = math.sin(d)
+    c1 = 1.0
+    s1 = 0.0
+    for k in range(n):
+        if k % RESYNC_ROWS == 0 or k == n - 1:
+            theta = math.pi * x[k] / length
+            c1 = math.cos(theta)
+            s1 = math.sin(theta)
+        else:
+            c1, s1 = c1 * cd - s1 * sd, s1 * cd + c1 * sd
         c = c1
         s = s1
         for h in range(n_modes):
@@ -81,7 +101,7 @@ def vehicle_predict(veh_a, veh_b0, veh_b1, veh_grav, veh_y, force_prev, pred):
 @njit(cache=True, fastmath=_FAST)
 def newmark_block(
     top, zs, supports, coef, state, proj, xbuf, aq_free, pa_free,
-    z_next, g_q, zs_g, z_e, ldv_idx,
+    z_next, gz, z_e, ldv_idx,
     veh_a, veh_b0, veh_b1, veh_grav, veh_y, force_prev, g,
     force, z_w, z_v, z_r, rec, out_disp, out_vel, out_rail, ldv_vel,
 ):
@@ -92,12 +112,14 @@ def newmark_block(
     have zero coefficients and stay exactly zero. Track state (in place):
     ``state`` rows u, v, a over (modes, sleepers); ``proj`` rows Zs u_q, Zs v_q,
     Zs a_q (the rail at the sleepers, carried by the same linear updates).
-    ``top`` maps (u~_q, w) to a_q at zero contact force, ``zs`` is Zs; ``supports``
-    rows k_r, c_r, k_s, c_s, sigma, 1/D; ``coef`` = (dt, dt^2 (1/2 - beta),
-    dt (1 - gamma), beta dt^2, gamma dt). Per local step k (n -> n+1): Z(x_{n+1}),
-    g_q = T^-1 Z(x_{n+1}), zs_g = Zs g_q, z_e(x_{n+1}) and the sleeper under the
-    LDV spot (-1: none). Returns (last force, worst contact iterations or -1 if a
-    contact solve failed).
+    ``top`` maps (u~_q, w) to a_q at zero contact force and ``zs`` is Zs (both with
+    rows only up to a multiple of 4; the remaining entries of ``aq_free`` and
+    ``pa_free`` stay zero); ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D;
+    ``coef`` = (dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt).
+    Per local step k (n -> n+1): z_next[k] = Z(x_{n+1}); gz[k] = (T^-1 Z(x_{n+1}),
+    Zs T^-1 Z(x_{n+1})), the track's response to a unit contact force; z_e[k] the
+    irregularity at x_{n+1}; ldv_idx[k] the sleeper under the LDV spot (-1: none).
+    Returns (last force, worst contact iterations, or -1 if a contact solve failed).
     """
     sp = supports.shape[1]
     mp = state.shape[1] - sp
@@ -133,7 +155,7 @@ def newmark_block(
         s_track = 0.0
         for h in range(mp):
             zr_free += z_next[k, h] * (u_q[h] + cb * aq_free[h])
-            s_track += z_next[k, h] * g_q[k, h]
+            s_track += z_next[k, h] * gz[k, h]
         s_track *= cb
         vehicle_predict(veh_a, veh_b0, veh_b1, veh_grav, veh_y, f_prev, pred)
         f_new, iters = solve_contact(pred[1] - zr_free - z_e[k], s_wheel + s_track, g)
@@ -145,12 +167,12 @@ def newmark_block(
             veh_y[r] = pred[r] - veh_b1[r, 1] * f_new
         # corrections with the contact force
         for h in range(mp):
-            ah = aq_free[h] + f_new * g_q[k, h]
+            ah = aq_free[h] + f_new * gz[k, h]
             a_q[h] = ah
             u_q[h] += cb * ah
             v_q[h] += cg * ah
         for i in range(sp):
-            pa = pa_free[i] + f_new * zs_g[k, i]
+            pa = pa_free[i] + f_new * gz[k, mp + i]
             az = (r_z[i] + sigma[i] * pa) * d_inv[i]
             p_a[i] = pa
             p_u[i] += cb * pa

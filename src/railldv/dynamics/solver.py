@@ -1,29 +1,30 @@
 """The production integrator: Newmark-beta in physical coordinates, using the track's structure.
 
 The track's Newmark step in acceleration form is S a_{n+1} = f_{n+1} - K u~ - C v~
-(S = M + gamma dt C + beta dt^2 K, u~ and v~ the Newmark predictors). The track
-couples the rail modes q and the sleepers z only through the pads at the
-sleepers, Zs = Z(x_s), so with pad force p = k_r (Zs u~_q - u~_z) + c_r (Zs v~_q - v~_z):
+(S = M + gamma dt C + beta dt^2 K; u~, v~ the Newmark predictors). The rail modes
+q and the sleepers z are coupled only through the pads at the sleepers,
+Zs = Z(x_s), so with the pad force p = k_r (Zs u~_q - u~_z) + c_r (Zs v~_q - v~_z):
 
     K u~ + C v~ = (Omega u~_q + Zs^T p,  -p + k_s u~_z + c_s v~_z),
     S = [[I + beta dt^2 Omega + Zs^T Sigma Zs, -Zs^T Sigma], [-Sigma Zs, D]],
 
-Sigma = diag(gamma dt c_r + beta dt^2 k_r) and D diagonal. Eliminating the
-sleepers (block Gauss elimination, exact) leaves T = I + beta dt^2 Omega +
-Zs^T (Sigma - Sigma^2 D^-1) Zs on the modes; with w = Sigma D^-1 r_z - p,
+with Sigma = diag(gamma dt c_r + beta dt^2 k_r) and D diagonal. Eliminating the
+sleepers (block Gauss elimination, exact) leaves
+T = I + beta dt^2 Omega + Zs^T (Sigma - Sigma^2 D^-1) Zs on the modes; with
+r_z = p - k_s u~_z - c_s v~_z and w = Sigma D^-1 r_z - p,
 
     a_q = T^-1 (-Omega u~_q + Zs^T w) + F T^-1 Z(x_{n+1}),
     a_z = D^-1 (r_z + Sigma Zs a_q).
 
-So one step costs one (n_m + n_s)^2 matrix-vector product plus O(n) work: the
-rail at the sleepers (Zs u_q, Zs v_q, Zs a_q) is carried along by the same
-linear Newmark updates instead of being recomputed, and the contact terms
-T^-1 Z(x_{n+1}) are computed per block of steps with BLAS. This is the same
-Newmark step as the textbook form, rearranged; the tests compare it with
-:mod:`railldv.dynamics.baseline` and the diagonal recurrence of
-:mod:`railldv.dynamics.modal`. It was measured faster than the latter (see
-``railldv bench dynamics``), whose per-step projections in and out of modal space
-cost more than this one product.
+One step is therefore two small matrix-vector products (n_m x (n_m + n_s), then
+Zs) plus O(n) work: the rail at the sleepers (Zs u_q, Zs v_q, Zs a_q) is carried
+along by the same linear Newmark updates instead of being recomputed, and the
+response to a unit contact force, (T^-1 Z, Zs T^-1 Z)(x_{n+1}), is computed for a
+block of steps by one BLAS product (the positions are known in advance). This
+is the textbook Newmark step rearranged, not an approximation; the tests compare
+it with :mod:`railldv.dynamics.baseline` and :mod:`railldv.dynamics.modal`. It
+was measured about twice as fast as the modal recurrence (``railldv bench
+dynamics``), whose per-step projections in and out of modal space cost more.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from railldv.errors import SimulationError
 
 #: Steps per block of the BLAS stages.
 BLOCK_STEPS = 2048
-#: The product's row length is padded with zeros to a multiple of this (vectorisation).
+#: Track vectors are zero-padded to a multiple of this length (so the loops vectorise).
 PAD_TO = 32
 
 ProgressCallback = Callable[[int, int], None]
@@ -112,8 +113,8 @@ class TrackStepOperator:
     """Matrices of the structured Newmark step (see the module docstring), zero-padded:
     rail modes to ``mp`` and sleepers to ``sp`` entries."""
 
-    top: np.ndarray  # (mp, mp + sp): (u~_q, w) -> a_q = T^-1 (-Omega u~_q + Zs^T w)
-    t_inv: np.ndarray  # (mp, mp)
+    top: np.ndarray  # (n_m up to 4 | mp + sp): (u~_q, w) -> a_q = T^-1 (-Omega u~_q + Zs^T w)
+    contact_response: np.ndarray  # (mp, mp + sp): Z -> (T^-1 Z, Zs T^-1 Z), as rows
     sleeper_shapes: np.ndarray  # Zs (sp, mp)
     supports: np.ndarray  # (6, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D
     coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt
@@ -122,7 +123,7 @@ class TrackStepOperator:
 
     @property
     def mp(self) -> int:
-        return self.t_inv.shape[0]
+        return self.contact_response.shape[0]
 
     def pad_state(self, u: np.ndarray) -> np.ndarray:
         """Track vector (modes, sleepers) in the padded layout."""
@@ -147,7 +148,8 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     t = np.diag(1.0 + cb * omega2) + zs.T @ ((sigma - sigma * sigma / d)[:, None] * zs)
     t_inv = np.linalg.inv(t)
     t_inv = 0.5 * (t_inv + t_inv.T)  # T is symmetric: remove round-off asymmetry
-    top = np.zeros((mp, mp + sp))
+    # product rows only up to a multiple of 4 (the kernel sums four rows at a time)
+    top = np.zeros((-(-nm // 4) * 4, mp + sp))
     top[:nm, :nm] = -t_inv * omega2[None, :]
     top[:nm, mp : mp + ns] = t_inv @ zs.T
     t_pad = np.zeros((mp, mp))
@@ -158,7 +160,7 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     supports[:, :ns] = np.vstack([k_r, c_r, k_s, c_s, sigma, 1.0 / d])
     return TrackStepOperator(
         top=top,
-        t_inv=t_pad,
+        contact_response=np.ascontiguousarray(np.hstack([t_pad, t_pad @ zs_pad.T])),
         sleeper_shapes=zs_pad,
         supports=supports,
         coef=np.array([dt, dt * dt * (0.5 - beta), dt * (1.0 - gamma), cb, cg]),
@@ -191,6 +193,7 @@ def integrate(
     record_initial(out, track, static, float(x_contact[0]), recorded, int(ldv_sleeper[0]))
 
     zs = step.sleeper_shapes
+    zs_rows = zs[: -(-step.n_sleepers // 4) * 4]  # rows of Zs the kernel's product needs
     f0 = track.load_vector(float(x_contact[0])) * static.contact_force_n
     u0 = static.track_displacement
     state = np.vstack([
@@ -205,22 +208,20 @@ def integrate(
 
     nb_max = min(block_steps, max(n_steps, 1))
     z_block = np.zeros((nb_max + 1, mp))
-    g_q = np.empty((nb_max, mp))
-    zs_g = np.empty((nb_max, zs.shape[0]))
+    gz = np.empty((nb_max, step.contact_response.shape[1]))
     f_prev, worst = float(static.contact_force_n), 0
     for start in range(0, n_steps, block_steps):
         stop = min(start + block_steps, n_steps)
         nb = stop - start
         zb = z_block[: nb + 1]
         mode_shape_rows(x_contact[start : stop + 1], nm, track.length_m, track.mode_scale, zb)
-        np.dot(zb[1:], step.t_inv, out=g_q[:nb])
-        np.dot(g_q[:nb], zs.T, out=zs_g[:nb])
+        np.dot(zb[1:], step.contact_response, out=gz[:nb])
         # re-project the rail onto the sleepers exactly once per block (no drift)
         np.dot(state[:, :mp], zs.T, out=proj)
         sl = slice(start + 1, stop + 1)
         f_prev, w = newmark_block(
-            step.top, zs, step.supports, step.coef, state, proj, xbuf, aq_free, pa_free,
-            zb[1:], g_q[:nb], zs_g[:nb], irregularity[sl], ldv_sleeper[sl],
+            step.top, zs_rows, step.supports, step.coef, state, proj, xbuf, aq_free, pa_free,
+            zb[1:], gz[:nb], irregularity[sl], ldv_sleeper[sl],
             vehicle_op.a, vehicle_op.b0, vehicle_op.b1, vehicle_op.gravity, veh_y, f_prev,
             vehicle_op.hertz_coefficient,
             out.contact_force[sl], out.wheel_displacement[sl], out.vehicle_displacement[sl],
