@@ -116,11 +116,15 @@ RESULT_FIELDS = ("contact_force", "wheel_displacement", "vehicle_displacement",
                  "rail_displacement", "ldv_velocity")
 
 
-@pytest.mark.parametrize("noise_dbw", [-120.0, -85.0])
-def test_fast_integrators_equal_the_numpy_baseline(noise_dbw):
-    """Full 52-DOF Table A1 model with scatter; at -85 dBW the wheel also loses contact."""
+@pytest.mark.parametrize(("noise_dbw", "gamma", "beta"),
+                         [(-120.0, 0.5, 0.25), (-85.0, 0.5, 0.25), (-120.0, 0.6, 0.3025)])
+def test_fast_integrators_equal_the_numpy_baseline(noise_dbw, gamma, beta):
+    """Full 52-DOF Table A1 model with scatter; at -85 dBW the wheel also loses contact;
+    gamma = 0.6 is Newmark with numerical damping."""
     cfg = load_config("vtrack", {"simulation.x_end_m": 0.45,
-                                 "irregularity.noise_power_dbw": noise_dbw})
+                                 "irregularity.noise_power_dbw": noise_dbw,
+                                 "simulation.newmark_gamma": gamma,
+                                 "simulation.newmark_beta": beta})
     setup = prepare_pass(cfg, 20.0, seed=4)
     base = integrate_pass(setup, "baseline")
     lost = np.mean(base.contact_force == 0)

@@ -51,7 +51,9 @@ def test_response_window_is_plus_minus_one_and_a_half_spacings(run):
     inside = np.abs(run.x_contact - xs) <= 1.5 * ds
     np.testing.assert_array_equal(window.t, run.t[inside])
     np.testing.assert_array_equal(window.velocity, run.sleeper_velocity[inside, 5])
-    assert run.response_window(5, 0.1).t.size < window.t.size
+    assert run.response_window(5, half_width=0.1).t.size < window.t.size
+    with pytest.raises(InvalidParameterError, match="half_width"):
+        run.response_window(5, -1.0)
 
 
 def test_recording_fewer_sleepers_changes_nothing_else(run):

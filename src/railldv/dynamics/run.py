@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
@@ -94,17 +94,23 @@ class TrackRun:
         on = self.ldv_sleeper == sleeper
         return SleeperSignal(self.t[on], self.ldv_velocity[on])
 
-    def response_window(self, sleeper: int, half_width_m: float | None = None) -> SleeperSignal:
-        """The sleeper's velocity while the wheel is within +/- half_width_m of it.
+    def response_window(self, sleeper: int, half_width: float | None = None) -> SleeperSignal:
+        """The sleeper's full velocity response while the wheel is within +/- half_width of it.
 
-        The default half width is 1.5 sleeper spacings (Section 5.1).
+        ``half_width`` [m] defaults to 1.5 sleeper spacings (Section 5.1).
         """
         col = self.column(sleeper)
-        if half_width_m is None:
-            half_width_m = 1.5 * self.config.track.sleeper_spacing_m
-        if not np.isfinite(half_width_m) or half_width_m <= 0:
-            raise InvalidParameterError(f"half_width_m must be finite and > 0, got {half_width_m}")
-        near = np.abs(self.x_contact - self.sleeper_positions[sleeper]) <= half_width_m
+        if half_width is None:
+            half_width = 1.5 * self.config.track.sleeper_spacing_m
+        try:
+            half_width = float(half_width)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(
+                f"half_width must be a number, got {half_width!r}"
+            ) from None
+        if not np.isfinite(half_width) or half_width <= 0:
+            raise InvalidParameterError(f"half_width must be finite and > 0 m, got {half_width}")
+        near = np.abs(self.x_contact - self.sleeper_positions[sleeper]) <= half_width
         return SleeperSignal(self.t[near], self.sleeper_velocity[near, col])
 
     def _check_sleeper(self, sleeper: int) -> None:
@@ -201,7 +207,3 @@ def _check_shapes(run: TrackRun, path: Path) -> None:
             raise RecordingError(f"{path}: dataset '{field}' has shape {value.shape}, "
                                  f"expected ({n_s},)")
 
-
-def run_fields() -> tuple[str, ...]:
-    """Names of the TrackRun fields (for documentation and tests)."""
-    return tuple(f.name for f in fields(TrackRun))
