@@ -100,3 +100,19 @@ def test_disabled_irregularity_is_a_smooth_rail():
     profile = generate_profile(cfg.irregularity, cfg.track.rail_length_m, seed=1)
     assert np.all(profile.z_m == 0)
     assert profile.x_m[0] < 0 < cfg.track.rail_length_m < profile.x_m[-1]
+
+
+def test_profile_is_the_documented_recipe_of_the_keyed_generator():
+    """White noise from generator(seed, "irregularity"), filtered, warm-up discarded."""
+    from railldv.dynamics.irregularity import MARGIN_SAMPLES, warmup_samples
+    from railldv.rng import generator
+
+    length = 0.5
+    profile = generate_profile(PARAMS, length, seed=21)
+    n_grid = int(np.ceil(length / PARAMS.grid_spacing_m)) + 1 + 2 * MARGIN_SAMPLES
+    sos = design_filter(PARAMS)
+    n_warm = warmup_samples(sos)
+    noise = generator(21, "irregularity").standard_normal(n_warm + n_grid)
+    expected = signal.sosfilt(sos, noise * np.sqrt(noise_variance_m2(PARAMS)))[n_warm:]
+    np.testing.assert_array_equal(profile.z_m, expected)
+    assert profile.x_m[MARGIN_SAMPLES] == 0.0

@@ -116,3 +116,15 @@ def test_zero_scatter_is_nominal_and_large_scatter_stays_positive():
     sup = draw_supports(wide.track, seed=5)
     for name in SUPPORT_FIELDS:
         assert np.min(getattr(sup, name)) >= 0.01 * getattr(wide.track, name)
+
+
+def test_supports_come_from_the_keyed_support_generator():
+    from railldv.rng import generator
+
+    cfg = load_config("vtrack")
+    sup = draw_supports(cfg.track, seed=8)
+    draws = generator(8, "support").standard_normal((4, cfg.track.n_sleepers))
+    for row, name in enumerate(SUPPORT_FIELDS):
+        nominal = getattr(cfg.track, name)
+        np.testing.assert_allclose(getattr(sup, name), nominal * (1 + 0.05 * draws[row]),
+                                   rtol=1e-15)

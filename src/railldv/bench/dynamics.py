@@ -3,8 +3,9 @@
 Each row times :func:`railldv.simulate_track` end to end (models, irregularity,
 integration, TrackRun) on the Table A1 model (vtrack: 52 DOF) and compares it
 per step with the NumPy-per-step baseline (:mod:`railldv.dynamics.baseline`,
-timed on a shorter stretch of the same pass in the same run). The modal
-(diagonalised) integrator is shown too, as the measured alternative.
+timed in the same run on the first 1,500 (quick) or 6,000 steps of the same
+pass). The modal (diagonalised) integrator is shown too, as the measured
+alternative. Times are the best of several repeats after a warm-up run.
 """
 
 from __future__ import annotations
@@ -52,20 +53,18 @@ def run(quick: bool = False) -> list[BenchRow]:
         extent = "full pass" if x_end is None else f"first {x_end} m"
         rows.append(BenchRow(
             suite=SUITE, name=f"{method} {speed:g} km/h", throughput=n_steps / seconds,
-            unit="steps/s", baseline=baseline[speed], baseline_name="numpy per step",
+            unit="steps/s", baseline=baseline[speed], baseline_name="numpy",
             seconds=seconds,
-            notes=f"vtrack 52 DOF, {extent}, {n_steps:,} steps in {seconds * 1e3:.0f} ms; "
-                  f"baseline timed on {base_steps:,} steps",
+            notes=f"vtrack, {extent}: {n_steps:,} steps, {seconds:.3f} s",
             extra={"steps": float(n_steps)},
         ))
         if method == "structured" and speed == 20.0:
             baseline_pass_s = n_steps / baseline[speed]
             rows.append(BenchRow(
                 suite=SUITE, name="20 km/h pass", throughput=1.0 / seconds, unit="passes/s",
-                baseline=1.0 / baseline_pass_s, baseline_name="numpy per step (extrapolated)",
+                baseline=1.0 / baseline_pass_s, baseline_name="numpy, per step",
                 seconds=seconds,
-                notes=f"{seconds:.3f} s per pass of {n_steps:,} steps "
-                      f"(baseline {baseline_pass_s:.1f} s)",
+                notes=f"{seconds:.3f} s per pass (baseline {baseline_pass_s:.1f} s)",
             ))
     rows[-1].extra["suite_seconds"] = time.perf_counter() - start
     return rows
