@@ -39,8 +39,8 @@ from railldv.dynamics.model import StaticState, TrackModel, VehicleModel
 from railldv.dynamics.newmark import newmark_affine
 from railldv.errors import SimulationError
 
-#: Steps per block of the BLAS stages.
-BLOCK_STEPS = 2048
+#: Steps per block of the BLAS stages (measured: 512 beats 1024-4096, the blocks stay in L2).
+BLOCK_STEPS = 512
 #: Track vectors are zero-padded to a multiple of this length (so the loops vectorise).
 PAD_TO = 32
 
@@ -215,7 +215,8 @@ def integrate(
         nb = stop - start
         zb = z_block[: nb + 1]
         mode_shape_rows(x_contact[start : stop + 1], nm, track.length_m, track.mode_scale, zb)
-        np.dot(zb[1:], step.contact_response, out=gz[:nb])
+        # only the first n_m columns of Z are nonzero (BLAS reads the strided view)
+        np.dot(zb[1:, :nm], step.contact_response[:nm], out=gz[:nb])
         # re-project the rail onto the sleepers exactly once per block (no drift)
         np.dot(state[:, :mp], zs.T, out=proj)
         sl = slice(start + 1, stop + 1)
