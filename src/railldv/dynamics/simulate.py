@@ -57,8 +57,8 @@ class PassSetup:
     ldv_sleeper: np.ndarray
 
 
-def contact_positions(config: RailLdvConfig, speed_m_s: float) -> np.ndarray:
-    """x_n = x_0 + n v dt for n = 0..N, the last step not beyond ``config.x_end_m``."""
+def step_count(config: RailLdvConfig, speed_m_s: float) -> int:
+    """N, the number of steps until the contact point reaches ``config.x_end_m``."""
     x0 = config.simulation.x_start_m
     dx = speed_m_s * config.simulation.time_step_s
     n_steps = math.floor((config.x_end_m - x0) / dx * (1.0 + 1e-12))
@@ -67,8 +67,17 @@ def contact_positions(config: RailLdvConfig, speed_m_s: float) -> np.ndarray:
             f"the run from x = {x0} m to {config.x_end_m} m is shorter than one time step "
             f"at this speed ({dx:.3g} m); lengthen it or lower the speed"
         )
+    return n_steps
+
+
+def contact_positions(config: RailLdvConfig, speed_m_s: float) -> np.ndarray:
+    """x_n = x_0 + n v dt for n = 0..N, the last step not beyond ``config.x_end_m``."""
+    n_steps = step_count(config, speed_m_s)
+    x = config.simulation.x_start_m + speed_m_s * config.simulation.time_step_s * np.arange(
+        n_steps + 1
+    )
     # clip round-off (the step count allows 1e-12 relative slack) so x_N <= x_end
-    return np.minimum(x0 + dx * np.arange(n_steps + 1), config.x_end_m)
+    return np.minimum(x, config.x_end_m)
 
 
 def _recorded(config: RailLdvConfig, sleepers: Sequence[int] | None) -> np.ndarray:
@@ -113,13 +122,14 @@ def prepare_pass(
     if not isinstance(config, RailLdvConfig):
         config = load_config(config)
     recorded = _recorded(config, sleepers)
-    x_contact = contact_positions(config, kmh_to_ms(speed_kmh))
-    n_bytes = x_contact.size * 8 * (10 + config.track.n_sleepers + 3 * recorded.size)
+    n_t = step_count(config, kmh_to_ms(speed_kmh)) + 1
+    n_bytes = n_t * 8 * (10 + 3 * recorded.size)  # per-step series + per-sleeper arrays
     if n_bytes > MAX_OUTPUT_BYTES:
         raise InvalidParameterError(
-            f"this run would record {n_bytes / 2**30:.1f} GiB ({x_contact.size} steps); "
-            "record fewer sleepers (sleepers=[...]), shorten simulation.x_end_m or raise the speed"
+            f"this run would record {n_bytes / 2**30:.1f} GiB ({n_t:,} steps); record fewer "
+            "sleepers (sleepers=[...]), shorten simulation.x_end_m or raise the speed"
         )
+    x_contact = contact_positions(config, kmh_to_ms(speed_kmh))
     track, vehicle, supports = build_models(config, int(seed))
     profile = generate_profile(config.irregularity, track.length_m, int(seed))
     irregularity = np.ascontiguousarray(profile.at(x_contact))

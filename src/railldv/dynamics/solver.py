@@ -113,7 +113,7 @@ class TrackStepOperator:
     """Matrices of the structured Newmark step (see the module docstring), zero-padded:
     rail modes to ``mp`` and sleepers to ``sp`` entries."""
 
-    top: np.ndarray  # (n_m up to 4 | mp + sp): (u~_q, w) -> a_q = T^-1 (-Omega u~_q + Zs^T w)
+    top: np.ndarray  # (n_m rounded up to 4, mp + sp): (u~_q, w) -> T^-1 (-Omega u~_q + Zs^T w)
     contact_response: np.ndarray  # (mp, mp + sp): Z -> (T^-1 Z, Zs T^-1 Z), as rows
     sleeper_shapes: np.ndarray  # Zs (sp, mp)
     supports: np.ndarray  # (6, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D
