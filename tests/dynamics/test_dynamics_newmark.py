@@ -132,6 +132,6 @@ def test_fast_integrators_equal_the_numpy_baseline(noise_dbw, gamma, beta):
     for method in ("structured", "modal"):
         fast = integrate_pass(setup, method)
         for name in RESULT_FIELDS:
-            assert _relative_difference(fast, base, name) < 1e-9, (method, name)
+            assert _relative_difference(fast, base, name) < 1e-10, (method, name)  # measured 3e-12
         # the same steps are out of contact
         assert np.array_equal(fast.contact_force == 0, base.contact_force == 0)

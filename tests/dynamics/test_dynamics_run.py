@@ -156,3 +156,13 @@ def test_invalid_arguments_and_config_values_are_refused():
         simulate_track(short, 50.0)
     with pytest.raises(InvalidParameterError, match="GiB"):
         simulate_track("vtrack", 0.01)
+
+
+def test_progress_is_reported_up_to_the_last_step():
+    calls = []
+    cfg = load_config("vtrack", {"simulation.x_end_m": 0.2})
+    run = simulate_track(cfg, 10.0, sleepers=[1], progress=lambda done, total: calls.append(
+        (done, total)))
+    done = [c[0] for c in calls]
+    assert done == sorted(done) and len(calls) > 1
+    assert calls[-1] == (run.t.size - 1, run.t.size - 1)

@@ -23,7 +23,7 @@ def _baseline_steps_per_s(speed_kmh: float, n_steps: int) -> float:
     cfg = load_config("vtrack")
     length = n_steps * speed_kmh / 3.6 * cfg.simulation.time_step_s
     setup = prepare_pass(cfg.with_overrides({"simulation.x_end_m": length}), speed_kmh)
-    seconds = best_time(lambda: integrate_pass(setup, "baseline"), repeat=2, min_total_s=0.0)
+    seconds = best_time(lambda: integrate_pass(setup, "baseline"), repeat=3, min_total_s=0.0)
     return (setup.x_contact.size - 1) / seconds
 
 
@@ -33,8 +33,8 @@ def _pass(speed_kmh: float, x_end_m: float | None, method: str = "structured"):
         cfg = cfg.with_overrides({"simulation.x_end_m": x_end_m})
     n_steps = prepare_pass(cfg, speed_kmh).x_contact.size - 1
     simulate_track(cfg, speed_kmh, method=method)  # warm-up: numba cache load, first touch
-    seconds = best_time(lambda: simulate_track(cfg, speed_kmh, method=method), repeat=3,
-                        min_total_s=0.5)
+    seconds = best_time(lambda: simulate_track(cfg, speed_kmh, method=method), repeat=5,
+                        min_total_s=1.0)
     return n_steps, seconds
 
 
