@@ -9,6 +9,7 @@ from scipy import linalg
 from railldv.config import load_config
 from railldv.dynamics.newmark import diagonalise, newmark_affine
 from railldv.dynamics.simulate import integrate_pass, prepare_pass
+from railldv.errors import SimulationError
 
 # A two-DOF chain: masses 2 and 1 kg, springs 4000 and 1500 N/m.
 M2 = np.diag([2.0, 1.0])
@@ -102,6 +103,13 @@ def test_diagonalisation_with_real_and_complex_eigenvalues():
         rebuilt = (dg.vectors * dg.weights) @ (dg.eigenvalues**n * xi)
         np.testing.assert_allclose(rebuilt.real, np.linalg.matrix_power(a, n) @ y0,
                                    atol=1e-13)
+
+
+def test_a_nearly_defective_step_matrix_is_refused():
+    """Critical damping makes A defective: its diagonalisation would be inaccurate."""
+    a, _, _ = newmark_affine(np.eye(1), np.array([[2.0]]), np.eye(1), 0.01, 0.5, 0.25)
+    with pytest.raises(SimulationError, match="nearly defective"):
+        diagonalise(a)
 
 
 def _relative_difference(a, b, name):

@@ -20,8 +20,9 @@ import numpy as np
 
 from railldv.errors import SimulationError
 
-#: Largest accepted condition number of the (scaled) eigenvector matrix.
-MAX_EIGENVECTOR_CONDITION = 1e8
+#: Largest accepted condition number of the (scaled) eigenvector matrix; round-off
+#: in the recurrence grows with it (vtrack: 59, ballasted: 252).
+MAX_EIGENVECTOR_CONDITION = 1e6
 
 
 def newmark_affine(
@@ -87,7 +88,8 @@ def diagonalise(a: np.ndarray, scale: np.ndarray | None = None) -> Diagonalised:
     if not np.isfinite(condition) or condition > MAX_EIGENVECTOR_CONDITION:
         raise SimulationError(
             f"the Newmark step matrix is nearly defective (eigenvector condition "
-            f"{condition:.3g}); change simulation.time_step_s or the damping values"
+            f"{condition:.3g}, e.g. a critically damped mode), so it cannot be diagonalised "
+            "accurately; use the default structured integrator"
         )
     inv = np.linalg.inv(vec)
     tol = 1e-12 * max(1.0, float(np.max(np.abs(lam))))
