@@ -27,6 +27,8 @@ __version__ = package_version()
 _LAZY: dict[str, str] = {
     "simulate_track": "railldv.dynamics",
     "TrackRun": "railldv.dynamics",
+    "simulate_ldv_signal": "railldv.signals",
+    "sleeper_ldv_signal": "railldv.signals",
     "simulate_speckle": "railldv.speckle",
     "simulate_speckle_diagnostics": "railldv.speckle",
     "SpeckleDiagnostics": "railldv.speckle",

@@ -93,27 +93,24 @@ def _warm_up(fs_hz: float, config: RailLdvConfig) -> None:
 def run_speed_task(task: SpeedTask) -> dict[str, list[dict[str, Any]]]:
     """Simulate one pass and score every requested sleeper. Returns row lists per table."""
     from railldv import simulate_track
-    from railldv.speckle import simulate_speckle
+    from railldv.signals import sleeper_ldv_signal
 
     config, settings = task.config, task.settings
-    run = simulate_track(config, task.speed_kmh, seed=task.seed,
-                         record_sleepers=task.sleepers)
+    run = simulate_track(config, task.speed_kmh, seed=task.seed, sleepers=task.sleepers)
     fs_hz = 1.0 / config.simulation.time_step_s
     if task.tune:
         _warm_up(fs_hz, config)
     half_width = settings.response_half_width_spacings * config.track.sleeper_spacing_m
     out: dict[str, list[dict[str, Any]]] = {"performance": [], "tuning": [], "snr": []}
     for sleeper in task.sleepers:
-        vibration = run.fragment(sleeper)
-        noise = simulate_speckle(config, task.speed_kmh, vibration.size / fs_hz, fs_hz=fs_hz,
-                                 seed=task.seed, task=sleeper)[: vibration.size]
-        signal = vibration + noise
+        ldv = sleeper_ldv_signal(run, sleeper)
+        vibration, noise, signal = ldv.vibration, ldv.noise, ldv.signal
         base = {"speed_kmh": task.speed_kmh, "seed": task.seed, "sleeper": sleeper,
                 "n_samples": int(vibration.size)}
         rows, sep = _method_rows({**base, "_baselines": settings.baselines}, vibration, noise,
                                  signal, fs_hz, config)
         out["performance"].extend(rows)
-        _, full = run.response_window(sleeper, half_width)
+        full = run.response_window(sleeper, half_width).velocity
         out["snr"].append({
             **base,
             "rms_vibration_full": rms(full),
