@@ -141,8 +141,23 @@ class IrregularityParams(_Section):
     grid_spacing_m: float = Field(
         5e-5,
         gt=0,
-        description="spacing of the fixed spatial grid the profile is generated on [m]",
+        description="spacing of the fixed spatial grid the profile is generated on; sets "
+        "resolution only, not the spectrum [m]",
     )
+    noise_reference_spacing_m: float | None = Field(
+        None,
+        gt=0,
+        description="sample spacing at which the white noise has power P_r; with P_r it sets "
+        "the irregularity level (PSD 2 10^(P_r/10) spacing |H|^2). Not given in the paper; "
+        "default lambda_stop / 2, the coarsest grid that resolves the stopband [m]",
+    )
+
+    @property
+    def reference_spacing_m(self) -> float:
+        """Resolved spacing at which the white noise has power P_r [m]."""
+        if self.noise_reference_spacing_m is not None:
+            return self.noise_reference_spacing_m
+        return self.stopband_wavelength_m / 2
 
     @model_validator(mode="after")
     def _wavelengths(self) -> IrregularityParams:

@@ -116,3 +116,21 @@ def test_profile_is_the_documented_recipe_of_the_keyed_generator():
     expected = signal.sosfilt(sos, noise * np.sqrt(noise_variance_m2(PARAMS)))[n_warm:]
     np.testing.assert_array_equal(profile.z_m, expected)
     assert profile.x_m[MARGIN_SAMPLES] == 0.0
+
+
+def test_spectrum_does_not_depend_on_the_numerical_grid():
+    """P_r is defined at the reference spacing, so refining the grid keeps the PSD."""
+    from railldv.dynamics.irregularity import generate_profile
+
+    coarse = PARAMS.model_copy(update={"grid_spacing_m": 1e-4})
+    fine = PARAMS.model_copy(update={"grid_spacing_m": 2.5e-5})
+    k = np.array([10.0, 50.0, 90.0])  # pass band [1/m]
+    assert np.allclose(designed_psd(coarse, k), designed_psd(fine, k), rtol=0.01)
+    levels = []
+    for p in (coarse, fine):
+        z = generate_profile(p, 40.0, seed=5).z_m
+        kk, psd = signal.welch(z, fs=1 / p.grid_spacing_m, nperseg=int(0.5 / p.grid_spacing_m))
+        band = (kk >= 20) & (kk <= 90)
+        levels.append(psd[band].mean() / designed_psd(p, kk[band]).mean())
+    assert levels == pytest.approx([1.0, 1.0], abs=0.1)
+    assert PARAMS.reference_spacing_m == pytest.approx(PARAMS.stopband_wavelength_m / 2)

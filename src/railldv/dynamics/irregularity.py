@@ -2,8 +2,10 @@
 
 The profile lives on a FIXED spatial grid (``irregularity.grid_spacing_m``)
 covering the whole rail plus a margin, so one seed is one physical track,
-sampled the same way at every speed. Gaussian white noise of variance
-10^(P_r/10) m^2 per grid sample is filtered by a low-pass Butterworth IIR
+sampled the same way at every speed. Gaussian white noise of power P_r per
+sample at the reference spacing (``noise_reference_spacing_m``, default
+lambda_stop / 2; the variance per grid sample is scaled by reference / grid so
+the spectrum does not depend on the grid) is filtered by a low-pass Butterworth IIR
 designed in wavenumber (cycles per metre) with ``scipy.signal.buttord`` /
 ``butter`` (SOS) from lambda_pass, lambda_stop, h_stop and the allowed
 passband loss. A warm-up stretch of filtered noise is discarded first, so the
@@ -75,8 +77,16 @@ def design_filter(params: IrregularityParams) -> np.ndarray:
 
 
 def noise_variance_m2(params: IrregularityParams) -> float:
-    """Variance of the white noise per grid sample, 10^(P_r/10) [m^2]."""
-    return 10.0 ** (params.noise_power_dbw / 10.0)
+    """Variance of the white noise per grid sample [m^2].
+
+    P_r is the power per sample at the reference spacing (default
+    lambda_stop / 2); per grid sample the variance is scaled by
+    reference / grid so that the profile's spectrum does not depend on the
+    numerical grid.
+    """
+    return 10.0 ** (params.noise_power_dbw / 10.0) * params.reference_spacing_m / (
+        params.grid_spacing_m
+    )
 
 
 def designed_psd(params: IrregularityParams, wavenumber: np.ndarray) -> np.ndarray:

@@ -55,7 +55,7 @@ def _method_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config) 
     # "raw": the unseparated signal taken as the estimate of both components (Fig. 7a).
     rows.append({**base, "method": "raw", **_scores(vibration, noise, signal, signal)})
     for name in base["_baselines"]:
-        result = baselines.run_baseline(name, signal, fs_hz, config.separation)
+        result = baselines.BASELINES[name](signal, fs_hz, config.separation)
         rows.append({**base, "method": name,
                      **_scores(vibration, noise, result.vibration, result.noise)})
     for row in rows:
