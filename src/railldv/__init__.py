@@ -27,6 +27,8 @@ __version__ = package_version()
 _LAZY: dict[str, str] = {
     "simulate_track": "railldv.dynamics",
     "TrackRun": "railldv.dynamics",
+    "separate": "railldv.separation",
+    "Separation": "railldv.separation",
 }
 
 

@@ -1,0 +1,383 @@
+"""Numba kernel: exact one-step ARIMA predictions of a series with missing samples.
+
+The filter is the Kalman filter of the ARIMA(p, d, q) model written for the
+levels, x_t = sum_i a_i x_{t-i} + eps_t + sum_j theta_j eps_{t-j} with
+a(B) = phi(B) (1 - B)^d, and with no measurement noise. Its Markov state is
+the window of the last r = p + d levels and the last q innovations. Observed
+levels in the window are known exactly, so the only uncertain quantities are
+the *missing* levels still inside the window and the q innovations: the filter
+keeps the Gaussian mean and covariance of just those (the "unknown set", of
+size m = missing-in-window + q, stored densely), which costs O(r + m^2) per
+sample instead of the O(r^2) of a dense state covariance. An unknown leaving
+the window is marginalised out (its row and column are deleted). A labelled
+sample is a missing observation; its replacement is the one-step prediction
+E[x_t | observed x_<t]; it enters the state with its full predictive
+variance, so later observations correct it instead of compounding its error.
+
+Start: the integrated part is diffuse, as in statsmodels' exact diffuse
+initialisation. The filter starts at the first run of d observed samples;
+before it (d > 0) this direction has no information (``informed = False``).
+At the start the earlier levels and innovations get their stationary prior
+given those d levels, from the ARMA autocovariances. With the first d samples
+observed the predictions equal statsmodels' for the same parameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Re-association lets the inner products vectorise; no assumption about NaN/inf.
+_FAST = {"reassoc", "contract"}
+
+
+@njit(cache=True)
+def psi_weights(phi, theta, n):
+    """MA(infinity) weights psi_0..psi_{n-1} of the ARMA(phi, theta) model."""
+    p = phi.shape[0]
+    q = theta.shape[0]
+    psi = np.zeros(n)
+    if n == 0:
+        return psi
+    psi[0] = 1.0
+    for j in range(1, n):
+        acc = theta[j - 1] if j <= q else 0.0
+        for i in range(1, min(j, p) + 1):
+            acc += phi[i - 1] * psi[j - i]
+        psi[j] = acc
+    return psi
+
+
+@njit(cache=True)
+def arma_autocovariance(phi, theta, sigma2, n_lags):
+    """gamma(0..n_lags-1) of a stationary ARMA (Brockwell & Davis, Eq. 3.3.8)."""
+    p = phi.shape[0]
+    q = theta.shape[0]
+    psi = psi_weights(phi, theta, q + 1)
+    rhs_len = max(p + 1, n_lags)
+    rhs = np.zeros(rhs_len)
+    for k in range(min(q, rhs_len - 1) + 1):
+        acc = 0.0
+        for j in range(k, q + 1):
+            th = 1.0 if j == 0 else theta[j - 1]
+            acc += th * psi[j - k]
+        rhs[k] = sigma2 * acc
+    # gamma(k) - sum_i phi_i gamma(|k - i|) = rhs_k for k = 0..p
+    mat = np.zeros((p + 1, p + 1))
+    for k in range(p + 1):
+        mat[k, k] += 1.0
+        for i in range(1, p + 1):
+            mat[k, abs(k - i)] -= phi[i - 1]
+    gamma = np.zeros(rhs_len)
+    gamma[: p + 1] = np.linalg.solve(mat, rhs[: p + 1].copy())
+    for k in range(p + 1, rhs_len):
+        acc = rhs[k]
+        for i in range(1, p + 1):
+            acc += phi[i - 1] * gamma[k - i]
+        gamma[k] = acc
+    return gamma[:n_lags].copy()
+
+
+@njit(cache=True)
+def level_coefficients(phi, d):
+    """a_1..a_r of a(B) = phi(B) (1 - B)^d, the AR polynomial of the levels."""
+    p = phi.shape[0]
+    poly = np.zeros(p + d + 1)  # 1 - sum a_i B^i, as coefficients of B^i
+    poly[0] = 1.0
+    for i in range(p):
+        poly[i + 1] = -phi[i]
+    for _ in range(d):
+        for i in range(p + d, 0, -1):
+            poly[i] -= poly[i - 1]
+    return -poly[1:]
+
+
+@njit(cache=True)
+def _initial_prior(xz, start, phi, theta, sigma2, d):
+    """Mean and covariance of (x_{T-d-j}, j < p; eps_{T-j}, j < q) given x_{start..T},
+    T = start + d - 1 (size p + q)."""
+    p = phi.shape[0]
+    q = theta.shape[0]
+    nz = p + q
+    gamma = arma_autocovariance(phi, theta, sigma2, max(p, 1))
+    psi = psi_weights(phi, theta, max(p, q) + 1)
+    cov_z = np.zeros((nz, nz))  # z = (u_T..u_{T-p+1}, eps_T..eps_{T-q+1}), u = Delta^d x
+    for i in range(p):
+        for j in range(p):
+            cov_z[i, j] = gamma[abs(i - j)]
+        for j in range(i, q):  # cov(u_{T-i}, eps_{T-j}) = sigma2 psi_{j-i}
+            cov_z[i, p + j] = sigma2 * psi[j - i]
+            cov_z[p + j, i] = cov_z[i, p + j]
+    for j in range(q):
+        cov_z[p + j, p + j] = sigma2
+    binom = np.zeros(d + 1)  # (-1)^k C(d, k)
+    binom[0] = 1.0
+    for k in range(1, d + 1):
+        binom[k] = -binom[k - 1] * (d - k + 1) / k
+    n_lev = d + p
+    const = np.zeros(n_lev)  # levels x_T, x_{T-1}, ..., x_{T-d-p+1} = const + coef . z
+    coef = np.zeros((n_lev, nz))
+    big_t = start + d - 1
+    for k in range(d):
+        const[k] = xz[big_t - k]
+    for j in range(p):
+        # Delta^d x_{T-j} = u_{T-j}, so
+        # x_{T-j-d} = (u_{T-j} - sum_{k<d} binom_k x_{T-j-k}) / binom_d
+        row = j + d
+        coef[row, j] = 1.0
+        for k in range(d):
+            const[row] -= binom[k] * const[j + k]
+            for c in range(nz):
+                coef[row, c] -= binom[k] * coef[j + k, c]
+        const[row] /= binom[d]
+        for c in range(nz):
+            coef[row, c] /= binom[d]
+    b = np.zeros((nz, nz))
+    mean = np.zeros(nz)
+    for j in range(p):
+        mean[j] = const[d + j]
+        b[j, :] = coef[d + j, :]
+    for j in range(q):
+        b[p + j, p + j] = 1.0
+    return mean, b @ cov_z @ b.T
+
+
+@njit(cache=True)
+def find_start(observed, d):
+    """First index s with observed[s..s+d-1] all True (0 for d = 0); -1 if none."""
+    if d == 0:
+        return 0
+    run = 0
+    for t in range(observed.shape[0]):
+        if observed[t]:
+            run += 1
+            if run == d:
+                return t - d + 1
+        else:
+            run = 0
+    return -1
+
+
+@njit(cache=True)
+def _delete(k, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, now):
+    """Remove unknown k (marginalise) by moving the last one into its place; returns m - 1.
+
+    The moved unknown's ring entry is updated unless it is new at time ``now``
+    (registered by the caller afterwards)."""
+    last = m - 1
+    if k != last:
+        mu[k] = mu[last]
+        for i in range(last):
+            cov[k, i] = cov[last, i]
+            cov[i, k] = cov[i, last]
+        cov[k, k] = cov[last, last]
+        var_time[k] = var_time[last]
+        var_kind[k] = var_kind[last]
+        if var_time[k] != now:
+            if var_kind[k] == 0:
+                lag_idx[var_time[k] % r] = k
+            else:
+                eps_idx[var_time[k] % q] = k
+    return last
+
+
+@njit(cache=True, fastmath=_FAST)
+def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
+    """One-step predictions E[x_t | observed x_<t] of an ARIMA(p, d, q) series.
+
+    Parameters
+    ----------
+    x : float64[n]
+        The series (values where ``observed`` is False are ignored). For d = 0
+        it must already be demeaned.
+    observed : bool[n]
+    phi, theta : float64[p], float64[q]
+        AR coefficients of the differenced series (stationary) and MA coefficients.
+    sigma2 : float
+        Innovation variance (> 0). The predictions do not depend on it.
+    d : int
+        Differencing order.
+    pred, informed : float64[n], bool[n]
+        Outputs: the prediction at every t, and whether this direction had any
+        information at t (False before the first run of d observed samples).
+    """
+    n = x.shape[0]
+    p = phi.shape[0]
+    q = theta.shape[0]
+    r = p + d
+    a = level_coefficients(phi, d)
+    a_rev = a[::-1].copy()
+    informed[:] = False
+    pred[:] = 0.0
+    start = find_start(observed, d)
+    if start < 0:
+        return
+    big_t = start + d - 1
+    # Known levels, zero where unknown (missing, or before the start).
+    xz = np.zeros(n)
+    for t in range(start, n):
+        if observed[t]:
+            xz[t] = x[t]
+    max_m = r + q + 2
+    mu = np.zeros(max_m)
+    cov = np.zeros((max_m, max_m))
+    var_time = np.zeros(max_m, dtype=np.int64)
+    var_kind = np.zeros(max_m, dtype=np.int64)  # 0: level, 1: innovation
+    lag_idx = -np.ones(max(r, 1), dtype=np.int64)  # ring (time mod r) -> unknown or -1
+    eps_idx = -np.ones(max(q, 1), dtype=np.int64)  # ring (time mod q) -> unknown
+    c = np.zeros(max_m)
+    g = np.zeros(max_m)
+
+    mean0, cov0 = _initial_prior(xz, start, phi, theta, sigma2, d)
+    m = p + q
+    for k in range(m):
+        mu[k] = mean0[k]
+        for k2 in range(m):
+            cov[k, k2] = cov0[k, k2]
+    for j in range(p):
+        var_time[j] = big_t - d - j
+        var_kind[j] = 0
+        lag_idx[(big_t - d - j) % r] = j
+    for j in range(q):
+        var_time[p + j] = big_t - j
+        var_kind[p + j] = 1
+        eps_idx[(big_t - j) % q] = p + j
+
+    ring_r = (big_t + 1) % r if r > 0 else 0  # (t mod r), (t mod q) kept incrementally
+    ring_q = (big_t + 1) % q if q > 0 else 0
+    for t in range(big_t + 1, n):
+        known = 0.0
+        if t >= r:
+            base = t - r  # forward order, so the product vectorises
+            for j in range(r):
+                known += a_rev[j] * xz[base + j]
+        else:
+            for i in range(1, t + 1):
+                known += a[i - 1] * xz[t - i]
+        mean_u = 0.0
+        for k in range(m):
+            lag = t - var_time[k]
+            c[k] = a[lag - 1] if var_kind[k] == 0 else theta[lag - 1]
+            mean_u += c[k] * mu[k]
+        cg = 0.0
+        for k in range(m):
+            acc = 0.0
+            for k2 in range(m):
+                acc += cov[k, k2] * c[k2]
+            g[k] = acc
+            cg += c[k] * acc
+        prediction = known + mean_u
+        pred[t] = prediction
+        informed[t] = True
+        v = cg + sigma2
+        new_lev = -1
+        new_eps = -1
+        if observed[t]:
+            e = x[t] - prediction
+            for k in range(m):
+                gk = g[k] / v
+                mu[k] += gk * e
+                for k2 in range(m):
+                    cov[k, k2] -= gk * g[k2]
+            if q > 0:
+                # eps_t = x_t - known - c'U given x_t: closed forms of the conditioning.
+                ratio = sigma2 / v
+                mu[m] = e * ratio
+                for k in range(m):
+                    cov[m, k] = -g[k] * ratio
+                    cov[k, m] = cov[m, k]
+                cov[m, m] = cg * ratio
+                var_time[m] = t
+                var_kind[m] = 1
+                new_eps = m
+                m += 1
+        else:
+            if r > 0:
+                mu[m] = prediction
+                for k in range(m):
+                    cov[m, k] = g[k]
+                    cov[k, m] = g[k]
+                cov[m, m] = v
+                var_time[m] = t
+                var_kind[m] = 0
+                new_lev = m
+                m += 1
+            if q > 0:
+                mu[m] = 0.0
+                for k in range(m):
+                    cov[m, k] = 0.0
+                    cov[k, m] = 0.0
+                cov[m, m] = sigma2
+                if r > 0:
+                    cov[m, m - 1] = sigma2
+                    cov[m - 1, m] = sigma2
+                var_time[m] = t
+                var_kind[m] = 1
+                new_eps = m
+                m += 1
+        # Window for the next step: x_t..x_{t-r+1}, eps_t..eps_{t-q+1}; x_{t-r} and
+        # eps_{t-q} leave (the larger index first, so the other one does not move).
+        old_lev = lag_idx[ring_r] if r > 0 else -1
+        old_eps = eps_idx[ring_q] if q > 0 else -1
+        hi = max(old_lev, old_eps)
+        lo = min(old_lev, old_eps)
+        for k_del in (hi, lo):
+            if k_del < 0:
+                continue
+            last = m - 1
+            if new_lev == last:
+                new_lev = k_del
+            if new_eps == last:
+                new_eps = k_del
+            m = _delete(k_del, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, t)
+        if r > 0:
+            lag_idx[ring_r] = new_lev
+            ring_r += 1
+            if ring_r == r:
+                ring_r = 0
+        if q > 0:
+            eps_idx[ring_q] = new_eps
+            ring_q += 1
+            if ring_q == q:
+                ring_q = 0
+
+
+@njit(cache=True)
+def impute_bidirectional(x, labelled, phi, theta, sigma2, d, mean, x1):
+    """Step 2 replacement: x1 = x at unlabelled samples; at labelled ones the mean of the
+    forward and backward one-step predictions (one alone where the other direction had
+    no information). ``mean`` is removed before and restored after (d = 0).
+
+    Returns the number of labelled samples that neither direction could predict
+    (then x1 is NaN there).
+    """
+    n = x.shape[0]
+    observed = np.empty(n, dtype=np.bool_)
+    xs = np.empty(n)
+    for t in range(n):
+        observed[t] = not labelled[t]
+        xs[t] = x[t] - mean if observed[t] else 0.0
+    fwd = np.empty(n)
+    fwd_ok = np.empty(n, dtype=np.bool_)
+    predict_one_step(xs, observed, phi, theta, sigma2, d, fwd, fwd_ok)
+    xs_rev = xs[::-1].copy()
+    obs_rev = observed[::-1].copy()
+    bwd = np.empty(n)
+    bwd_ok = np.empty(n, dtype=np.bool_)
+    predict_one_step(xs_rev, obs_rev, phi, theta, sigma2, d, bwd, bwd_ok)
+    n_lost = 0
+    for t in range(n):
+        if observed[t]:
+            x1[t] = x[t]
+            continue
+        tb = n - 1 - t
+        if fwd_ok[t] and bwd_ok[tb]:
+            x1[t] = 0.5 * (fwd[t] + bwd[tb]) + mean
+        elif fwd_ok[t]:
+            x1[t] = fwd[t] + mean
+        elif bwd_ok[tb]:
+            x1[t] = bwd[tb] + mean
+        else:
+            x1[t] = np.nan
+            n_lost += 1
+    return n_lost

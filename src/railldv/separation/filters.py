@@ -1,0 +1,120 @@
+"""Step 3: zero-phase Butterworth filters (Section 3.1).
+
+- Vibration x2: a band-pass [f_L, f_H] of x1, built as the cascade of a
+  high-pass at f_L and a low-pass at f_H (each Butterworth of order
+  ``filter_order``); with f_L = 0 only the low-pass at f_H.
+- Small spikes xi2: a high-pass at f_H of x1 (same order).
+
+Each filter runs forwards and backwards (zero phase, so the magnitude
+response is |H|^2 and the effective order doubles), in second-order sections,
+exactly like :func:`scipy.signal.sosfiltfilt` with ``padtype="odd"``: the
+signal is extended at both ends by a point-symmetric copy and the filter
+starts in its steady state for the first extended sample. The padding length
+is ``min(N - 1, ceil(3 fs / f_c))`` samples, three periods of the cut-off, so
+the start-up transient dies out inside the padding; SciPy's default (about
+15 samples for order 4) is far shorter than the impulse response at cut-offs
+of 50 Hz-2 kHz sampled at 100 kHz. For segments shorter than three periods
+the whole segment is mirrored (N - 1 samples).
+
+Digital Butterworth low- and high-pass filters at the same cut-off are power
+complementary, |H_LP|^2 + |H_HP|^2 = 1 at every frequency, so after
+zero-phase filtering LP(x1) + HP(x1) = x1 up to end effects: with f_L = 0,
+x0 = x2 + xi exactly apart from those (measured in the tests).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+from numba import njit
+from scipy import signal
+
+from railldv.errors import InvalidParameterError
+
+
+@lru_cache(maxsize=64)
+def butterworth(order: int, cutoff_hz: float, fs_hz: float, btype: str):
+    """Cached SOS design and its steady-state initial conditions (read-only)."""
+    sos = signal.butter(order, cutoff_hz, btype=btype, fs=fs_hz, output="sos")
+    zi = signal.sosfilt_zi(sos)
+    sos.setflags(write=False)
+    zi.setflags(write=False)
+    return sos, zi
+
+
+def check_band(f_low_hz: float, f_high_hz: float, fs_hz: float) -> None:
+    """Raise :class:`InvalidParameterError` unless 0 <= f_L < f_H < fs/2."""
+    nyquist = fs_hz / 2.0
+    if not (math.isfinite(fs_hz) and fs_hz > 0):
+        raise InvalidParameterError(f"fs_hz must be finite and > 0, got {fs_hz!r}")
+    if not f_high_hz < nyquist:
+        raise InvalidParameterError(
+            f"f_high_hz ({f_high_hz} Hz) must be below the Nyquist frequency "
+            f"fs/2 = {nyquist} Hz; lower separation.f_high_hz or check fs_hz"
+        )
+    if not 0 <= f_low_hz < f_high_hz:
+        raise InvalidParameterError(
+            f"f_low_hz ({f_low_hz} Hz) must be >= 0 and below f_high_hz ({f_high_hz} Hz)"
+        )
+
+
+def pad_length(n_samples: int, cutoff_hz: float, fs_hz: float) -> int:
+    """Odd-extension length: three periods of the cut-off, at most N - 1."""
+    return max(0, min(n_samples - 1, math.ceil(3.0 * fs_hz / cutoff_hz)))
+
+
+@njit(cache=True)
+def sosfiltfilt_odd(sos, zi, x, padlen):
+    """Zero-phase SOS filtering with odd extension; equals scipy.signal.sosfiltfilt."""
+    n = x.shape[0]
+    m = n + 2 * padlen
+    ext = np.empty(m)
+    for i in range(padlen):
+        ext[i] = 2.0 * x[0] - x[padlen - i]
+        ext[n + padlen + i] = 2.0 * x[n - 1] - x[n - 2 - i]
+    ext[padlen : padlen + n] = x
+    n_sec = sos.shape[0]
+    # Forward pass: every section starts in steady state for ext[0] (scipy
+    # scales each section's zi by the cascade input x_0, not by its own input).
+    x0 = ext[0]
+    for s in range(n_sec):
+        b0, b1, b2 = sos[s, 0], sos[s, 1], sos[s, 2]
+        a1, a2 = sos[s, 4], sos[s, 5]
+        z0 = zi[s, 0] * x0
+        z1 = zi[s, 1] * x0
+        for i in range(m):
+            xi = ext[i]
+            yi = b0 * xi + z0
+            z0 = b1 * xi - a1 * yi + z1
+            z1 = b2 * xi - a2 * yi
+            ext[i] = yi
+    y0 = ext[m - 1]
+    for s in range(n_sec):
+        b0, b1, b2 = sos[s, 0], sos[s, 1], sos[s, 2]
+        a1, a2 = sos[s, 4], sos[s, 5]
+        z0 = zi[s, 0] * y0
+        z1 = zi[s, 1] * y0
+        for i in range(m - 1, -1, -1):
+            xi = ext[i]
+            yi = b0 * xi + z0
+            z0 = b1 * xi - a1 * yi + z1
+            z1 = b2 * xi - a2 * yi
+            ext[i] = yi
+    return ext[padlen : padlen + n].copy()
+
+
+def zero_phase(x: np.ndarray, cutoff_hz: float, fs_hz: float, order: int, btype: str):
+    """Zero-phase Butterworth ``btype`` ("lowpass"/"highpass") of a 1-D float array."""
+    sos, zi = butterworth(int(order), float(cutoff_hz), float(fs_hz), btype)
+    return sosfiltfilt_odd(sos, zi, x, pad_length(x.shape[0], cutoff_hz, fs_hz))
+
+
+def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int):
+    """Step 3 on one segment: (x2 = band-pass [f_L, f_H] of x1, xi2 = high-pass at f_H)."""
+    x2 = zero_phase(x1, f_high_hz, fs_hz, order, "lowpass")
+    if f_low_hz > 0:
+        x2 = zero_phase(x2, f_low_hz, fs_hz, order, "highpass")
+    xi2 = zero_phase(x1, f_high_hz, fs_hz, order, "highpass")
+    return x2, xi2

@@ -1,0 +1,143 @@
+"""The vibration-noise separation of Section 3.1: Steps 1-3 on one segment or a batch.
+
+>>> import numpy as np, railldv
+>>> x = np.random.default_rng(0).standard_normal(7200) * 1e-3
+>>> sep = railldv.separate(x, fs_hz=100e3)            # SeparationParams() defaults
+>>> sep.vibration.shape, int(sep.labelled.sum())
+((7200,), 1800)
+
+Input rules (all raise :class:`railldv.errors.InputSignalError` otherwise):
+
+- a 1-D array (one segment), or a batch: a 2-D array (one segment per row) or
+  a list of 1-D arrays of any lengths; a batch returns a list of results;
+- at least :func:`minimum_length` samples, and as many finite ones;
+- NaN marks a dropout: it is always labelled in Step 1 and imputed in Step 2;
+  ``noise`` and ``large_spikes`` are NaN there (nothing was measured to
+  split), ``imputed`` and ``vibration`` are finite;
+- +-inf is rejected (replace it by NaN to have it imputed);
+- a constant segment is valid: its vibration is the constant (f_L = 0) and
+  its noise is zero.
+
+The computation is scale invariant: each segment is divided by its largest
+absolute value before processing and the results are scaled back, so any
+finite input (no overflow at 1e300, no underflow at 1e-300) works.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from railldv.config import SeparationParams
+from railldv.separation import arima
+from railldv.separation._inputs import prepare, resolve_params
+from railldv.separation.filters import split_bands
+from railldv.separation.spikes import label_spikes
+
+
+@dataclass(frozen=True, eq=False)
+class Separation:
+    """Result of :func:`separate` on one segment (all arrays of the segment's length).
+
+    Attributes
+    ----------
+    raw : x0, the input.
+    imputed : x1, x0 with the labelled samples replaced (Step 2).
+    vibration : x2, the band-pass of x1 (Step 3): the structural vibration.
+    large_spikes : xi1 = x0 - x1 (Step 2).
+    small_spikes : xi2, the high-pass of x1 at f_H (Step 3).
+    noise : xi = xi1 + xi2, the speckle noise.
+    labelled : samples labelled as large spikes in Step 1.
+    """
+
+    raw: np.ndarray
+    imputed: np.ndarray
+    vibration: np.ndarray
+    large_spikes: np.ndarray
+    small_spikes: np.ndarray
+    noise: np.ndarray
+    labelled: np.ndarray
+    params: SeparationParams
+    fs_hz: float
+    arima_forward: arima.ArimaModel | None = field(default=None, repr=False)
+    arima_backward: arima.ArimaModel | None = field(default=None, repr=False)
+
+    @property
+    def residual(self) -> np.ndarray:
+        """x0 - x2 - xi: the band below f_L (with f_L > 0) plus the filters' end effects."""
+        return self.raw - self.vibration - self.noise
+
+    def __len__(self) -> int:
+        return self.raw.shape[0]
+
+
+def minimum_length(params: SeparationParams | None = None) -> int:
+    """Shortest accepted segment for ``params`` (130 samples with the defaults)."""
+    p = resolve_params(params)
+    return max(2, arima.minimum_length(p.ar_order, p.diff_order, p.ma_order))
+
+
+def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separation:
+    finite = np.isfinite(x0)
+    scale = float(np.max(np.abs(x0[finite]))) if finite.any() else 0.0
+    if not scale > 0:
+        scale = 1.0
+    xs = x0 / scale
+    labelled = label_spikes(xs, p.spike_percent)
+    impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
+    x1s, model_f, model_b = impute(xs, labelled, p.ar_order, p.diff_order, p.ma_order)
+    x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
+    return make_result(x0, x1s * scale, x2s * scale, xi2s * scale, labelled, p, fs_hz,
+                       _rescaled(model_f, scale), _rescaled(model_b, scale))
+
+
+def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
+                arima_forward=None, arima_backward=None) -> Separation:
+    """A read-only :class:`Separation` with xi1 = x0 - x1 and xi = xi1 + xi2."""
+    large = raw - imputed
+    noise = large + small_spikes
+    raw = raw.copy()
+    for arr in (raw, imputed, vibration, small_spikes, large, noise, labelled):
+        arr.setflags(write=False)
+    return Separation(raw, imputed, vibration, large, small_spikes, noise, labelled, params,
+                      float(fs_hz), arima_forward, arima_backward)
+
+
+def _rescaled(model: arima.ArimaModel, scale: float) -> arima.ArimaModel:
+    return arima.ArimaModel(model.ar, model.ma, model.diff_order, model.sigma2 * scale**2,
+                            model.mean * scale, model.status)
+
+
+def separate(
+    x: Any, fs_hz: float, params: Any = None
+) -> Separation | list[Separation]:
+    """Separate sleeper vibration and speckle noise (Steps 1-3 of Section 3.1).
+
+    Parameters
+    ----------
+    x
+        One segment x0 (1-D array), or a batch: a 2-D array with one segment
+        per row, or a list of 1-D arrays (lengths may differ).
+    fs_hz
+        Sampling rate [Hz].
+    params
+        :class:`~railldv.config.SeparationParams` (None: the defaults of
+        Section 3.2), a :class:`~railldv.config.RailLdvConfig` (its
+        ``separation`` section) or a dict of its fields.
+
+    Returns
+    -------
+    Separation, or a list of them (one per segment) for a batch.
+
+    Raises
+    ------
+    InputSignalError
+        Empty, too short, infinite, non-numeric or wrongly shaped input.
+    InvalidParameterError
+        fs_hz not finite > 0, f_high_hz >= fs/2, invalid parameters.
+    """
+    segments, batch, p, fs = prepare(x, fs_hz, params, minimum_length)
+    results = [_separate_one(seg, fs, p) for seg in segments]
+    return results if batch else results[0]
