@@ -1,22 +1,23 @@
-"""Numba kernels: fast ARIMA(p, d, q) estimation (Hannan-Rissanen from moments).
+"""Numba kernels: fast ARIMA(p, d, q) estimation (Hannan-Rissanen with a Gauss-Newton step).
 
-The estimator works on second moments only, so missing samples (NaN dropouts)
-cost nothing extra and the fit is exactly invariant under time reversal:
+On u = Delta^d x (the mean removed when d = 0):
 
-1. u = Delta^d x (differences that involve a missing sample are missing;
-   for d = 0 the mean of the available samples is removed).
-2. Autocovariances gamma(k) from all available pairs, gamma(k) = S_k / n_k
-   (unbiased); if that sequence is not positive definite (checked by
-   Levinson-Durbin), the positive semi-definite S_k / n_0 is used instead.
-3. Hannan-Rissanen: a long AR(L), L = 2 (p + q), by Levinson-Durbin gives
-   the innovations eps = pi(B) u; then the least-squares regression of u_t on
-   u_{t-1..t-p} and eps_{t-1..t-q} is solved from its normal equations, whose
-   entries are all linear or quadratic in gamma (no residual series is
-   formed). For q = 0 this is Yule-Walker.
-4. The AR polynomial is made stationary and the MA polynomial invertible:
-   reciprocal roots outside the unit circle are reflected (1/conj(root): same
-   spectrum shape, the MA scale goes into sigma^2), then any of modulus above
-   ``MAX_AR_ROOT`` / ``MAX_MA_ROOT`` is shrunk radially onto that circle.
+1. Long autoregression AR(L), L = 2 (p + q), by least squares (covariance
+   method); its residuals estimate the innovations eps.
+2. Least squares of u_t on u_{t-1..t-p} and eps_{t-1..t-q} (Hannan-Rissanen).
+   For q = 0 this is the AR(p) least-squares fit and the procedure ends.
+3. One Gauss-Newton step on the conditional sum of squares (Hannan & Kavalieris'
+   third stage), kept only if it lowers that sum (else halved, twice).
+
+Least-squares normal equations are formed from lagged products along
+diagonals, O(N) per diagonal: sum_t a_{t-l} b_{t-l'} over a fixed row range
+changes by two end terms from (l, l') to (l+1, l'+1).
+
+Finally the AR polynomial is made stationary and the MA polynomial
+invertible: reciprocal roots outside the unit circle are reflected
+(1/conj(root): same spectrum shape; the MA scale goes into sigma^2), then any
+of modulus above ``MAX_AR_ROOT`` / ``MAX_MA_ROOT`` is shrunk radially onto
+that circle.
 """
 
 from __future__ import annotations
@@ -28,170 +29,184 @@ MAX_AR_ROOT = 0.999
 MAX_MA_ROOT = 0.99
 
 STATUS_OK = 0
-STATUS_BIASED_ACF = 1  # the unbiased autocovariance was not positive definite
 STATUS_DEGENERATE = 2  # no variation (constant signal): random-walk / mean model
 STATUS_CONSTRAINED = 4  # roots were reflected or shrunk
+STATUS_NO_REFINEMENT = 8  # the Gauss-Newton step did not lower the sum of squares
+
+_FAST = {"reassoc", "contract"}
 
 
 def long_ar_order(p: int, q: int) -> int:
-    """Order L of the long autoregression of the Hannan-Rissanen first stage."""
+    """Order L of the long autoregression of the first stage (0 if q = 0)."""
     return 2 * (p + q) if q > 0 else 0
 
 
-def n_autocov_lags(p: int, q: int) -> int:
-    """Number of autocovariance lags (0..n-1) the estimator uses."""
-    return max(long_ar_order(p, q) + q, p) + 1
+def minimum_rows(p: int, d: int, q: int) -> int:
+    """Shortest series the estimator accepts: d + 3 max(L, p) + q + 1 samples."""
+    return d + 3 * max(long_ar_order(p, q), p) + q + 1
+
+
+@njit(cache=True, fastmath=_FAST)
+def _dot_shift(a, b, start, stop, la, lb):
+    """sum_{t=start}^{stop-1} a[t - la] * b[t - lb]."""
+    # Views indexed from 0, so numba needs no negative-index checks and vectorises.
+    aa = a[start - la : stop - la]
+    bb = b[start - lb : stop - lb]
+    acc = 0.0
+    for i in range(aa.shape[0]):
+        acc += aa[i] * bb[i]
+    return acc
 
 
 @njit(cache=True)
-def difference(x, finite, d):
-    """Delta^d x and its availability; for d = 0 the available mean is removed."""
-    w = x.copy()
-    ok = finite.copy()
-    for _ in range(d):
-        n = w.shape[0]
-        w2 = np.empty(n - 1)
-        ok2 = np.empty(n - 1, dtype=np.bool_)
-        for t in range(n - 1):
-            ok2[t] = ok[t] and ok[t + 1]
-            w2[t] = w[t + 1] - w[t] if ok2[t] else 0.0
-        w, ok = w2, ok2
-    mean = 0.0
-    if d == 0:
-        count = 0
-        for t in range(w.shape[0]):
-            if ok[t]:
-                mean += w[t]
-                count += 1
-        mean = mean / count if count > 0 else 0.0
-    for t in range(w.shape[0]):
-        w[t] = w[t] - mean if ok[t] else 0.0
-    return w, ok, mean
+def lag_gram(a, b, la_max, lb_max, t0, same):
+    """G[l, l'] = sum_{t=t0}^{n-1} a_{t-l} b_{t-l'} for 0 <= l <= la_max, 0 <= l' <= lb_max.
+
+    One direct sum per diagonal, then two end corrections per step along it.
+    With ``same`` (a is b) only l' >= l is summed and mirrored.
+    """
+    n = a.shape[0]
+    g = np.zeros((la_max + 1, lb_max + 1))
+    for delta in range(-la_max, lb_max + 1):
+        if same and delta < 0:
+            continue
+        l0 = 0 if delta >= 0 else -delta
+        l1 = l0 + delta
+        acc = _dot_shift(a, b, t0, n, l0, l1)
+        la, lb = l0, l1
+        while True:
+            g[la, lb] = acc
+            if same:
+                g[lb, la] = acc
+            if la == la_max or lb == lb_max:
+                break
+            acc += a[t0 - 1 - la] * b[t0 - 1 - lb] - a[n - 1 - la] * b[n - 1 - lb]
+            la += 1
+            lb += 1
+    return g
 
 
 @njit(cache=True)
-def lagged_products(w, ok, n_lags):
-    """S_k = sum_t w_t w_{t-k} over available pairs (w is zero where missing) and n_k."""
-    n = w.shape[0]
-    sums = np.zeros(n_lags)
-    counts = np.zeros(n_lags)
-    okf = np.empty(n)
+def _solve_spd(mat, rhs):
+    """Solve a symmetric positive semi-definite system with a tiny ridge."""
+    n = mat.shape[0]
+    if n == 0:
+        return np.zeros(0)
+    trace = 0.0
+    for i in range(n):
+        trace += mat[i, i]
+    load = 1e-12 * trace / n + 1e-300
+    m = mat.copy()
+    for i in range(n):
+        m[i, i] += load
+    return np.linalg.solve(m, rhs)
+
+
+@njit(cache=True, fastmath=_FAST)
+def ar_residuals(u, a, start):
+    """e_t = u_t - sum_k a_k u_{t-k} for t >= start (0 before)."""
+    n = u.shape[0]
+    order = a.shape[0]
+    e = np.zeros(n)
+    a_rev = a[::-1].copy()
+    for t in range(start, n):
+        window = u[t - order : t]
+        acc = 0.0
+        for j in range(order):
+            acc += a_rev[j] * window[j]
+        e[t] = u[t] - acc
+    return e
+
+
+@njit(cache=True)
+def inverse_ma_filter(s, theta):
+    """y with theta(B) y = s, i.e. y_t = s_t - sum_j theta_j y_{t-j} (zero start)."""
+    n = s.shape[0]
+    q = theta.shape[0]
+    y = np.empty(n)
     for t in range(n):
-        okf[t] = 1.0 if ok[t] else 0.0
-    for k in range(min(n_lags, n)):
-        s = 0.0
-        c = 0.0
-        for t in range(k, n):
-            s += w[t] * w[t - k]
-            c += okf[t] * okf[t - k]
-        sums[k] = s
-        counts[k] = c
-    return sums, counts
+        acc = s[t]
+        for j in range(1, min(q, t) + 1):
+            acc -= theta[j - 1] * y[t - j]
+        y[t] = acc
+    return y
 
 
 @njit(cache=True)
-def levinson(gamma, order):
-    """Levinson-Durbin: AR(order) coefficients, error variance, positive-definite flag."""
-    a = np.zeros(order)
-    prev = np.zeros(order)
-    err = gamma[0]
-    if not err > 0:
-        return a, err, False
-    for k in range(order):
-        acc = gamma[k + 1]
-        for i in range(k):
-            acc -= a[i] * gamma[k - i]
-        kappa = acc / err
-        if not abs(kappa) < 1.0:
-            return a, err, False
-        prev[:k] = a[:k]
-        a[k] = kappa
-        for i in range(k):
-            a[i] = prev[i] - kappa * prev[k - 1 - i]
-        err *= 1.0 - kappa * kappa
-    return a, err, err > 0
-
-
-@njit(cache=True)
-def autocovariance(w, ok, n_lags):
-    """Pairwise autocovariance, unbiased if positive definite, else biased; and a status."""
-    sums, counts = lagged_products(w, ok, n_lags)
-    gamma = np.zeros(n_lags)
-    for k in range(n_lags):
-        gamma[k] = sums[k] / counts[k] if counts[k] > 0 else 0.0
-    _, _, pd = levinson(gamma, n_lags - 1)
-    if pd:
-        return gamma, STATUS_OK
-    n0 = counts[0] if counts[0] > 0 else 1.0
-    for k in range(n_lags):
-        gamma[k] = sums[k] / n0
-    return gamma, STATUS_BIASED_ACF
-
-
-@njit(cache=True)
-def _acov_at(gamma, k):
-    k = abs(k)
-    return gamma[k] if k < gamma.shape[0] else 0.0
-
-
-@njit(cache=True)
-def hannan_rissanen(gamma, p, q, long_order):
-    """(phi, theta, sigma2, ok) from autocovariances (see the module docstring)."""
-    phi = np.zeros(p)
-    theta = np.zeros(q)
-    if q == 0:
-        if p == 0:
-            return phi, theta, gamma[0], gamma[0] > 0
-        a, err, pd = levinson(gamma, p)
-        return a, theta, err, pd
-    a, _, pd = levinson(gamma, long_order)
-    if not pd:
-        return phi, theta, gamma[0], False
-    pi = np.empty(long_order + 1)
-    pi[0] = 1.0
-    for k in range(long_order):
-        pi[k + 1] = -a[k]
-    # b_cross[m + p] = E[u_{t-i} eps_{t-j}] with m = j - i, -p <= m <= q
-    b_cross = np.zeros(p + q + 1)
-    for m in range(-p, q + 1):
-        acc = 0.0
-        for k in range(long_order + 1):
-            acc += pi[k] * _acov_at(gamma, m + k)
-        b_cross[m + p] = acc
-    c_eps = np.zeros(q)  # E[eps_t eps_{t-m}], m = 0..q-1
-    for m in range(q):
-        acc = 0.0
-        for k in range(long_order + 1):
-            for k2 in range(long_order + 1):
-                acc += pi[k] * pi[k2] * _acov_at(gamma, m + k - k2)
-        c_eps[m] = acc
-    n = p + q
-    mat = np.zeros((n, n))
-    rhs = np.zeros(n)
+def _regression(u, e, p, q, t0):
+    """LS of u_t on (u_{t-1..t-p}, e_{t-1..t-q}), rows t0..n-1: (coefficients, residual SS)."""
+    g_uu = lag_gram(u, u, p, p, t0, True)
+    g_ue = lag_gram(u, e, p, q, t0, False)
+    g_ee = lag_gram(e, e, q, q, t0, True)
+    k = p + q
+    mat = np.zeros((k, k))
+    rhs = np.zeros(k)
     for i in range(p):
-        for i2 in range(p):
-            mat[i, i2] = _acov_at(gamma, i - i2)
+        rhs[i] = g_uu[0, i + 1]
+        for j in range(p):
+            mat[i, j] = g_uu[i + 1, j + 1]
         for j in range(q):
-            mat[i, p + j] = b_cross[(j + 1) - (i + 1) + p]
-            mat[p + j, i] = mat[i, p + j]
-        rhs[i] = _acov_at(gamma, i + 1)
-    for j in range(q):
-        for j2 in range(q):
-            mat[p + j, p + j2] = c_eps[abs(j - j2)]
-        rhs[p + j] = b_cross[(j + 1) + p]
-    load = 1e-10 * (gamma[0] + c_eps[0])
-    for i in range(n):
-        mat[i, i] += load
-    coef = np.linalg.solve(mat, rhs)
-    sigma2 = gamma[0]
-    for i in range(n):
-        sigma2 -= coef[i] * rhs[i]
-    phi[:] = coef[:p]
-    theta[:] = coef[p:]
-    ok = sigma2 > 0
-    for i in range(n):
-        ok = ok and np.isfinite(coef[i])
-    return phi, theta, sigma2, ok
+            mat[i, p + j] = g_ue[i + 1, j + 1]
+            mat[p + j, i] = g_ue[i + 1, j + 1]
+    for i in range(q):
+        rhs[p + i] = g_ue[0, i + 1]
+        for j in range(q):
+            mat[p + i, p + j] = g_ee[i + 1, j + 1]
+    coef = _solve_spd(mat, rhs)
+    ss = g_uu[0, 0]
+    for i in range(k):
+        ss -= coef[i] * rhs[i]
+    return coef, ss
+
+
+@njit(cache=True)
+def _css(u, phi, theta, t0):
+    """Conditional innovations of the ARMA (zero start) and their sum of squares from t0."""
+    eps = inverse_ma_filter(ar_residuals(u, phi, phi.shape[0]), theta)
+    ss = 0.0
+    for t in range(t0, u.shape[0]):
+        ss += eps[t] * eps[t]
+    return eps, ss
+
+
+@njit(cache=True)
+def _gauss_newton(u, phi, theta, t0):
+    """One Gauss-Newton step on the CSS from an invertible (phi, theta), with halving."""
+    p = phi.shape[0]
+    q = theta.shape[0]
+    eps, ss0 = _css(u, phi, theta, t0)
+    v = inverse_ma_filter(u, theta)  # d eps_t / d phi_i = -v_{t-i}
+    eta = inverse_ma_filter(eps, theta)  # d eps_t / d theta_j = -eta_{t-j}
+    # eps_t(new) ~ eps_t - sum_i v_{t-i} dphi_i - sum_j eta_{t-j} dtheta_j
+    g_vv = lag_gram(v, v, p, p, t0, True)
+    g_ve = lag_gram(v, eta, p, q, t0, False)
+    g_ee = lag_gram(eta, eta, q, q, t0, True)
+    g_ev = lag_gram(eps, v, 0, p, t0, False)
+    g_eh = lag_gram(eps, eta, 0, q, t0, False)
+    k = p + q
+    mat = np.zeros((k, k))
+    rhs = np.zeros(k)
+    for i in range(p):
+        rhs[i] = g_ev[0, i + 1]
+        for j in range(p):
+            mat[i, j] = g_vv[i + 1, j + 1]
+        for j in range(q):
+            mat[i, p + j] = g_ve[i + 1, j + 1]
+            mat[p + j, i] = g_ve[i + 1, j + 1]
+    for i in range(q):
+        rhs[p + i] = g_eh[0, i + 1]
+        for j in range(q):
+            mat[p + i, p + j] = g_ee[i + 1, j + 1]
+    step = _solve_spd(mat, rhs)
+    for _ in range(3):
+        new_phi = phi + step[:p]
+        neg, _, _ = constrain(-(theta + step[p:]), MAX_MA_ROOT)
+        new_theta = -neg
+        _, ss1 = _css(u, new_phi, new_theta, t0)
+        if ss1 < ss0 and np.isfinite(ss1):
+            return new_phi, new_theta, True
+        step *= 0.5
+    return phi.copy(), theta.copy(), False
 
 
 @njit(cache=True)
@@ -247,6 +262,9 @@ def constrain(c, rho):
     those above ``rho``; returns (c', variance factor of the reflections, changed)."""
     if c.shape[0] == 0 or _max_root_below(c, rho):
         return c.copy(), 1.0, False
+    for i in range(c.shape[0]):
+        if not np.isfinite(c[i]):
+            return np.zeros(c.shape[0]), 1.0, True
     roots = _reciprocal_roots(c)
     factor = 1.0
     for i in range(roots.shape[0]):
@@ -261,34 +279,62 @@ def constrain(c, rho):
 
 
 @njit(cache=True)
-def fit_arima(x, finite, p, d, q, long_order, n_lags):
-    """Fit ARIMA(p, d, q) to the available samples of x.
+def difference(x, d):
+    """Delta^d x, and the mean removed (d = 0) or 0."""
+    w = x.copy()
+    for _ in range(d):
+        w = w[1:] - w[:-1]
+    mean = 0.0
+    if d == 0 and w.shape[0] > 0:
+        mean = w.mean()
+        w = w - mean
+    return w, mean
 
-    Returns (phi, theta, sigma2, mean, status); ``mean`` is the removed mean
-    (d = 0) or 0. On a degenerate signal (no variation) the model is
-    phi = theta = 0, sigma2 = 1, which predicts the last value (d >= 1) or
-    the mean (d = 0) - exact for a constant signal.
+
+@njit(cache=True)
+def fit_arima(x, p, d, q):
+    """Fit ARIMA(p, d, q) to a complete series x (no NaN).
+
+    Returns (phi, theta, sigma2, mean, status). On a series without variation
+    the model is phi = theta = 0, sigma2 = 1: it predicts the last value
+    (d >= 1) or the mean (d = 0), exact for a constant signal.
     """
-    w, ok, mean = difference(x, finite, d)
-    gamma, status = autocovariance(w, ok, n_lags)
-    scale = gamma[0]
-    if not scale > 1e-300 or not np.isfinite(scale):
+    u, mean = difference(x, d)
+    n = u.shape[0]
+    power = 0.0
+    for t in range(n):
+        power += u[t] * u[t]
+    if not (power > 0 and np.isfinite(power)):
         return np.zeros(p), np.zeros(q), 1.0, mean, STATUS_DEGENERATE
-    for k in range(n_lags):
-        gamma[k] /= scale  # unit variance: conditioning, and sigma2 relative
-    phi, theta, sigma2, good = hannan_rissanen(gamma, p, q, long_order)
-    if not good:
-        # Not identifiable from these moments: fall back to the AR part alone.
-        a, err, pd = levinson(gamma, p)
-        phi = a if pd else np.zeros(p)
-        theta = np.zeros(q)
-        sigma2 = err if (pd and err > 0) else 1.0
-        status |= STATUS_DEGENERATE
+    scale = np.sqrt(power / n)
+    u = u / scale  # unit RMS: conditioning of the normal equations
+    status = STATUS_OK
+    if q == 0:
+        t0 = p
+        coef, ss = _regression(u, np.zeros(n), p, 0, t0)
+        phi = coef.copy()
+        theta = np.zeros(0)
+    else:
+        long_order = 2 * (p + q)  # long_ar_order(p, q)
+        g = lag_gram(u, u, long_order, long_order, long_order, True)
+        a = _solve_spd(g[1:, 1:].copy(), g[0, 1:].copy())
+        e = ar_residuals(u, a, long_order)
+        t0 = long_order + q
+        coef, ss = _regression(u, e, p, q, t0)
+        phi = coef[:p].copy()
+        neg, _, _ = constrain(-coef[p:].copy(), MAX_MA_ROOT)
+        theta = -neg
+        phi, theta, improved = _gauss_newton(u, phi, theta, t0)
+        if not improved:
+            status |= STATUS_NO_REFINEMENT
+        _, ss = _css(u, phi, theta, t0)
+    sigma2 = ss / max(n - t0, 1)
     phi, _, changed_ar = constrain(phi, MAX_AR_ROOT)
-    # MA polynomial 1 + sum theta_j z^j = 1 - sum (-theta_j) z^j
     neg, factor, changed_ma = constrain(-theta, MAX_MA_ROOT)
     theta = -neg
     sigma2 *= factor
     if changed_ar or changed_ma:
         status |= STATUS_CONSTRAINED
-    return phi, theta, sigma2 * scale, mean, status
+    if not (sigma2 > 0 and np.isfinite(sigma2)):
+        sigma2 = 1.0
+    return phi, theta, sigma2 * scale * scale, mean, status

@@ -248,9 +248,9 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     for t in range(big_t + 1, n):
         known = 0.0
         if t >= r:
-            base = t - r  # forward order, so the product vectorises
+            window = xz[t - r : t]  # a view from 0: no negative-index checks, vectorises
             for j in range(r):
-                known += a_rev[j] * xz[base + j]
+                known += a_rev[j] * window[j]
         else:
             for i in range(1, t + 1):
                 known += a[i - 1] * xz[t - i]
@@ -343,13 +343,15 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
 
 
 @njit(cache=True)
-def impute_bidirectional(x, labelled, phi, theta, sigma2, d, mean, x1):
+def impute_bidirectional(x, labelled, phi_f, theta_f, sigma2_f, phi_b, theta_b, sigma2_b, d,
+                         mean, x1):
     """Step 2 replacement: x1 = x at unlabelled samples; at labelled ones the mean of the
-    forward and backward one-step predictions (one alone where the other direction had
-    no information). ``mean`` is removed before and restored after (d = 0).
+    forward one-step predictions (model f) and of the backward ones (model b, run on the
+    reversed series), one alone where the other direction had no information. ``mean``
+    is removed before and restored after (d = 0).
 
     Returns the number of labelled samples that neither direction could predict
-    (then x1 is NaN there).
+    (x1 is NaN there).
     """
     n = x.shape[0]
     observed = np.empty(n, dtype=np.bool_)
@@ -359,12 +361,12 @@ def impute_bidirectional(x, labelled, phi, theta, sigma2, d, mean, x1):
         xs[t] = x[t] - mean if observed[t] else 0.0
     fwd = np.empty(n)
     fwd_ok = np.empty(n, dtype=np.bool_)
-    predict_one_step(xs, observed, phi, theta, sigma2, d, fwd, fwd_ok)
+    predict_one_step(xs, observed, phi_f, theta_f, sigma2_f, d, fwd, fwd_ok)
     xs_rev = xs[::-1].copy()
     obs_rev = observed[::-1].copy()
     bwd = np.empty(n)
     bwd_ok = np.empty(n, dtype=np.bool_)
-    predict_one_step(xs_rev, obs_rev, phi, theta, sigma2, d, bwd, bwd_ok)
+    predict_one_step(xs_rev, obs_rev, phi_b, theta_b, sigma2_b, d, bwd, bwd_ok)
     n_lost = 0
     for t in range(n):
         if observed[t]:

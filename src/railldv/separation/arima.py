@@ -1,32 +1,38 @@
 """Step 2: ARIMA models and sequential imputation of the labelled samples (Section 3.1).
 
-The model is trained on the raw signal x0, as the paper says ("train the
-ARIMA model with x0(t)"); only samples that are not finite (NaN dropouts) are
-left out of the training. Its one-step predictions then replace the labelled
-samples sequentially: in the forward direction, the replacement of x_t is the
+Training: the model is trained on the raw signal x0, as the paper says
+("train the ARIMA model with x0(t)"); NaN dropouts are bridged by linear
+interpolation for the training only. (Training with the labelled samples
+left out was tried as well: on our spiky test signals it separated worse.)
+
+Replacement: the labelled samples are replaced sequentially by the model's
+one-step predictions. In the forward direction the replacement of x_t is the
 exact conditional mean E[x_t | unlabelled x_s, s < t] under the model,
-computed by the Kalman filter of :mod:`railldv.separation._kalman` (labelled
+computed by the Kalman filter of :mod:`railldv.separation._kalman`; labelled
 samples are missing observations, so later predictions use the earlier
-replacements through the filter's state). The same is done on the reversed
-signal, and the two are averaged: x1 = (forward + backward) / 2 at labelled
-samples, x1 = x0 elsewhere. Where one direction has no information (before
-its first unlabelled run of d samples) the other is used alone.
+replacements through the filter's state. The same is done on the reversed
+signal with a model trained on the reversed signal, and the two are
+averaged: x1 = (forward + backward) / 2 at labelled samples, x1 = x0
+elsewhere. Where one direction has no information (before its first run of
+d unlabelled samples) the other is used alone.
 
 Backends:
 
-- ``"numba"`` (default): Hannan-Rissanen from moments
-  (:mod:`railldv.separation._estimate`), exactly time-reversal invariant, so
-  the model trained on the reversed signal *is* the forward model and is fitted
-  once.
+- ``"numba"`` (default): Hannan-Rissanen least squares with one Gauss-Newton
+  step (:mod:`railldv.separation._estimate`), fitted on x0 and, separately, on
+  the reversed x0.
 - ``"statsmodels"``: exact Gaussian maximum likelihood by
   ``statsmodels.tsa.arima.model.ARIMA`` fitted on x0 and, separately, on the
   reversed x0; predictions from ``results.apply`` on the series with NaN at
   the labelled samples.
 
 Stability: the AR part is made stationary and the MA part invertible (reflect,
-then shrink roots; see ``_estimate``) and the filter carries the uncertainty of
-every replaced sample, so no observed innovation next to a replaced one is
-ever fed back at full weight: predictions stay bounded for any label pattern.
+then shrink roots; see ``_estimate``), and the filter carries the uncertainty
+of every replaced sample, so an innovation computed next to a replaced sample
+is weighted by what is actually known instead of being fed back at full
+weight. Replacements are therefore the model's own (bounded) forecasts for any
+label pattern; over very long gaps they relax towards the level the model
+extrapolates to (with d = 2, a linear trend).
 """
 
 from __future__ import annotations
@@ -63,9 +69,9 @@ class ArimaModel:
 
 
 def minimum_length(ar_order: int, diff_order: int, ma_order: int) -> int:
-    """Shortest segment the ARIMA step accepts: twice the autocovariance lags used
-    plus d, i.e. 2 (max(L + q, p) + 1 + d) with L = 2 (p + q) (130 for (20, 1, 1))."""
-    return 2 * (_estimate.n_autocov_lags(ar_order, ma_order) + diff_order)
+    """Shortest segment the ARIMA step accepts: d + 3 max(L, p) + q + 1 samples with the
+    long-AR order L = 2 (p + q) (q > 0) or 0 (q = 0): 129 for ARIMA(20, 1, 1)."""
+    return _estimate.minimum_rows(ar_order, diff_order, ma_order)
 
 
 def check_orders(ar_order: int, diff_order: int, ma_order: int) -> None:
@@ -78,15 +84,24 @@ def check_orders(ar_order: int, diff_order: int, ma_order: int) -> None:
 
 
 def fit_arima(x: np.ndarray, ar_order: int, diff_order: int, ma_order: int) -> ArimaModel:
-    """Fit ARIMA(p, d, q) to the finite samples of ``x`` (NaN = missing), numba backend."""
+    """Fit ARIMA(p, d, q) to ``x`` with our estimator (numba backend).
+
+    NaN samples (dropouts) are bridged by linear interpolation for the fit only.
+    """
     check_orders(ar_order, diff_order, ma_order)
     x = np.ascontiguousarray(x, dtype=float)
     finite = np.isfinite(x)
-    phi, theta, sigma2, mean, status = _estimate.fit_arima(
-        x, finite, ar_order, diff_order, ma_order,
-        _estimate.long_ar_order(ar_order, ma_order),
-        _estimate.n_autocov_lags(ar_order, ma_order),
-    )
+    if not finite.all():
+        if finite.sum() < 2:
+            raise InputSignalError("cannot fit an ARIMA model to fewer than 2 finite samples")
+        idx = np.arange(x.shape[0])
+        x = np.interp(idx, idx[finite], x[finite])
+    if x.shape[0] < minimum_length(ar_order, diff_order, ma_order):
+        raise InputSignalError(
+            f"ARIMA({ar_order}, {diff_order}, {ma_order}) needs at least "
+            f"{minimum_length(ar_order, diff_order, ma_order)} samples, got {x.shape[0]}"
+        )
+    phi, theta, sigma2, mean, status = _estimate.fit_arima(x, ar_order, diff_order, ma_order)
     return ArimaModel(phi, theta, diff_order, float(sigma2), float(mean), int(status))
 
 
@@ -117,21 +132,18 @@ def combine(x, labelled, forward, forward_ok, backward, backward_ok) -> np.ndarr
 
 def impute_numba(x: np.ndarray, labelled: np.ndarray, ar_order: int, diff_order: int,
                  ma_order: int) -> tuple[np.ndarray, ArimaModel, ArimaModel]:
-    """Step 2 with our estimator: (x1, forward model, backward model).
-
-    The fit is time-reversal invariant, so the backward model (trained on the
-    reversed x0) is the forward one and is fitted once.
-    """
-    model = fit_arima(x, ar_order, diff_order, ma_order)
+    """Step 2 with our estimator: (x1, forward model, backward model)."""
     x = np.ascontiguousarray(x, dtype=float)
+    forward = fit_arima(x, ar_order, diff_order, ma_order)
+    backward = fit_arima(x[::-1], ar_order, diff_order, ma_order)
     x1 = np.empty(x.shape[0])
     n_lost = _kalman.impute_bidirectional(
-        x, np.ascontiguousarray(labelled, dtype=bool), model.ar, model.ma, model.sigma2,
-        model.diff_order, model.mean, x1,
+        x, np.ascontiguousarray(labelled, dtype=bool), forward.ar, forward.ma, forward.sigma2,
+        backward.ar, backward.ma, backward.sigma2, diff_order, forward.mean, x1,
     )
     if n_lost:
         raise InputSignalError(_NO_RUN_MESSAGE)
-    return x1, model, model
+    return x1, forward, backward
 
 
 def _import_statsmodels_arima():

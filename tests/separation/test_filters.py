@@ -1,0 +1,81 @@
+"""Step 3: our zero-phase SOS filter equals SciPy's; power complementarity; validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from railldv.errors import InvalidParameterError
+from railldv.separation.filters import (
+    butterworth,
+    check_band,
+    pad_length,
+    split_bands,
+    zero_phase,
+)
+
+FS = 100e3
+
+
+@pytest.mark.parametrize("n", [40, 720, 7200])
+@pytest.mark.parametrize(("cutoff", "btype"), [(2000.0, "lowpass"), (2000.0, "highpass"),
+                                               (50.0, "highpass"), (300.0, "lowpass")])
+def test_equals_scipy_sosfiltfilt(n, cutoff, btype):
+    x = np.cumsum(np.random.default_rng(n).standard_normal(n))
+    sos, _ = butterworth(4, cutoff, FS, btype)
+    expected = signal.sosfiltfilt(sos.copy(), x, padtype="odd", padlen=pad_length(n, cutoff, FS))
+    assert np.allclose(zero_phase(x, cutoff, FS, 4, btype), expected, rtol=1e-12, atol=1e-12)
+
+
+def test_padding_rule():
+    assert pad_length(7200, 2000.0, FS) == 150  # three periods of the cut-off
+    assert pad_length(720, 50.0, FS) == 719  # capped at N - 1
+    assert pad_length(1, 2000.0, FS) == 0
+
+
+def test_lowpass_and_highpass_are_power_complementary():
+    # |H_LP|^2 + |H_HP|^2 = 1 for digital Butterworth filters at the same cut-off.
+    for order in (1, 4, 8):
+        freqs = np.linspace(1, 49_000, 500)
+        _, h_lp = signal.sosfreqz(butterworth(order, 2000.0, FS, "lowpass")[0], freqs, fs=FS)
+        _, h_hp = signal.sosfreqz(butterworth(order, 2000.0, FS, "highpass")[0], freqs, fs=FS)
+        assert np.allclose(np.abs(h_lp) ** 2 + np.abs(h_hp) ** 2, 1.0, atol=1e-9)
+
+
+def test_zero_phase_gain_is_squared_magnitude():
+    # A tone in steady state is scaled by |H(f)|^2 and not shifted.
+    n, f0 = 20_000, 1500.0
+    t = np.arange(n) / FS
+    x = np.sin(2 * np.pi * f0 * t)
+    y = zero_phase(x, 2000.0, FS, 4, "lowpass")
+    gain = 1.0 / (1.0 + (np.tan(np.pi * f0 / FS) / np.tan(np.pi * 2000.0 / FS)) ** 8)
+    middle = slice(2000, -2000)
+    assert np.allclose(y[middle], gain * x[middle], atol=1e-6)
+
+
+def test_split_bands_sums_back_to_the_input():
+    rng = np.random.default_rng(3)
+    for n in (720, 7200):
+        x = np.cumsum(rng.standard_normal(n)) * 1e-4 + 1e-3 * rng.standard_normal(n)
+        x2, xi2 = split_bands(x, FS, 0.0, 2000.0, 4)
+        err = np.max(np.abs(x2 + xi2 - x)) / np.std(x)
+        assert err < 1e-3, err
+
+
+def test_band_pass_is_the_cascade_of_high_pass_and_low_pass():
+    x = np.random.default_rng(4).standard_normal(5000)
+    x2, xi2 = split_bands(x, FS, 50.0, 1500.0, 4)
+    cascade = zero_phase(zero_phase(x, 1500.0, FS, 4, "lowpass"), 50.0, FS, 4, "highpass")
+    assert np.array_equal(x2, cascade)
+    assert np.array_equal(xi2, zero_phase(x, 1500.0, FS, 4, "highpass"))
+
+
+def test_band_checks():
+    check_band(0.0, 2000.0, FS)
+    with pytest.raises(InvalidParameterError, match="Nyquist"):
+        check_band(0.0, 50_000.0, FS)
+    with pytest.raises(InvalidParameterError, match="below f_high_hz"):
+        check_band(2000.0, 2000.0, FS)
+    with pytest.raises(InvalidParameterError, match="fs_hz"):
+        check_band(0.0, 10.0, float("nan"))
