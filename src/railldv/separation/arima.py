@@ -53,8 +53,14 @@ _NO_RUN_MESSAGE = (
 
 @dataclass(frozen=True)
 class ArimaModel:
-    """A fitted ARIMA(p, d, q): (1 - sum phi_i B^i)(1 - B)^d (x_t - mean)
-    = (1 + sum theta_j B^j) eps_t, Var(eps_t) = sigma2."""
+    """A fitted ARIMA(p, d, q) of y = x / scale:
+    (1 - sum phi_i B^i)(1 - B)^d (y_t - mean) = (1 + sum theta_j B^j) eps_t,
+    Var(eps_t) = sigma2 (``mean`` and ``sigma2`` in units of y).
+
+    ``separate`` fits each segment divided by its largest absolute value and
+    records that divisor as ``scale``; ``status`` holds the estimator's flags
+    (``railldv.separation._estimate.STATUS_*``).
+    """
 
     ar: np.ndarray
     ma: np.ndarray
@@ -62,6 +68,7 @@ class ArimaModel:
     sigma2: float
     mean: float = 0.0
     status: int = 0
+    scale: float = 1.0
 
     @property
     def order(self) -> tuple[int, int, int]:

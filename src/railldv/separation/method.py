@@ -25,6 +25,7 @@ finite input (no overflow at 1e300, no underflow at 1e-300) works.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -89,7 +90,8 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
     impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
     x1s, model_f, model_b = impute(xs, labelled, p.ar_order, p.diff_order, p.ma_order)
     x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
-    return make_result(x0, x1s * scale, x2s * scale, xi2s * scale, labelled, p, fs_hz,
+    imputed = np.where(labelled, x1s * scale, x0)  # unlabelled samples exactly x0
+    return make_result(x0, imputed, x2s * scale, xi2s * scale, labelled, p, fs_hz,
                        _rescaled(model_f, scale), _rescaled(model_b, scale))
 
 
@@ -106,8 +108,7 @@ def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
 
 
 def _rescaled(model: arima.ArimaModel, scale: float) -> arima.ArimaModel:
-    return arima.ArimaModel(model.ar, model.ma, model.diff_order, model.sigma2 * scale**2,
-                            model.mean * scale, model.status)
+    return dataclasses.replace(model, scale=scale)
 
 
 def separate(

@@ -1,0 +1,215 @@
+"""separate(): separation quality on a sleeper-like signal, component identities, batches,
+parameters, and bad input."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+import railldv
+from railldv.config import SeparationParams, load_config
+from railldv.errors import InputSignalError, InvalidParameterError
+from railldv.metrics import pearson_correlation
+from railldv.separation import baselines, minimum_length
+from railldv.separation.filters import zero_phase
+from railldv.separation.spikes import spike_count
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _separation_signals import FS_HZ, sleeper_signal
+
+SEEDS = range(4)
+
+
+def _scores(result, vib, noise):
+    return (pearson_correlation(result.vibration, vib), pearson_correlation(result.noise, noise))
+
+
+@pytest.mark.parametrize("n", [720, 7200])
+def test_separates_a_sleeper_signal_as_well_as_the_paper_at_2_kmh(n):
+    """Table 1 at 2 km/h: 0.882 (vibration) and 0.943 (noise). Mean over four segments."""
+    scores = []
+    for seed in SEEDS:
+        vib, noise = sleeper_signal(n, seed, "low")
+        scores.append(_scores(railldv.separate(vib + noise, FS_HZ), vib, noise))
+    vib_corr, noise_corr = np.mean(scores, axis=0)
+    assert vib_corr >= 0.882 and noise_corr >= 0.943, (vib_corr, noise_corr)
+
+
+@pytest.mark.parametrize("regime", ["low", "high"])
+@pytest.mark.parametrize("n", [720, 7200])
+def test_beats_direct_filtering_where_spikes_dominate(regime, n):
+    for seed in SEEDS:
+        vib, noise = sleeper_signal(n, seed, regime)
+        ours = _scores(railldv.separate(vib + noise, FS_HZ), vib, noise)
+        plain = _scores(baselines.direct(vib + noise, FS_HZ), vib, noise)
+        assert ours[0] > plain[0] + 0.02 and ours[1] > plain[1], (seed, ours, plain)
+
+
+def test_components_add_up():
+    """x0 = x1 + xi1 exactly; with f_L = 0, x0 = x2 + xi up to the filters' end effects:
+    measured max 4e-4 RMS(x0) at the ends, 4e-7 beyond the 150-sample padding."""
+    for n in (720, 7200):
+        vib, noise = sleeper_signal(n, 1, "low")
+        x = vib + noise
+        sep = railldv.separate(x, FS_HZ)
+        rms = np.sqrt(np.mean(x**2))
+        assert np.allclose(sep.imputed + sep.large_spikes, x, rtol=0, atol=1e-15 * rms)
+        assert np.allclose(sep.noise, sep.large_spikes + sep.small_spikes, rtol=0, atol=1e-18)
+        assert np.max(np.abs(sep.residual)) < 1e-3 * rms
+        assert np.max(np.abs(sep.residual[150:-150])) < 1e-5 * rms
+        assert np.array_equal(sep.imputed[~sep.labelled], x[~sep.labelled])
+        assert sep.labelled.sum() == spike_count(n, 25)
+
+
+def test_band_pass_residual_is_the_band_below_f_low():
+    vib, noise = sleeper_signal(7200, 2, "low")
+    params = load_config("vtrack-lab").separation  # f_L = 50 Hz, f_H = 1500 Hz
+    sep = railldv.separate(vib + noise, FS_HZ, params)
+    below = zero_phase(zero_phase(sep.imputed, 1500.0, FS_HZ, 4, "lowpass"), 50.0, FS_HZ, 4,
+                       "lowpass")
+    assert np.max(np.abs(sep.residual - below)) < 1e-3 * np.std(vib + noise)
+
+
+def test_batches_equal_single_segments():
+    segs = [np.sum(sleeper_signal(n, 3, "low"), axis=0) for n in (720, 900, 7200)]
+    batch = railldv.separate(segs, FS_HZ)
+    assert isinstance(batch, list) and len(batch) == 3
+    for seg, res in zip(segs, batch, strict=True):
+        assert np.array_equal(res.vibration, railldv.separate(seg, FS_HZ).vibration)
+    rows = np.stack([segs[0], segs[0][::-1]])
+    as_rows = railldv.separate(rows, FS_HZ)
+    assert np.array_equal(as_rows[1].noise, railldv.separate(segs[0][::-1], FS_HZ).noise)
+
+
+def test_parameters_from_none_config_dict():
+    x = np.sum(sleeper_signal(720, 4, "low"), axis=0)
+    default = railldv.separate(x, FS_HZ)
+    assert default.params == SeparationParams()
+    config = load_config("vtrack")
+    assert np.array_equal(railldv.separate(x, FS_HZ, config).vibration, default.vibration)
+    other = railldv.separate(x, FS_HZ, {"spike_percent": 10, "ar_order": 5})
+    assert other.labelled.sum() == 72 and other.arima_forward.order == (5, 1, 1)
+    with pytest.raises(InvalidParameterError, match="spike_percent"):
+        railldv.separate(x, FS_HZ, {"spike_percent": 150})
+    with pytest.raises(InvalidParameterError, match="unknown_key|extra"):
+        railldv.separate(x, FS_HZ, {"unknown_key": 1})
+    with pytest.raises(InvalidParameterError):
+        railldv.separate(x, FS_HZ, params="vtrack")
+
+
+def test_statsmodels_backend_matches_ours():
+    x = np.sum(sleeper_signal(400, 5, "low"), axis=0)
+    params = {"ar_order": 3, "arima_backend": "statsmodels"}
+    exact = railldv.separate(x, FS_HZ, params)
+    fast = railldv.separate(x, FS_HZ, {"ar_order": 3})
+    size = np.sqrt(np.mean(exact.large_spikes[exact.labelled] ** 2))
+    assert np.sqrt(np.mean((exact.imputed - fast.imputed) ** 2)) < 0.05 * size
+
+
+def test_missing_statsmodels_is_a_clear_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "statsmodels.tsa.arima.model", None)
+    x = np.sum(sleeper_signal(400, 5, "low"), axis=0)
+    with pytest.raises(InvalidParameterError, match="pip install"):
+        railldv.separate(x, FS_HZ, {"arima_backend": "statsmodels"})
+
+
+def test_minimum_length_is_documented_and_enforced():
+    assert minimum_length() == 129
+    x = np.random.default_rng(0).standard_normal(129)
+    assert len(railldv.separate(x, FS_HZ)) == 129
+    with pytest.raises(InputSignalError, match="at least 129"):
+        railldv.separate(x[:128], FS_HZ)
+    assert minimum_length(SeparationParams(ar_order=2, ma_order=0)) == 8
+
+
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [(np.array([]), "empty"), (np.zeros((2, 2, 200)), "1-D"), ([], "empty"),
+     (np.zeros(300, dtype=complex), "real"), (["a"] * 300, "real"), (np.zeros((0, 300)), "empty"),
+     ([np.zeros(300), np.zeros((2, 2))], "list of 1-D")],
+)
+def test_bad_shapes_and_types(bad, match):
+    with pytest.raises(InputSignalError, match=match):
+        railldv.separate(bad, FS_HZ)
+
+
+def test_bad_rates_and_bands():
+    x = np.random.default_rng(1).standard_normal(300)
+    for fs in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InvalidParameterError, match="fs_hz"):
+            railldv.separate(x, fs)
+    with pytest.raises(InvalidParameterError, match="Nyquist"):
+        railldv.separate(x, 4000.0)  # f_H = 2000 Hz is the Nyquist frequency
+    with pytest.raises(InvalidParameterError, match="f_low_hz"):
+        railldv.separate(x, FS_HZ, {"f_low_hz": 2000.0})
+
+
+def test_infinite_values_are_rejected():
+    x = np.random.default_rng(2).standard_normal(300)
+    x[17] = np.inf
+    with pytest.raises(InputSignalError, match="sample 17.*NaN"):
+        railldv.separate(x, FS_HZ)
+
+
+def test_nan_dropouts_are_imputed():
+    vib, noise = sleeper_signal(720, 6, "low")
+    x = vib + noise
+    x[[0, 5, 300, 301, 302, 719]] = np.nan
+    sep = railldv.separate(x, FS_HZ)
+    nan = np.isnan(x)
+    assert sep.labelled[nan].all() and sep.labelled.sum() == 180
+    assert np.isfinite(sep.imputed).all() and np.isfinite(sep.vibration).all()
+    assert np.array_equal(np.isnan(sep.noise), nan) and np.array_equal(np.isnan(sep.large_spikes), nan)
+    clean = railldv.separate(vib + noise, FS_HZ)
+    assert pearson_correlation(sep.vibration, clean.vibration) > 0.99
+    x[:600] = np.nan
+    with pytest.raises(InputSignalError, match="finite"):
+        railldv.separate(x, FS_HZ)
+
+
+def test_constant_signal():
+    sep = railldv.separate(np.full(720, 3e-3), FS_HZ)
+    assert np.allclose(sep.vibration, 3e-3, rtol=1e-12)
+    assert np.allclose(sep.noise, 0.0, atol=1e-15)
+    zero = railldv.separate(np.zeros(720), FS_HZ)
+    assert np.array_equal(zero.vibration, np.zeros(720))
+
+
+def test_scale_invariance():
+    x = np.sum(sleeper_signal(720, 7, "low"), axis=0)
+    unit = railldv.separate(x / np.max(np.abs(x)), FS_HZ)
+    for scale in (1e-300, 1e300):
+        sep = railldv.separate(x / np.max(np.abs(x)) * scale, FS_HZ)
+        assert np.allclose(sep.vibration / scale, unit.vibration, rtol=1e-9, atol=1e-12)
+        assert np.array_equal(sep.labelled, unit.labelled)
+
+
+@settings(max_examples=50, deadline=None)
+@given(arrays(np.float64, st.integers(129, 600),
+              elements=st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)))
+def test_any_finite_input_gives_finite_output_property(x):
+    sep = railldv.separate(x, FS_HZ)
+    for arr in (sep.vibration, sep.noise, sep.imputed, sep.large_spikes, sep.small_spikes):
+        assert arr.shape == x.shape and np.isfinite(arr).all()
+    assert sep.labelled.sum() == spike_count(x.shape[0], 25)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    data=st.data(),
+    p=st.integers(0, 5), d=st.integers(0, 2), q=st.integers(0, 2),
+    percent=st.floats(0, 60),
+)
+def test_any_orders_and_percentages_property(data, p, d, q, percent):
+    params = SeparationParams(ar_order=p, diff_order=d, ma_order=q, spike_percent=percent)
+    n = data.draw(st.integers(minimum_length(params), 400))
+    x = data.draw(arrays(np.float64, n, elements=st.floats(-1e3, 1e3, allow_nan=False)))
+    sep = railldv.separate(x, FS_HZ, params)
+    assert np.isfinite(sep.vibration).all() and np.isfinite(sep.noise).all()
+    assert sep.labelled.sum() == spike_count(n, percent)
