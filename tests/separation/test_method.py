@@ -97,7 +97,7 @@ def test_parameters_from_none_config_dict():
     assert other.labelled.sum() == 72 and other.arima_forward.order == (5, 1, 1)
     with pytest.raises(InvalidParameterError, match="spike_percent"):
         railldv.separate(x, FS_HZ, {"spike_percent": 150})
-    with pytest.raises(InvalidParameterError, match="unknown_key|extra"):
+    with pytest.raises(InvalidParameterError, match=r"unknown_key|extra"):
         railldv.separate(x, FS_HZ, {"unknown_key": 1})
     with pytest.raises(InvalidParameterError):
         railldv.separate(x, FS_HZ, params="vtrack")
@@ -153,7 +153,7 @@ def test_bad_rates_and_bands():
 def test_infinite_values_are_rejected():
     x = np.random.default_rng(2).standard_normal(300)
     x[17] = np.inf
-    with pytest.raises(InputSignalError, match="sample 17.*NaN"):
+    with pytest.raises(InputSignalError, match=r"sample 17.*NaN"):
         railldv.separate(x, FS_HZ)
 
 
@@ -165,7 +165,8 @@ def test_nan_dropouts_are_imputed():
     nan = np.isnan(x)
     assert sep.labelled[nan].all() and sep.labelled.sum() == 180
     assert np.isfinite(sep.imputed).all() and np.isfinite(sep.vibration).all()
-    assert np.array_equal(np.isnan(sep.noise), nan) and np.array_equal(np.isnan(sep.large_spikes), nan)
+    assert np.array_equal(np.isnan(sep.noise), nan)
+    assert np.array_equal(np.isnan(sep.large_spikes), nan)
     clean = railldv.separate(vib + noise, FS_HZ)
     assert pearson_correlation(sep.vibration, clean.vibration) > 0.99
     x[:600] = np.nan
