@@ -23,10 +23,11 @@ app = typer.Typer(
 
 
 def _register() -> None:
-    from railldv.cli import bench_cmd, config_cmd
+    from railldv.cli import bench_cmd, config_cmd, separate_cmd
 
     app.add_typer(config_cmd.app, name="config")
     app.command("bench")(bench_cmd.bench)
+    app.command("separate")(separate_cmd.separate)
 
 
 def _print_version(value: bool) -> None:
