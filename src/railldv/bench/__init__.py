@@ -14,7 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 # suite name -> module
-SUITES: dict[str, str] = {}
+SUITES: dict[str, str] = {
+    "separation": "railldv.bench.separation",
+}
 
 
 @dataclass

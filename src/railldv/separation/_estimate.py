@@ -106,15 +106,17 @@ def _solve_spd(mat, rhs):
 def ar_residuals(u, a, start):
     """e_t = u_t - sum_k a_k u_{t-k} for t >= start (0 before)."""
     n = u.shape[0]
-    order = a.shape[0]
     e = np.zeros(n)
-    a_rev = a[::-1].copy()
-    for t in range(start, n):
-        window = u[t - order : t]
-        acc = 0.0
-        for j in range(order):
-            acc += a_rev[j] * window[j]
-        e[t] = u[t] - acc
+    if start >= n:
+        return e
+    e[start:] = u[start:]
+    for k in range(a.shape[0]):
+        # lag-major: one vectorised axpy per lag over 0-based views
+        coef = a[k]
+        src = u[start - k - 1 : n - k - 1]
+        dst = e[start:]
+        for i in range(dst.shape[0]):
+            dst[i] -= coef * src[i]
     return e
 
 

@@ -206,7 +206,6 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     q = theta.shape[0]
     r = p + d
     a = level_coefficients(phi, d)
-    a_rev = a[::-1].copy()
     informed[:] = False
     pred[:] = 0.0
     start = find_start(observed, d)
@@ -218,6 +217,17 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     for t in range(start, n):
         if observed[t]:
             xz[t] = x[t]
+    # The known part sum_i a_i x_{t-i} over observed lags does not depend on the
+    # filter state: one convolution, lag-major so that it vectorises.
+    known_part = np.zeros(n)
+    for i in range(1, r + 1):
+        coef = a[i - 1]
+        if i >= n:
+            break
+        src = xz[: n - i]
+        dst = known_part[i:]
+        for j in range(dst.shape[0]):
+            dst[j] += coef * src[j]
     max_m = r + q + 2
     mu = np.zeros(max_m)
     cov = np.zeros((max_m, max_m))
@@ -246,14 +256,7 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     ring_r = (big_t + 1) % r if r > 0 else 0  # (t mod r), (t mod q) kept incrementally
     ring_q = (big_t + 1) % q if q > 0 else 0
     for t in range(big_t + 1, n):
-        known = 0.0
-        if t >= r:
-            window = xz[t - r : t]  # a view from 0: no negative-index checks, vectorises
-            for j in range(r):
-                known += a_rev[j] * window[j]
-        else:
-            for i in range(1, t + 1):
-                known += a[i - 1] * xz[t - i]
+        known = known_part[t]
         mean_u = 0.0
         for k in range(m):
             lag = t - var_time[k]

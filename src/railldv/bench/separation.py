@@ -1,0 +1,134 @@
+"""Bench: the full separation (Steps 1-3, defaults) beside a straightforward
+statsmodels + PyWavelets + SciPy implementation of the same three steps.
+
+Both run on the same synthetic sleeper-like segments (damped 260 Hz / 720 Hz /
+1.4 kHz modes of about 1 mm/s plus sparse heavy-tailed spikes and Student-t
+background at 100 kHz), one core, and both are scored by their correlation
+with the known vibration and noise, so speed is compared at visible accuracy.
+The baseline is timed once per segment (it takes seconds to minutes); ours is
+the best of several repeats after a warm-up call.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from railldv.bench import BenchRow, best_time
+from railldv.rng import generator
+
+FS_HZ = 100e3
+BASELINE_NAME = "statsmodels+PyWavelets+SciPy"
+
+
+def sleeper_like_segment(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(vibration, noise) [m/s] of a synthetic LDV segment (see the module docstring)."""
+    rng = generator(seed, "bench-separation", n)
+    t = np.arange(n) / FS_HZ
+    dur = n / FS_HZ
+    vib = np.zeros(n)
+    for f_hz, zeta, amp in ((260.0, 0.06, 1.0), (720.0, 0.04, 0.6), (1400.0, 0.03, 0.35)):
+        w = 2 * np.pi * f_hz
+        for _ in range(max(2, round(dur / 2e-3))):
+            tau = t - rng.uniform(-0.2, 1.0) * dur
+            env = np.where(tau >= 0, np.exp(-zeta * w * np.clip(tau, 0, None)), 0.0)
+            vib += amp * rng.uniform(0.5, 1.0) * env * np.sin(w * tau + rng.uniform(0, 2 * np.pi))
+    idx = np.arange(n)
+    noise = 0.15e-3 * rng.standard_t(3, n)
+    for centre in rng.uniform(0, n, rng.poisson(1.5 * dur * 1e3)):
+        width = rng.uniform(0.3, 2.0)
+        amp = rng.choice([-1.0, 1.0]) * np.exp(rng.normal(np.log(3e-3), 0.7))
+        noise += amp * np.exp(-0.5 * ((idx - centre) / width) ** 2)
+    return vib * 1e-3, noise
+
+
+def reference_separation(x: np.ndarray, fs_hz: float, p=None) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 1-3 written plainly with PyWavelets, statsmodels (exact MLE) and SciPy.
+
+    Returns (vibration, noise).
+    """
+    import pywt
+    from scipy import signal
+    from statsmodels.tsa.arima.model import ARIMA
+
+    from railldv.config import SeparationParams
+
+    p = p or SeparationParams()
+    n = x.shape[0]
+    _, detail = pywt.dwt(x, "haar")
+    indicator = np.abs(pywt.idwt(None, detail, "haar"))[:n]
+    k = int(np.floor(p.spike_percent * n / 100 + 0.5))
+    labelled = np.zeros(n, dtype=bool)
+    labelled[np.argsort(-indicator, kind="stable")[:k]] = True
+    predictions = []
+    for series, mask in ((x, labelled), (x[::-1].copy(), labelled[::-1])):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit = ARIMA(series, order=(p.ar_order, p.diff_order, p.ma_order)).fit()
+            predictions.append(np.asarray(fit.apply(np.where(mask, np.nan, series)).predict()))
+    x1 = np.where(labelled, 0.5 * (predictions[0] + predictions[1][::-1]), x)
+    if p.f_low_hz > 0:
+        band = signal.butter(p.filter_order, [p.f_low_hz, p.f_high_hz], "bandpass", fs=fs_hz,
+                             output="sos")
+    else:
+        band = signal.butter(p.filter_order, p.f_high_hz, "lowpass", fs=fs_hz, output="sos")
+    high = signal.butter(p.filter_order, p.f_high_hz, "highpass", fs=fs_hz, output="sos")
+    vibration = signal.sosfiltfilt(band, x1)
+    return vibration, (x - x1) + signal.sosfiltfilt(high, x1)
+
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def _case(n: int, n_segments: int, n_baseline: int) -> BenchRow:
+    from railldv import separate
+
+    segments = [sleeper_like_segment(n, seed) for seed in range(n_segments)]
+    signals = [v + e for v, e in segments]
+    start = time.perf_counter()
+    separate(signals[0], FS_HZ)  # warm-up (numba cache load or compilation)
+    warm_s = time.perf_counter() - start
+    per_batch = best_time(lambda: [separate(x, FS_HZ) for x in signals], repeat=5)
+    ours_s = per_batch / n_segments
+    ours = [separate(x, FS_HZ) for x in signals[:max(n_baseline, 1)]]
+    extra = {
+        "ours_vibration_corr": float(np.mean([_corr(s.vibration, segments[i][0])
+                                              for i, s in enumerate(ours)])),
+        "ours_noise_corr": float(np.mean([_corr(s.noise, segments[i][1])
+                                          for i, s in enumerate(ours)])),
+        "first_call_s": warm_s,
+    }
+    baseline = None
+    notes = f"corr vib/noise ours {extra['ours_vibration_corr']:.3f}/{extra['ours_noise_corr']:.3f}"
+    if n_baseline:
+        elapsed, vib_c, noise_c = [], [], []
+        for i in range(n_baseline):
+            t0 = time.perf_counter()
+            vib, noise = reference_separation(signals[i], FS_HZ)
+            elapsed.append(time.perf_counter() - t0)
+            vib_c.append(_corr(vib, segments[i][0]))
+            noise_c.append(_corr(noise, segments[i][1]))
+        baseline = n / float(np.mean(elapsed))
+        extra.update(baseline_s=float(np.mean(elapsed)),
+                     baseline_vibration_corr=float(np.mean(vib_c)),
+                     baseline_noise_corr=float(np.mean(noise_c)))
+        notes += (f", baseline {extra['baseline_vibration_corr']:.3f}/"
+                  f"{extra['baseline_noise_corr']:.3f} (on {n_baseline} segment(s))")
+    else:
+        notes += ", baseline not timed (--quick)"
+    return BenchRow(
+        suite="separation", name=f"separate {n} samples (P=25%, ARIMA(20,1,1))",
+        throughput=n / ours_s, unit="samples/s", baseline=baseline, baseline_name=BASELINE_NAME,
+        seconds=ours_s, notes=notes, extra=extra,
+    )
+
+
+def run(quick: bool = False) -> list[BenchRow]:
+    """Rows for 720- and 7 200-sample segments (20 and 2 km/h on the V-Track sleepers)."""
+    return [
+        _case(720, n_segments=20 if quick else 50, n_baseline=1 if quick else 2),
+        _case(7200, n_segments=3 if quick else 10, n_baseline=0 if quick else 1),
+    ]
