@@ -88,18 +88,51 @@ def lag_gram(a, b, la_max, lb_max, t0, same):
 
 @njit(cache=True)
 def _solve_spd(mat, rhs):
-    """Solve a symmetric positive semi-definite system with a tiny ridge."""
+    """Solve a symmetric positive semi-definite system (Cholesky, with a tiny ridge).
+
+    A hand-written Cholesky: for the 20-40 unknowns here it is several times
+    faster than a LAPACK call from numba. A pivot that vanishes (a regressor
+    that is a combination of the others) gets its coefficient set to 0.
+    """
     n = mat.shape[0]
+    x = np.zeros(n)
     if n == 0:
-        return np.zeros(0)
+        return x
     trace = 0.0
     for i in range(n):
         trace += mat[i, i]
     load = 1e-12 * trace / n + 1e-300
-    m = mat.copy()
+    low = np.zeros((n, n))
+    for j in range(n):
+        acc = mat[j, j] + load
+        for k in range(j):
+            acc -= low[j, k] * low[j, k]
+        if acc <= load * 1e-3:
+            low[j, j] = 0.0
+            continue
+        d = np.sqrt(acc)
+        low[j, j] = d
+        for i in range(j + 1, n):
+            acc2 = mat[i, j]
+            for k in range(j):
+                acc2 -= low[i, k] * low[j, k]
+            low[i, j] = acc2 / d
+    y = np.zeros(n)
     for i in range(n):
-        m[i, i] += load
-    return np.linalg.solve(m, rhs)
+        if low[i, i] == 0.0:
+            continue
+        acc = rhs[i]
+        for k in range(i):
+            acc -= low[i, k] * y[k]
+        y[i] = acc / low[i, i]
+    for i in range(n - 1, -1, -1):
+        if low[i, i] == 0.0:
+            continue
+        acc = y[i]
+        for k in range(i + 1, n):
+            acc -= low[k, i] * x[k]
+        x[i] = acc / low[i, i]
+    return x
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -206,9 +239,9 @@ def _gauss_newton(u, phi, theta, t0):
         new_theta = -neg
         _, ss1 = _css(u, new_phi, new_theta, t0)
         if ss1 < ss0 and np.isfinite(ss1):
-            return new_phi, new_theta, True
+            return new_phi, new_theta, ss1, True
         step *= 0.5
-    return phi.copy(), theta.copy(), False
+    return phi.copy(), theta.copy(), ss0, False
 
 
 @njit(cache=True)
@@ -326,10 +359,9 @@ def fit_arima(x, p, d, q):
         phi = coef[:p].copy()
         neg, _, _ = constrain(-coef[p:].copy(), MAX_MA_ROOT)
         theta = -neg
-        phi, theta, improved = _gauss_newton(u, phi, theta, t0)
+        phi, theta, ss, improved = _gauss_newton(u, phi, theta, t0)
         if not improved:
             status |= STATUS_NO_REFINEMENT
-        _, ss = _css(u, phi, theta, t0)
     sigma2 = ss / max(n - t0, 1)
     phi, _, changed_ar = constrain(phi, MAX_AR_ROOT)
     neg, factor, changed_ma = constrain(-theta, MAX_MA_ROOT)

@@ -273,6 +273,10 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
         pred[t] = prediction
         informed[t] = True
         v = cg + sigma2
+        # x_{t-r} and eps_{t-q} leave the window after this step; the new unknowns
+        # (eps_t, and x_t if it is missing) take over their slots.
+        old_lev = lag_idx[ring_r] if r > 0 else -1
+        old_eps = eps_idx[ring_q] if q > 0 else -1
         new_lev = -1
         new_eps = -1
         if observed[t]:
@@ -285,54 +289,45 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
             if q > 0:
                 # eps_t = x_t - known - c'U given x_t: closed forms of the conditioning.
                 ratio = sigma2 / v
-                mu[m] = e * ratio
+                se = old_eps
+                mu[se] = e * ratio
                 for k in range(m):
-                    cov[m, k] = -g[k] * ratio
-                    cov[k, m] = cov[m, k]
-                cov[m, m] = cg * ratio
-                var_time[m] = t
-                var_kind[m] = 1
-                new_eps = m
-                m += 1
+                    cov[se, k] = -g[k] * ratio
+                    cov[k, se] = cov[se, k]
+                cov[se, se] = cg * ratio
+                var_time[se] = t
+                new_eps = se
+            if old_lev >= 0:  # nothing takes its slot: marginalise it out
+                if new_eps == m - 1:
+                    new_eps = old_lev
+                m = _delete(old_lev, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, t)
         else:
             if r > 0:
-                mu[m] = prediction
+                if old_lev >= 0:
+                    sl = old_lev
+                else:
+                    sl = m
+                    m += 1
+                mu[sl] = prediction
                 for k in range(m):
-                    cov[m, k] = g[k]
-                    cov[k, m] = g[k]
-                cov[m, m] = v
-                var_time[m] = t
-                var_kind[m] = 0
-                new_lev = m
-                m += 1
+                    cov[sl, k] = g[k]
+                    cov[k, sl] = g[k]
+                cov[sl, sl] = v
+                var_time[sl] = t
+                var_kind[sl] = 0
+                new_lev = sl
             if q > 0:
-                mu[m] = 0.0
+                se = old_eps
+                mu[se] = 0.0
                 for k in range(m):
-                    cov[m, k] = 0.0
-                    cov[k, m] = 0.0
-                cov[m, m] = sigma2
-                if r > 0:
-                    cov[m, m - 1] = sigma2
-                    cov[m - 1, m] = sigma2
-                var_time[m] = t
-                var_kind[m] = 1
-                new_eps = m
-                m += 1
-        # Window for the next step: x_t..x_{t-r+1}, eps_t..eps_{t-q+1}; x_{t-r} and
-        # eps_{t-q} leave (the larger index first, so the other one does not move).
-        old_lev = lag_idx[ring_r] if r > 0 else -1
-        old_eps = eps_idx[ring_q] if q > 0 else -1
-        hi = max(old_lev, old_eps)
-        lo = min(old_lev, old_eps)
-        for k_del in (hi, lo):
-            if k_del < 0:
-                continue
-            last = m - 1
-            if new_lev == last:
-                new_lev = k_del
-            if new_eps == last:
-                new_eps = k_del
-            m = _delete(k_del, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, t)
+                    cov[se, k] = 0.0
+                    cov[k, se] = 0.0
+                cov[se, se] = sigma2
+                if new_lev >= 0:
+                    cov[se, new_lev] = sigma2
+                    cov[new_lev, se] = sigma2
+                var_time[se] = t
+                new_eps = se
         if r > 0:
             lag_idx[ring_r] = new_lev
             ring_r += 1

@@ -73,6 +73,14 @@ class Separation:
     def __len__(self) -> int:
         return self.raw.shape[0]
 
+    def __repr__(self) -> str:
+        p = self.params
+        return (
+            f"Separation(n={len(self)}, fs_hz={self.fs_hz:g}, labelled={int(self.labelled.sum())}, "
+            f"P={p.spike_percent:g}%, ARIMA({p.ar_order},{p.diff_order},{p.ma_order}), "
+            f"band=[{p.f_low_hz:g}, {p.f_high_hz:g}] Hz, backend={p.arima_backend})"
+        )
+
 
 def minimum_length(params: SeparationParams | None = None) -> int:
     """Shortest accepted segment for ``params`` (130 samples with the defaults)."""
