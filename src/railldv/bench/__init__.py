@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 SUITES: dict[str, str] = {
     "dynamics": "railldv.bench.dynamics",
     "speckle": "railldv.bench.speckle",
+    "separation": "railldv.bench.separation",
+    "study": "railldv.bench.study",
 }
 
 
