@@ -38,6 +38,8 @@ _LAZY: dict[str, str] = {
     "read_recording": "railldv.recordings",
     "write_recording": "railldv.recordings",
     "synchronise": "railldv.recordings",
+    "separate": "railldv.separation",
+    "Separation": "railldv.separation",
 }
 
 

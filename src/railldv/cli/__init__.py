@@ -28,15 +28,19 @@ def _register() -> None:
         config_cmd,
         import_cmd,
         query_cmd,
+        separate_cmd,
         simulate_cmd,
         speckle_cmd,
+        study_cmd,
     )
 
-    app.add_typer(config_cmd.app, name="config")
+    app.command("study")(study_cmd.study)
     app.command("simulate")(simulate_cmd.simulate)
     app.command("speckle")(speckle_cmd.speckle)
+    app.command("separate")(separate_cmd.separate)
     app.command("import")(import_cmd.import_recording)
     app.command("query")(query_cmd.query)
+    app.add_typer(config_cmd.app, name="config")
     app.command("bench")(bench_cmd.bench)
 
 

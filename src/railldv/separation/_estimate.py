@@ -1,0 +1,374 @@
+"""Numba kernels: fast ARIMA(p, d, q) estimation (Hannan-Rissanen with a Gauss-Newton step).
+
+On u = Delta^d x (the mean removed when d = 0):
+
+1. Long autoregression AR(L), L = 2 (p + q), by least squares (covariance
+   method); its residuals estimate the innovations eps.
+2. Least squares of u_t on u_{t-1..t-p} and eps_{t-1..t-q} (Hannan-Rissanen).
+   For q = 0 this is the AR(p) least-squares fit and the procedure ends.
+3. One Gauss-Newton step on the conditional sum of squares (Hannan & Kavalieris'
+   third stage), kept only if it lowers that sum (else halved, twice).
+
+Least-squares normal equations are formed from lagged products along
+diagonals, O(N) per diagonal: sum_t a_{t-l} b_{t-l'} over a fixed row range
+changes by two end terms from (l, l') to (l+1, l'+1).
+
+Finally the AR polynomial is made stationary and the MA polynomial
+invertible: reciprocal roots outside the unit circle are reflected
+(1/conj(root): same spectrum shape; the MA scale goes into sigma^2), then any
+of modulus above ``MAX_AR_ROOT`` / ``MAX_MA_ROOT`` is shrunk radially onto
+that circle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+MAX_AR_ROOT = 0.999
+MAX_MA_ROOT = 0.99
+
+STATUS_OK = 0
+STATUS_DEGENERATE = 2  # no variation (constant signal): random-walk / mean model
+STATUS_CONSTRAINED = 4  # roots were reflected or shrunk
+STATUS_NO_REFINEMENT = 8  # the Gauss-Newton step did not lower the sum of squares
+
+_FAST = {"reassoc", "contract"}
+
+
+def long_ar_order(p: int, q: int) -> int:
+    """Order L of the long autoregression of the first stage (0 if q = 0)."""
+    return 2 * (p + q) if q > 0 else 0
+
+
+def minimum_rows(p: int, d: int, q: int) -> int:
+    """Shortest series the estimator accepts: d + 3 max(L, p) + q + 1 samples."""
+    return d + 3 * max(long_ar_order(p, q), p) + q + 1
+
+
+@njit(cache=True, fastmath=_FAST)
+def _dot_shift(a, b, start, stop, la, lb):
+    """sum_{t=start}^{stop-1} a[t - la] * b[t - lb]."""
+    # Views indexed from 0, so numba needs no negative-index checks and vectorises.
+    aa = a[start - la : stop - la]
+    bb = b[start - lb : stop - lb]
+    acc = 0.0
+    for i in range(aa.shape[0]):
+        acc += aa[i] * bb[i]
+    return acc
+
+
+@njit(cache=True)
+def lag_gram(a, b, la_max, lb_max, t0, same):
+    """G[l, l'] = sum_{t=t0}^{n-1} a_{t-l} b_{t-l'} for 0 <= l <= la_max, 0 <= l' <= lb_max.
+
+    One direct sum per diagonal, then two end corrections per step along it.
+    With ``same`` (a is b) only l' >= l is summed and mirrored.
+    """
+    n = a.shape[0]
+    g = np.zeros((la_max + 1, lb_max + 1))
+    for delta in range(-la_max, lb_max + 1):
+        if same and delta < 0:
+            continue
+        l0 = 0 if delta >= 0 else -delta
+        l1 = l0 + delta
+        acc = _dot_shift(a, b, t0, n, l0, l1)
+        la, lb = l0, l1
+        while True:
+            g[la, lb] = acc
+            if same:
+                g[lb, la] = acc
+            if la == la_max or lb == lb_max:
+                break
+            acc += a[t0 - 1 - la] * b[t0 - 1 - lb] - a[n - 1 - la] * b[n - 1 - lb]
+            la += 1
+            lb += 1
+    return g
+
+
+@njit(cache=True)
+def _solve_spd(mat, rhs):
+    """Solve a symmetric positive semi-definite system (Cholesky, with a tiny ridge).
+
+    A hand-written Cholesky: for the 20-40 unknowns here it is several times
+    faster than a LAPACK call from numba. A pivot that vanishes (a regressor
+    that is a combination of the others) gets its coefficient set to 0.
+    """
+    n = mat.shape[0]
+    x = np.zeros(n)
+    if n == 0:
+        return x
+    trace = 0.0
+    for i in range(n):
+        trace += mat[i, i]
+    load = 1e-12 * trace / n + 1e-300
+    low = np.zeros((n, n))
+    for j in range(n):
+        acc = mat[j, j] + load
+        for k in range(j):
+            acc -= low[j, k] * low[j, k]
+        if acc <= load * 1e-3:
+            low[j, j] = 0.0
+            continue
+        d = np.sqrt(acc)
+        low[j, j] = d
+        for i in range(j + 1, n):
+            acc2 = mat[i, j]
+            for k in range(j):
+                acc2 -= low[i, k] * low[j, k]
+            low[i, j] = acc2 / d
+    y = np.zeros(n)
+    for i in range(n):
+        if low[i, i] == 0.0:
+            continue
+        acc = rhs[i]
+        for k in range(i):
+            acc -= low[i, k] * y[k]
+        y[i] = acc / low[i, i]
+    for i in range(n - 1, -1, -1):
+        if low[i, i] == 0.0:
+            continue
+        acc = y[i]
+        for k in range(i + 1, n):
+            acc -= low[k, i] * x[k]
+        x[i] = acc / low[i, i]
+    return x
+
+
+@njit(cache=True, fastmath=_FAST)
+def ar_residuals(u, a, start):
+    """e_t = u_t - sum_k a_k u_{t-k} for t >= start (0 before)."""
+    n = u.shape[0]
+    e = np.zeros(n)
+    if start >= n:
+        return e
+    e[start:] = u[start:]
+    for k in range(a.shape[0]):
+        # lag-major: one vectorised axpy per lag over 0-based views
+        coef = a[k]
+        src = u[start - k - 1 : n - k - 1]
+        dst = e[start:]
+        for i in range(dst.shape[0]):
+            dst[i] -= coef * src[i]
+    return e
+
+
+@njit(cache=True)
+def inverse_ma_filter(s, theta):
+    """y with theta(B) y = s, i.e. y_t = s_t - sum_j theta_j y_{t-j} (zero start)."""
+    n = s.shape[0]
+    q = theta.shape[0]
+    y = np.empty(n)
+    for t in range(n):
+        acc = s[t]
+        for j in range(1, min(q, t) + 1):
+            acc -= theta[j - 1] * y[t - j]
+        y[t] = acc
+    return y
+
+
+@njit(cache=True)
+def _regression(u, e, p, q, t0):
+    """LS of u_t on (u_{t-1..t-p}, e_{t-1..t-q}), rows t0..n-1: (coefficients, residual SS)."""
+    g_uu = lag_gram(u, u, p, p, t0, True)
+    g_ue = lag_gram(u, e, p, q, t0, False)
+    g_ee = lag_gram(e, e, q, q, t0, True)
+    k = p + q
+    mat = np.zeros((k, k))
+    rhs = np.zeros(k)
+    for i in range(p):
+        rhs[i] = g_uu[0, i + 1]
+        for j in range(p):
+            mat[i, j] = g_uu[i + 1, j + 1]
+        for j in range(q):
+            mat[i, p + j] = g_ue[i + 1, j + 1]
+            mat[p + j, i] = g_ue[i + 1, j + 1]
+    for i in range(q):
+        rhs[p + i] = g_ue[0, i + 1]
+        for j in range(q):
+            mat[p + i, p + j] = g_ee[i + 1, j + 1]
+    coef = _solve_spd(mat, rhs)
+    ss = g_uu[0, 0]
+    for i in range(k):
+        ss -= coef[i] * rhs[i]
+    return coef, ss
+
+
+@njit(cache=True)
+def _css(u, phi, theta, t0):
+    """Conditional innovations of the ARMA (zero start) and their sum of squares from t0."""
+    eps = inverse_ma_filter(ar_residuals(u, phi, phi.shape[0]), theta)
+    ss = 0.0
+    for t in range(t0, u.shape[0]):
+        ss += eps[t] * eps[t]
+    return eps, ss
+
+
+@njit(cache=True)
+def _gauss_newton(u, phi, theta, t0):
+    """One Gauss-Newton step on the CSS from an invertible (phi, theta), with halving."""
+    p = phi.shape[0]
+    q = theta.shape[0]
+    eps, ss0 = _css(u, phi, theta, t0)
+    v = inverse_ma_filter(u, theta)  # d eps_t / d phi_i = -v_{t-i}
+    eta = inverse_ma_filter(eps, theta)  # d eps_t / d theta_j = -eta_{t-j}
+    # eps_t(new) ~ eps_t - sum_i v_{t-i} dphi_i - sum_j eta_{t-j} dtheta_j
+    g_vv = lag_gram(v, v, p, p, t0, True)
+    g_ve = lag_gram(v, eta, p, q, t0, False)
+    g_ee = lag_gram(eta, eta, q, q, t0, True)
+    g_ev = lag_gram(eps, v, 0, p, t0, False)
+    g_eh = lag_gram(eps, eta, 0, q, t0, False)
+    k = p + q
+    mat = np.zeros((k, k))
+    rhs = np.zeros(k)
+    for i in range(p):
+        rhs[i] = g_ev[0, i + 1]
+        for j in range(p):
+            mat[i, j] = g_vv[i + 1, j + 1]
+        for j in range(q):
+            mat[i, p + j] = g_ve[i + 1, j + 1]
+            mat[p + j, i] = g_ve[i + 1, j + 1]
+    for i in range(q):
+        rhs[p + i] = g_eh[0, i + 1]
+        for j in range(q):
+            mat[p + i, p + j] = g_ee[i + 1, j + 1]
+    step = _solve_spd(mat, rhs)
+    for _ in range(3):
+        new_phi = phi + step[:p]
+        neg, _, _ = constrain(-(theta + step[p:]), MAX_MA_ROOT)
+        new_theta = -neg
+        _, ss1 = _css(u, new_phi, new_theta, t0)
+        if ss1 < ss0 and np.isfinite(ss1):
+            return new_phi, new_theta, ss1, True
+        step *= 0.5
+    return phi.copy(), theta.copy(), ss0, False
+
+
+@njit(cache=True)
+def _max_root_below(c, rho):
+    """True if all reciprocal roots of 1 - sum c_i z^i have modulus < rho (Schur-Cohn)."""
+    k_max = c.shape[0]
+    a = np.empty(k_max)
+    scale = 1.0
+    for i in range(k_max):
+        scale /= rho
+        a[i] = c[i] * scale
+    for k in range(k_max, 0, -1):
+        kappa = a[k - 1]
+        if not abs(kappa) < 1.0:
+            return False
+        denom = 1.0 - kappa * kappa
+        b = a[: k - 1].copy()
+        for i in range(k - 1):
+            a[i] = (b[i] + kappa * b[k - 2 - i]) / denom
+    return True
+
+
+@njit(cache=True)
+def _reciprocal_roots(c):
+    """Reciprocal roots of 1 - sum c_i z^i: eigenvalues of the companion matrix."""
+    k = c.shape[0]
+    comp = np.zeros((k, k), dtype=np.complex128)
+    for i in range(k):
+        comp[0, i] = c[i]
+    for i in range(1, k):
+        comp[i, i - 1] = 1.0
+    return np.linalg.eigvals(comp)
+
+
+@njit(cache=True)
+def _from_reciprocal_roots(roots):
+    """c of 1 - sum c_i z^i = prod (1 - root z), real part."""
+    k = roots.shape[0]
+    poly = np.zeros(k + 1, dtype=np.complex128)
+    poly[0] = 1.0
+    for r in roots:
+        for i in range(k, 0, -1):
+            poly[i] = poly[i] - r * poly[i - 1]
+    c = np.empty(k)
+    for i in range(k):
+        c[i] = -poly[i + 1].real
+    return c
+
+
+@njit(cache=True)
+def constrain(c, rho):
+    """Reflect reciprocal roots of 1 - sum c_i z^i outside the unit circle and shrink
+    those above ``rho``; returns (c', variance factor of the reflections, changed)."""
+    if c.shape[0] == 0 or _max_root_below(c, rho):
+        return c.copy(), 1.0, False
+    for i in range(c.shape[0]):
+        if not np.isfinite(c[i]):
+            return np.zeros(c.shape[0]), 1.0, True
+    roots = _reciprocal_roots(c)
+    factor = 1.0
+    for i in range(roots.shape[0]):
+        mag = abs(roots[i])
+        if mag > 1.0:
+            roots[i] = 1.0 / np.conj(roots[i])
+            factor *= mag * mag
+            mag = 1.0 / mag
+        if mag > rho:
+            roots[i] = roots[i] * (rho / mag)
+    return _from_reciprocal_roots(roots), factor, True
+
+
+@njit(cache=True)
+def difference(x, d):
+    """Delta^d x, and the mean removed (d = 0) or 0."""
+    w = x.copy()
+    for _ in range(d):
+        w = w[1:] - w[:-1]
+    mean = 0.0
+    if d == 0 and w.shape[0] > 0:
+        mean = w.mean()
+        w = w - mean
+    return w, mean
+
+
+@njit(cache=True)
+def fit_arima(x, p, d, q):
+    """Fit ARIMA(p, d, q) to a complete series x (no NaN).
+
+    Returns (phi, theta, sigma2, mean, status). On a series without variation
+    the model is phi = theta = 0, sigma2 = 1: it predicts the last value
+    (d >= 1) or the mean (d = 0), exact for a constant signal.
+    """
+    u, mean = difference(x, d)
+    n = u.shape[0]
+    power = 0.0
+    for t in range(n):
+        power += u[t] * u[t]
+    if not (power > 0 and np.isfinite(power)):
+        return np.zeros(p), np.zeros(q), 1.0, mean, STATUS_DEGENERATE
+    scale = np.sqrt(power / n)
+    u = u / scale  # unit RMS: conditioning of the normal equations
+    status = STATUS_OK
+    if q == 0:
+        t0 = p
+        coef, ss = _regression(u, np.zeros(n), p, 0, t0)
+        phi = coef.copy()
+        theta = np.zeros(0)
+    else:
+        long_order = 2 * (p + q)  # long_ar_order(p, q)
+        g = lag_gram(u, u, long_order, long_order, long_order, True)
+        a = _solve_spd(g[1:, 1:].copy(), g[0, 1:].copy())
+        e = ar_residuals(u, a, long_order)
+        t0 = long_order + q
+        coef, ss = _regression(u, e, p, q, t0)
+        phi = coef[:p].copy()
+        neg, _, _ = constrain(-coef[p:].copy(), MAX_MA_ROOT)
+        theta = -neg
+        phi, theta, ss, improved = _gauss_newton(u, phi, theta, t0)
+        if not improved:
+            status |= STATUS_NO_REFINEMENT
+    sigma2 = ss / max(n - t0, 1)
+    phi, _, changed_ar = constrain(phi, MAX_AR_ROOT)
+    neg, factor, changed_ma = constrain(-theta, MAX_MA_ROOT)
+    theta = -neg
+    sigma2 *= factor
+    if changed_ar or changed_ma:
+        status |= STATUS_CONSTRAINED
+    if not (sigma2 > 0 and np.isfinite(sigma2)):
+        sigma2 = 1.0
+    return phi, theta, sigma2 * scale * scale, mean, status
