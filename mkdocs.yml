@@ -63,11 +63,13 @@ nav:
   - Home: index.md
   - Guides:
       - Quick start: guides/quickstart.md
+      - Plan a campaign: guides/study.md
       - Configuration: guides/configuration.md
       - Process a field recording: guides/field-recording.md
       - The lab (V-Track) workflow: guides/lab.md
       - Scaling out on Dask: guides/dask.md
   - Models and methods: models.md
+  - Vibration–noise separation: separation.md
   - Reference:
       - Recording format: recording-format.md
       - Results store: results-store.md
@@ -77,6 +79,8 @@ nav:
           - railldv.dynamics: api/dynamics.md
           - railldv.speckle: api/speckle.md
           - railldv.signals: api/signals.md
+          - railldv.separation, metrics: api/separation.md
+          - railldv.studies: api/studies.md
           - railldv.recordings: api/recordings.md
           - railldv.store: api/store.md
           - railldv.parallel: api/parallel.md

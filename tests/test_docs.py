@@ -39,7 +39,8 @@ DOCS = ROOT / "docs"
 PAGES = sorted(p for p in DOCS.rglob("*.md") if "api" not in p.relative_to(DOCS).parts)
 
 FENCE = re.compile(
-    r"^(?P<indent>[ ]*)(?P<fence>`{3,})(?P<info>[^`\n]*)\n(?P<body>.*?)^(?P=indent)(?P=fence)[ \t]*$",
+    r"^(?P<indent>[ ]*)(?P<fence>`{3,})(?P<info>[^`\n]*)\n"
+    r"(?P<body>.*?)^(?P=indent)(?P=fence)[ \t]*$",
     re.MULTILINE | re.DOTALL,
 )
 TITLE = re.compile(r'title="(?P<title>[^"]*)"')
@@ -136,7 +137,7 @@ def test_page_examples_run(page: Path, tmp_path: Path, monkeypatch: pytest.Monke
         if block.language in PYTHON:
             out = io.StringIO()
             with contextlib.redirect_stdout(out):
-                exec(compile(block.body, where, "exec"), namespace)  # noqa: S102
+                exec(compile(block.body, where, "exec"), namespace)
             last_output = out.getvalue()
         elif block.language in SHELL:
             last_output = "".join(run_railldv(c, tmp_path, where)
