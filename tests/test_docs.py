@@ -176,3 +176,26 @@ def test_site_builds_strict(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stdout + done.stderr
     assert (tmp_path / "index.html").is_file()
+
+
+KEY_ROW = re.compile(
+    r"^\|[^|]*\|[^|]*\|\s*`(?P<key>[a-z_]+\.[a-z0-9_]+)`\s*\|[^|]*\|\s*(?P<value>[^|]+?)\s*\|$"
+)
+
+
+def test_models_page_defaults_match_vtrack() -> None:
+    """Every 'symbol | quantity | key | unit | default' row of models.md is the vtrack value."""
+    from railldv import load_config
+
+    config = load_config("vtrack").model_dump()
+    rows = [m for line in (DOCS / "models.md").read_text(encoding="utf-8").splitlines()
+            if (m := KEY_ROW.match(line))]
+    assert len(rows) >= 45, "the tables of models.md were not found"
+    for row in rows:
+        section, key = row["key"].split(".")
+        assert key in config[section], f"models.md names unknown key {row['key']}"
+        actual = config[section][key]
+        if isinstance(actual, str):
+            assert row["value"] == actual, row["key"]
+        else:
+            assert float(row["value"]) == pytest.approx(float(actual), rel=1e-12), row["key"]
