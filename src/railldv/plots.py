@@ -52,7 +52,7 @@ def plot_tuning(tuning: pd.DataFrame, path: str | Path) -> Path:
         ax = axes[1, col]
         ax.plot(x, part["vibration_rms_error_mean"] * 1e3, marker="o", label="vibration")
         ax.plot(x, part["noise_rms_error_mean"] * 1e3, marker="s", label="noise")
-        ax.set_ylabel("RMS error [mm/s]")
+        ax.set_ylabel("RMS error [mm/s]\n(equal: x0 = x2 + xi)")
         ax.legend()
         ax = axes[2, col]
         ax.plot(x, part["cpu_time_s_mean"] * 1e3, marker="o", color="k")

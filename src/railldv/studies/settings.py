@@ -31,7 +31,8 @@ class StudySettings(BaseModel):
         PAPER_AR_ORDERS, description="p_A sweep of Fig. 7b (spike_percent fixed at 25) [-]"
     )
     tuning_speeds_kmh: tuple[float, ...] | None = Field(
-        None, description="speeds of the tuning sweeps; default: the study speeds [km/h]"
+        None,
+        description="speeds of the tuning sweeps; default: the study speeds; () for none [km/h]",
     )
     baselines: tuple[str, ...] = Field(
         ("direct", "median", "wavelet", "hampel"), description="baseline methods compared"
@@ -49,10 +50,10 @@ class StudySettings(BaseModel):
 
     @field_validator("speeds_kmh", "tuning_speeds_kmh")
     @classmethod
-    def _positive_speeds(cls, speeds: tuple[float, ...] | None) -> tuple[float, ...] | None:
+    def _positive_speeds(cls, speeds: tuple[float, ...] | None, info) -> tuple[float, ...] | None:
         if speeds is None:
             return None
-        if not speeds:
+        if not speeds and info.field_name == "speeds_kmh":
             raise ValueError("the speed list is empty; give at least one speed in km/h")
         bad = [v for v in speeds if not (math.isfinite(v) and v > 0)]
         if bad:
