@@ -18,7 +18,7 @@ def output_paths(out: Path) -> tuple[Path, Path]:
 
 
 def simulate(
-    speed: Annotated[float, typer.Option("--speed", "-v", help="Train speed [km/h].")],
+    speed: Annotated[float, typer.Option("--speed", "-v", help="Train speed \\[km/h].")],
     out: Annotated[
         Path,
         typer.Option("--out", "-o", help="Output folder (writes run.h5 and run.png) or .h5 file."),

@@ -14,9 +14,9 @@ _PROGRESS_STEPS = 4_000_000
 
 
 def speckle(
-    speed: Annotated[float, typer.Option("--speed", help="Vehicle speed [km/h].")],
+    speed: Annotated[float, typer.Option("--speed", help="Vehicle speed \\[km/h].")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output HDF5 file (.h5).")],
-    duration: Annotated[float, typer.Option("--duration", help="Signal length [s].")] = 0.1,
+    duration: Annotated[float, typer.Option("--duration", help="Signal length \\[s].")] = 0.1,
     config: ConfigOption = "vtrack",
     overrides: SetOption = None,
     seed: Annotated[int, typer.Option(help="Seed of the speckle pattern.")] = 0,
