@@ -82,6 +82,8 @@ def test_recommendation_respects_the_budget():
     assert recommend_setting(tuning, budget_factor=2.0)["ar_order"] == 20
     assert recommend_setting(tuning, budget_factor=5.0)["ar_order"] == 40
     assert recommend_setting(tuning, budget_factor=0.5)["ar_order"] == 5
+    # Within the tolerance the cheaper setting wins: 0.86 vs 0.85 is not worth 5x the cost.
+    assert recommend_setting(tuning, budget_factor=5.0, score_tolerance=0.02)["ar_order"] == 20
 
 
 def test_linear_fit_and_extrema():

@@ -62,13 +62,17 @@ def tuning_table(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def recommend_setting(
-    tuning: pd.DataFrame, *, budget_factor: float, reference: tuple[float, int] = (25.0, 20)
+    tuning: pd.DataFrame, *, budget_factor: float, reference: tuple[float, int] = (25.0, 20),
+    score_tolerance: float = 0.002,
 ) -> dict[str, float]:
     """Best-scoring (spike_percent, ar_order) within a CPU budget.
 
     The score is the mean of the vibration and noise correlations; the budget
     is ``budget_factor`` times the CPU time of the ``reference`` setting (the
-    paper's P = 25 %, p_A = 20). Returns the setting, its score and cost.
+    paper's P = 25 %, p_A = 20). Among affordable settings scoring within
+    ``score_tolerance`` of the best affordable one, the cheapest is chosen
+    (differences that small are below the sleeper-to-sleeper scatter).
+    Returns the setting, its score and cost.
     """
     ref = tuning[(tuning["spike_percent"] == reference[0]) & (tuning["ar_order"] == reference[1])]
     if ref.empty:
@@ -77,7 +81,8 @@ def recommend_setting(
         )
     budget = budget_factor * float(ref["cpu_time_s_mean"].iloc[0])
     affordable = tuning[tuning["cpu_time_s_mean"] <= budget]
-    best = affordable.loc[affordable["score"].idxmax()]
+    near_best = affordable[affordable["score"] >= affordable["score"].max() - score_tolerance]
+    best = near_best.loc[near_best["cpu_time_s_mean"].idxmin()]
     return {
         "spike_percent": float(best["spike_percent"]),
         "ar_order": int(best["ar_order"]),
@@ -85,6 +90,7 @@ def recommend_setting(
         "cpu_time_s": float(best["cpu_time_s_mean"]),
         "budget_s": budget,
         "reference_score": float(ref["score"].iloc[0]),
+        "score_tolerance": score_tolerance,
     }
 
 

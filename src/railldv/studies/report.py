@@ -27,8 +27,9 @@ def _recommendation_sentence(result, settings: StudySettings) -> str:
     return (
         f"Recommended separation setting for this configuration: P = {rec['spike_percent']:g} %, "
         f"p_A = {rec['ar_order']} (mean of vibration and noise correlations {rec['score']:.3f}, "
-        f"{rec['cpu_time_s'] * 1e3:.2f} ms CPU per segment), the best score among settings "
-        f"costing at most {settings.cost_budget_factor:g}× the paper's P = 25 %, p_A = 20 "
+        f"{rec['cpu_time_s'] * 1e3:.2f} ms CPU per segment): the cheapest setting within "
+        f"{rec['score_tolerance']:g} of the best score among settings costing at most "
+        f"{settings.cost_budget_factor:g}× the paper's P = 25 %, p_A = 20 "
         f"(score {rec['reference_score']:.3f})."
     )
 
