@@ -36,6 +36,8 @@ _LAZY: dict[str, str] = {
     "read_recording": "railldv.recordings",
     "write_recording": "railldv.recordings",
     "synchronise": "railldv.recordings",
+    "process_recording": "railldv.recordings.pipeline",
+    "RecordingResult": "railldv.recordings.pipeline",
 }
 
 

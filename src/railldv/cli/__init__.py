@@ -23,13 +23,21 @@ app = typer.Typer(
 
 
 def _register() -> None:
-    from railldv.cli import bench_cmd, config_cmd, import_cmd, query_cmd, speckle_cmd
+    from railldv.cli import (
+        bench_cmd,
+        config_cmd,
+        import_cmd,
+        process_cmd,
+        query_cmd,
+        speckle_cmd,
+    )
 
     app.add_typer(config_cmd.app, name="config")
     app.command("bench")(bench_cmd.bench)
     app.command("speckle")(speckle_cmd.speckle)
     app.command("import")(import_cmd.import_recording)
     app.command("query")(query_cmd.query)
+    app.command("process")(process_cmd.process)
 
 
 def _print_version(value: bool) -> None:

@@ -138,12 +138,14 @@ def process_recordings(paths: Sequence[str | os.PathLike],
                        force: bool = False,
                        on_start: Callable[[Path], None] | None = None,
                        progress: Callable[[int, int], None] | None = None,
+                       on_done: Callable[[FileOutcome], None] | None = None,
                        keep_results: bool = False) -> list[FileOutcome]:
     """Process each file into ``out_dir/<recording_id>/`` and the database.
 
     ``db_path`` defaults to ``out_dir/railldv.duckdb``. Every file gets a
-    :class:`FileOutcome`; failures are caught per file (the message is one line
-    starting with the file name). ``keep_results`` keeps each
+    :class:`FileOutcome` (also passed to ``on_done`` as soon as it is known);
+    failures are caught per file (the message is one line starting with the file
+    name). ``keep_results`` keeps each
     :class:`RecordingResult` in its outcome (memory grows with the batch).
     """
     cfg = resolve_config(config)
@@ -154,32 +156,38 @@ def process_recordings(paths: Sequence[str | os.PathLike],
     seen: dict[str, Path] = {}
     outcomes: list[FileOutcome] = []
     for raw in paths:
-        path = Path(raw)
-        if on_start is not None:
-            on_start(path)
-        rec_id = _recording_id(path) if path.is_file() else None
-        if rec_id is not None and rec_id in seen:
-            outcomes.append(FileOutcome(path, "failed", rec_id,
-                                        f"{path}: recording_id {rec_id!r} was already "
-                                        f"processed from {seen[rec_id]} in this batch"))
-            continue
-        if (not force and rec_id is not None
-                and already_done(db, out, rec_id, run_toml, recording_fingerprint(path))):
-            seen[rec_id] = path
-            outcomes.append(FileOutcome(path, "skipped", rec_id,
-                                        "already processed with this configuration"))
-            continue
-        try:
-            result = process_one(path, cfg, opts, out_dir=out, db_path=db,
-                                 execution=execution, progress=progress)
-        except Exception as exc:
-            outcomes.append(FileOutcome(path, "failed", rec_id, _one_line(path, exc)))
-            continue
-        seen[result.recording_id] = path
-        outcomes.append(FileOutcome(path, "processed", result.recording_id,
-                                    result=result if keep_results else None,
-                                    message=_summary(result)))
+        outcome = _process_file(Path(raw), cfg, opts, out, db, run_toml, seen, execution,
+                                force=force, on_start=on_start, progress=progress,
+                                keep_results=keep_results)
+        outcomes.append(outcome)
+        if on_done is not None:
+            on_done(outcome)
     return outcomes
+
+
+def _process_file(path: Path, cfg: RailLdvConfig, opts: ProcessOptions, out: Path, db: Path,
+                  run_toml: str, seen: dict[str, Path], execution: Execution | None, *,
+                  force: bool, on_start: Callable[[Path], None] | None,
+                  progress: Callable[[int, int], None] | None,
+                  keep_results: bool) -> FileOutcome:
+    if on_start is not None:
+        on_start(path)
+    rec_id = _recording_id(path) if path.is_file() else None
+    if rec_id is not None and rec_id in seen:
+        return FileOutcome(path, "failed", rec_id, f"{path}: recording_id {rec_id!r} was "
+                           f"already processed from {seen[rec_id]} in this batch")
+    if (not force and rec_id is not None
+            and already_done(db, out, rec_id, run_toml, recording_fingerprint(path))):
+        seen[rec_id] = path
+        return FileOutcome(path, "skipped", rec_id, "already processed with this configuration")
+    try:
+        result = process_one(path, cfg, opts, out_dir=out, db_path=db, execution=execution,
+                             progress=progress)
+    except Exception as exc:  # one bad file must not stop the batch
+        return FileOutcome(path, "failed", rec_id, _one_line(path, exc))
+    seen[result.recording_id] = path
+    return FileOutcome(path, "processed", result.recording_id,
+                       result=result if keep_results else None, message=_summary(result))
 
 
 def _summary(result: RecordingResult) -> str:

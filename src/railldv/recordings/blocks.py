@@ -21,7 +21,9 @@ Per sleeper:
    (NaN at dropouts); the power spectrum of the imputed signal x1.
 4. For a sleeper with a trackside accelerometer: the integrated trackside
    velocity at the LDV sample times, band-passed like Step 3, and its Pearson
-   correlation with x2 per segment (Fig. 8).
+   correlation with x2 on the centre segment (the one on the sleeper, as in
+   Fig. 8) with both RMS values, and the weighted mean correlation over all
+   offset segments (lower: the outer segments look at the ballast).
 """
 
 from __future__ import annotations
@@ -266,15 +268,18 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
                                                      params.f_high_hz)
     for column in block.trackside.get(row, ()):
         result.trackside_rows.append(
-            _trackside_row(reader, block, row, column, used, lo, hi, x.shape[0]))
+            _trackside_row(reader, block, row, column, used, lo, hi))
 
 
 def _trackside_row(reader: RecordingReader, block: SleeperBlock, row: int, column: int,
-                   used: list[tuple[int, Any]], lo: int, hi: int, n: int) -> dict[str, Any]:
+                   used: list[tuple[int, Any]], lo: int, hi: int) -> dict[str, Any]:
+    """Fig. 8 comparison on the centre segment (on the sleeper), and weighted over offsets."""
     side = reader.trackside_velocity(column, lo, hi)
-    corr, rms_side, w_used = [], [], []
     centre_k = block.start.shape[1] // 2
-    centre_corr = math.nan
+    out = {"sleeper": block.first_sleeper + row, "trackside_column": int(column),
+           "correlation": math.nan, "rms_vibration_centre": math.nan,
+           "rms_trackside_velocity": math.nan, "correlation_weighted": math.nan}
+    corr, weights = [], []
     for k, sep in used:
         a, b = block.start[row, k] - lo, block.stop[row, k] - lo
         piece = side[a:b]
@@ -282,23 +287,17 @@ def _trackside_row(reader: RecordingReader, block: SleeperBlock, row: int, colum
             continue
         filtered = band_pass_like_step3(piece, block.fs_hz, block.separation)
         c = _correlation(sep.vibration, filtered)
-        if math.isfinite(c):
-            corr.append(c)
-            rms_side.append(_rms(filtered))
-            w_used.append(block.weights[row, k])
-            if k == centre_k:
-                centre_corr = c
-    w = np.asarray(w_used, float)
-    total = w.sum()
-    return {
-        "sleeper": block.first_sleeper + row,
-        "trackside_column": int(column),
-        "correlation": float(np.dot(w, corr) / total) if total > 0 else math.nan,
-        "correlation_centre": centre_corr,
-        "rms_trackside_velocity": float(np.dot(w, rms_side) / total) if total > 0
-        else math.nan,
-        "n_segments": len(corr),
-    }
+        if not math.isfinite(c):
+            continue
+        corr.append(c)
+        weights.append(block.weights[row, k])
+        if k == centre_k:
+            out.update(correlation=c, rms_vibration_centre=_rms(sep.vibration),
+                       rms_trackside_velocity=_rms(filtered))
+    w = np.asarray(weights, float)
+    if w.sum() > 0:
+        out["correlation_weighted"] = float(np.dot(w, corr) / w.sum())
+    return out
 
 
 def separate_segment(block: SleeperBlock, row: int, k: int) -> tuple[Any, np.ndarray]:

@@ -155,20 +155,22 @@ def plot_trackside(trackside: pd.DataFrame, path: str | Path) -> Path:
     """Correlation of LDV vibration and trackside velocity, and their RMS, per sleeper."""
     plt = _plt()
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
-    left.plot(trackside["speed_kmh"], trackside["correlation"], "o", label="weighted segments")
-    left.plot(trackside["speed_kmh"], trackside["correlation_centre"], "x",
-              label="centre segment")
+    left.plot(trackside["speed_kmh"], trackside["correlation"], "o", label="centre segment")
+    left.plot(trackside["speed_kmh"], trackside["correlation_weighted"], "x",
+              label="weighted over offset segments")
     left.set_ylim(-1.05, 1.05)
     left.set_xlabel("speed [km/h]")
     left.set_ylabel("Pearson correlation")
     left.set_title("LDV vibration x2 vs trackside velocity (cf. Fig. 8)", fontsize=10)
     left.legend(fontsize=8)
-    right.plot(trackside["rms_trackside_velocity"] * 1e3, trackside["rms_vibration"] * 1e3, "o")
+    right.plot(trackside["rms_trackside_velocity"] * 1e3,
+               trackside["rms_vibration_centre"] * 1e3, "o")
     top = float(np.nanmax(np.r_[trackside["rms_trackside_velocity"],
-                                trackside["rms_vibration"], 1e-6])) * 1e3
+                                trackside["rms_vibration_centre"], 1e-6])) * 1e3
     right.plot([0, top], [0, top], "k--", lw=0.8)
     right.set_xlabel("RMS trackside velocity in [f_L, f_H] [mm/s]")
-    right.set_ylabel("RMS LDV vibration [mm/s]")
+    right.set_ylabel("RMS LDV vibration x2 [mm/s]")
+    right.set_title("centre segment", fontsize=10)
     for ax in (left, right):
         ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -293,7 +293,6 @@ def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
     side.insert(0, "recording_id", prep.recording_id)
     by_sleeper = frame.set_index("sleeper")
     side["speed_kmh"] = by_sleeper.loc[side["sleeper"], "speed_kmh"].to_numpy()
-    side["rms_vibration"] = by_sleeper.loc[side["sleeper"], "rms_vibration"].to_numpy()
     return side.reset_index(drop=True)
 
 

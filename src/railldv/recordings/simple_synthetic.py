@@ -30,6 +30,13 @@ fast and every ingredient is known exactly:
 over the centre segment (d / v at the true centre), the RMS of the vibration
 and of the noise and their SNR (Eq. 13), the resonance frequency f_i, and the
 clock offset and drift as attributes.
+
+:func:`simple_lab_recording` builds a V-Track-like recording instead: the
+sleeper times come from an encoder angle (``/camera`` source ``encoder``, one
+clock), the LDV carries a 20 Hz mirror vibration, and a few sleepers carry a
+trackside accelerometer: their vibration is one continuous process over the
+whole run (the LDV sees the stretch the spot is on them), recorded as exact
+derivative plus sensor noise at the LDV rate (``/truth/trackside_velocity_rms``).
 """
 
 from __future__ import annotations
@@ -41,7 +48,15 @@ import numpy as np
 from scipy import signal
 
 from railldv.config import RailLdvConfig, load_config
-from railldv.recordings.schema import Channel, Recording, TrackGeometry
+from railldv.recordings.lab import sleeper_times_from_encoder
+from railldv.recordings.schema import (
+    Channel,
+    Encoder,
+    EncoderGeometry,
+    Recording,
+    TrackGeometry,
+    Trackside,
+)
 from railldv.rng import generator
 from railldv.units import KMH_PER_MS
 
@@ -61,7 +76,7 @@ class SimpleFieldSpec:
     camera_jitter_s: float = 2e-4
     reference_jitter_s: float = 1e-4
     n_references: int = 5
-    vibration_rms_m_s: float = 3e-3  # A at 15 km/h
+    vibration_rms_m_s: float = 8e-3  # A at 15 km/h
     vibration_scatter: float = 0.5  # sigma of ln A between sleepers
     frequency_range_hz: tuple[float, float] = (110.0, 250.0)
     body_vibration: bool = True
@@ -102,12 +117,21 @@ def _noise_bank(config: RailLdvConfig, spec: SimpleFieldSpec) -> tuple[np.ndarra
     return speeds, bank
 
 
-def simple_field_recording(spec: SimpleFieldSpec | None = None,
-                           config: RailLdvConfig | None = None) -> Recording:
-    """A field-like recording with known truth (see the module docstring)."""
-    spec = spec or SimpleFieldSpec()
-    cfg = config or load_config("ballasted")
-    rng = generator(spec.seed, "simple-synthetic", spec.recording_id)
+@dataclass(eq=False)
+class _Parts:
+    t: np.ndarray  # LDV sample times [s]
+    x: np.ndarray  # spot position [m]
+    vib: np.ndarray  # what the LDV sees of the track [m/s]
+    noise: np.ndarray  # speckle noise [m/s]
+    centre_t: np.ndarray
+    centre_v: np.ndarray  # [m/s]
+    freqs: np.ndarray
+    x_grid: np.ndarray
+    t_grid: np.ndarray
+
+
+def _field_parts(spec: SimpleFieldSpec, cfg: RailLdvConfig,
+                 rng: np.random.Generator) -> _Parts:
     d_s, d, fs = spec.sleeper_spacing_m, spec.sleeper_width_m, spec.fs_hz
     length = (spec.n_sleepers - 1) * d_s
     # Position grid: 3 pitches of lead-in and run-out around the sleepers.
@@ -118,18 +142,14 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
     t = np.arange(n) / fs
     x = np.interp(t, t_grid, x_grid)
     centres_x = np.arange(spec.n_sleepers) * d_s
-    centre_t = np.interp(centres_x, x_grid, t_grid)
     centre_v = _speed_profile(spec, centres_x, length)
     nearest = np.rint(x / d_s).astype(np.int64)
     on_sleeper = (np.abs(x - nearest * d_s) <= d / 2) & (nearest >= 0) & (
         nearest < spec.n_sleepers)
     pitch_bounds = np.searchsorted(x, (np.arange(-3, spec.n_sleepers + 3) - 0.5) * d_s)
-
     speeds_bank, bank = _noise_bank(cfg, spec)
-    vib = np.zeros(n)
-    noise = np.zeros(n)
-    f_lo, f_hi = spec.frequency_range_hz
-    freqs = rng.uniform(f_lo, f_hi, spec.n_sleepers)
+    vib, noise = np.zeros(n), np.zeros(n)
+    freqs = rng.uniform(*spec.frequency_range_hz, spec.n_sleepers)
     amps = spec.vibration_rms_m_s * (centre_v * KMH_PER_MS / 15.0) * np.exp(
         spec.vibration_scatter * rng.standard_normal(spec.n_sleepers))
     for p in range(len(pitch_bounds) - 1):
@@ -137,7 +157,7 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
         if b <= a:
             continue
         sleeper = p - 3
-        local_v = float(_speed_profile(spec, np.array([(sleeper) * d_s]), length)[0])
+        local_v = float(_speed_profile(spec, np.array([sleeper * d_s]), length)[0])
         if 0 <= sleeper < spec.n_sleepers:
             vib[a:b] = amps[sleeper] * _resonant_process(rng, b - a, freqs[sleeper], fs)
         ballast = 0.25 * spec.vibration_rms_m_s * _resonant_process(rng, b - a, 60.0, fs, 0.7)
@@ -148,16 +168,25 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
         if piece.size < b - a:  # bank shorter than a very slow pitch: wrap around
             piece = np.resize(bank[k][start:], b - a)
         noise[a:b] = piece * (local_v * KMH_PER_MS / speeds_bank[k])
+    return _Parts(t, x, vib, noise, np.interp(centres_x, x_grid, t_grid), centre_v, freqs,
+                  x_grid, t_grid)
 
-    ldv = vib + noise
-    rec = _clocks_and_truth(spec, rng, t, x_grid, t_grid, centre_t, centre_v, vib, noise,
-                            freqs)
+
+def simple_field_recording(spec: SimpleFieldSpec | None = None,
+                           config: RailLdvConfig | None = None) -> Recording:
+    """A field-like recording with known truth (see the module docstring)."""
+    spec = spec or SimpleFieldSpec()
+    cfg = config or load_config("ballasted")
+    rng = generator(spec.seed, "simple-synthetic", spec.recording_id)
+    parts = _field_parts(spec, cfg, rng)
+    ldv = parts.vib + parts.noise
+    rec = _clocks_and_truth(spec, rng, parts)
     if spec.body_vibration:
-        body_v, body_a = _body_vibration(spec, rng, t)
+        body_v, body_a = _body_vibration(spec, rng, parts.t)
         ldv += body_v
-        rec.body_acceleration = Channel(body_a, fs, "m/s^2")
+        rec.body_acceleration = Channel(body_a, spec.fs_hz, "m/s^2")
         rec.truth["body_velocity_rms_m_s"] = np.array(float(np.sqrt(np.mean(body_v**2))))
-    rec.ldv_velocity = Channel(ldv.astype(np.float32), fs, "m/s")
+    rec.ldv_velocity = Channel(ldv.astype(np.float32), spec.fs_hz, "m/s")
     return rec
 
 
@@ -175,10 +204,18 @@ def _body_vibration(spec: SimpleFieldSpec, rng: np.random.Generator,
     return vel, sensors
 
 
-def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator, t: np.ndarray,
-                      x_grid: np.ndarray, t_grid: np.ndarray, centre_t: np.ndarray,
-                      centre_v: np.ndarray, vib: np.ndarray, noise: np.ndarray,
-                      freqs: np.ndarray) -> Recording:
+def _centre_rms(signal_: np.ndarray, centre_t: np.ndarray, centre_v: np.ndarray,
+                width_m: float, fs_hz: float) -> np.ndarray:
+    """RMS of ``signal_`` over each true centre segment (d / v around the true centre)."""
+    half = width_m / centre_v / 2
+    lo = np.clip(np.rint((centre_t - half) * fs_hz).astype(int), 0, signal_.size)
+    hi = np.clip(np.rint((centre_t + half) * fs_hz).astype(int), 0, signal_.size)
+    return np.array([np.sqrt(np.mean(signal_[a:b] ** 2)) for a, b in zip(lo, hi, strict=True)])
+
+
+def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator,
+                      parts: _Parts) -> Recording:
+    t, x_grid, t_grid, centre_t = parts.t, parts.x_grid, parts.t_grid, parts.centre_t
     offset, drift, fs = spec.clock_offset_s, spec.clock_drift, spec.fs_hz
 
     def to_camera(t_ldv: np.ndarray) -> np.ndarray:
@@ -190,12 +227,8 @@ def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator, t: np.nda
     jitter = spec.reference_jitter_s
     ldv_ref = ref_t + jitter * rng.standard_normal(ref_t.size)
     cam_ref = to_camera(ref_t) + jitter * rng.standard_normal(ref_t.size)
-    half = spec.sleeper_width_m / centre_v / 2
-    lo = np.clip(np.rint((centre_t - half) * fs).astype(int), 0, t.size)
-    hi = np.clip(np.rint((centre_t + half) * fs).astype(int), 0, t.size)
-    rms_vib = np.array([np.sqrt(np.mean(vib[a:b] ** 2)) for a, b in zip(lo, hi, strict=True)])
-    rms_noise = np.array([np.sqrt(np.mean(noise[a:b] ** 2))
-                          for a, b in zip(lo, hi, strict=True)])
+    rms_vib = _centre_rms(parts.vib, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
+    rms_noise = _centre_rms(parts.noise, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
     return Recording(
         recording_id=spec.recording_id,
         ldv_velocity=Channel(np.zeros(t.size, np.float32), fs, "m/s"),
@@ -203,10 +236,80 @@ def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator, t: np.nda
         camera_sleeper_times_s=cam, camera_reference_times_s=cam_ref,
         ldv_reference_times_s=ldv_ref,
         metadata={"synthetic": "railldv.recordings.simple_synthetic", "seed": spec.seed},
-        truth={"ldv_sleeper_times_s": centre_t, "speed_kmh": centre_v * KMH_PER_MS,
+        truth={"ldv_sleeper_times_s": centre_t, "speed_kmh": parts.centre_v * KMH_PER_MS,
                "rms_vibration": rms_vib, "rms_noise": rms_noise,
                "snr_db": 20 * np.log10(rms_vib / rms_noise),
-               "dominant_frequency_hz": freqs},
+               "dominant_frequency_hz": parts.freqs},
         truth_attrs={"clock_offset_s": offset, "clock_drift": drift,
                      "camera_jitter_s": spec.camera_jitter_s},
     )
+
+
+@dataclass(frozen=True)
+class SimpleLabSpec:
+    """Parameters of :func:`simple_lab_recording` (V-Track geometry by default)."""
+
+    n_sleepers: int = 30
+    speed_min_kmh: float = 4.0
+    speed_max_kmh: float = 12.0
+    fs_hz: float = 100e3
+    sleeper_spacing_m: float = 0.1258
+    sleeper_width_m: float = 0.04
+    radius_m: float = 1.5
+    laser_offset_m: float = 0.063
+    trackside_sleepers: tuple[int, ...] = (8, 15, 22)
+    vibration_rms_m_s: float = 3e-3  # A at 8 km/h
+    frequency_range_hz: tuple[float, float] = (250.0, 600.0)
+    mirror_rms_m_s: float = 1e-3
+    sensor_noise_m_s2: float = 0.05
+    noise_bins: int = 3
+    noise_bank_pitches: int = 8
+    recording_id: str = "simple-lab"
+    seed: int = 0
+
+
+def simple_lab_recording(spec: SimpleLabSpec | None = None,
+                         config: RailLdvConfig | None = None) -> Recording:
+    """A V-Track-like laboratory recording with trackside accelerometers (module docstring)."""
+    spec = spec or SimpleLabSpec()
+    cfg = config or load_config("vtrack-lab")
+    base = SimpleFieldSpec(
+        n_sleepers=spec.n_sleepers, speed_min_kmh=spec.speed_min_kmh,
+        speed_max_kmh=spec.speed_max_kmh, fs_hz=spec.fs_hz,
+        sleeper_spacing_m=spec.sleeper_spacing_m, sleeper_width_m=spec.sleeper_width_m,
+        clock_offset_s=0.0, clock_drift=0.0, camera_jitter_s=0.0, reference_jitter_s=0.0,
+        vibration_rms_m_s=spec.vibration_rms_m_s * 15.0 / 8.0,
+        frequency_range_hz=spec.frequency_range_hz, body_vibration=False,
+        noise_bins=spec.noise_bins, noise_bank_pitches=spec.noise_bank_pitches,
+        recording_id=spec.recording_id, seed=spec.seed)
+    rng = generator(spec.seed, "simple-lab", spec.recording_id)
+    parts = _field_parts(base, cfg, rng)
+    fs, n = spec.fs_hz, parts.t.size
+    acc_cols, vel_rms = [], []
+    for s_idx in spec.trackside_sleepers:
+        amp = spec.vibration_rms_m_s * (parts.centre_v[s_idx] * KMH_PER_MS / 8.0)
+        v = amp * _resonant_process(rng, n, float(parts.freqs[s_idx]), fs)
+        on = np.abs(parts.x - s_idx * spec.sleeper_spacing_m) <= spec.sleeper_width_m / 2
+        parts.vib[on] = v[on]
+        acc_cols.append(np.gradient(v, 1 / fs) + spec.sensor_noise_m_s2 * rng.standard_normal(n))
+        vel_rms.append(float(np.sqrt(np.mean(v**2))))
+    rec = _clocks_and_truth(base, rng, parts)
+    ldv = parts.vib + parts.noise + spec.mirror_rms_m_s * math.sqrt(2) * np.sin(
+        2 * math.pi * 20.0 * parts.t)
+    # The encoder record spans the sleepers only (its crossings are sleepers 0..n-1).
+    d_s = spec.sleeper_spacing_m
+    i0, i1 = np.searchsorted(parts.x, [-0.4 * d_s, (spec.n_sleepers - 0.6) * d_s])
+    angle = (parts.x[i0:i1] - spec.laser_offset_m) / spec.radius_m
+    geometry = EncoderGeometry(spec.radius_m, spec.laser_offset_m, 0.0)
+    encoder = Encoder(Channel(angle, fs, "rad", t0_s=i0 / fs), geometry)
+    times, _ = sleeper_times_from_encoder(encoder.angle, geometry, spec.sleeper_spacing_m)
+    rec.ldv_velocity = Channel(ldv.astype(np.float32), fs, "m/s")
+    rec.encoder = encoder
+    rec.camera_source = "encoder"
+    rec.camera_sleeper_times_s = times
+    rec.camera_reference_times_s = times[[0, -1]]
+    rec.ldv_reference_times_s = times[[0, -1]]
+    rec.trackside = Trackside(Channel(np.column_stack(acc_cols), fs, "m/s^2"),
+                              np.asarray(spec.trackside_sleepers, np.int64))
+    rec.truth["trackside_velocity_rms"] = np.asarray(vel_rms)
+    return rec

@@ -1,0 +1,88 @@
+"""``railldv process``: recordings to per-sleeper vibration, noise and SNR, figures and report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from railldv.cli._common import ConfigOption, SetOption, console, err_console, progress_bar
+
+
+def process(
+    recordings: Annotated[list[Path], typer.Argument(help="Recordings (.h5, format v1).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder: one sub-folder "
+                                                          "per recording.")],
+    config: ConfigOption = "ballasted",
+    overrides: SetOption = None,
+    db: Annotated[Path | None, typer.Option(
+        "--db", help="Results database (default OUT/railldv.duckdb).")] = None,
+    weighting: Annotated[str | None, typer.Option(
+        "--weighting", help="gaussian (offset segments, Section 5.3) or centre (Section 4).")
+    ] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Reprocess recordings already complete with the same configuration "
+                        "(default: skip them).")] = False,
+    workers: Annotated[int | None, typer.Option(
+        help="Local worker processes (default 1 = serial in this process).")] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        help="Address of a Dask scheduler, e.g. tcp://host:8786.")] = None,
+    dask_local: Annotated[int | None, typer.Option(
+        help="Start a Dask LocalCluster with this many workers.")] = None,
+) -> None:
+    """Separate vibration and speckle noise per sleeper for each recording (Sections 4-5).
+
+    Writes OUT/<recording_id>/ (sleepers.parquet/.csv, figures, report.html,
+    config.toml, process.toml, processing.json, VERSION) and the recording's rows
+    in the DuckDB database. Recordings already stored with the same configuration
+    and file are skipped unless --force. A bad file prints one line and the others
+    are still processed; the exit code is 2 if any file failed.
+    """
+    from railldv.config import parse_override
+    from railldv.parallel import Execution
+    from railldv.recordings.batch import process_recordings
+    from railldv.recordings.options import resolve_options, split_overrides
+    from railldv.recordings.pipeline import resolve_config
+
+    parsed = dict(parse_override(text) for text in overrides or [])
+    config_overrides, process_overrides = split_overrides(parsed)
+    cfg = resolve_config(config)
+    if config_overrides:
+        cfg = cfg.with_overrides(config_overrides)
+    options = resolve_options(process_overrides, weighting=weighting)
+    execution = Execution(workers=workers if workers is not None else 1,
+                          scheduler=scheduler, dask_local=dask_local)
+    console.print(f"process: {len(recordings)} recording(s), {options.weighting} weighting, "
+                  f"preset {cfg.preset or 'custom'}, on {execution.describe()}")
+    failed = 0
+    with progress_bar("starting", None) as bar:
+        task = bar.tasks[0].id
+
+        def on_start(path: Path) -> None:
+            bar.reset(task, description=path.name, total=None, completed=0)
+
+        def on_progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        def on_done(outcome) -> None:
+            nonlocal failed
+            if outcome.status == "failed":
+                failed += 1
+                err_console.print(f"[bold red]error:[/] {outcome.message}", highlight=False,
+                                  soft_wrap=True)
+            elif outcome.status == "skipped":
+                console.print(f"{outcome.path}: skipped, {outcome.message} (--force to "
+                              "redo)", highlight=False, soft_wrap=True)
+            else:
+                console.print(f"{outcome.path}: {outcome.message}", highlight=False,
+                              soft_wrap=True)
+
+        outcomes = process_recordings(recordings, cfg, out_dir=out, db_path=db,
+                                      execution=execution, options=options, force=force,
+                                      on_start=on_start, progress=on_progress,
+                                      on_done=on_done)
+    console.print(f"{len(outcomes) - failed} of {len(outcomes)} recording(s) done; database "
+                  f"{db or out / 'railldv.duckdb'}")
+    if failed:
+        raise typer.Exit(code=2)
