@@ -38,6 +38,8 @@ _LAZY: dict[str, str] = {
     "synchronise": "railldv.recordings",
     "process_recording": "railldv.recordings.pipeline",
     "RecordingResult": "railldv.recordings.pipeline",
+    "separate": "railldv.separation",
+    "Separation": "railldv.separation",
 }
 
 
