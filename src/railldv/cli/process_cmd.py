@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated
 
@@ -56,14 +57,17 @@ def process(
     console.print(f"process: {len(recordings)} recording(s), {options.weighting} weighting, "
                   f"preset {cfg.preset or 'custom'}, on {execution.describe()}")
     failed = 0
-    with progress_bar("starting", None) as bar:
-        task = bar.tasks[0].id
+    # A bar only on a terminal: piped stderr keeps exactly one line per failed file.
+    bar_context = progress_bar("starting", None) if err_console.is_terminal else nullcontext()
+    with bar_context as bar:
 
         def on_start(path: Path) -> None:
-            bar.reset(task, description=path.name, total=None, completed=0)
+            if bar is not None:
+                bar.reset(bar.tasks[0].id, description=path.name, total=None, completed=0)
 
         def on_progress(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
+            if bar is not None:
+                bar.update(bar.tasks[0].id, completed=done, total=total)
 
         def on_done(outcome) -> None:
             nonlocal failed

@@ -28,8 +28,11 @@ fast and every ingredient is known exactly:
 
 ``/truth`` holds the true sleeper centre times (LDV clock), speeds [km/h], and,
 over the centre segment (d / v at the true centre), the RMS of the vibration
-and of the noise and their SNR (Eq. 13), the resonance frequency f_i, and the
-clock offset and drift as attributes.
+and of the noise and their SNR (Eq. 13) (``rms_vibration``, ``rms_noise``,
+``snr_db``); the same over the nine offset segments at the true centres,
+combined with the Gaussian weights of Section 5.3 (``*_weighted``: what the
+default pipeline estimates, ballast in the outer segments included); the
+resonance frequency f_i; and the clock offset and drift as attributes.
 
 :func:`simple_lab_recording` builds a V-Track-like recording instead: the
 sleeper times come from an encoder angle (``/camera`` source ``encoder``, one
@@ -56,6 +59,11 @@ from railldv.recordings.schema import (
     Recording,
     TrackGeometry,
     Trackside,
+)
+from railldv.recordings.segmentation import (
+    combine_segment_results,
+    gaussian_weights,
+    segment_offsets_m,
 )
 from railldv.rng import generator
 from railldv.units import KMH_PER_MS
@@ -204,13 +212,28 @@ def _body_vibration(spec: SimpleFieldSpec, rng: np.random.Generator,
     return vel, sensors
 
 
-def _centre_rms(signal_: np.ndarray, centre_t: np.ndarray, centre_v: np.ndarray,
-                width_m: float, fs_hz: float) -> np.ndarray:
-    """RMS of ``signal_`` over each true centre segment (d / v around the true centre)."""
+def _segment_rms(signal_: np.ndarray, centre_t: np.ndarray, centre_v: np.ndarray,
+                 width_m: float, fs_hz: float, offset_m: float = 0.0) -> np.ndarray:
+    """RMS of ``signal_`` over the segment of d / v at ``offset_m`` from each true centre."""
     half = width_m / centre_v / 2
-    lo = np.clip(np.rint((centre_t - half) * fs_hz).astype(int), 0, signal_.size)
-    hi = np.clip(np.rint((centre_t + half) * fs_hz).astype(int), 0, signal_.size)
-    return np.array([np.sqrt(np.mean(signal_[a:b] ** 2)) for a, b in zip(lo, hi, strict=True)])
+    mid = centre_t + offset_m / centre_v
+    lo = np.clip(np.rint((mid - half) * fs_hz).astype(int), 0, signal_.size)
+    hi = np.clip(np.rint((mid + half) * fs_hz).astype(int), 0, signal_.size)
+    return np.array([np.sqrt(np.mean(signal_[a:b] ** 2)) if b > a else np.nan
+                     for a, b in zip(lo, hi, strict=True)])
+
+
+def _weighted_truth(spec: SimpleFieldSpec, parts: _Parts) -> dict[str, np.ndarray]:
+    """True RMS and SNR combined over the 9 offset segments as in Section 5.3."""
+    offsets = segment_offsets_m(spec.sleeper_spacing_m, 9)
+    vib = np.column_stack([_segment_rms(parts.vib, parts.centre_t, parts.centre_v,
+                                        spec.sleeper_width_m, spec.fs_hz, o) for o in offsets])
+    noise = np.column_stack([_segment_rms(parts.noise, parts.centre_t, parts.centre_v,
+                                          spec.sleeper_width_m, spec.fs_hz, o) for o in offsets])
+    weights = np.tile(gaussian_weights(offsets, spec.sleeper_spacing_m), (vib.shape[0], 1))
+    metrics = combine_segment_results(weights, vib, noise)
+    return {"rms_vibration_weighted": metrics.rms_vibration,
+            "rms_noise_weighted": metrics.rms_noise, "snr_db_weighted": metrics.snr_db}
 
 
 def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator,
@@ -227,8 +250,8 @@ def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator,
     jitter = spec.reference_jitter_s
     ldv_ref = ref_t + jitter * rng.standard_normal(ref_t.size)
     cam_ref = to_camera(ref_t) + jitter * rng.standard_normal(ref_t.size)
-    rms_vib = _centre_rms(parts.vib, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
-    rms_noise = _centre_rms(parts.noise, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
+    rms_vib = _segment_rms(parts.vib, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
+    rms_noise = _segment_rms(parts.noise, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
     return Recording(
         recording_id=spec.recording_id,
         ldv_velocity=Channel(np.zeros(t.size, np.float32), fs, "m/s"),
@@ -239,7 +262,7 @@ def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator,
         truth={"ldv_sleeper_times_s": centre_t, "speed_kmh": parts.centre_v * KMH_PER_MS,
                "rms_vibration": rms_vib, "rms_noise": rms_noise,
                "snr_db": 20 * np.log10(rms_vib / rms_noise),
-               "dominant_frequency_hz": parts.freqs},
+               "dominant_frequency_hz": parts.freqs, **_weighted_truth(spec, parts)},
         truth_attrs={"clock_offset_s": offset, "clock_drift": drift,
                      "camera_jitter_s": spec.camera_jitter_s},
     )
