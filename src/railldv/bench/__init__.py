@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 # suite name -> module
 SUITES: dict[str, str] = {
     "speckle": "railldv.bench.speckle",
+    "recordings": "railldv.bench.recordings",
 }
 
 

@@ -246,7 +246,7 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
     separations = _separate_segments(segments, block.fs_hz, params, messages)
     result.n_failures += len(messages)
     result.messages.extend(messages[: max(0, MAX_MESSAGES - len(result.messages))])
-    power, weights, used = [], [], []
+    weights, used = [], []
     for k, sep in zip(ks, separations, strict=True):
         if sep is None:
             result.failed[row, k] = True
@@ -257,12 +257,13 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
             continue
         result.rms_vibration[row, k] = vib
         result.rms_noise[row, k] = noise
-        power.append(segment_power(sep.imputed, block.fs_hz, block.spectrum_max_hz,
-                                   block.spectrum_points)[0])
         weights.append(block.weights[row, k])
         used.append((k, sep))
-    if power:
-        amplitude = weighted_amplitude(np.array(power), np.array(weights))
+    if used:
+        # A sleeper's segments all have d / v samples: one zoom FFT for all of them.
+        power = segment_power(np.stack([sep.imputed for _, sep in used]), block.fs_hz,
+                              block.spectrum_max_hz, block.spectrum_points)
+        amplitude = weighted_amplitude(power, np.array(weights))
         result.spectra[row] = amplitude.astype(np.float32)
         result.dominant_hz[row] = dominant_frequency(freq, amplitude, params.f_low_hz,
                                                      params.f_high_hz)

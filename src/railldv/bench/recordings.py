@@ -1,0 +1,131 @@
+"""Recording pipeline: per-sleeper processing throughput on a synthetic field recording.
+
+The input is a 580-sleeper field-like recording (the number of Fig. 9c-d /
+Fig. 11c; 5-30 km/h, 100 kHz, body accelerometers; built by
+:func:`railldv.recordings.simple_synthetic.simple_field_recording`, 120 sleepers
+with ``--quick``) written to a temporary file. Rows, all on one core (serial,
+one BLAS thread):
+
+- the pipeline with the default Gaussian offset weighting (9 segments per
+  sleeper), and with the centre-only cut: sleepers/s and LDV samples/s, and the
+  time per 60 s of recording (goal: under 10 s with the default weighting);
+- the separation alone on the same segments (batch calls), to show how much of
+  the time is the separation itself;
+- baseline: the straightforward implementation timed on a subset of the
+  sleepers: the whole LDV and body channels read into memory, the body
+  velocity integrated by one FFT over the whole record, every segment
+  separated by its own call, the x1 spectrum by a zero-padded FFT at 1 Hz
+  resolution.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from railldv.bench import BenchRow, best_time
+from railldv.config import load_config
+
+BASELINE_SLEEPERS = 60
+
+
+def _recording(folder: Path, n_sleepers: int) -> Path:
+    from railldv.recordings import write_recording
+    from railldv.recordings.simple_synthetic import SimpleFieldSpec, simple_field_recording
+
+    spec = SimpleFieldSpec(n_sleepers=n_sleepers, recording_id=f"bench-{n_sleepers}")
+    return write_recording(folder / "bench.h5", simple_field_recording(spec))
+
+
+def _baseline(path: Path, cfg, prep, sleepers: range) -> None:
+    import h5py
+
+    from railldv.recordings.integrate import integrate_acceleration
+    from railldv.separation import separate
+
+    with h5py.File(path, "r") as f:
+        ldv = f["ldv/velocity"][:].astype(float)
+        body = f["ldv/body_acceleration"][:].mean(axis=1)
+    fs = prep.recording.ldv_velocity.fs_hz
+    ldv = ldv - integrate_acceleration(body, fs, prep.body_highpass_hz)
+    plan = prep.plan
+    for i in sleepers:
+        spectra = []
+        for k in np.flatnonzero(plan.valid[i]):
+            sep = separate(ldv[plan.start[i, k]:plan.stop[i, k]], fs, cfg.separation)
+            np.sqrt(np.mean(sep.vibration**2))
+            np.sqrt(np.nanmean(sep.noise**2))
+            x1 = sep.imputed - sep.imputed.mean()
+            spectra.append(np.abs(np.fft.rfft(x1 * np.hanning(x1.size), int(fs))))
+        np.average(np.array(spectra) ** 2, axis=0, weights=plan.weights[i, plan.valid[i]])
+
+
+def _separation_only(path: Path, cfg, prep) -> None:
+    from railldv.recordings.blocks import RecordingReader
+    from railldv.separation import separate
+
+    plan = prep.plan
+    with RecordingReader(path) as reader:
+        for i in range(plan.n_sleepers):
+            ks = np.flatnonzero(plan.valid[i])
+            lo, hi = int(plan.start[i, ks].min()), int(plan.stop[i, ks].max())
+            x, _ = reader.ldv_span(lo, hi, body_correction=False)
+            separate([x[plan.start[i, k] - lo: plan.stop[i, k] - lo] for k in ks],
+                     plan.fs_hz, cfg.separation)
+
+
+def run(quick: bool = False) -> list[BenchRow]:
+    from railldv.parallel import Execution
+    from railldv.recordings.options import resolve_options
+    from railldv.recordings.pipeline import prepare_recording, process_recording
+
+    cfg = load_config("ballasted")
+    n_sleepers = 120 if quick else 580
+    rows: list[BenchRow] = []
+    with tempfile.TemporaryDirectory(prefix="railldv-bench-") as tmp:
+        start = time.perf_counter()
+        path = _recording(Path(tmp), n_sleepers)
+        build_s = time.perf_counter() - start
+        serial = Execution(workers=1)
+        options = resolve_options(None)
+        prep = prepare_recording(path, cfg, options)
+        ldv = prep.recording.ldv_velocity
+        duration_s, n_samples = ldv.duration_s, ldv.n_samples
+        process_recording(path, cfg, execution=serial, options={"block_sleepers": 1})  # warm
+        results = {}
+        for weighting in ("gaussian", "centre"):
+            seconds = best_time(lambda w=weighting: process_recording(
+                path, cfg, execution=serial, weighting=w), repeat=1, min_total_s=0.0)
+            results[weighting] = seconds
+        sep_s = best_time(lambda: _separation_only(path, cfg, prep), repeat=1, min_total_s=0.0)
+        subset = range(n_sleepers // 2 - BASELINE_SLEEPERS // 2,
+                       n_sleepers // 2 + BASELINE_SLEEPERS // 2)
+        base_s = best_time(lambda: _baseline(path, cfg, prep, subset), repeat=1,
+                           min_total_s=0.0)
+    speeds = prep.speeds_m_s * 3.6
+    common = (f"{n_sleepers} sleepers, {speeds.min():.0f}-{speeds.max():.0f} km/h, "
+              f"{duration_s:.1f} s at {ldv.fs_hz / 1e3:g} kHz")
+    base_rate = len(subset) / base_s
+    for weighting, seconds in results.items():
+        per_60 = 60.0 * seconds / duration_s
+        label = "gaussian, 9 segments" if weighting == "gaussian" else "centre segment only"
+        goal = " (goal < 10 s)" if weighting == "gaussian" else ""
+        rows.append(BenchRow(
+            suite="recordings", name=f"pipeline, {label}", throughput=n_sleepers / seconds,
+            unit="sleepers/s", baseline=base_rate if weighting == "gaussian" else None,
+            baseline_name=f"whole-channel, per-segment calls ({len(subset)} sleepers)",
+            seconds=seconds,
+            notes=f"{common}; {n_samples / seconds / 1e6:.2f} M LDV samples/s; "
+                  f"60 s of recording in {per_60:.1f} s{goal}",
+            extra={"ldv_samples_per_s": n_samples / seconds, "seconds_per_60s": per_60,
+                   "recording_s": duration_s, "build_s": build_s}))
+    rows.append(BenchRow(
+        suite="recordings", name="separation alone, gaussian segments",
+        throughput=n_sleepers / sep_s, unit="sleepers/s", seconds=sep_s,
+        notes=f"{100 * sep_s / results['gaussian']:.0f} % of the pipeline time; "
+              f"60 s of recording in {60 * sep_s / duration_s:.1f} s",
+        extra={"seconds_per_60s": 60 * sep_s / duration_s}))
+    return rows
