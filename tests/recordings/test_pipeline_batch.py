@@ -110,3 +110,25 @@ def test_cli_one_line_per_bad_file_and_nonzero_exit(short, bad_files, tmp_path):
     assert "Traceback" not in proc.stderr
     assert f"{short}: {SHORT.n_sleepers} sleepers" in proc.stdout
     assert (tmp_path / SHORT.recording_id / "report.html").is_file()
+
+
+def test_reads_only_each_sleepers_span(short, monkeypatch):
+    """Peak memory does not grow with the recording: no read is longer than one span."""
+    reads: dict[str, list[int]] = {}
+    original = h5py.Dataset.__getitem__
+
+    def spy(self, key):
+        out = original(self, key)
+        if getattr(out, "ndim", 0) >= 1:
+            reads.setdefault(self.name, []).append(out.shape[0])
+        return out
+
+    monkeypatch.setattr(h5py.Dataset, "__getitem__", spy)
+    result = process_recording(short, "ballasted")
+    plan = result.plan
+    longest_span = max(plan.span(i)[1] - plan.span(i)[0] for i in range(plan.n_sleepers))
+    assert max(reads["/ldv/velocity"]) <= longest_span
+    assert len(reads["/ldv/velocity"]) == plan.n_sleepers  # one read per sleeper
+    # Body acceleration: one integration window (2^17 samples) plus its two margins.
+    margin = int(np.ceil(3 * 100e3 / result.metadata["body_correction"]["highpass_hz"]))
+    assert max(reads["/ldv/body_acceleration"]) <= (1 << 17) + 2 * margin
