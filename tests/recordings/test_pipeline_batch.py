@@ -132,3 +132,29 @@ def test_reads_only_each_sleepers_span(short, monkeypatch):
     # Body acceleration: one integration window (2^17 samples) plus its two margins.
     margin = int(np.ceil(3 * 100e3 / result.metadata["body_correction"]["highpass_hz"]))
     assert max(reads["/ldv/body_acceleration"]) <= (1 << 17) + 2 * margin
+
+
+def test_interrupted_run_resumes_from_block_checkpoints(short, tmp_path, monkeypatch):
+    from railldv.recordings import batch, checkpoint
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # the run dies after its blocks, before any output
+
+    options = {"block_sleepers": 4}
+    monkeypatch.setattr(batch, "write_outputs", killed)
+    with pytest.raises(KeyboardInterrupt):
+        process_recording(short, "ballasted", out_dir=tmp_path, options=options)
+    blocks = tmp_path / SHORT.recording_id / ".blocks"
+    assert len(list(blocks.glob("*.npz"))) == 3  # 12 sleepers in blocks of 4
+    monkeypatch.undo()
+
+    def recomputed(block):
+        raise AssertionError("a finished block was computed again")
+
+    monkeypatch.setattr(checkpoint, "process_block", recomputed)
+    resumed = process_recording(short, "ballasted", out_dir=tmp_path, options=options,
+                                db_path=tmp_path / "r.duckdb")
+    monkeypatch.undo()
+    _same(resumed, process_recording(short, "ballasted", options=options))
+    assert not blocks.exists()  # removed once the outputs are written
+    assert len(read_sleepers(tmp_path / "r.duckdb")) == SHORT.n_sleepers

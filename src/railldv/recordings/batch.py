@@ -120,12 +120,25 @@ def _one_line(path: Path, exc: BaseException) -> str:
 def process_one(path: Path, config: RailLdvConfig, options: ProcessOptions, *,
                 out_dir: Path, db_path: Path | None, execution: Execution | None,
                 progress: Callable[[int, int], None] | None = None) -> RecordingResult:
-    """Process and write one recording (raises on failure)."""
+    """Process and write one recording, with block checkpoints (raises on failure)."""
+    from railldv.recordings.checkpoint import (
+        checkpointed,
+        process_block_checkpointed,
+        remove_checkpoints,
+    )
+
     prep = prepare_recording(path, config, options)
-    results = run_blocks(block_tasks(prep, config, options), execution, progress)
+    fingerprint = recording_fingerprint(path)
+    tasks = block_tasks(prep, config, options)
+    folder = recording_dir(out_dir, prep.recording_id) / ".blocks"
+    if fingerprint is not None:
+        wrapped = checkpointed(tasks, folder, run_config_toml(config, options), fingerprint)
+        results = run_blocks(wrapped, execution, progress, fn=process_block_checkpointed)
+    else:
+        results = run_blocks(tasks, execution, progress)
     result = combine_blocks(prep, config, options, results)
-    result.outputs = write_outputs(result, out_dir, db_path=db_path,
-                                   fingerprint=recording_fingerprint(path))
+    result.outputs = write_outputs(result, out_dir, db_path=db_path, fingerprint=fingerprint)
+    remove_checkpoints(folder)
     return result
 
 

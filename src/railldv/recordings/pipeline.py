@@ -235,9 +235,10 @@ def spectrum_max_hz(config: RailLdvConfig, fs_hz: float) -> float:
     return min(2.0 * config.separation.f_high_hz, 0.45 * fs_hz)
 
 
-def run_blocks(tasks: list[SleeperBlock], execution: Execution | None,
-               progress: Progress | None = None) -> list[BlockResult]:
-    """Run the tasks (in order) on ``execution``; ``progress`` counts sleepers."""
+def run_blocks(tasks: list[Any], execution: Execution | None,
+               progress: Progress | None = None,
+               fn: Callable[[Any], BlockResult] = process_block) -> list[BlockResult]:
+    """Run the block tasks (results in order) on ``execution``; ``progress`` counts sleepers."""
     total = sum(t.n_sleepers for t in tasks)
 
     def on_task(done: int, n_tasks: int) -> None:
@@ -247,7 +248,7 @@ def run_blocks(tasks: list[SleeperBlock], execution: Execution | None,
             progress(round(total * done / n_tasks), total)
 
     execution = execution or Execution(workers=1)
-    return run_tasks(process_block, tasks, execution, progress=on_task)
+    return run_tasks(fn, tasks, execution, progress=on_task)
 
 
 def _stack(results: list[BlockResult], name: str) -> np.ndarray:
@@ -348,7 +349,9 @@ def process_recording(path: str | os.PathLike,
         its ``separation`` section sets Steps 1-3 (f_L, f_H, P%, ARIMA orders).
     out_dir
         If given, write results, figures, report, config and version into
-        ``out_dir/<recording_id>/`` (:func:`railldv.recordings.outputs.write_outputs`).
+        ``out_dir/<recording_id>/`` (:func:`railldv.recordings.outputs.write_outputs`),
+        checkpointing finished blocks there so that an interrupted run resumes
+        (:mod:`railldv.recordings.checkpoint`).
     db_path
         With ``out_dir``: also replace the recording's rows in this DuckDB database.
     execution
@@ -368,13 +371,12 @@ def process_recording(path: str | os.PathLike,
     """
     cfg = resolve_config(config)
     opts = resolve_options(options, weighting=weighting)
+    if out_dir is not None:
+        from railldv.recordings.batch import process_one
+
+        return process_one(Path(path), cfg, opts, out_dir=Path(out_dir),
+                           db_path=None if db_path is None else Path(db_path),
+                           execution=execution, progress=progress)
     prep = prepare_recording(path, cfg, opts)
     results = run_blocks(block_tasks(prep, cfg, opts), execution, progress)
-    result = combine_blocks(prep, cfg, opts, results)
-    if out_dir is not None:
-        from railldv.recordings.batch import recording_fingerprint
-        from railldv.recordings.outputs import write_outputs
-
-        result.outputs = write_outputs(result, out_dir, db_path=db_path,
-                                       fingerprint=recording_fingerprint(path))
-    return result
+    return combine_blocks(prep, cfg, opts, results)
