@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 # suite name -> module
 SUITES: dict[str, str] = {
+    "dynamics": "railldv.bench.dynamics",
     "speckle": "railldv.bench.speckle",
     "recordings": "railldv.bench.recordings",
 }

@@ -29,14 +29,16 @@ def _register() -> None:
         import_cmd,
         process_cmd,
         query_cmd,
+        simulate_cmd,
         speckle_cmd,
     )
 
     app.add_typer(config_cmd.app, name="config")
-    app.command("bench")(bench_cmd.bench)
+    app.command("simulate")(simulate_cmd.simulate)
     app.command("speckle")(speckle_cmd.speckle)
     app.command("import")(import_cmd.import_recording)
     app.command("query")(query_cmd.query)
+    app.command("bench")(bench_cmd.bench)
     app.command("process")(process_cmd.process)
 
 
