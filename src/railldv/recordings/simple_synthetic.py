@@ -60,10 +60,13 @@ from railldv.recordings.schema import (
     TrackGeometry,
     Trackside,
 )
-from railldv.recordings.segmentation import (
-    combine_segment_results,
-    gaussian_weights,
-    segment_offsets_m,
+from railldv.recordings.synthetic_parts import (
+    body_vibration,
+    camera_clock,
+    passage,
+    reference_positions_m,
+    sleeper_truth,
+    speed_profile_m_s,
 )
 from railldv.rng import generator
 from railldv.units import KMH_PER_MS
@@ -109,8 +112,7 @@ def _resonant_process(rng: np.random.Generator, n: int, f_hz: float, fs_hz: floa
 
 
 def _speed_profile(spec: SimpleFieldSpec, x_m: np.ndarray, length_m: float) -> np.ndarray:
-    lo, hi = spec.speed_min_kmh / KMH_PER_MS, spec.speed_max_kmh / KMH_PER_MS
-    return lo + (hi - lo) * 0.5 * (1 - np.cos(2 * math.pi * x_m / length_m))
+    return speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, x_m, length_m)
 
 
 def _noise_bank(config: RailLdvConfig, spec: SimpleFieldSpec) -> tuple[np.ndarray, list]:
@@ -142,10 +144,9 @@ def _field_parts(spec: SimpleFieldSpec, cfg: RailLdvConfig,
                  rng: np.random.Generator) -> _Parts:
     d_s, d, fs = spec.sleeper_spacing_m, spec.sleeper_width_m, spec.fs_hz
     length = (spec.n_sleepers - 1) * d_s
-    # Position grid: 3 pitches of lead-in and run-out around the sleepers.
-    x_grid = np.arange(-3 * d_s, length + 3 * d_s, 1e-3)
-    v_grid = _speed_profile(spec, x_grid, length)
-    t_grid = np.concatenate([[0.0], np.cumsum(np.diff(x_grid) * 2 / (v_grid[1:] + v_grid[:-1]))])
+    # 3 pitches of lead-in and run-out around the sleepers.
+    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s)
+    x_grid, t_grid = run.x_grid, run.t_grid
     n = int(t_grid[-1] * fs)
     t = np.arange(n) / fs
     x = np.interp(t, t_grid, x_grid)
@@ -190,7 +191,7 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
     ldv = parts.vib + parts.noise
     rec = _clocks_and_truth(spec, rng, parts)
     if spec.body_vibration:
-        body_v, body_a = _body_vibration(spec, rng, parts.t)
+        body_v, body_a = body_vibration(rng, parts.t)
         ldv += body_v
         rec.body_acceleration = Channel(body_a, spec.fs_hz, "m/s^2")
         rec.truth["body_velocity_rms_m_s"] = np.array(float(np.sqrt(np.mean(body_v**2))))
@@ -198,71 +199,27 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
     return rec
 
 
-def _body_vibration(spec: SimpleFieldSpec, rng: np.random.Generator,
-                    t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    components = ((11.0, 2.5e-3), (47.0, 1.0e-3), (135.0, 0.6e-3))
-    vel = np.zeros_like(t)
-    acc = np.zeros_like(t)
-    for f, amp in components:
-        phase = rng.uniform(0, 2 * math.pi)
-        w = 2 * math.pi * f
-        vel += amp * np.sin(w * t + phase)
-        acc += amp * w * np.cos(w * t + phase)
-    sensors = acc[:, None] + 0.01 * rng.standard_normal((t.size, 2))
-    return vel, sensors
-
-
-def _segment_rms(signal_: np.ndarray, centre_t: np.ndarray, centre_v: np.ndarray,
-                 width_m: float, fs_hz: float, offset_m: float = 0.0) -> np.ndarray:
-    """RMS of ``signal_`` over the segment of d / v at ``offset_m`` from each true centre."""
-    half = width_m / centre_v / 2
-    mid = centre_t + offset_m / centre_v
-    lo = np.clip(np.rint((mid - half) * fs_hz).astype(int), 0, signal_.size)
-    hi = np.clip(np.rint((mid + half) * fs_hz).astype(int), 0, signal_.size)
-    return np.array([np.sqrt(np.mean(signal_[a:b] ** 2)) if b > a else np.nan
-                     for a, b in zip(lo, hi, strict=True)])
-
-
-def _weighted_truth(spec: SimpleFieldSpec, parts: _Parts) -> dict[str, np.ndarray]:
-    """True RMS and SNR combined over the 9 offset segments as in Section 5.3."""
-    offsets = segment_offsets_m(spec.sleeper_spacing_m, 9)
-    vib = np.column_stack([_segment_rms(parts.vib, parts.centre_t, parts.centre_v,
-                                        spec.sleeper_width_m, spec.fs_hz, o) for o in offsets])
-    noise = np.column_stack([_segment_rms(parts.noise, parts.centre_t, parts.centre_v,
-                                          spec.sleeper_width_m, spec.fs_hz, o) for o in offsets])
-    weights = np.tile(gaussian_weights(offsets, spec.sleeper_spacing_m), (vib.shape[0], 1))
-    metrics = combine_segment_results(weights, vib, noise)
-    return {"rms_vibration_weighted": metrics.rms_vibration,
-            "rms_noise_weighted": metrics.rms_noise, "snr_db_weighted": metrics.snr_db}
-
-
 def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator,
                       parts: _Parts) -> Recording:
     t, x_grid, t_grid, centre_t = parts.t, parts.x_grid, parts.t_grid, parts.centre_t
     offset, drift, fs = spec.clock_offset_s, spec.clock_drift, spec.fs_hz
-
-    def to_camera(t_ldv: np.ndarray) -> np.ndarray:
-        return (t_ldv - offset) / (1 + drift)
-
-    cam = to_camera(centre_t) + spec.camera_jitter_s * rng.standard_normal(centre_t.size)
-    picks = np.linspace(1, spec.n_sleepers - 3, spec.n_references).round().astype(int)
-    ref_t = np.interp((picks + 0.5) * spec.sleeper_spacing_m, x_grid, t_grid)
-    jitter = spec.reference_jitter_s
-    ldv_ref = ref_t + jitter * rng.standard_normal(ref_t.size)
-    cam_ref = to_camera(ref_t) + jitter * rng.standard_normal(ref_t.size)
-    rms_vib = _segment_rms(parts.vib, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
-    rms_noise = _segment_rms(parts.noise, centre_t, parts.centre_v, spec.sleeper_width_m, fs)
+    ref_t = np.interp(reference_positions_m(spec.n_sleepers, spec.sleeper_spacing_m,
+                                            spec.n_references), x_grid, t_grid)
+    clock = camera_clock(rng, centre_t, ref_t, offset_s=offset, drift=drift,
+                         camera_jitter_s=spec.camera_jitter_s,
+                         reference_jitter_s=spec.reference_jitter_s)
+    truth = sleeper_truth(parts.vib, parts.noise, centre_t, parts.centre_v,
+                          spec.sleeper_spacing_m, spec.sleeper_width_m, fs)
     return Recording(
         recording_id=spec.recording_id,
         ldv_velocity=Channel(np.zeros(t.size, np.float32), fs, "m/s"),
         track=TrackGeometry(spec.sleeper_spacing_m, spec.sleeper_width_m),
-        camera_sleeper_times_s=cam, camera_reference_times_s=cam_ref,
-        ldv_reference_times_s=ldv_ref,
+        camera_sleeper_times_s=clock.sleeper_times_s,
+        camera_reference_times_s=clock.camera_reference_times_s,
+        ldv_reference_times_s=clock.ldv_reference_times_s,
         metadata={"synthetic": "railldv.recordings.simple_synthetic", "seed": spec.seed},
         truth={"ldv_sleeper_times_s": centre_t, "speed_kmh": parts.centre_v * KMH_PER_MS,
-               "rms_vibration": rms_vib, "rms_noise": rms_noise,
-               "snr_db": 20 * np.log10(rms_vib / rms_noise),
-               "dominant_frequency_hz": parts.freqs, **_weighted_truth(spec, parts)},
+               "dominant_frequency_hz": parts.freqs, **truth},
         truth_attrs={"clock_offset_s": offset, "clock_drift": drift,
                      "camera_jitter_s": spec.camera_jitter_s},
     )
