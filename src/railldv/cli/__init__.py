@@ -31,6 +31,7 @@ def _register() -> None:
         query_cmd,
         simulate_cmd,
         speckle_cmd,
+        synth_cmd,
     )
 
     app.add_typer(config_cmd.app, name="config")
@@ -40,6 +41,7 @@ def _register() -> None:
     app.command("query")(query_cmd.query)
     app.command("bench")(bench_cmd.bench)
     app.command("process")(process_cmd.process)
+    app.command("synth-recording")(synth_cmd.synth_recording)
 
 
 def _print_version(value: bool) -> None:

@@ -175,3 +175,34 @@ def plot_trackside(trackside: pd.DataFrame, path: str | Path) -> Path:
         ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_synthetic_truth(recording: Any, path: str | Path, *, excerpt_s: float = 0.5) -> Path:
+    """A synthetic recording at a glance: speed, true RMS and SNR per sleeper, an LDV excerpt."""
+    plt = _plt()
+    truth = recording.truth
+    number = np.arange(len(np.asarray(truth["speed_kmh"])))
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9))
+    axes[0].plot(number, truth["speed_kmh"], color="#2b6cb0")
+    axes[0].set_ylabel("speed [km/h]")
+    axes[1].plot(number, np.asarray(truth["rms_vibration"]) * 1e3, label="sleeper vibration")
+    axes[1].plot(number, np.asarray(truth["rms_noise"]) * 1e3, label="speckle noise")
+    axes[1].set_ylabel("RMS, centre segment [mm/s]")
+    axes[1].legend(fontsize=8)
+    axes[2].plot(number, truth["snr_db"], label="centre segment")
+    axes[2].plot(number, truth["snr_db_weighted"], label="9 offsets, Gaussian weights")
+    axes[2].set_ylabel("true SNR [dB]")
+    axes[2].set_xlabel("sleeper number")
+    axes[2].legend(fontsize=8)
+    ldv = recording.ldv_velocity
+    centre = float(np.asarray(truth["ldv_sleeper_times_s"])[len(number) // 2])
+    lo = max(0, int((centre - excerpt_s / 2 - ldv.t0_s) * ldv.fs_hz))
+    hi = min(ldv.n_samples, lo + int(excerpt_s * ldv.fs_hz))
+    axes[3].plot(ldv.times_s(lo, hi), ldv.read(lo, hi) * 1e3, lw=0.4, color="#4a5568")
+    axes[3].set_xlabel("time, LDV clock [s]")
+    axes[3].set_ylabel("LDV velocity [mm/s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"synthetic recording {recording.recording_id}: ground truth")
+    fig.tight_layout()
+    return _save(fig, path)

@@ -1,0 +1,69 @@
+"""``railldv synth-recording``: a field-like recording with ground truth, from the simulators."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+
+
+def _speed_range(text: str) -> tuple[float, float]:
+    from railldv.errors import InvalidParameterError
+
+    lo, sep, hi = text.partition(":")
+    try:
+        out = (float(lo), float(hi if sep else lo))
+    except ValueError:
+        raise InvalidParameterError(f"--speeds must look like 5:30 (km/h), got {text!r}") from None
+    return out
+
+
+def synth_recording(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output recording (.h5).")],
+    sleepers: Annotated[int, typer.Option("--sleepers", help="Sleepers in the run.")] = 580,
+    speeds: Annotated[str, typer.Option(
+        "--speeds", help="Speed range min:max [km/h] of the smooth profile.")] = "5:30",
+    config: ConfigOption = "ballasted",
+    overrides: SetOption = None,
+    seed: Annotated[int, typer.Option(help="Seed of the track, noise, clocks and draws.")] = 0,
+    sim_speeds: Annotated[int, typer.Option(
+        "--sim-speeds", help="Speeds simulated by the track dynamics, spread over the range.")
+    ] = 6,
+    recording_id: Annotated[str | None, typer.Option(
+        "--id", help="Recording id (default synth-<seed>).")] = None,
+    workers: Annotated[int | None, typer.Option(
+        help="Local worker processes (default 1 = serial).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
+) -> None:
+    """Synthetic field recording: track dynamics + speckle + LDV body vibration + clocks + truth."""
+    from railldv.errors import StoreError
+    from railldv.parallel import Execution
+    from railldv.recordings import write_recording
+    from railldv.recordings.figures import plot_synthetic_truth
+    from railldv.recordings.synthetic import SynthSpec, synthetic_recording
+
+    if out.exists() and not force:
+        raise StoreError(f"{out} exists; choose another --out or pass --force")
+    cfg = resolve_config(config, overrides)
+    lo, hi = _speed_range(speeds)
+    spec = SynthSpec(n_sleepers=sleepers, speed_min_kmh=lo, speed_max_kmh=hi,
+                     n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id)
+    spec.check()
+    execution = Execution(workers=workers if workers is not None else 1)
+    with progress_bar("simulating track and speckle", None) as bar:
+        task = bar.tasks[0].id
+        rec = synthetic_recording(
+            cfg, spec, execution=execution,
+            progress=lambda done, total: bar.update(task, completed=done, total=total))
+    write_recording(out, rec, overwrite=force)
+    figure = plot_synthetic_truth(rec, out.with_suffix(".png"))
+    truth = rec.truth
+    console.print(
+        f"{out}: {sleepers} sleepers, {lo:g}-{hi:g} km/h, {rec.ldv_velocity.duration_s:.1f} s at "
+        f"{rec.ldv_velocity.fs_hz / 1e3:g} kHz; simulated speeds "
+        f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; true SNR (centre segment) "
+        f"{min(truth['snr_db']):.1f} to {max(truth['snr_db']):.1f} dB; figure {figure}",
+        highlight=False, soft_wrap=True)
