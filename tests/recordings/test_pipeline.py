@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _pipeline_data import FIELD, built
 from scipy.stats import spearmanr
 
 from railldv.recordings.pipeline import process_recording
 from railldv.recordings.quality import QualityFlag
-from tests.recordings._pipeline_data import FIELD, built
 
 
 @pytest.fixture(scope="module")

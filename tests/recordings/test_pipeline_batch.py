@@ -10,12 +10,12 @@ import h5py
 import numpy as np
 import pandas as pd
 import pytest
+from _pipeline_data import SHORT, built
 
 from railldv.parallel import Execution
 from railldv.recordings.batch import process_recordings
 from railldv.recordings.pipeline import process_recording
 from railldv.store import query, read_sleepers
-from tests.recordings._pipeline_data import SHORT, built
 
 
 @pytest.fixture(scope="module")

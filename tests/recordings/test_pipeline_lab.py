@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _pipeline_data import LAB, built
 
 from railldv.recordings import (
     Channel,
@@ -15,7 +16,6 @@ from railldv.recordings import (
 from railldv.recordings.blocks import RecordingReader
 from railldv.recordings.pipeline import process_recording
 from railldv.recordings.quality import QualityFlag
-from tests.recordings._pipeline_data import LAB, built
 
 
 def test_trackside_integration_recovers_a_sine_velocity(tmp_path):

@@ -7,13 +7,13 @@ import dataclasses
 import h5py
 import numpy as np
 import pytest
+from _pipeline_data import SHORT, built
 
 from railldv.config import load_config
 from railldv.recordings import write_recording
 from railldv.recordings.blocks import RecordingReader, band_pass_like_step3
 from railldv.recordings.pipeline import process_recording
 from railldv.recordings.simple_synthetic import simple_field_recording
-from tests.recordings._pipeline_data import SHORT, built
 
 SLEEPER = 6
 BURST_OFFSET_M = 0.42  # towards the next sleeper: only the two outermost segments reach it
