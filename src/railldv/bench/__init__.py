@@ -18,6 +18,8 @@ SUITES: dict[str, str] = {
     "dynamics": "railldv.bench.dynamics",
     "speckle": "railldv.bench.speckle",
     "recordings": "railldv.bench.recordings",
+    "separation": "railldv.bench.separation",
+    "study": "railldv.bench.study",
 }
 
 

@@ -206,7 +206,6 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     q = theta.shape[0]
     r = p + d
     a = level_coefficients(phi, d)
-    a_rev = a[::-1].copy()
     informed[:] = False
     pred[:] = 0.0
     start = find_start(observed, d)
@@ -218,6 +217,17 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     for t in range(start, n):
         if observed[t]:
             xz[t] = x[t]
+    # The known part sum_i a_i x_{t-i} over observed lags does not depend on the
+    # filter state: one convolution, lag-major so that it vectorises.
+    known_part = np.zeros(n)
+    for i in range(1, r + 1):
+        coef = a[i - 1]
+        if i >= n:
+            break
+        src = xz[: n - i]
+        dst = known_part[i:]
+        for j in range(dst.shape[0]):
+            dst[j] += coef * src[j]
     max_m = r + q + 2
     mu = np.zeros(max_m)
     cov = np.zeros((max_m, max_m))
@@ -246,14 +256,7 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     ring_r = (big_t + 1) % r if r > 0 else 0  # (t mod r), (t mod q) kept incrementally
     ring_q = (big_t + 1) % q if q > 0 else 0
     for t in range(big_t + 1, n):
-        known = 0.0
-        if t >= r:
-            base = t - r  # forward order, so the product vectorises
-            for j in range(r):
-                known += a_rev[j] * xz[base + j]
-        else:
-            for i in range(1, t + 1):
-                known += a[i - 1] * xz[t - i]
+        known = known_part[t]
         mean_u = 0.0
         for k in range(m):
             lag = t - var_time[k]
@@ -270,6 +273,10 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
         pred[t] = prediction
         informed[t] = True
         v = cg + sigma2
+        # x_{t-r} and eps_{t-q} leave the window after this step; the new unknowns
+        # (eps_t, and x_t if it is missing) take over their slots.
+        old_lev = lag_idx[ring_r] if r > 0 else -1
+        old_eps = eps_idx[ring_q] if q > 0 else -1
         new_lev = -1
         new_eps = -1
         if observed[t]:
@@ -282,54 +289,45 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
             if q > 0:
                 # eps_t = x_t - known - c'U given x_t: closed forms of the conditioning.
                 ratio = sigma2 / v
-                mu[m] = e * ratio
+                se = old_eps
+                mu[se] = e * ratio
                 for k in range(m):
-                    cov[m, k] = -g[k] * ratio
-                    cov[k, m] = cov[m, k]
-                cov[m, m] = cg * ratio
-                var_time[m] = t
-                var_kind[m] = 1
-                new_eps = m
-                m += 1
+                    cov[se, k] = -g[k] * ratio
+                    cov[k, se] = cov[se, k]
+                cov[se, se] = cg * ratio
+                var_time[se] = t
+                new_eps = se
+            if old_lev >= 0:  # nothing takes its slot: marginalise it out
+                if new_eps == m - 1:
+                    new_eps = old_lev
+                m = _delete(old_lev, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, t)
         else:
             if r > 0:
-                mu[m] = prediction
+                if old_lev >= 0:
+                    sl = old_lev
+                else:
+                    sl = m
+                    m += 1
+                mu[sl] = prediction
                 for k in range(m):
-                    cov[m, k] = g[k]
-                    cov[k, m] = g[k]
-                cov[m, m] = v
-                var_time[m] = t
-                var_kind[m] = 0
-                new_lev = m
-                m += 1
+                    cov[sl, k] = g[k]
+                    cov[k, sl] = g[k]
+                cov[sl, sl] = v
+                var_time[sl] = t
+                var_kind[sl] = 0
+                new_lev = sl
             if q > 0:
-                mu[m] = 0.0
+                se = old_eps
+                mu[se] = 0.0
                 for k in range(m):
-                    cov[m, k] = 0.0
-                    cov[k, m] = 0.0
-                cov[m, m] = sigma2
-                if r > 0:
-                    cov[m, m - 1] = sigma2
-                    cov[m - 1, m] = sigma2
-                var_time[m] = t
-                var_kind[m] = 1
-                new_eps = m
-                m += 1
-        # Window for the next step: x_t..x_{t-r+1}, eps_t..eps_{t-q+1}; x_{t-r} and
-        # eps_{t-q} leave (the larger index first, so the other one does not move).
-        old_lev = lag_idx[ring_r] if r > 0 else -1
-        old_eps = eps_idx[ring_q] if q > 0 else -1
-        hi = max(old_lev, old_eps)
-        lo = min(old_lev, old_eps)
-        for k_del in (hi, lo):
-            if k_del < 0:
-                continue
-            last = m - 1
-            if new_lev == last:
-                new_lev = k_del
-            if new_eps == last:
-                new_eps = k_del
-            m = _delete(k_del, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, t)
+                    cov[se, k] = 0.0
+                    cov[k, se] = 0.0
+                cov[se, se] = sigma2
+                if new_lev >= 0:
+                    cov[se, new_lev] = sigma2
+                    cov[new_lev, se] = sigma2
+                var_time[se] = t
+                new_eps = se
         if r > 0:
             lag_idx[ring_r] = new_lev
             ring_r += 1
@@ -343,13 +341,15 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
 
 
 @njit(cache=True)
-def impute_bidirectional(x, labelled, phi, theta, sigma2, d, mean, x1):
+def impute_bidirectional(x, labelled, phi_f, theta_f, sigma2_f, phi_b, theta_b, sigma2_b, d,
+                         mean, x1):
     """Step 2 replacement: x1 = x at unlabelled samples; at labelled ones the mean of the
-    forward and backward one-step predictions (one alone where the other direction had
-    no information). ``mean`` is removed before and restored after (d = 0).
+    forward one-step predictions (model f) and of the backward ones (model b, run on the
+    reversed series), one alone where the other direction had no information. ``mean``
+    is removed before and restored after (d = 0).
 
     Returns the number of labelled samples that neither direction could predict
-    (then x1 is NaN there).
+    (x1 is NaN there).
     """
     n = x.shape[0]
     observed = np.empty(n, dtype=np.bool_)
@@ -359,12 +359,12 @@ def impute_bidirectional(x, labelled, phi, theta, sigma2, d, mean, x1):
         xs[t] = x[t] - mean if observed[t] else 0.0
     fwd = np.empty(n)
     fwd_ok = np.empty(n, dtype=np.bool_)
-    predict_one_step(xs, observed, phi, theta, sigma2, d, fwd, fwd_ok)
+    predict_one_step(xs, observed, phi_f, theta_f, sigma2_f, d, fwd, fwd_ok)
     xs_rev = xs[::-1].copy()
     obs_rev = observed[::-1].copy()
     bwd = np.empty(n)
     bwd_ok = np.empty(n, dtype=np.bool_)
-    predict_one_step(xs_rev, obs_rev, phi, theta, sigma2, d, bwd, bwd_ok)
+    predict_one_step(xs_rev, obs_rev, phi_b, theta_b, sigma2_b, d, bwd, bwd_ok)
     n_lost = 0
     for t in range(n):
         if observed[t]:
