@@ -27,11 +27,13 @@ def _register() -> None:
         bench_cmd,
         config_cmd,
         import_cmd,
+        process_cmd,
         query_cmd,
         separate_cmd,
         simulate_cmd,
         speckle_cmd,
         study_cmd,
+        synth_cmd,
     )
 
     app.command("study")(study_cmd.study)
@@ -42,6 +44,8 @@ def _register() -> None:
     app.command("query")(query_cmd.query)
     app.add_typer(config_cmd.app, name="config")
     app.command("bench")(bench_cmd.bench)
+    app.command("process")(process_cmd.process)
+    app.command("synth-recording")(synth_cmd.synth_recording)
 
 
 def _print_version(value: bool) -> None:
