@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 SUITES: dict[str, str] = {
     "dynamics": "railldv.bench.dynamics",
     "speckle": "railldv.bench.speckle",
+    "recordings": "railldv.bench.recordings",
     "separation": "railldv.bench.separation",
     "study": "railldv.bench.study",
 }
