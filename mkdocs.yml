@@ -70,6 +70,7 @@ nav:
       - Scaling out on Dask: guides/dask.md
   - Models and methods: models.md
   - Vibration–noise separation: separation.md
+  - Processing recordings: processing.md
   - Reference:
       - Recording format: recording-format.md
       - Results store: results-store.md
@@ -82,6 +83,7 @@ nav:
           - railldv.separation, metrics: api/separation.md
           - railldv.studies: api/studies.md
           - railldv.recordings: api/recordings.md
+          - processing recordings: api/processing.md
           - railldv.store: api/store.md
           - railldv.parallel: api/parallel.md
           - railldv.rng, units, errors: api/utilities.md

@@ -25,7 +25,7 @@ def synth_recording(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output recording (.h5).")],
     sleepers: Annotated[int, typer.Option("--sleepers", help="Sleepers in the run.")] = 580,
     speeds: Annotated[str, typer.Option(
-        "--speeds", help="Speed range min:max [km/h] of the smooth profile.")] = "5:30",
+        "--speeds", help="Speed range min:max \\[km/h] of the smooth profile.")] = "5:30",
     config: ConfigOption = "ballasted",
     overrides: SetOption = None,
     seed: Annotated[int, typer.Option(help="Seed of the track, noise, clocks and draws.")] = 0,
