@@ -42,6 +42,9 @@ _LAZY: dict[str, str] = {
     "RecordingResult": "railldv.recordings.pipeline",
     "separate": "railldv.separation",
     "Separation": "railldv.separation",
+    "validate_recording": "railldv.validation",
+    "calibrate": "railldv.validation",
+    "simulated_lab_recording": "railldv.validation",
 }
 
 

@@ -25,6 +25,7 @@ app = typer.Typer(
 def _register() -> None:
     from railldv.cli import (
         bench_cmd,
+        calibrate_cmd,
         config_cmd,
         import_cmd,
         process_cmd,
@@ -34,6 +35,7 @@ def _register() -> None:
         speckle_cmd,
         study_cmd,
         synth_cmd,
+        validate_cmd,
     )
 
     app.command("study")(study_cmd.study)
@@ -46,6 +48,8 @@ def _register() -> None:
     app.command("bench")(bench_cmd.bench)
     app.command("process")(process_cmd.process)
     app.command("synth-recording")(synth_cmd.synth_recording)
+    app.command("validate")(validate_cmd.validate)
+    app.command("calibrate")(calibrate_cmd.calibrate)
 
 
 def _print_version(value: bool) -> None:

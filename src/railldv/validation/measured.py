@@ -87,7 +87,7 @@ class MeasuredData:
 
 def speed_key(speed_kmh: float, bin_kmh: float) -> int:
     """The speed group of a pass or sleeper."""
-    return int(round(speed_kmh / bin_kmh))
+    return round(speed_kmh / bin_kmh)
 
 
 def _integrate_pass(rec: Recording, column: int, t_a: float, t_b: float,

@@ -99,7 +99,7 @@ class ValidationResult:
     def summary(self) -> dict[str, Any]:
         """Averages over speeds (absolute values of the signed deviations)."""
         t = self.table
-        out: dict[str, Any] = {"recording_id": self.recording_id, "n_speeds": int(len(t)),
+        out: dict[str, Any] = {"recording_id": self.recording_id, "n_speeds": len(t),
                                "message": self.message}
         for name in ("noise_std_deviation", "noise_spectrum_deviation",
                      "spectral_log_deviation"):
