@@ -71,6 +71,7 @@ nav:
   - Models and methods: models.md
   - Vibration–noise separation: separation.md
   - Processing recordings: processing.md
+  - Validating and calibrating: validation.md
   - Reference:
       - Recording format: recording-format.md
       - Results store: results-store.md
@@ -84,6 +85,7 @@ nav:
           - railldv.studies: api/studies.md
           - railldv.recordings: api/recordings.md
           - processing recordings: api/processing.md
+          - railldv.validation: api/validation.md
           - railldv.store: api/store.md
           - railldv.parallel: api/parallel.md
           - railldv.rng, units, errors: api/utilities.md

@@ -201,8 +201,10 @@ def test_models_page_defaults_match_vtrack() -> None:
             assert float(row["value"]) == pytest.approx(float(actual), rel=1e-12), row["key"]
 
 
-@pytest.mark.parametrize(("command", "unit"), [("simulate", "[km/h]"), ("speckle", "[km/h]"),
-                                               ("speckle", "[s]"), ("separate", "[Hz]")])
+@pytest.mark.parametrize(("command", "unit"), [
+    ("simulate", "[km/h]"), ("speckle", "[km/h]"), ("speckle", "[s]"), ("separate", "[Hz]"),
+    ("synth-recording", "[km/h]"), ("calibrate", "[p0 / f, p0 * f]"),
+])
 def test_command_help_shows_units(command: str, unit: str, tmp_path: Path) -> None:
     """Rich markup must not swallow a unit such as [km/h] in the --help text."""
     out = run_railldv(f"railldv {command} --help", tmp_path, f"railldv {command} --help")

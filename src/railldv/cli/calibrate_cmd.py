@@ -20,7 +20,7 @@ def calibrate(
     config: ConfigOption = "vtrack-lab",
     overrides: SetOption = None,
     bound_factor: Annotated[float, typer.Option(
-        help="Each parameter stays within [p0 / f, p0 * f].")] = 4.0,
+        help="Each parameter stays within \\[p0 / f, p0 * f].")] = 4.0,
     max_evaluations: Annotated[int, typer.Option(help="Objective evaluations at most.")] = 30,
     force: Annotated[bool, typer.Option("--force", help="Overwrite --out.")] = False,
     workers: Annotated[int | None, typer.Option(

@@ -60,7 +60,7 @@ def mean_power_asd(segments: list[np.ndarray], fs_hz: float,
 
 
 def band_edges(band_hz: tuple[float, float], bands_per_octave: int = 3) -> np.ndarray:
-    """Log-spaced band edges from band_hz[0] to band_hz[1] [Hz]."""
+    """Log-spaced band edges from ``band_hz[0]`` to ``band_hz[1]`` [Hz]."""
     lo, hi = float(band_hz[0]), float(band_hz[1])
     if not (0 < lo < hi and math.isfinite(hi)):
         raise InvalidParameterError(f"band must satisfy 0 < low < high, got {band_hz}")
