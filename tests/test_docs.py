@@ -164,9 +164,10 @@ def test_block_parser_conventions() -> None:
 
 
 @pytest.mark.skipif(
-    importlib.util.find_spec("mkdocs") is None
-    or importlib.util.find_spec("mkdocstrings_handlers") is None,
-    reason="mkdocs or mkdocstrings[python] is not installed (pip install -e '.[docs]')",
+    any(importlib.util.find_spec(m) is None
+        for m in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers")),
+    reason="mkdocs, mkdocs-material or mkdocstrings[python] is not installed "
+    "(pip install -e '.[docs]')",
 )
 def test_site_builds_strict(tmp_path: Path) -> None:
     done = subprocess.run(
