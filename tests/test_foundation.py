@@ -78,3 +78,16 @@ def test_cli_user_error_is_one_line_nonzero(tmp_path):
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().count("\n") == 0
     assert "track.sleeper_spacing_m" in proc.stderr
+
+
+def test_cli_prints_paths_with_brackets_verbatim(tmp_path):
+    """Rich markup must never eat or choke on user text such as 'run[/data].h5'."""
+    for name in ("run[/data].h5", "run[raw].h5"):
+        missing = tmp_path / name
+        proc = subprocess.run(
+            [sys.executable, "-m", "railldv", "separate", str(missing), "--out",
+             str(tmp_path / "x.h5")], capture_output=True, text=True,
+        )
+        assert proc.returncode == 2
+        assert "Traceback" not in proc.stderr
+        assert str(missing) in proc.stderr

@@ -14,6 +14,7 @@ from railldv.studies.analysis import (
     optimal_speed,
     performance_table,
     recommend_setting,
+    recovery_peak,
     tuning_table,
 )
 from railldv.studies.settings import StudySettings, middle_sleepers, parse_speeds
@@ -24,6 +25,8 @@ def test_parse_speeds():
     assert parse_speeds("2:10:4") == (2.0, 6.0, 10.0)
     assert parse_speeds("0.5:1.5:0.5") == (0.5, 1.0, 1.5)
     assert parse_speeds("2,4,8") == (2.0, 4.0, 8.0)
+    with pytest.raises(InvalidParameterError, match="start <= stop"):
+        parse_speeds("5:1:1")
     for bad in ("", "a,b", "0,2", "-1:5:1", "5:1:1", "1:5:0", "1:2:3:4"):
         with pytest.raises(InvalidParameterError):
             parse_speeds(bad)
@@ -95,6 +98,9 @@ def test_linear_fit_and_extrema():
     y = np.array([5, 3, 2, 4, 6, 7, 6, 5], float)
     ext = local_extrema(np.arange(8.0), y)
     assert ext == {"minima_kmh": [2.0], "maxima_kmh": [5.0]}
+    summary = pd.DataFrame({"speed_kmh": np.arange(8.0), "snr_db_median": y})
+    assert recovery_peak(summary) == {"minimum_kmh": 2.0, "peak_kmh": 5.0, "peak_db": 7.0}
+    assert recovery_peak(summary.assign(snr_db_median=np.arange(8.0))) is None
 
 
 def test_optimal_speed_finds_peak_with_band():

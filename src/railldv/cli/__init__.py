@@ -75,13 +75,13 @@ _register()
 
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: railldv errors become one line and exit code 2."""
-    from railldv.cli._common import err_console
+    from railldv.cli._common import err_console, styled
 
     try:
         app(args=argv)
     except RailLdvError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        err_console.print(styled("error:", "bold red", exc), highlight=False, soft_wrap=True)
         sys.exit(2)
     except KeyboardInterrupt:
-        err_console.print("[bold red]interrupted[/]")
+        err_console.print(styled("interrupted", "bold red", ""))
         sys.exit(130)

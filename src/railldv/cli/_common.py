@@ -17,11 +17,18 @@ from rich.progress import (
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
+from rich.text import Text
 
 from railldv.config import RailLdvConfig, load_config, parse_override
 
-console = Console()
-err_console = Console(stderr=True)
+# markup=False: paths and user text (e.g. "run[raw].h5") must never be parsed as rich markup.
+console = Console(markup=False)
+err_console = Console(stderr=True, markup=False)
+
+
+def styled(label: str, style: str, message: object) -> Text:
+    """``label`` in ``style`` followed by ``message`` as plain text (no markup parsing)."""
+    return Text.assemble((label, style), " ", str(message))
 
 T = TypeVar("T")
 
@@ -52,7 +59,7 @@ def resolve_config(config: str, overrides: list[str] | None) -> RailLdvConfig:
 def progress_bar(description: str, total: float | None) -> Iterator[Progress]:
     """A rich progress bar on stderr; the task id is ``progress.tasks[0].id``."""
     progress = Progress(
-        TextColumn("[bold]{task.description}"),
+        TextColumn("{task.description}", style="bold", markup=False),
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),

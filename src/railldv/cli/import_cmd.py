@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from railldv.cli._common import console
+from railldv.cli._common import console, styled
 from railldv.errors import StoreError
 
 
@@ -50,4 +50,5 @@ def import_recording(
         sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
     console.print(f"clock sync {sync.summary()}", highlight=False, soft_wrap=True)
     for warning in caught:
-        console.print(f"[yellow]warning:[/] {warning.message}", highlight=False, soft_wrap=True)
+        console.print(styled("warning:", "yellow", warning.message), highlight=False,
+                      soft_wrap=True)

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from railldv.cli._common import ConfigOption, SetOption, console, err_console, progress_bar
+from railldv.cli._common import ConfigOption, SetOption, console, err_console, progress_bar, styled
 
 
 def process(
@@ -73,7 +73,7 @@ def process(
             nonlocal failed
             if outcome.status == "failed":
                 failed += 1
-                err_console.print(f"[bold red]error:[/] {outcome.message}", highlight=False,
+                err_console.print(styled("error:", "bold red", outcome.message), highlight=False,
                                   soft_wrap=True)
             elif outcome.status == "skipped":
                 console.print(f"{outcome.path}: skipped, {outcome.message} (--force to "

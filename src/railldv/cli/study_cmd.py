@@ -79,6 +79,13 @@ def _print_summary(result, out: Path) -> None:
     table.add_row("optimal speed", f"{opt['optimal_speed_kmh']:g} km/h "
                   f"(band {opt['band_low_kmh']:g}–{opt['band_high_kmh']:g} km/h, "
                   f"median SNR {opt['median_snr_db']:.1f} dB)")
+    from railldv.studies.analysis import recovery_peak
+
+    peak = recovery_peak(result.snr_summary)
+    if peak is not None:
+        table.add_row("SNR peak above the low-speed dip",
+                      f"{peak['peak_kmh']:g} km/h ({peak['peak_db']:.1f} dB; dip at "
+                      f"{peak['minimum_kmh']:g} km/h)")
     rec = result.recommendation
     if rec is not None:
         table.add_row("recommended separation",

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from railldv.cli._common import ConfigOption, SetOption, console, err_console
+from railldv.cli._common import ConfigOption, SetOption, console, err_console, styled
 
 
 def execution_from(workers: int | None, scheduler: str | None, dask_local: int | None):
@@ -66,7 +66,7 @@ def validate(
                   f"{execution.describe()}", highlight=False)
     result = validate_recording(recording, cfg, options=options, execution=execution)
     if result.message:
-        err_console.print(f"[bold yellow]note:[/] {result.message}", highlight=False,
+        err_console.print(styled("note:", "bold yellow", result.message), highlight=False,
                           soft_wrap=True)
     paths = write_validation(result, out, force=force)
     s = result.summary()

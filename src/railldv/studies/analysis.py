@@ -161,3 +161,21 @@ def optimal_speed(
         "band_level": level,
         "bootstrap_share_at_optimum": float(np.mean(picks == best)),
     }
+
+
+def recovery_peak(summary: pd.DataFrame, column: str = "snr_db_median") -> dict[str, float] | None:
+    """The highest SNR above the first interior local minimum (the paper's 10-15 km/h peak).
+
+    At very low speed the SNR can be highest simply because the speckle noise
+    is smallest there; a campaign usually runs faster, so the speed where the
+    SNR recovers to its best after the low-speed dip is the practical optimum.
+    None when the curve has no interior minimum.
+    """
+    speeds = summary["speed_kmh"].to_numpy(float)
+    values = summary[column].to_numpy(float)
+    minima = local_extrema(speeds, values)["minima_kmh"]
+    if not minima:
+        return None
+    above = speeds > minima[0]
+    k = int(np.argmax(np.where(above, values, -np.inf)))
+    return {"minimum_kmh": minima[0], "peak_kmh": float(speeds[k]), "peak_db": float(values[k])}

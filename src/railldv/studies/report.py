@@ -10,6 +10,7 @@ from railldv.studies.settings import StudySettings
 
 
 def _optimum_sentence(result) -> str:
+
     opt = result.optimum
     band = (f"{opt['band_low_kmh']:g}–{opt['band_high_kmh']:g} km/h"
             if opt["band_low_kmh"] != opt["band_high_kmh"] else f"{opt['band_low_kmh']:g} km/h")

@@ -98,6 +98,8 @@ def parse_speeds(text: str) -> tuple[float, ...]:
             speeds = tuple(round(start + k * step, 10) for k in range(count))
         else:
             speeds = tuple(float(p) for p in text.split(",") if p.strip())
+    except InvalidParameterError:
+        raise
     except ValueError:
         raise InvalidParameterError(
             f"cannot read speeds {text!r}; use start:stop:step (1:20:1) or a list (2,4,8)"
