@@ -12,15 +12,35 @@ Back-ends
   interpreters, so BLAS/numba thread state is never forked).
 - ``scheduler="tcp://host:port"``: an existing ``dask.distributed`` scheduler.
 - ``dask_local=N``: start a ``LocalCluster`` of N single-threaded workers.
+
+One back-end for many calls
+---------------------------
+:func:`run_tasks` on a bare :class:`Execution` starts its back-end (pool or
+cluster) and stops it again. Inside ``with open_execution(execution) as ex:``
+one :class:`Session` (one process pool, or one Dask client and cluster) serves
+every ``run_tasks(..., ex)`` call and :meth:`Session.submit`, so a batch of
+recordings pays the start-up once and tasks of several recordings can be in
+flight together.
+
+Dead workers
+------------
+A local worker process that dies (killed, out of memory) breaks the whole pool:
+the session starts a fresh pool and resubmits the unfinished tasks, at most
+``Execution.retries`` times (default 1), then raises :class:`ParallelError`
+saying so. On Dask the scheduler reschedules the tasks of a dead worker itself
+(``distributed.scheduler.allowed-failures``); a task that keeps killing workers
+ends in :class:`ParallelError`.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 from railldv.errors import InvalidParameterError, ParallelError
@@ -40,6 +60,8 @@ class Execution:
     scheduler: str | None = None
     dask_local: int | None = None
     connect_timeout_s: float = 10.0
+    retries: int = 1
+    session: Session | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.workers is not None and self.workers < 1:
@@ -48,6 +70,8 @@ class Execution:
             raise InvalidParameterError(f"dask_local must be >= 1, got {self.dask_local}")
         if self.scheduler is not None and self.dask_local is not None:
             raise InvalidParameterError("give either a scheduler address or dask_local, not both")
+        if self.retries < 0:
+            raise InvalidParameterError(f"retries must be >= 0, got {self.retries}")
 
     @property
     def kind(self) -> str:
@@ -75,16 +99,23 @@ def run_tasks(
     *,
     progress: Progress | None = None,
 ) -> list[R]:
-    """Apply ``fn`` to every task and return the results in task order."""
+    """Apply ``fn`` to every task and return the results in task order.
+
+    With a live session (:func:`open_execution`) the tasks run on it; otherwise
+    the back-end is started for this call only (one task, or ``workers=1``: in
+    this process).
+    """
     execution = execution or Execution()
     tasks = list(tasks)
     if not tasks:
         return []
-    if execution.kind == "dask":
-        return _run_dask(fn, tasks, execution, progress)
-    if execution.kind == "serial" or len(tasks) == 1:
+    if execution.session is not None:
+        session = execution.session
+        return session.gather(fn, tasks, [session.submit(fn, t) for t in tasks], progress)
+    if execution.kind == "serial" or (execution.kind == "processes" and len(tasks) == 1):
         return _run_serial(fn, tasks, progress)
-    return _run_processes(fn, tasks, min(execution.resolved_workers, len(tasks)), progress)
+    with open_execution(execution) as live:
+        return run_tasks(fn, tasks, live, progress=progress)
 
 
 def _run_serial(fn: Callable[[T], R], tasks: list[T], progress: Progress | None) -> list[R]:
@@ -96,18 +127,161 @@ def _run_serial(fn: Callable[[T], R], tasks: list[T], progress: Progress | None)
     return results
 
 
-def _run_processes(
-    fn: Callable[[T], R], tasks: list[T], workers: int, progress: Progress | None
-) -> list[R]:
-    results: list[Any] = [None] * len(tasks)
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
-        for done, future in enumerate(as_completed(futures), start=1):
-            results[futures[future]] = _result_or_raise(future.result, futures[future])
+@contextmanager
+def open_execution(execution: Execution | None = None) -> Iterator[Execution]:
+    """``execution`` with a live :class:`Session`, closed on exit (reused if already live)."""
+    execution = execution or Execution()
+    if execution.session is not None:
+        yield execution
+        return
+    session = Session(execution)
+    try:
+        yield replace(execution, session=session)
+    finally:
+        session.close()
+
+
+class _Deferred:
+    """A serial "future": the task runs when its result is asked for (in this process)."""
+
+    def __init__(self, fn: Callable[[Any], Any], task: Any) -> None:
+        self.fn, self.task = fn, task
+
+    def result(self) -> Any:
+        return self.fn(self.task)
+
+
+class Session:
+    """A started back-end: nothing (serial), one process pool, or one Dask client."""
+
+    def __init__(self, execution: Execution) -> None:
+        self.execution = execution
+        self.kind = execution.kind
+        self.restarts = 0
+        self._pool: ProcessPoolExecutor | None = None
+        self._client: Any = None
+        self._cluster: Any = None
+        if self.kind == "dask":
+            self._client, self._cluster = _dask_client(execution)
+        elif self.kind == "processes":
+            self._pool = self._new_pool()
+
+    @property
+    def client(self) -> Any:
+        """The ``distributed.Client`` (Dask sessions), else None."""
+        return self._client
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        context = multiprocessing.get_context("spawn")
+        return ProcessPoolExecutor(max_workers=self.execution.resolved_workers,
+                                   mp_context=context)
+
+    def _restart_pool(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+        self.restarts += 1
+
+    def submit(self, fn: Callable[[T], R], task: T) -> Any:
+        """Start ``fn(task)``; returns a future (``.result()``), lazy for serial sessions."""
+        if self.kind == "dask":
+            return self._client.submit(fn, task, pure=False)
+        if self.kind == "processes":
+            try:
+                return self._pool.submit(fn, task)
+            except BrokenProcessPool:  # an earlier task killed a worker: start afresh
+                self._restart_pool()
+                return self._pool.submit(fn, task)
+        return _Deferred(fn, task)
+
+    def gather(self, fn: Callable[[T], R], tasks: list[T], futures: list[Any],
+               progress: Progress | None = None) -> list[R]:
+        """Results of ``futures`` (from :meth:`submit` of ``tasks``) in task order.
+
+        Raises :class:`ParallelError` for a failing task (its index and error) and
+        for workers that died more often than ``Execution.retries`` allows.
+        """
+        if self.kind == "dask":
+            return self._gather_dask(futures, progress)
+        if self.kind == "processes":
+            try:
+                return self._gather_processes(fn, tasks, futures, progress)
+            except BaseException:
+                for future in futures:  # a failed recording: do not finish its other tasks
+                    future.cancel()
+                raise
+        results = []
+        for i, future in enumerate(futures):
+            results.append(_result_or_raise(future.result, i))
             if progress:
-                progress(done, len(tasks))
-    return results
+                progress(i + 1, len(futures))
+        return results
+
+    def _gather_processes(self, fn: Callable[[T], R], tasks: list[T], futures: list[Any],
+                          progress: Progress | None) -> list[R]:
+        results: list[Any] = [None] * len(tasks)
+        pending = dict(enumerate(futures))
+        done = 0
+        for attempt in range(self.execution.retries + 1):
+            lost: list[int] = []
+            index = {f: i for i, f in pending.items()}
+            for future in as_completed(index):
+                i = index[future]
+                try:
+                    results[i] = future.result()
+                except BrokenProcessPool:
+                    lost.append(i)
+                    continue
+                except Exception:
+                    results[i] = _result_or_raise(future.result, i)
+                done += 1
+                if progress:
+                    progress(done, len(tasks))
+            if not lost:
+                return results
+            if attempt == self.execution.retries:
+                break
+            self._restart_pool()
+            pending = {i: self.submit(fn, tasks[i]) for i in sorted(lost)}
+        raise ParallelError(
+            f"a worker process died (killed, or out of memory) while running task "
+            f"{min(lost)} ({len(lost)} task(s) unfinished, after {self.execution.retries} "
+            "retry(ies)); run again to resume from the finished work, or use fewer workers")
+
+    def _gather_dask(self, futures: list[Any], progress: Progress | None) -> list[Any]:
+        from distributed import KilledWorker
+        from distributed import as_completed as dask_as_completed
+
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[Any] = [None] * len(futures)
+        try:
+            for done, future in enumerate(dask_as_completed(futures), start=1):
+                i = index[future.key]
+                try:
+                    results[i] = _result_or_raise(future.result, i)
+                except KilledWorker as exc:
+                    raise ParallelError(
+                        f"task {i} killed the Dask worker(s) running it ({exc}); run again to "
+                        "resume from the finished work") from None
+                if progress:
+                    progress(done, len(futures))
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+        return results
+
+    def close(self) -> None:
+        """Stop the pool or close the client (and the LocalCluster it started)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
 
 
 def _result_or_raise(get: Callable[[], R], index: int) -> R:
@@ -117,6 +291,8 @@ def _result_or_raise(get: Callable[[], R], index: int) -> R:
         from railldv.errors import RailLdvError
 
         if isinstance(exc, RailLdvError):
+            raise
+        if type(exc).__name__ == "KilledWorker":
             raise
         raise ParallelError(f"task {index} failed: {type(exc).__name__}: {exc}") from exc
 
@@ -147,25 +323,3 @@ def _dask_client(execution: Execution):
         dashboard_address=None,
     )
     return Client(cluster), cluster
-
-
-def _run_dask(
-    fn: Callable[[T], R], tasks: list[T], execution: Execution, progress: Progress | None
-) -> list[R]:
-    from distributed import as_completed as dask_as_completed
-
-    client, cluster = _dask_client(execution)
-    try:
-        futures = client.map(fn, tasks, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
-        results: list[Any] = [None] * len(tasks)
-        for done, future in enumerate(dask_as_completed(futures), start=1):
-            i = index[future.key]
-            results[i] = _result_or_raise(future.result, i)
-            if progress:
-                progress(done, len(tasks))
-        return results
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()

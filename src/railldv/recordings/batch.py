@@ -16,6 +16,15 @@ and its ``sleepers.parquet`` is still in ``OUT/<recording_id>/``. The row is
 written last, in one transaction with the sleeper rows, so a run killed
 half-way leaves no row and the recording is processed again on the next run.
 Reprocessing replaces the recording's rows in one transaction (one copy).
+
+Execution: one back-end (process pool or Dask client,
+:func:`railldv.parallel.open_execution`) serves the whole batch. With a pool or
+a cluster the block tasks of the next recording are submitted before the
+current one is combined and written, so workers do not idle while the driver
+writes figures; results are identical to a serial run. A worker that dies is
+replaced and its unfinished blocks resubmitted (``Execution.retries``); finished
+blocks are checkpointed, so a run killed at any point and started again with
+the same arguments redoes only what was not finished.
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,16 +42,16 @@ import h5py
 
 from railldv.config import RailLdvConfig
 from railldv.errors import RailLdvError, StoreError
-from railldv.parallel import Execution
+from railldv.parallel import Execution, Session, open_execution
 from railldv.recordings.options import ProcessOptions, resolve_options, run_config_toml
 from railldv.recordings.outputs import recording_dir, write_outputs
 from railldv.recordings.pipeline import (
+    PreparedRecording,
     RecordingResult,
     block_tasks,
     combine_blocks,
     prepare_recording,
     resolve_config,
-    run_blocks,
 )
 
 Status = Literal["processed", "skipped", "failed"]
@@ -117,29 +127,68 @@ def _one_line(path: Path, exc: BaseException) -> str:
     return text if text.startswith(str(path)) else f"{path}: {text}"
 
 
+#: Recordings whose blocks are submitted ahead of the one being gathered (pool / Dask).
+LOOKAHEAD = 1
+
+
+@dataclass(eq=False)
+class _Job:
+    """One recording whose block tasks are submitted (or, serial, deferred)."""
+
+    path: Path
+    prep: PreparedRecording
+    fingerprint: str | None
+    fn: Callable[[Any], Any]
+    tasks: list[Any]
+    futures: list[Any]
+    folder: Path
+
+
+def _submit(path: Path, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
+            session: Session) -> _Job:
+    """Steps 1-4 in the driver, then the block tasks (with checkpoints) to the session."""
+    from railldv.recordings.blocks import process_block
+    from railldv.recordings.checkpoint import checkpointed, process_block_checkpointed
+
+    prep = prepare_recording(path, config, options)
+    fingerprint = recording_fingerprint(path)
+    tasks: list[Any] = block_tasks(prep, config, options)
+    folder = recording_dir(out_dir, prep.recording_id) / ".blocks"
+    fn: Callable[[Any], Any] = process_block
+    if fingerprint is not None:
+        tasks = checkpointed(tasks, folder, run_config_toml(config, options), fingerprint)
+        fn = process_block_checkpointed
+    return _Job(path, prep, fingerprint, fn, tasks, [session.submit(fn, t) for t in tasks],
+                folder)
+
+
+def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
+            db_path: Path | None, session: Session,
+            progress: Callable[[int, int], None] | None) -> RecordingResult:
+    """Gather the blocks, combine (step 6), write files, then the database rows."""
+    from railldv.recordings.checkpoint import remove_checkpoints
+
+    total = sum(t.n_sleepers for t in job.tasks)
+
+    def on_task(done: int, n_tasks: int) -> None:
+        if progress is not None:
+            progress(round(total * done / n_tasks), total)
+
+    results = session.gather(job.fn, job.tasks, job.futures, on_task)
+    result = combine_blocks(job.prep, config, options, results)
+    result.outputs = write_outputs(result, out_dir, db_path=db_path,
+                                   fingerprint=job.fingerprint)
+    remove_checkpoints(job.folder)
+    return result
+
+
 def process_one(path: Path, config: RailLdvConfig, options: ProcessOptions, *,
                 out_dir: Path, db_path: Path | None, execution: Execution | None,
                 progress: Callable[[int, int], None] | None = None) -> RecordingResult:
     """Process and write one recording, with block checkpoints (raises on failure)."""
-    from railldv.recordings.checkpoint import (
-        checkpointed,
-        process_block_checkpointed,
-        remove_checkpoints,
-    )
-
-    prep = prepare_recording(path, config, options)
-    fingerprint = recording_fingerprint(path)
-    tasks = block_tasks(prep, config, options)
-    folder = recording_dir(out_dir, prep.recording_id) / ".blocks"
-    if fingerprint is not None:
-        wrapped = checkpointed(tasks, folder, run_config_toml(config, options), fingerprint)
-        results = run_blocks(wrapped, execution, progress, fn=process_block_checkpointed)
-    else:
-        results = run_blocks(tasks, execution, progress)
-    result = combine_blocks(prep, config, options, results)
-    result.outputs = write_outputs(result, out_dir, db_path=db_path, fingerprint=fingerprint)
-    remove_checkpoints(folder)
-    return result
+    with open_execution(execution or Execution(workers=1)) as live:
+        job = _submit(path, config, options, out_dir, live.session)
+        return _finish(job, config, options, out_dir, db_path, live.session, progress)
 
 
 def process_recordings(paths: Sequence[str | os.PathLike],
@@ -156,9 +205,10 @@ def process_recordings(paths: Sequence[str | os.PathLike],
     """Process each file into ``out_dir/<recording_id>/`` and the database.
 
     ``db_path`` defaults to ``out_dir/railldv.duckdb``. Every file gets a
-    :class:`FileOutcome` (also passed to ``on_done`` as soon as it is known);
-    failures are caught per file (the message is one line starting with the file
-    name). ``keep_results`` keeps each
+    :class:`FileOutcome` (also passed to ``on_done`` as soon as it is known, in
+    the order of ``paths``); failures are caught per file (the message is one
+    line starting with the file name). One back-end serves the whole batch
+    (see the module docstring). ``keep_results`` keeps each
     :class:`RecordingResult` in its outcome (memory grows with the batch).
     """
     cfg = resolve_config(config)
@@ -166,41 +216,80 @@ def process_recordings(paths: Sequence[str | os.PathLike],
     out = Path(out_dir)
     db = out / "railldv.duckdb" if db_path is None else Path(db_path)
     run_toml = run_config_toml(cfg, opts)
-    seen: dict[str, Path] = {}
     outcomes: list[FileOutcome] = []
-    for raw in paths:
-        outcome = _process_file(Path(raw), cfg, opts, out, db, run_toml, seen, execution,
-                                force=force, on_start=on_start, progress=progress,
-                                keep_results=keep_results)
-        outcomes.append(outcome)
-        if on_done is not None:
-            on_done(outcome)
+    with open_execution(execution or Execution(workers=1)) as live:
+        session = live.session
+        lookahead = 0 if session.kind == "serial" else LOOKAHEAD
+        batch = _Batch(cfg, opts, out, db, run_toml, session, force, on_start, progress,
+                       keep_results)
+        queue: deque[FileOutcome | _Job] = deque()
+
+        def emit() -> None:
+            outcome = batch.finish(queue.popleft())
+            outcomes.append(outcome)
+            if on_done is not None:
+                on_done(outcome)
+
+        for raw in paths:
+            path = Path(raw)
+            rec_id = _recording_id(path) if path.is_file() else None
+            while queue and rec_id is not None and rec_id in batch.in_flight:
+                emit()  # the same id is still being processed: settle it first
+            queue.append(batch.start(path, rec_id))
+            while sum(isinstance(q, _Job) for q in queue) > lookahead:
+                emit()
+        while queue:
+            emit()
     return outcomes
 
 
-def _process_file(path: Path, cfg: RailLdvConfig, opts: ProcessOptions, out: Path, db: Path,
-                  run_toml: str, seen: dict[str, Path], execution: Execution | None, *,
-                  force: bool, on_start: Callable[[Path], None] | None,
-                  progress: Callable[[int, int], None] | None,
-                  keep_results: bool) -> FileOutcome:
-    if on_start is not None:
-        on_start(path)
-    rec_id = _recording_id(path) if path.is_file() else None
-    if rec_id is not None and rec_id in seen:
-        return FileOutcome(path, "failed", rec_id, f"{path}: recording_id {rec_id!r} was "
-                           f"already processed from {seen[rec_id]} in this batch")
-    if (not force and rec_id is not None
-            and already_done(db, out, rec_id, run_toml, recording_fingerprint(path))):
-        seen[rec_id] = path
-        return FileOutcome(path, "skipped", rec_id, "already processed with this configuration")
-    try:
-        result = process_one(path, cfg, opts, out_dir=out, db_path=db, execution=execution,
-                             progress=progress)
-    except Exception as exc:  # one bad file must not stop the batch
-        return FileOutcome(path, "failed", rec_id, _one_line(path, exc))
-    seen[result.recording_id] = path
-    return FileOutcome(path, "processed", result.recording_id,
-                       result=result if keep_results else None, message=_summary(result))
+class _Batch:
+    """State of one batch: what was done, what is in flight, how to start and finish."""
+
+    def __init__(self, cfg: RailLdvConfig, opts: ProcessOptions, out: Path, db: Path,
+                 run_toml: str, session: Session, force: bool,
+                 on_start: Callable[[Path], None] | None,
+                 progress: Callable[[int, int], None] | None, keep_results: bool) -> None:
+        self.cfg, self.opts, self.out, self.db, self.run_toml = cfg, opts, out, db, run_toml
+        self.session, self.force, self.on_start = session, force, on_start
+        self.progress, self.keep_results = progress, keep_results
+        self.seen: dict[str, Path] = {}
+        self.in_flight: dict[str, Path] = {}
+
+    def start(self, path: Path, rec_id: str | None) -> FileOutcome | _Job:
+        if rec_id is not None and rec_id in self.seen:
+            return FileOutcome(path, "failed", rec_id, f"{path}: recording_id {rec_id!r} was "
+                               f"already processed from {self.seen[rec_id]} in this batch")
+        if (not self.force and rec_id is not None
+                and already_done(self.db, self.out, rec_id, self.run_toml,
+                                 recording_fingerprint(path))):
+            self.seen[rec_id] = path
+            return FileOutcome(path, "skipped", rec_id,
+                               "already processed with this configuration")
+        try:
+            job = _submit(path, self.cfg, self.opts, self.out, self.session)
+        except Exception as exc:  # one bad file must not stop the batch
+            return FileOutcome(path, "failed", rec_id, _one_line(path, exc))
+        self.in_flight[job.prep.recording_id] = path
+        return job
+
+    def finish(self, item: FileOutcome | _Job) -> FileOutcome:
+        if isinstance(item, FileOutcome):
+            return item
+        if self.on_start is not None:
+            self.on_start(item.path)
+        rec_id = item.prep.recording_id
+        try:
+            result = _finish(item, self.cfg, self.opts, self.out, self.db, self.session,
+                             self.progress)
+        except Exception as exc:  # one bad file must not stop the batch
+            return FileOutcome(item.path, "failed", rec_id, _one_line(item.path, exc))
+        finally:
+            self.in_flight.pop(rec_id, None)
+        self.seen[rec_id] = item.path
+        return FileOutcome(item.path, "processed", rec_id,
+                           result=result if self.keep_results else None,
+                           message=_summary(result))
 
 
 def _summary(result: RecordingResult) -> str:
