@@ -17,3 +17,26 @@ def fail_on_three(index: int) -> int:
     if index == 3:
         raise ZeroDivisionError("task three is broken")
     return index
+
+
+def kill_worker_once(task):
+    """Block task that SIGKILLs its own process the first time (marker file in the env)."""
+    import os
+    import signal
+    from pathlib import Path
+
+    from railldv.recordings import checkpoint
+
+    marker = Path(os.environ["RAILLDV_TEST_KILL_MARKER"])
+    if not marker.exists():
+        marker.write_text(str(os.getpid()))
+        os.kill(os.getpid(), signal.SIGKILL)
+    return checkpoint.process_block_checkpointed(task)
+
+
+def kill_worker_always(task):
+    """Block task that always SIGKILLs its own process."""
+    import os
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)

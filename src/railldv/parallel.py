@@ -178,9 +178,14 @@ class Session:
 
     def _restart_pool(self) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool.shutdown(wait=False)  # broken: its futures have all failed already
         self._pool = self._new_pool()
         self.restarts += 1
+
+    def _submit_to_pool(self, fn: Callable[[T], R], task: T) -> Any:
+        future = self._pool.submit(fn, task)
+        future.railldv_pool = self._pool  # which pool a lost task was on (see gather)
+        return future
 
     def submit(self, fn: Callable[[T], R], task: T) -> Any:
         """Start ``fn(task)``; returns a future (``.result()``), lazy for serial sessions."""
@@ -188,10 +193,10 @@ class Session:
             return self._client.submit(fn, task, pure=False)
         if self.kind == "processes":
             try:
-                return self._pool.submit(fn, task)
+                return self._submit_to_pool(fn, task)
             except BrokenProcessPool:  # an earlier task killed a worker: start afresh
                 self._restart_pool()
-                return self._pool.submit(fn, task)
+                return self._submit_to_pool(fn, task)
         return _Deferred(fn, task)
 
     def gather(self, fn: Callable[[T], R], tasks: list[T], futures: list[Any],
@@ -224,6 +229,7 @@ class Session:
         done = 0
         for attempt in range(self.execution.retries + 1):
             lost: list[int] = []
+            current_pool_broke = False
             index = {f: i for i, f in pending.items()}
             for future in as_completed(index):
                 i = index[future]
@@ -231,6 +237,7 @@ class Session:
                     results[i] = future.result()
                 except BrokenProcessPool:
                     lost.append(i)
+                    current_pool_broke |= getattr(future, "railldv_pool", None) is self._pool
                     continue
                 except Exception:
                     results[i] = _result_or_raise(future.result, i)
@@ -241,7 +248,8 @@ class Session:
                 return results
             if attempt == self.execution.retries:
                 break
-            self._restart_pool()
+            if current_pool_broke:  # else an earlier gather has replaced that pool already
+                self._restart_pool()
             pending = {i: self.submit(fn, tasks[i]) for i in sorted(lost)}
         raise ParallelError(
             f"a worker process died (killed, or out of memory) while running task "
