@@ -144,3 +144,22 @@ def test_a_failing_recording_does_not_block_the_others(recordings, clean, tmp_pa
         N_RECORDINGS - 1)
     assert outcomes[1].message.startswith(str(bad))
     _assert_same_as_clean(tmp_path / "railldv.duckdb", clean)
+
+
+def test_one_dask_cluster_serves_the_batch_and_equals_serial(recordings, clean, tmp_path,
+                                                             monkeypatch):
+    from railldv import parallel
+
+    started = []
+    original = parallel._dask_client
+    monkeypatch.setattr(parallel, "_dask_client",
+                        lambda ex: started.append(ex) or original(ex))
+    outcomes = process_recordings(recordings[:3], "ballasted", out_dir=tmp_path,
+                                  options=OPTIONS, execution=Execution(dask_local=2))
+    assert [o.status for o in outcomes] == ["processed"] * 3
+    assert len(started) == 1  # one LocalCluster for the three recordings
+    sleepers, runs = _tables(tmp_path / "railldv.duckdb")
+    keep = clean[0]["recording_id"].isin([f"resume-{i}" for i in range(3)])
+    pd.testing.assert_frame_equal(sleepers, clean[0][keep].reset_index(drop=True),
+                                  check_exact=True)
+    pd.testing.assert_frame_equal(runs, clean[1].iloc[:3], check_exact=True)
