@@ -102,15 +102,21 @@ class RecordingReader:
     """Open recording for one task: LDV spans, integrated body and trackside velocity."""
 
     def __init__(self, path: str | os.PathLike, *, body_highpass_hz: float | None = None,
-                 trackside_highpass_hz: float | None = None) -> None:
+                 trackside_highpass_hz: float | None = None, whole: bool = False) -> None:
+        # whole=True reads every channel into memory once and cuts the spans from there:
+        # the monolithic reference (railldv.recordings.reference), not for production.
         self.path = str(path)
+        self.whole = whole
         try:
             self.file = h5py.File(self.path, "r")
             self.ldv = self.file["ldv/velocity"]
         except (OSError, KeyError) as exc:
             raise RecordingError(f"{self.path}: cannot open /ldv/velocity ({exc})") from exc
-        self.ldv_fs = float(self.ldv.attrs["fs_hz"])
-        self.ldv_t0 = float(self.ldv.attrs.get("t0_s", 0.0))
+        self.ldv_attrs = dict(self.ldv.attrs)
+        if whole:
+            self.ldv = self.ldv[()]
+        self.ldv_fs = float(self.ldv_attrs["fs_hz"])
+        self.ldv_t0 = float(self.ldv_attrs.get("t0_s", 0.0))
         self.body = self._integrator("ldv/body_acceleration", None, body_highpass_hz)
         self._side: dict[int, WindowedIntegrator] = {}
         self._side_highpass = trackside_highpass_hz
@@ -129,14 +135,15 @@ class RecordingReader:
         if highpass_hz is None or name not in self.file:
             return None
         ds = self.file[name]
-        fs = float(ds.attrs["fs_hz"])
+        fs, t0 = float(ds.attrs["fs_hz"]), float(ds.attrs.get("t0_s", 0.0))
+        if self.whole:
+            ds = ds[()]
 
         def read(lo: int, hi: int) -> np.ndarray:
             return ds[lo:hi] if column is None else ds[lo:hi, column]
 
         return (WindowedIntegrator(read, ds.shape[0], fs, highpass_hz,
-                                   window=INTEGRATION_WINDOW),
-                float(ds.attrs.get("t0_s", 0.0)))
+                                   window=INTEGRATION_WINDOW), t0)
 
     def ldv_times(self, lo: int, hi: int) -> np.ndarray:
         return self.ldv_t0 + np.arange(lo, hi) / self.ldv_fs
@@ -211,8 +218,12 @@ def _correlation(a: np.ndarray, b: np.ndarray) -> float:
     return float(a @ b) / denom if denom > 0 else math.nan
 
 
-def process_block(block: SleeperBlock) -> BlockResult:
-    """Separate and measure every sleeper of ``block`` (see the module docstring)."""
+def process_block(block: SleeperBlock, *, whole_channel: bool = False) -> BlockResult:
+    """Separate and measure every sleeper of ``block`` (see the module docstring).
+
+    ``whole_channel=True`` reads the channels whole first (the monolithic reference of
+    :mod:`railldv.recordings.reference`; same results, memory grows with the file).
+    """
     n, n_off = block.start.shape
     result = BlockResult(
         first_sleeper=block.first_sleeper,
@@ -226,7 +237,8 @@ def process_block(block: SleeperBlock) -> BlockResult:
     with threadpool_limits(limits=1), RecordingReader(block.path,
                          body_highpass_hz=block.body_highpass_hz if block.body_correction
                          else None,
-                         trackside_highpass_hz=block.trackside_highpass_hz) as reader:
+                         trackside_highpass_hz=block.trackside_highpass_hz,
+                         whole=whole_channel) as reader:
         for row in range(n):
             _process_sleeper(reader, block, row, result, freq, params)
     return result
