@@ -20,6 +20,7 @@ SUITES: dict[str, str] = {
     "recordings": "railldv.bench.recordings",
     "separation": "railldv.bench.separation",
     "study": "railldv.bench.study",
+    "scale": "railldv.bench.scale",
 }
 
 
