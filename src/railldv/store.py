@@ -241,11 +241,18 @@ def query(db_path: str | os.PathLike, sql: str) -> pd.DataFrame:
     """
     import duckdb
 
+    if not isinstance(sql, str) or not sql.strip():
+        raise StoreError("query failed: the SQL statement is empty")
     con = _connect(db_path, read_only=True)
     try:
-        return con.execute(sql).fetchdf()
+        result = con.execute(sql)
+        if result is None or result.description is None:
+            raise StoreError("query failed: the statement returns no rows (comments only, "
+                             "or not a query)")
+        return result.fetchdf()
     except duckdb.Error as exc:
-        raise StoreError(f"query failed: {exc}") from exc
+        # DuckDB's messages span lines (caret diagrams): one line for the CLI.
+        raise StoreError("query failed: " + " ".join(str(exc).split())) from exc
     finally:
         con.close()
 

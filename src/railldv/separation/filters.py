@@ -33,12 +33,21 @@ from scipy import signal
 
 from railldv.errors import InvalidParameterError
 
+#: Smallest band edge / sampling rate ratio the Butterworth designs stay regular at
+#: (singular beyond about 1e-10; 80 Hz at 800 MHz is 1e-7).
+MIN_RELATIVE_CUTOFF = 1e-7
+
 
 @lru_cache(maxsize=64)
 def butterworth(order: int, cutoff_hz: float, fs_hz: float, btype: str):
     """Cached SOS design and its steady-state initial conditions (read-only)."""
-    sos = signal.butter(order, cutoff_hz, btype=btype, fs=fs_hz, output="sos")
-    zi = signal.sosfilt_zi(sos)
+    try:
+        sos = signal.butter(order, cutoff_hz, btype=btype, fs=fs_hz, output="sos")
+        zi = signal.sosfilt_zi(sos)
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as exc:
+        raise InvalidParameterError(
+            f"cannot design the order-{order} {btype} Butterworth filter at {cutoff_hz} Hz "
+            f"for fs_hz = {fs_hz} ({exc}); check fs_hz and the band edges") from None
     sos.setflags(write=False)
     zi.setflags(write=False)
     return sos, zi
@@ -57,6 +66,12 @@ def check_band(f_low_hz: float, f_high_hz: float, fs_hz: float) -> None:
     if not 0 <= f_low_hz < f_high_hz:
         raise InvalidParameterError(
             f"f_low_hz ({f_low_hz} Hz) must be >= 0 and below f_high_hz ({f_high_hz} Hz)"
+        )
+    lowest = min(f for f in (f_low_hz, f_high_hz) if f > 0)
+    if lowest < MIN_RELATIVE_CUTOFF * fs_hz:
+        raise InvalidParameterError(
+            f"band edge {lowest} Hz is below {MIN_RELATIVE_CUTOFF:g} * fs_hz ({fs_hz} Hz): "
+            "the filter cannot be designed at that ratio; check fs_hz (in Hz)"
         )
 
 

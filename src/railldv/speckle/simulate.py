@@ -105,10 +105,19 @@ def _raw_xi(
     return _xi_scale(plan) * delta
 
 
+#: Largest signal simulate_speckle returns (1.6 GB of float64, 2000 s at 100 kHz).
+MAX_OUTPUT_SAMPLES = 200_000_000
+
+
 def _check_run(duration_s: float, fs_hz: float) -> int:
     duration = check_positive("duration_s", duration_s)
     fs = check_positive("fs_hz", fs_hz)
     n_out = round(duration * fs)
+    if n_out > MAX_OUTPUT_SAMPLES:
+        raise InvalidParameterError(
+            f"duration_s * fs_hz = {n_out} samples is more than {MAX_OUTPUT_SAMPLES} (the "
+            "result is one array in memory); simulate shorter pieces with their own task keys"
+        )
     if n_out < 1:
         raise InvalidParameterError(
             f"duration_s ({duration_s}) is shorter than one sample at fs_hz={fs_hz}"
