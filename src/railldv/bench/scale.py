@@ -15,6 +15,7 @@ bound.
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -75,15 +76,17 @@ def run(quick: bool = False) -> list[BenchRow]:
     rows = []
     rate = {w: n_samples / r["seconds"] for w, r in runs.items()}
     for w, r in runs.items():
+        # Serial runs in the driver: RUSAGE_CHILDREN then only sees helper processes.
+        worker = (f"largest worker {r['worker_kib'] / 1024:.0f} MiB" if w > 1
+                  else "serial, in the driver")
         rows.append(BenchRow(
             suite="scale", name=f"{duration:g} s recording, {w} worker(s)",
             throughput=rate[w], unit="LDV samples/s", seconds=r["seconds"],
             notes=(f"{n_sleepers} sleepers, {n_samples / 1e6:.0f} M samples at "
                    f"{spec.fs_hz / 1e3:g} kHz, Gaussian weighting; peak RSS driver "
-                   f"{r['driver_kib'] / 1024:.0f} MiB, largest worker "
-                   f"{r['worker_kib'] / 1024:.0f} MiB; built in {build_s:.0f} s"),
+                   f"{r['driver_kib'] / 1024:.0f} MiB, {worker}; built in {build_s:.0f} s"),
             extra={"driver_peak_rss_mib": r["driver_kib"] / 1024,
-                   "worker_peak_rss_mib": r["worker_kib"] / 1024,
+                   "worker_peak_rss_mib": r["worker_kib"] / 1024 if w > 1 else math.nan,
                    "recording_s": duration, "sleepers_per_s": n_sleepers / r["seconds"]}))
     efficiency = rate[2] / (2 * rate[1])
     rows.append(BenchRow(
