@@ -168,28 +168,39 @@ def inverse_ma_filter(s, theta):
 
 
 @njit(cache=True)
+def _block_system(g_aa, g_ab, g_bb, rhs_a, rhs_b, p, q):
+    """Normal equations of a regression on p lags of a and q lags of b.
+
+    ``g_*`` are lag Gram matrices (lag 0 in row/column 0); the right-hand sides
+    are row 0 of the Grams of the regressand with a and with b.
+    """
+    k = p + q
+    mat = np.zeros((k, k))
+    rhs = np.zeros(k)
+    for i in range(p):
+        rhs[i] = rhs_a[i + 1]
+        for j in range(p):
+            mat[i, j] = g_aa[i + 1, j + 1]
+        for j in range(q):
+            mat[i, p + j] = g_ab[i + 1, j + 1]
+            mat[p + j, i] = g_ab[i + 1, j + 1]
+    for i in range(q):
+        rhs[p + i] = rhs_b[i + 1]
+        for j in range(q):
+            mat[p + i, p + j] = g_bb[i + 1, j + 1]
+    return mat, rhs
+
+
+@njit(cache=True)
 def _regression(u, e, p, q, t0):
     """LS of u_t on (u_{t-1..t-p}, e_{t-1..t-q}), rows t0..n-1: (coefficients, residual SS)."""
     g_uu = lag_gram(u, u, p, p, t0, True)
     g_ue = lag_gram(u, e, p, q, t0, False)
     g_ee = lag_gram(e, e, q, q, t0, True)
-    k = p + q
-    mat = np.zeros((k, k))
-    rhs = np.zeros(k)
-    for i in range(p):
-        rhs[i] = g_uu[0, i + 1]
-        for j in range(p):
-            mat[i, j] = g_uu[i + 1, j + 1]
-        for j in range(q):
-            mat[i, p + j] = g_ue[i + 1, j + 1]
-            mat[p + j, i] = g_ue[i + 1, j + 1]
-    for i in range(q):
-        rhs[p + i] = g_ue[0, i + 1]
-        for j in range(q):
-            mat[p + i, p + j] = g_ee[i + 1, j + 1]
+    mat, rhs = _block_system(g_uu, g_ue, g_ee, g_uu[0], g_ue[0], p, q)
     coef = _solve_spd(mat, rhs)
     ss = g_uu[0, 0]
-    for i in range(k):
+    for i in range(p + q):
         ss -= coef[i] * rhs[i]
     return coef, ss
 
@@ -218,20 +229,7 @@ def _gauss_newton(u, phi, theta, t0):
     g_ee = lag_gram(eta, eta, q, q, t0, True)
     g_ev = lag_gram(eps, v, 0, p, t0, False)
     g_eh = lag_gram(eps, eta, 0, q, t0, False)
-    k = p + q
-    mat = np.zeros((k, k))
-    rhs = np.zeros(k)
-    for i in range(p):
-        rhs[i] = g_ev[0, i + 1]
-        for j in range(p):
-            mat[i, j] = g_vv[i + 1, j + 1]
-        for j in range(q):
-            mat[i, p + j] = g_ve[i + 1, j + 1]
-            mat[p + j, i] = g_ve[i + 1, j + 1]
-    for i in range(q):
-        rhs[p + i] = g_eh[0, i + 1]
-        for j in range(q):
-            mat[p + i, p + j] = g_ee[i + 1, j + 1]
+    mat, rhs = _block_system(g_vv, g_ve, g_ee, g_ev[0], g_eh[0], p, q)
     step = _solve_spd(mat, rhs)
     for _ in range(3):
         new_phi = phi + step[:p]

@@ -15,7 +15,6 @@ import tempfile
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
@@ -103,13 +102,11 @@ def compute_study(config: RailLdvConfig, settings: StudySettings,
 
 
 def _write_table(frame: pd.DataFrame, stage: Path, stem: str, meta: dict[str, str]) -> None:
-    frame.to_csv(stage / f"{stem}.csv", index=False)
-    table = frame.copy()
-    table.attrs = {}
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    arrow = pa.Table.from_pandas(table, preserve_index=False)
+    frame.to_csv(stage / f"{stem}.csv", index=False)
+    arrow = pa.Table.from_pandas(frame, preserve_index=False)
     arrow = arrow.replace_schema_metadata({**(arrow.schema.metadata or {}),
                                            **{k.encode(): v.encode() for k, v in meta.items()}})
     pq.write_table(arrow, stage / f"{stem}.parquet")
@@ -166,9 +163,3 @@ def run_study(config: RailLdvConfig, settings: StudySettings, out_dir: str | os.
     result = compute_study(config, settings, execution, progress=progress)
     result.files = write_study(result, config, settings, out_dir)
     return result
-
-
-def headline(result: StudyResult) -> dict[str, Any]:
-    """The few numbers a user reads first."""
-    return {"optimum": result.optimum, "recommendation": result.recommendation,
-            "noise_linearity": result.noise_linearity, "snr_extrema": result.snr_extrema}

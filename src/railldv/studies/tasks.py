@@ -44,9 +44,8 @@ def _scores(vibration: np.ndarray, noise: np.ndarray, est_vibration: np.ndarray,
     }
 
 
-def _method_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config) -> tuple[
-    list[dict[str, Any]], Any
-]:
+def _method_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config,
+                 baseline_names: tuple[str, ...]) -> tuple[list[dict[str, Any]], Any]:
     from railldv.separation import baselines, separate
 
     sep = separate(signal, fs_hz, config.separation)
@@ -54,12 +53,10 @@ def _method_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config) 
                                                         sep.noise)}]
     # "raw": the unseparated signal taken as the estimate of both components (Fig. 7a).
     rows.append({**base, "method": "raw", **_scores(vibration, noise, signal, signal)})
-    for name in base["_baselines"]:
+    for name in baseline_names:
         result = baselines.BASELINES[name](signal, fs_hz, config.separation)
         rows.append({**base, "method": name,
                      **_scores(vibration, noise, result.vibration, result.noise)})
-    for row in rows:
-        row.pop("_baselines", None)
     return rows, sep
 
 
@@ -107,8 +104,8 @@ def run_speed_task(task: SpeedTask) -> dict[str, list[dict[str, Any]]]:
         vibration, noise, signal = ldv.vibration, ldv.noise, ldv.signal
         base = {"speed_kmh": task.speed_kmh, "seed": task.seed, "sleeper": sleeper,
                 "n_samples": int(vibration.size)}
-        rows, sep = _method_rows({**base, "_baselines": settings.baselines}, vibration, noise,
-                                 signal, fs_hz, config)
+        rows, sep = _method_rows(base, vibration, noise, signal, fs_hz, config,
+                                 settings.baselines)
         out["performance"].extend(rows)
         full = run.response_window(sleeper, half_width).velocity
         out["snr"].append({
