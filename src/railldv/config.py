@@ -209,6 +209,12 @@ class SpeckleParams(_Section):
     grid_along: int = Field(200, ge=1, le=10_000, description="m, grids along translation [-]")
     grid_across: int = Field(100, ge=1, le=10_000, description="n, grids across [-]")
     cutoff_hz: float = Field(100e3, gt=0, description="f_C, front-end low-pass cut-off [Hz]")
+    acquisition: Literal["sampled", "anti-aliased"] = Field(
+        "sampled",
+        description="sampled: the f_C-filtered noise sampled at fs, content above fs/2 "
+        "folds in (a DAQ without its own anti-alias filter; the paper's f_C = fs); "
+        "anti-aliased: also band-limited to 0.4-0.5 fs before sampling",
+    )
     reference_phase_rad: float = Field(0.0, description="theta_R, reference beam phase [rad]")
     mean_intensity: float = Field(1.0, gt=0, description="<I_S>, mean speckle intensity [-]")
 

@@ -26,7 +26,11 @@ def test_implicit_contact_solve_is_exact(compression, compliance, g):
     assert iterations > 0
     delta = compression - compliance * force
     assert force > 0 and delta > 0
-    assert force == pytest.approx((delta / g) ** 1.5, rel=1e-13)
+    # The residual of F = (delta/G)^(3/2) amplifies a relative error e of F to
+    # e (1 + 1.5 s F / delta): most compression taken up by the compliance makes the
+    # check ill-conditioned, not the solve (hypothesis found s F / delta = 21).
+    condition = 1.0 + 1.5 * compliance * force / delta
+    assert force == pytest.approx((delta / g) ** 1.5, rel=1e-13 * condition)
     assert force == pytest.approx(_contact_force(compression, compliance, g), rel=1e-12)
 
 

@@ -73,9 +73,11 @@ def test_diagnostics_and_xi_match_brute_force():
     np.testing.assert_allclose(
         d.intensity_modulus[::3], brute_force_intensity(pattern, g, steps), rtol=1e-12
     )
-    xi_ref = brute_force_xi(pattern, g, int(d.step[0]) - 1, 301, cfg.speckle.wavelength_m)
+    n = min(300, d.xi_raw_m_s.size)
+    assert n > 200
+    xi_ref = brute_force_xi(pattern, g, int(d.step[0]) - 1, n + 1, cfg.speckle.wavelength_m)
     scale = cfg.speckle.wavelength_m / (4 * np.pi) / g.step_s
-    np.testing.assert_allclose(d.xi_raw_m_s[:300], xi_ref, rtol=0, atol=1e-11 * scale)
+    np.testing.assert_allclose(d.xi_raw_m_s[:n], xi_ref, rtol=0, atol=1e-11 * scale)
     # Eq. 10 with |Delta theta_M| < pi/2 (the pi/2 edge itself maps to -pi/2)
     delta = d.xi_raw_m_s / scale
     assert np.all(delta >= -0.5 * np.pi) and np.all(delta < 0.5 * np.pi)

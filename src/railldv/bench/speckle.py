@@ -25,8 +25,8 @@ def _baseline(cfg, speed_kmh: float, duration_s: float, fs_hz: float) -> None:
     plan = sim._plan(cfg, speed_kmh, fs_hz)
     t_out = np.arange(round(duration_s * fs_hz)) / fs_hz
     j_a, j_b = sim._step_range(plan, t_out[0], t_out[-1])
-    pattern, _ = sim._pattern_for(plan, cfg, j_a, j_b, 0, 0)
-    half = (plan.taps.size - 1) // 2
+    half = sim._half(plan)
+    pattern, _ = sim._pattern_for(plan, cfg, j_a, j_b, half, 0, 0)
     xi = brute_force_xi(pattern, plan.geometry, j_a - half - 1, j_b - j_a + 2 * half + 2,
                         cfg.speckle.wavelength_m, cfg.speckle.reference_phase_rad)
     filtered = sim.apply_front_end(xi, plan.taps)

@@ -13,8 +13,8 @@ Pipeline at one speed (Section 2.1, Appendix B):
    paper constrains |Delta theta_M| < pi/2; the wrap is the same whether theta_M is
    taken from arctan or from atan2 of the field. Then
    xi = lambda / (4 pi) * Delta theta_M / (tau_C / m) (Eq. 9).
-5. Front end: FIR low-pass at f_C, then resampling onto fs
-   (:mod:`railldv.speckle.frontend`).
+5. Front end: the f_C low-pass and the sampling onto fs, by the configured
+   acquisition model (:mod:`railldv.speckle.frontend`).
 
 Time 0 is detector step 0 (detector over pattern columns 0 ... A - 1); output
 sample k is at k / fs. xi(j) is the backward difference between steps j - 1 and
@@ -34,9 +34,9 @@ from railldv.config import RailLdvConfig
 from railldv.errors import InvalidParameterError
 from railldv.speckle.frontend import (
     Resampler,
+    acquisition_stages,
     apply_front_end,
-    front_end_taps,
-    resampler,
+    grid_taps,
 )
 from railldv.speckle.geometry import SpeckleGeometry, speckle_geometry
 from railldv.speckle.kernels import detector_field, first_restart, phase_increments
@@ -60,10 +60,11 @@ def _plan(config: RailLdvConfig, speed_kmh: float, fs_hz: float) -> _Plan:
     params = config.speckle
     geometry = speckle_geometry(params, speed_kmh)
     rate = geometry.internal_rate_hz
+    taps, resample = acquisition_stages(params.acquisition, params.cutoff_hz, fs_hz, rate)
     return _Plan(
         geometry=geometry,
-        taps=front_end_taps(params.cutoff_hz, rate),
-        resample=resampler(fs_hz, rate),
+        taps=taps,
+        resample=resample,
         wavelength_m=params.wavelength_m,
         reference_phase_rad=params.reference_phase_rad,
     )
@@ -78,10 +79,13 @@ def _step_range(plan: _Plan, t_first_s: float, t_last_s: float) -> tuple[int, in
     return j_a, j_b
 
 
-def _column_range(plan: _Plan, j_a: int, j_b: int) -> tuple[int, int]:
+def _half(plan: _Plan) -> int:
+    return (plan.taps.size - 1) // 2
+
+
+def _column_range(plan: _Plan, j_a: int, j_b: int, half: int) -> tuple[int, int]:
     """Pattern columns the sliding sum touches for theta_M at steps j_a - H - 1 ... j_b + H."""
     g = plan.geometry
-    half = (plan.taps.size - 1) // 2
     first_cell = first_restart(j_a - half - 1)
     last_cell = j_b + half + g.detector_along_cells - 1
     return first_cell // g.grid_along, last_cell // g.grid_along
@@ -93,11 +97,10 @@ def _xi_scale(plan: _Plan) -> float:
 
 
 def _raw_xi(
-    plan: _Plan, sums: np.ndarray, pattern: SpecklePattern, j_a: int, j_b: int
+    plan: _Plan, sums: np.ndarray, pattern: SpecklePattern, j_a: int, j_b: int, half: int
 ) -> np.ndarray:
-    """Unfiltered xi at steps j_a - H ... j_b + H (H: half the front-end length) [m/s]."""
+    """Unfiltered xi at steps j_a - H ... j_b + H (H = ``half``) [m/s]."""
     g = plan.geometry
-    half = (plan.taps.size - 1) // 2
     delta = phase_increments(
         sums, pattern.first_column, g.grid_along, g.detector_along_cells,
         j_a - half - 1, j_b - j_a + 2 * half + 2,
@@ -125,8 +128,9 @@ def _check_run(duration_s: float, fs_hz: float) -> int:
     return n_out
 
 
-def _pattern_for(plan, config, j_a, j_b, seed, task) -> tuple[SpecklePattern, np.ndarray]:
-    first, last = _column_range(plan, j_a, j_b)
+def _pattern_for(plan, config, j_a, j_b, half, seed, task
+                 ) -> tuple[SpecklePattern, np.ndarray]:
+    first, last = _column_range(plan, j_a, j_b, half)
     pattern = draw_pattern(config.speckle, plan.geometry, first, last, seed=seed, task=task)
     sums = pattern.column_sums(plan.geometry.detector_across_cells, plan.reference_phase_rad)
     return pattern, sums
@@ -173,14 +177,15 @@ def simulate_speckle(
     plan = _plan(config, speed_kmh, fs)
     t_out = np.arange(n_out) / fs
     j_a, j_b = _step_range(plan, t_out[0], t_out[-1])
-    pattern, sums = _pattern_for(plan, config, j_a, j_b, seed, task)
+    half = _half(plan)
+    pattern, sums = _pattern_for(plan, config, j_a, j_b, half, seed, task)
     per_chunk = max(1, int(CHUNK_STEPS / (plan.geometry.internal_rate_hz / fs)))
     out = np.empty(n_out)
     dt = plan.geometry.step_s
     for k0 in range(0, n_out, per_chunk):
         t_chunk = t_out[k0 : k0 + per_chunk]
         c_a, c_b = _step_range(plan, t_chunk[0], t_chunk[-1])
-        filtered = apply_front_end(_raw_xi(plan, sums, pattern, c_a, c_b), plan.taps)
+        filtered = apply_front_end(_raw_xi(plan, sums, pattern, c_a, c_b, half), plan.taps)
         out[k0 : k0 + t_chunk.size] = plan.resample(filtered, (c_a - 0.5) * dt, dt, t_chunk)
         if progress is not None:
             progress(k0 + t_chunk.size, n_out)
@@ -207,7 +212,7 @@ class SpeckleDiagnostics:
     xi_raw_m_s
         xi before filtering (Eqs. 9-10) [m/s].
     xi_filtered_m_s
-        xi after the f_C front-end FIR, on the internal base [m/s].
+        xi after the f_C low-pass, on the internal base [m/s].
     output_time_s, noise_m_s
         Output sample times k / fs and the noise at fs (what simulate_speckle returns).
     fs_hz, speed_kmh, seed, task
@@ -255,12 +260,16 @@ def simulate_speckle_diagnostics(
     plan = _plan(config, speed_kmh, fs)
     t_out = np.arange(n_out) / fs
     j_a, j_b = _step_range(plan, t_out[0], t_out[-1])
-    pattern, sums = _pattern_for(plan, config, j_a, j_b, seed, task)
-    xi = _raw_xi(plan, sums, pattern, j_a, j_b)  # steps j_a - H ... j_b + H
-    filtered = apply_front_end(xi, plan.taps)  # steps j_a ... j_b
-    half = (plan.taps.size - 1) // 2
-    xi = xi[half : half + filtered.size]
     g = plan.geometry
+    # The f_C low-pass on the internal base: the first stage itself, or (sampled
+    # acquisition) the same kernel the sampling evaluates, on the grid.
+    shown = plan.taps if plan.taps.size > 1 else grid_taps(plan.resample, g.internal_rate_hz)
+    half = (shown.size - 1) // 2
+    pattern, sums = _pattern_for(plan, config, j_a, j_b, half, seed, task)
+    xi = _raw_xi(plan, sums, pattern, j_a, j_b, half)  # steps j_a - H ... j_b + H
+    filtered = apply_front_end(xi, shown)  # steps j_a ... j_b
+    xi = xi[half : half + filtered.size]
+    stage_one = filtered if plan.taps.size > 1 else xi
     field = detector_field(
         sums, pattern.first_column, g.grid_along, g.detector_along_cells, j_a, filtered.size
     )
@@ -277,7 +286,7 @@ def simulate_speckle_diagnostics(
         xi_raw_m_s=xi,
         xi_filtered_m_s=filtered,
         output_time_s=t_out,
-        noise_m_s=plan.resample(filtered, (j_a - 0.5) * dt, dt, t_out),
+        noise_m_s=plan.resample(stage_one, (j_a - 0.5) * dt, dt, t_out),
         fs_hz=fs,
         speed_kmh=plan.geometry.speed_kmh,
         seed=seed,
