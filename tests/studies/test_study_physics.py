@@ -32,6 +32,18 @@ def test_table1_correlations_reach_the_paper(study, table_1):
     assert (noise_gap >= -0.05).all(), report
 
 
+def test_own_simulators_separate_at_least_as_well_as_table_1_at_2_and_20_kmh(study, table_1):
+    """Issue 4: on our track and speckle simulators the separated components correlate with
+    the truth at least as well as the paper's Table 1 at 2 and 20 km/h (measured, seed 0:
+    vibration 0.920 / 0.860 against 0.882 / 0.801, noise 0.954 / 0.974 against
+    0.943 / 0.969)."""
+    cmp = study.paper_comparison.set_index("speed_kmh")
+    paper = table_1.set_index("speed_kmh")
+    for speed in (2.0, 20.0):
+        for column in ("vibration_corr_mean", "noise_corr_mean"):
+            assert cmp.loc[speed, column] >= paper.loc[speed, column], (speed, column)
+
+
 def test_separation_beats_raw_and_direct_at_low_speed(study):
     perf = study.performance.set_index(["method", "speed_kmh"])
     for speed in (2.0, 4.0):
