@@ -11,6 +11,7 @@ from railldv.separation.filters import (
     butterworth,
     check_band,
     pad_length,
+    sosfiltfilt_odd_two,
     split_bands,
     zero_phase,
 )
@@ -26,6 +27,32 @@ def test_equals_scipy_sosfiltfilt(n, cutoff, btype):
     sos, _ = butterworth(4, cutoff, FS, btype)
     expected = signal.sosfiltfilt(sos.copy(), x, padtype="odd", padlen=pad_length(n, cutoff, FS))
     assert np.allclose(zero_phase(x, cutoff, FS, 4, btype), expected, rtol=1e-12, atol=1e-12)
+
+
+
+@pytest.mark.parametrize("order", [1, 2, 3, 5, 6, 9, 12])
+@pytest.mark.parametrize("n", [2, 3, 720])
+def test_every_order_equals_scipy_sosfiltfilt(order, n):
+    # Sections run two at a time (an identity section pads odd counts: orders 1, 5, 9).
+    x = np.cumsum(np.random.default_rng(order * n).standard_normal(n))
+    for cutoff, btype in ((300.0, "lowpass"), (80.0, "highpass")):
+        sos, _ = butterworth(order, cutoff, FS, btype)
+        expected = signal.sosfiltfilt(sos.copy(), x, padtype="odd",
+                                      padlen=pad_length(n, cutoff, FS))
+        got = zero_phase(x, cutoff, FS, order, btype)
+        assert np.allclose(got, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
+
+
+@pytest.mark.parametrize("order", [1, 4, 5])
+def test_two_cascades_in_one_pass_equal_scipy_one_at_a_time(order):
+    x = np.cumsum(np.random.default_rng(order).standard_normal(3000))
+    low, low_zi = butterworth(order, 300.0, FS, "lowpass")
+    high, high_zi = butterworth(order, 300.0, FS, "highpass")
+    pad = pad_length(x.shape[0], 300.0, FS)
+    got_low, got_high = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x, pad)
+    for got, sos in ((got_low, low), (got_high, high)):
+        expected = signal.sosfiltfilt(sos.copy(), x, padtype="odd", padlen=pad)
+        assert np.allclose(got, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
 
 
 def test_padding_rule():

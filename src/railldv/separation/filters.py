@@ -81,43 +81,123 @@ def pad_length(n_samples: int, cutoff_hz: float, fs_hz: float) -> int:
 
 
 @njit(cache=True)
-def sosfiltfilt_odd(sos, zi, x, padlen):
-    """Zero-phase SOS filtering with odd extension; equals scipy.signal.sosfiltfilt."""
+def _odd_extension(x, padlen):
+    """x extended at both ends by ``padlen`` point-symmetric samples (scipy's ``odd_ext``)."""
     n = x.shape[0]
-    m = n + 2 * padlen
-    ext = np.empty(m)
+    ext = np.empty(n + 2 * padlen)
     for i in range(padlen):
         ext[i] = 2.0 * x[0] - x[padlen - i]
         ext[n + padlen + i] = 2.0 * x[n - 1] - x[n - 2 - i]
     ext[padlen : padlen + n] = x
+    return ext
+
+
+@njit(cache=True)
+def _even_sections(sos, zi):
+    """The cascade with an identity section (y = x, zero state) appended if the count is
+    odd, so that sections run two at a time; the output is unchanged (1 x + 0 = x)."""
     n_sec = sos.shape[0]
-    # Forward pass: every section starts in steady state for ext[0] (scipy
-    # scales each section's zi by the cascade input x_0, not by its own input).
-    x0 = ext[0]
-    for s in range(n_sec):
-        b0, b1, b2 = sos[s, 0], sos[s, 1], sos[s, 2]
-        a1, a2 = sos[s, 4], sos[s, 5]
-        z0 = zi[s, 0] * x0
-        z1 = zi[s, 1] * x0
-        for i in range(m):
-            xi = ext[i]
-            yi = b0 * xi + z0
-            z0 = b1 * xi - a1 * yi + z1
-            z1 = b2 * xi - a2 * yi
-            ext[i] = yi
-    y0 = ext[m - 1]
-    for s in range(n_sec):
-        b0, b1, b2 = sos[s, 0], sos[s, 1], sos[s, 2]
-        a1, a2 = sos[s, 4], sos[s, 5]
-        z0 = zi[s, 0] * y0
-        z1 = zi[s, 1] * y0
-        for i in range(m - 1, -1, -1):
-            xi = ext[i]
-            yi = b0 * xi + z0
-            z0 = b1 * xi - a1 * yi + z1
-            z1 = b2 * xi - a2 * yi
-            ext[i] = yi
+    if n_sec % 2 == 0:
+        return sos, zi
+    sos2 = np.zeros((n_sec + 1, 6))
+    zi2 = np.zeros((n_sec + 1, 2))
+    sos2[:n_sec] = sos
+    zi2[:n_sec] = zi
+    sos2[n_sec, 0] = 1.0
+    sos2[n_sec, 3] = 1.0
+    return sos2, zi2
+
+
+@njit(cache=True)
+def _section_pair(buf, sos, zi, scale, s, forward):
+    """Sections s and s+1 over ``buf`` in place in one loop (direct form II transposed).
+
+    Each section's recursion is latency-bound; in one loop the CPU overlaps the
+    two. Both start in steady state for ``scale`` (scipy scales every section's zi
+    by the cascade input's first sample). Per sample the arithmetic is that of
+    ``scipy.signal.sosfilt`` section by section, so the output is the same.
+    """
+    b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
+    c0, c1, c2, d1, d2 = sos[s + 1, 0], sos[s + 1, 1], sos[s + 1, 2], sos[s + 1, 4], sos[s + 1, 5]
+    z0, z1 = zi[s, 0] * scale, zi[s, 1] * scale
+    w0, w1 = zi[s + 1, 0] * scale, zi[s + 1, 1] * scale
+    m = buf.shape[0]
+    for j in range(m):
+        i = j if forward else m - 1 - j
+        xi = buf[i]
+        yi = b0 * xi + z0
+        z0 = b1 * xi - a1 * yi + z1
+        z1 = b2 * xi - a2 * yi
+        ui = c0 * yi + w0
+        w0 = c1 * yi - d1 * ui + w1
+        w1 = c2 * yi - d2 * ui
+        buf[i] = ui
+
+
+@njit(cache=True)
+def _section_pairs(ba, sos_a, zi_a, sa, bb, sos_b, zi_b, sb, s, forward):
+    """:func:`_section_pair` of cascade a over ``ba`` and of cascade b over ``bb`` in one
+    loop: four independent recursions for the CPU to overlap."""
+    b0, b1, b2, a1, a2 = sos_a[s, 0], sos_a[s, 1], sos_a[s, 2], sos_a[s, 4], sos_a[s, 5]
+    c0, c1, c2, d1, d2 = (sos_a[s + 1, 0], sos_a[s + 1, 1], sos_a[s + 1, 2], sos_a[s + 1, 4],
+                          sos_a[s + 1, 5])
+    e0, e1, e2, f1, f2 = sos_b[s, 0], sos_b[s, 1], sos_b[s, 2], sos_b[s, 4], sos_b[s, 5]
+    g0, g1, g2, h1, h2 = (sos_b[s + 1, 0], sos_b[s + 1, 1], sos_b[s + 1, 2], sos_b[s + 1, 4],
+                          sos_b[s + 1, 5])
+    z0, z1 = zi_a[s, 0] * sa, zi_a[s, 1] * sa
+    w0, w1 = zi_a[s + 1, 0] * sa, zi_a[s + 1, 1] * sa
+    y0, y1 = zi_b[s, 0] * sb, zi_b[s, 1] * sb
+    v0, v1 = zi_b[s + 1, 0] * sb, zi_b[s + 1, 1] * sb
+    m = ba.shape[0]
+    for j in range(m):
+        i = j if forward else m - 1 - j
+        xi = ba[i]
+        yi = b0 * xi + z0
+        z0 = b1 * xi - a1 * yi + z1
+        z1 = b2 * xi - a2 * yi
+        ui = c0 * yi + w0
+        w0 = c1 * yi - d1 * ui + w1
+        w1 = c2 * yi - d2 * ui
+        ba[i] = ui
+        xj = bb[i]
+        yj = e0 * xj + y0
+        y0 = e1 * xj - f1 * yj + y1
+        y1 = e2 * xj - f2 * yj
+        uj = g0 * yj + v0
+        v0 = g1 * yj - h1 * uj + v1
+        v1 = g2 * yj - h2 * uj
+        bb[i] = uj
+
+
+@njit(cache=True)
+def sosfiltfilt_odd(sos, zi, x, padlen):
+    """Zero-phase SOS filtering with odd extension; equals scipy.signal.sosfiltfilt."""
+    n = x.shape[0]
+    sos, zi = _even_sections(sos, zi)
+    ext = _odd_extension(x, padlen)
+    for forward in (True, False):
+        scale = ext[0] if forward else ext[ext.shape[0] - 1]
+        for s in range(0, sos.shape[0], 2):
+            _section_pair(ext, sos, zi, scale, s, forward)
     return ext[padlen : padlen + n].copy()
+
+
+@njit(cache=True)
+def sosfiltfilt_odd_two(sos_a, zi_a, sos_b, zi_b, x, padlen):
+    """``(sosfiltfilt_odd(sos_a, zi_a, x, padlen), sosfiltfilt_odd(sos_b, zi_b, x, padlen))``,
+    the two cascades (equal numbers of sections) run side by side; same output."""
+    n = x.shape[0]
+    sos_a, zi_a = _even_sections(sos_a, zi_a)
+    sos_b, zi_b = _even_sections(sos_b, zi_b)
+    ea = _odd_extension(x, padlen)
+    eb = ea.copy()
+    last = ea.shape[0] - 1
+    for forward in (True, False):
+        sa = ea[0] if forward else ea[last]
+        sb = eb[0] if forward else eb[last]
+        for s in range(0, sos_a.shape[0], 2):
+            _section_pairs(ea, sos_a, zi_a, sa, eb, sos_b, zi_b, sb, s, forward)
+    return ea[padlen : padlen + n].copy(), eb[padlen : padlen + n].copy()
 
 
 def zero_phase(x: np.ndarray, cutoff_hz: float, fs_hz: float, order: int, btype: str):
@@ -128,8 +208,11 @@ def zero_phase(x: np.ndarray, cutoff_hz: float, fs_hz: float, order: int, btype:
 
 def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int):
     """Step 3 on one segment: (x2 = band-pass [f_L, f_H] of x1, xi2 = high-pass at f_H)."""
-    x2 = zero_phase(x1, f_high_hz, fs_hz, order, "lowpass")
+    # The low- and high-pass at f_H see the same input and padding: one pass for both.
+    low, low_zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
+    high, high_zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "highpass")
+    x2, xi2 = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x1,
+                                  pad_length(x1.shape[0], f_high_hz, fs_hz))
     if f_low_hz > 0:
         x2 = zero_phase(x2, f_low_hz, fs_hz, order, "highpass")
-    xi2 = zero_phase(x1, f_high_hz, fs_hz, order, "highpass")
     return x2, xi2
