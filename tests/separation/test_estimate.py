@@ -107,6 +107,26 @@ def test_lag_gram_equals_brute_force():
                        _estimate.lag_gram(a, a.copy(), 6, 6, t0, False), rtol=1e-12, atol=1e-12)
 
 
+
+@pytest.mark.parametrize("theta", [[0.6], [-0.95], [0.5, -0.3], []])
+def test_filters_of_the_gauss_newton_step_equal_scipy_lfilter(theta):
+    from scipy import signal
+
+    rng = np.random.default_rng(len(theta))
+    u, phi = rng.standard_normal(400), np.array([0.4, -0.2, 0.1])
+    theta = np.array(theta, float)
+    ma = np.r_[1.0, theta]  # theta(B) y = s  <=>  lfilter([1], theta(B), s)
+    assert np.allclose(_estimate.inverse_ma_filter(u, theta), signal.lfilter([1.0], ma, u),
+                       rtol=1e-12, atol=1e-12)
+    r = np.r_[np.zeros(3), u[3:] - signal.lfilter(np.r_[0.0, phi], [1.0], u)[3:]]
+    eps, v, eta, ss = _estimate._gauss_newton_series(u, phi, theta, 10)
+    assert np.allclose(eps, signal.lfilter([1.0], ma, r), rtol=1e-12, atol=1e-12)
+    assert np.allclose(v, signal.lfilter([1.0], ma, u), rtol=1e-12, atol=1e-12)
+    assert np.allclose(eta, signal.lfilter([1.0], np.convolve(ma, ma), r), rtol=1e-12,
+                       atol=1e-12)
+    assert ss == pytest.approx(float(np.sum(eps[10:] ** 2)), rel=1e-13)
+
+
 def test_constant_signal_gives_the_degenerate_model():
     model = arima.fit_arima(np.full(300, 2.5), 20, 1, 1)
     assert model.status & _estimate.STATUS_DEGENERATE

@@ -159,12 +159,53 @@ def inverse_ma_filter(s, theta):
     n = s.shape[0]
     q = theta.shape[0]
     y = np.empty(n)
+    if q == 1 and n > 0:
+        # The recursion is latency-bound: carry y_{t-1} in a register, not through memory.
+        th = theta[0]
+        prev = s[0]
+        y[0] = prev
+        for t in range(1, n):
+            prev = s[t] - th * prev
+            y[t] = prev
+        return y
     for t in range(n):
         acc = s[t]
         for j in range(1, min(q, t) + 1):
             acc -= theta[j - 1] * y[t - j]
         y[t] = acc
     return y
+
+
+@njit(cache=True)
+def _gauss_newton_series(u, phi, theta, t0):
+    """The series of a Gauss-Newton step: the conditional innovations eps (zero start),
+    v = u / theta(B) and eta = eps / theta(B), and the sum of eps_t^2 over t >= t0.
+
+    For q = 1 the three recursions run in one loop, where the CPU overlaps them.
+    """
+    r = ar_residuals(u, phi, phi.shape[0])
+    n = u.shape[0]
+    if theta.shape[0] == 1 and n > 0:
+        th = theta[0]
+        eps = np.empty(n)
+        v = np.empty(n)
+        eta = np.empty(n)
+        e_prev, v_prev = r[0], u[0]
+        h_prev = e_prev
+        eps[0], v[0], eta[0] = e_prev, v_prev, h_prev
+        for t in range(1, n):
+            e_prev = r[t] - th * e_prev
+            v_prev = u[t] - th * v_prev
+            h_prev = e_prev - th * h_prev
+            eps[t], v[t], eta[t] = e_prev, v_prev, h_prev
+    else:
+        eps = inverse_ma_filter(r, theta)
+        v = inverse_ma_filter(u, theta)
+        eta = inverse_ma_filter(eps, theta)
+    ss = 0.0
+    for t in range(t0, n):
+        ss += eps[t] * eps[t]
+    return eps, v, eta, ss
 
 
 @njit(cache=True)
@@ -220,9 +261,8 @@ def _gauss_newton(u, phi, theta, t0):
     """One Gauss-Newton step on the CSS from an invertible (phi, theta), with halving."""
     p = phi.shape[0]
     q = theta.shape[0]
-    eps, ss0 = _css(u, phi, theta, t0)
-    v = inverse_ma_filter(u, theta)  # d eps_t / d phi_i = -v_{t-i}
-    eta = inverse_ma_filter(eps, theta)  # d eps_t / d theta_j = -eta_{t-j}
+    # d eps_t / d phi_i = -v_{t-i}, d eps_t / d theta_j = -eta_{t-j}
+    eps, v, eta, ss0 = _gauss_newton_series(u, phi, theta, t0)
     # eps_t(new) ~ eps_t - sum_i v_{t-i} dphi_i - sum_j eta_{t-j} dtheta_j
     g_vv = lag_gram(v, v, p, p, t0, True)
     g_ve = lag_gram(v, eta, p, q, t0, False)
