@@ -108,6 +108,28 @@ def test_lag_gram_equals_brute_force():
 
 
 
+
+@pytest.mark.parametrize("lags", [1, 3, 4, 21, 43])
+@pytest.mark.parametrize("n_series", [1, 3])
+def test_lag_products_equal_numpy_dot_products(lags, n_series):
+    rng = np.random.default_rng(lags)
+    x, v = rng.standard_normal((3, 500)), rng.standard_normal(500)
+    t0 = 50
+    got = _estimate.lag_products(x[0], x[1], x[2], v, t0, lags, n_series)
+    for j in range(n_series):
+        expected = [np.dot(x[j, t0:], v[t0 - lag : 500 - lag]) for lag in range(lags)]
+        assert np.allclose(got[j], expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("p", [3, 8, 20, 42])
+def test_ar_residuals_equal_a_convolution(p):
+    rng = np.random.default_rng(p)
+    u, a = rng.standard_normal(400), rng.standard_normal(p) * 0.1
+    expected = u - np.convolve(u, np.r_[0.0, a])[:400]
+    expected[:p] = 0.0
+    assert np.allclose(_estimate.ar_residuals(u, a, p), expected, rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("theta", [[0.6], [-0.95], [0.5, -0.3], []])
 def test_filters_of_the_gauss_newton_step_equal_scipy_lfilter(theta):
     from scipy import signal

@@ -10,8 +10,7 @@ On u = Delta^d x (the mean removed when d = 0):
    third stage), kept only if it lowers that sum (else halved, twice).
 
 Least-squares normal equations are formed from lagged products along
-diagonals, O(N) per diagonal: sum_t a_{t-l} b_{t-l'} over a fixed row range
-changes by two end terms from (l, l') to (l+1, l'+1).
+diagonals (:mod:`railldv.separation._lagged`).
 
 Finally the AR polynomial is made stationary and the MA polynomial
 invertible: reciprocal roots outside the unit circle are reflected
@@ -25,6 +24,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from railldv.separation._lagged import (
+    ar_residuals,
+    gram_from_heads,
+    inverse_ma_filter,
+    lag_gram,
+    lag_products,
+)
+
 MAX_AR_ROOT = 0.999
 MAX_MA_ROOT = 0.99
 
@@ -32,9 +39,6 @@ STATUS_OK = 0
 STATUS_DEGENERATE = 2  # no variation (constant signal): random-walk / mean model
 STATUS_CONSTRAINED = 4  # roots were reflected or shrunk
 STATUS_NO_REFINEMENT = 8  # the Gauss-Newton step did not lower the sum of squares
-
-_FAST = {"reassoc", "contract"}
-
 
 def long_ar_order(p: int, q: int) -> int:
     """Order L of the long autoregression of the first stage (0 if q = 0)."""
@@ -44,46 +48,6 @@ def long_ar_order(p: int, q: int) -> int:
 def minimum_rows(p: int, d: int, q: int) -> int:
     """Shortest series the estimator accepts: d + 3 max(L, p) + q + 1 samples."""
     return d + 3 * max(long_ar_order(p, q), p) + q + 1
-
-
-@njit(cache=True, fastmath=_FAST)
-def _dot_shift(a, b, start, stop, la, lb):
-    """sum_{t=start}^{stop-1} a[t - la] * b[t - lb]."""
-    # Views indexed from 0, so numba needs no negative-index checks and vectorises.
-    aa = a[start - la : stop - la]
-    bb = b[start - lb : stop - lb]
-    acc = 0.0
-    for i in range(aa.shape[0]):
-        acc += aa[i] * bb[i]
-    return acc
-
-
-@njit(cache=True)
-def lag_gram(a, b, la_max, lb_max, t0, same):
-    """G[l, l'] = sum_{t=t0}^{n-1} a_{t-l} b_{t-l'} for 0 <= l <= la_max, 0 <= l' <= lb_max.
-
-    One direct sum per diagonal, then two end corrections per step along it.
-    With ``same`` (a is b) only l' >= l is summed and mirrored.
-    """
-    n = a.shape[0]
-    g = np.zeros((la_max + 1, lb_max + 1))
-    for delta in range(-la_max, lb_max + 1):
-        if same and delta < 0:
-            continue
-        l0 = 0 if delta >= 0 else -delta
-        l1 = l0 + delta
-        acc = _dot_shift(a, b, t0, n, l0, l1)
-        la, lb = l0, l1
-        while True:
-            g[la, lb] = acc
-            if same:
-                g[lb, la] = acc
-            if la == la_max or lb == lb_max:
-                break
-            acc += a[t0 - 1 - la] * b[t0 - 1 - lb] - a[n - 1 - la] * b[n - 1 - lb]
-            la += 1
-            lb += 1
-    return g
 
 
 @njit(cache=True)
@@ -133,47 +97,6 @@ def _solve_spd(mat, rhs):
             acc -= low[k, i] * x[k]
         x[i] = acc / low[i, i]
     return x
-
-
-@njit(cache=True, fastmath=_FAST)
-def ar_residuals(u, a, start):
-    """e_t = u_t - sum_k a_k u_{t-k} for t >= start (0 before)."""
-    n = u.shape[0]
-    e = np.zeros(n)
-    if start >= n:
-        return e
-    e[start:] = u[start:]
-    for k in range(a.shape[0]):
-        # lag-major: one vectorised axpy per lag over 0-based views
-        coef = a[k]
-        src = u[start - k - 1 : n - k - 1]
-        dst = e[start:]
-        for i in range(dst.shape[0]):
-            dst[i] -= coef * src[i]
-    return e
-
-
-@njit(cache=True)
-def inverse_ma_filter(s, theta):
-    """y with theta(B) y = s, i.e. y_t = s_t - sum_j theta_j y_{t-j} (zero start)."""
-    n = s.shape[0]
-    q = theta.shape[0]
-    y = np.empty(n)
-    if q == 1 and n > 0:
-        # The recursion is latency-bound: carry y_{t-1} in a register, not through memory.
-        th = theta[0]
-        prev = s[0]
-        y[0] = prev
-        for t in range(1, n):
-            prev = s[t] - th * prev
-            y[t] = prev
-        return y
-    for t in range(n):
-        acc = s[t]
-        for j in range(1, min(q, t) + 1):
-            acc -= theta[j - 1] * y[t - j]
-        y[t] = acc
-    return y
 
 
 @njit(cache=True)
@@ -235,9 +158,11 @@ def _block_system(g_aa, g_ab, g_bb, rhs_a, rhs_b, p, q):
 @njit(cache=True)
 def _regression(u, e, p, q, t0):
     """LS of u_t on (u_{t-1..t-p}, e_{t-1..t-q}), rows t0..n-1: (coefficients, residual SS)."""
-    g_uu = lag_gram(u, u, p, p, t0, True)
-    g_ue = lag_gram(u, e, p, q, t0, False)
-    g_ee = lag_gram(e, e, q, q, t0, True)
+    by_u = lag_products(u, e, e, u, t0, p + 1, 2)  # u_t u_{t-l}, e_t u_{t-l}
+    by_e = lag_products(u, e, e, e, t0, q + 1, 2)  # u_t e_{t-l}, e_t e_{t-l}
+    g_uu = gram_from_heads(u, u, by_u[0], by_u[0], p, p, t0, True)
+    g_ue = gram_from_heads(u, e, by_e[0], by_u[1], p, q, t0, False)
+    g_ee = gram_from_heads(e, e, by_e[1], by_e[1], q, q, t0, True)
     mat, rhs = _block_system(g_uu, g_ue, g_ee, g_uu[0], g_ue[0], p, q)
     coef = _solve_spd(mat, rhs)
     ss = g_uu[0, 0]
@@ -264,12 +189,12 @@ def _gauss_newton(u, phi, theta, t0):
     # d eps_t / d phi_i = -v_{t-i}, d eps_t / d theta_j = -eta_{t-j}
     eps, v, eta, ss0 = _gauss_newton_series(u, phi, theta, t0)
     # eps_t(new) ~ eps_t - sum_i v_{t-i} dphi_i - sum_j eta_{t-j} dtheta_j
-    g_vv = lag_gram(v, v, p, p, t0, True)
-    g_ve = lag_gram(v, eta, p, q, t0, False)
-    g_ee = lag_gram(eta, eta, q, q, t0, True)
-    g_ev = lag_gram(eps, v, 0, p, t0, False)
-    g_eh = lag_gram(eps, eta, 0, q, t0, False)
-    mat, rhs = _block_system(g_vv, g_ve, g_ee, g_ev[0], g_eh[0], p, q)
+    by_v = lag_products(v, eta, eps, v, t0, p + 1, 3)  # v_t, eta_t, eps_t times v_{t-l}
+    by_h = lag_products(v, eta, eps, eta, t0, q + 1, 3)  # ... times eta_{t-l}
+    g_vv = gram_from_heads(v, v, by_v[0], by_v[0], p, p, t0, True)
+    g_ve = gram_from_heads(v, eta, by_h[0], by_v[1], p, q, t0, False)
+    g_ee = gram_from_heads(eta, eta, by_h[1], by_h[1], q, q, t0, True)
+    mat, rhs = _block_system(g_vv, g_ve, g_ee, by_v[2], by_h[2], p, q)
     step = _solve_spd(mat, rhs)
     for _ in range(3):
         new_phi = phi + step[:p]
