@@ -130,6 +130,17 @@ def test_ar_residuals_equal_a_convolution(p):
     assert np.allclose(_estimate.ar_residuals(u, a, p), expected, rtol=1e-12, atol=1e-12)
 
 
+
+@pytest.mark.parametrize(("n", "p"), [(5, 21), (9, 8), (400, 7), (400, 21), (400, 30)])
+def test_ar_part_equals_a_convolution(n, p):
+    from railldv.separation._lagged import ar_part
+
+    rng = np.random.default_rng(n + p)
+    x, a = rng.standard_normal(n), rng.standard_normal(p)
+    expected = np.convolve(x, np.r_[0.0, a])[:n]  # sum_{i >= 1} a_i x_{t-i}
+    assert np.allclose(ar_part(x, a), expected, rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("theta", [[0.6], [-0.95], [0.5, -0.3], []])
 def test_filters_of_the_gauss_newton_step_equal_scipy_lfilter(theta):
     from scipy import signal

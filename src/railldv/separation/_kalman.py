@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from railldv.separation._lagged import ar_part
+
 # Re-association lets the inner products vectorise; no assumption about NaN/inf.
 _FAST = {"reassoc", "contract"}
 
@@ -214,20 +216,12 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     big_t = start + d - 1
     # Known levels, zero where unknown (missing, or before the start).
     xz = np.zeros(n)
-    for t in range(start, n):
-        if observed[t]:
-            xz[t] = x[t]
+    xv, ov, zv = x[start:], observed[start:], xz[start:]  # views indexed from 0: no
+    for j in range(zv.shape[0]):  # negative-index checks, so the loop vectorises
+        zv[j] = xv[j] if ov[j] else 0.0
     # The known part sum_i a_i x_{t-i} over observed lags does not depend on the
-    # filter state: one convolution, lag-major so that it vectorises.
-    known_part = np.zeros(n)
-    for i in range(1, r + 1):
-        coef = a[i - 1]
-        if i >= n:
-            break
-        src = xz[: n - i]
-        dst = known_part[i:]
-        for j in range(dst.shape[0]):
-            dst[j] += coef * src[j]
+    # filter state: one convolution.
+    known_part = ar_part(xz, a)
     max_m = r + q + 2
     mu = np.zeros(max_m)
     cov = np.zeros((max_m, max_m))
@@ -255,12 +249,16 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
 
     ring_r = (big_t + 1) % r if r > 0 else 0  # (t mod r), (t mod q) kept incrementally
     ring_q = (big_t + 1) % q if q > 0 else 0
+    # Indices that numba cannot prove non-negative get a wrap-around check on every
+    # access; as unsigned integers (U) they get none. All of these are >= 0.
+    U = np.uint64
     for t in range(big_t + 1, n):
-        known = known_part[t]
+        it = U(t)
+        known = known_part[it]
         mean_u = 0.0
         for k in range(m):
             lag = t - var_time[k]
-            c[k] = a[lag - 1] if var_kind[k] == 0 else theta[lag - 1]
+            c[k] = a[U(lag - 1)] if var_kind[k] == 0 else theta[U(lag - 1)]
             mean_u += c[k] * mu[k]
         cg = 0.0
         for k in range(m):
@@ -270,17 +268,17 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
             g[k] = acc
             cg += c[k] * acc
         prediction = known + mean_u
-        pred[t] = prediction
-        informed[t] = True
+        pred[it] = prediction
+        informed[it] = True
         v = cg + sigma2
         # x_{t-r} and eps_{t-q} leave the window after this step; the new unknowns
         # (eps_t, and x_t if it is missing) take over their slots.
-        old_lev = lag_idx[ring_r] if r > 0 else -1
-        old_eps = eps_idx[ring_q] if q > 0 else -1
+        old_lev = lag_idx[U(ring_r)] if r > 0 else -1
+        old_eps = eps_idx[U(ring_q)] if q > 0 else -1
         new_lev = -1
         new_eps = -1
-        if observed[t]:
-            e = x[t] - prediction
+        if observed[it]:
+            e = x[it] - prediction
             for k in range(m):
                 gk = g[k] / v
                 mu[k] += gk * e
@@ -290,12 +288,13 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
                 # eps_t = x_t - known - c'U given x_t: closed forms of the conditioning.
                 ratio = sigma2 / v
                 se = old_eps
-                mu[se] = e * ratio
+                us = U(se)
+                mu[us] = e * ratio
                 for k in range(m):
-                    cov[se, k] = -g[k] * ratio
-                    cov[k, se] = cov[se, k]
-                cov[se, se] = cg * ratio
-                var_time[se] = t
+                    cov[us, k] = -g[k] * ratio
+                    cov[k, us] = cov[us, k]
+                cov[us, us] = cg * ratio
+                var_time[us] = t
                 new_eps = se
             if old_lev >= 0:  # nothing takes its slot: marginalise it out
                 if new_eps == m - 1:
@@ -308,33 +307,35 @@ def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
                 else:
                     sl = m
                     m += 1
-                mu[sl] = prediction
+                ul = U(sl)
+                mu[ul] = prediction
                 for k in range(m):
-                    cov[sl, k] = g[k]
-                    cov[k, sl] = g[k]
-                cov[sl, sl] = v
-                var_time[sl] = t
-                var_kind[sl] = 0
+                    cov[ul, k] = g[k]
+                    cov[k, ul] = g[k]
+                cov[ul, ul] = v
+                var_time[ul] = t
+                var_kind[ul] = 0
                 new_lev = sl
             if q > 0:
                 se = old_eps
-                mu[se] = 0.0
+                us = U(se)
+                mu[us] = 0.0
                 for k in range(m):
-                    cov[se, k] = 0.0
-                    cov[k, se] = 0.0
-                cov[se, se] = sigma2
+                    cov[us, k] = 0.0
+                    cov[k, us] = 0.0
+                cov[us, us] = sigma2
                 if new_lev >= 0:
-                    cov[se, new_lev] = sigma2
-                    cov[new_lev, se] = sigma2
-                var_time[se] = t
+                    cov[us, U(new_lev)] = sigma2
+                    cov[U(new_lev), us] = sigma2
+                var_time[us] = t
                 new_eps = se
         if r > 0:
-            lag_idx[ring_r] = new_lev
+            lag_idx[U(ring_r)] = new_lev
             ring_r += 1
             if ring_r == r:
                 ring_r = 0
         if q > 0:
-            eps_idx[ring_q] = new_eps
+            eps_idx[U(ring_q)] = new_eps
             ring_q += 1
             if ring_q == q:
                 ring_q = 0

@@ -156,6 +156,50 @@ def ar_residuals(u, a, start):
     return e
 
 
+@njit(cache=True, fastmath={"contract"})
+def ar_part(x, a):
+    """y_t = sum_{i=1}^{p} a_i x_{t-i} (terms with t - i < 0 left out).
+
+    Eight lags per pass over the samples; each y_t adds its lags in order, as in
+    a plain loop over the lags.
+    """
+    n = x.shape[0]
+    y = np.zeros(n)
+    k0 = 0  # lags k0 + 1 .. k0 + 8 in this pass
+    while k0 + 8 <= a.shape[0]:
+        for t in range(k0 + 1, min(k0 + 8, n)):  # head: only lags up to t exist
+            acc = y[t]
+            for i in range(k0 + 1, t + 1):
+                acc += a[i - 1] * x[t - i]
+            y[t] = acc
+        c0, c1, c2, c3 = a[k0], a[k0 + 1], a[k0 + 2], a[k0 + 3]
+        c4, c5, c6, c7 = a[k0 + 4], a[k0 + 5], a[k0 + 6], a[k0 + 7]
+        start = k0 + 8  # from here all eight lags exist; views from x_{start-i}
+        dst = y[start:]
+        w0, w1, w2, w3 = x[7:], x[6:], x[5:], x[4:]
+        w4, w5, w6, w7 = x[3:], x[2:], x[1:], x[0:]
+        for j in range(dst.shape[0]):
+            acc = dst[j] + c0 * w0[j]
+            acc += c1 * w1[j]
+            acc += c2 * w2[j]
+            acc += c3 * w3[j]
+            acc += c4 * w4[j]
+            acc += c5 * w5[j]
+            acc += c6 * w6[j]
+            acc += c7 * w7[j]
+            dst[j] = acc
+        k0 += 8
+    for i in range(k0 + 1, a.shape[0] + 1):
+        if i >= n:
+            break
+        coef = a[i - 1]
+        src = x[: n - i]
+        dst = y[i:]
+        for j in range(dst.shape[0]):
+            dst[j] += coef * src[j]
+    return y
+
+
 @njit(cache=True)
 def inverse_ma_filter(s, theta):
     """y with theta(B) y = s, i.e. y_t = s_t - sum_j theta_j y_{t-j} (zero start)."""
