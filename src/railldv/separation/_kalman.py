@@ -31,6 +31,8 @@ from railldv.separation._lagged import ar_part
 
 # Re-association lets the inner products vectorise; no assumption about NaN/inf.
 _FAST = {"reassoc", "contract"}
+# error_model="numpy" below: no zero-division checks in the filter loop (the
+# divisors, v = c'Pc + sigma2 and the ring sizes r, q, are never zero there).
 
 
 @njit(cache=True)
@@ -160,7 +162,7 @@ def find_start(observed, d):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _delete(k, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, now):
     """Remove unknown k (marginalise) by moving the last one into its place; returns m - 1.
 
@@ -183,7 +185,7 @@ def _delete(k, m, mu, cov, var_time, var_kind, lag_idx, eps_idx, r, q, now):
     return last
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
 def predict_one_step(x, observed, phi, theta, sigma2, d, pred, informed):
     """One-step predictions E[x_t | observed x_<t] of an ARIMA(p, d, q) series.
 
