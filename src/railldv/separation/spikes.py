@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from railldv.errors import InputSignalError, InvalidParameterError
 
@@ -81,11 +82,44 @@ def label_spikes(x: np.ndarray, spike_percent: float) -> np.ndarray:
         return missing if n_missing else np.zeros(n, dtype=bool)
     # The first k samples of the order (R_d descending, index ascending) are
     # those above the k-th largest value plus the first ones equal to it.
+    if not n_missing:
+        return _label_complete(x, k)
     priority = spike_indicator(x)
-    if n_missing:
-        priority = np.where(missing, np.inf, np.nan_to_num(priority, nan=0.0))
+    priority = np.where(missing, np.inf, np.nan_to_num(priority, nan=0.0))
     threshold = np.partition(priority, n - k)[n - k]
     mask = priority > threshold
     need = k - int(np.count_nonzero(mask))
     mask[np.flatnonzero(priority == threshold)[:need]] = True
+    return mask
+
+
+@njit(cache=True)
+def _label_complete(x, k):
+    """:func:`label_spikes` of a signal without NaN, 1 <= k <= N, in one kernel.
+
+    Sample values of R_d are the pair values, each twice (the lone last sample of
+    an odd length: 0, the smallest possible), so the k-th largest sample value is
+    the ceil(k / 2)-th largest pair value; selecting among the N / 2 pairs halves
+    the work of a selection over the samples.
+    """
+    n = x.shape[0]
+    half = n // 2
+    pairs = np.empty(half)
+    for i in range(half):
+        pairs[i] = abs(x[2 * i] - x[2 * i + 1]) * 0.5
+    rank = (k + 1) // 2  # the k-th largest sample value is the rank-th largest pair value
+    threshold = np.partition(pairs, half - rank)[half - rank] if rank <= half else 0.0
+    mask = np.zeros(n, dtype=np.bool_)
+    need = k
+    for i in range(half):
+        if pairs[i] > threshold:
+            mask[2 * i] = mask[2 * i + 1] = True
+            need -= 2
+    for i in range(n):  # ties at the threshold, by index
+        if need == 0:
+            break
+        value = pairs[i // 2] if i < 2 * half else 0.0
+        if value == threshold and not mask[i]:
+            mask[i] = True
+            need -= 1
     return mask
