@@ -40,6 +40,8 @@ STATUS_DEGENERATE = 2  # no variation (constant signal): random-walk / mean mode
 STATUS_CONSTRAINED = 4  # roots were reflected or shrunk
 STATUS_NO_REFINEMENT = 8  # the Gauss-Newton step did not lower the sum of squares
 
+_FAST = {"reassoc", "contract"}
+
 def long_ar_order(p: int, q: int) -> int:
     """Order L of the long autoregression of the first stage (0 if q = 0)."""
     return 2 * (p + q) if q > 0 else 0
@@ -99,35 +101,85 @@ def _solve_spd(mat, rhs):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST, inline="always")
+def _ar_residual(u, rev, t):
+    """u_t - sum_k phi_k u_{t-1-k} for t >= p, with ``rev`` = phi reversed."""
+    w = u[t - rev.shape[0] : t]
+    acc = 0.0
+    for k in range(rev.shape[0]):
+        acc += rev[k] * w[k]
+    return u[t] - acc
+
+
+@njit(cache=True, fastmath=_FAST)
+def _innovations(u, phi, theta):
+    """Conditional innovations eps of the ARMA: AR residuals from t = p (zero before),
+    then theta(B) eps = residuals (zero start)."""
+    rev = phi[::-1].copy()
+    r = np.zeros(u.shape[0])
+    for t in range(phi.shape[0], u.shape[0]):
+        r[t] = _ar_residual(u, rev, t)
+    return inverse_ma_filter(r, theta)
+
+
+@njit(cache=True, fastmath=_FAST)
+def _css(u, phi, theta, t0):
+    """Conditional sum of squares sum_{t >= t0} eps_t^2 of the ARMA (zero start).
+
+    For q = 1 one pass: each residual is an inner product over the p lags, fed
+    straight into the MA recursion (no residual series is stored).
+    """
+    n = u.shape[0]
+    ss = 0.0
+    if theta.shape[0] != 1:
+        eps = _innovations(u, phi, theta)
+        for t in range(t0, n):
+            ss += eps[t] * eps[t]
+        return ss
+    rev = phi[::-1].copy()
+    th = theta[0]
+    prev = 0.0
+    for t in range(phi.shape[0], n):
+        prev = _ar_residual(u, rev, t) - th * prev
+        if t >= t0:
+            ss += prev * prev
+    return ss
+
+
+@njit(cache=True, fastmath=_FAST)
 def _gauss_newton_series(u, phi, theta, t0):
     """The series of a Gauss-Newton step: the conditional innovations eps (zero start),
-    v = u / theta(B) and eta = eps / theta(B), and the sum of eps_t^2 over t >= t0.
+    v = u / theta(B) and eta = eps / theta(B), and the CSS sum_{t >= t0} eps_t^2
+    (computed as :func:`_css` does, so that the step's acceptance test compares like
+    with like).
 
     For q = 1 the three recursions run in one loop, where the CPU overlaps them.
     """
-    r = ar_residuals(u, phi, phi.shape[0])
     n = u.shape[0]
-    if theta.shape[0] == 1 and n > 0:
-        th = theta[0]
-        eps = np.empty(n)
-        v = np.empty(n)
-        eta = np.empty(n)
-        e_prev, v_prev = r[0], u[0]
-        h_prev = e_prev
-        eps[0], v[0], eta[0] = e_prev, v_prev, h_prev
-        for t in range(1, n):
-            e_prev = r[t] - th * e_prev
-            v_prev = u[t] - th * v_prev
-            h_prev = e_prev - th * h_prev
-            eps[t], v[t], eta[t] = e_prev, v_prev, h_prev
-    else:
-        eps = inverse_ma_filter(r, theta)
-        v = inverse_ma_filter(u, theta)
-        eta = inverse_ma_filter(eps, theta)
-    ss = 0.0
-    for t in range(t0, n):
-        ss += eps[t] * eps[t]
+    p = phi.shape[0]
+    if theta.shape[0] != 1:
+        eps = _innovations(u, phi, theta)
+        ss = 0.0
+        for t in range(t0, n):
+            ss += eps[t] * eps[t]
+        return eps, inverse_ma_filter(u, theta), inverse_ma_filter(eps, theta), ss
+    rev = phi[::-1].copy()
+    th = theta[0]
+    eps = np.zeros(n)  # zero before p, and so is eta
+    eta = np.zeros(n)
+    v = np.empty(n)
+    v_prev = 0.0  # every recursion starts from 0 (u_0 - theta 0 = u_0 exactly)
+    for t in range(min(p, n)):
+        v_prev = u[t] - th * v_prev
+        v[t] = v_prev
+    e_prev = h_prev = ss = 0.0
+    for t in range(p, n):
+        e_prev = _ar_residual(u, rev, t) - th * e_prev
+        v_prev = u[t] - th * v_prev
+        h_prev = e_prev - th * h_prev
+        eps[t], v[t], eta[t] = e_prev, v_prev, h_prev
+        if t >= t0:
+            ss += e_prev * e_prev
     return eps, v, eta, ss
 
 
@@ -172,16 +224,6 @@ def _regression(u, e, p, q, t0):
 
 
 @njit(cache=True)
-def _css(u, phi, theta, t0):
-    """Conditional innovations of the ARMA (zero start) and their sum of squares from t0."""
-    eps = inverse_ma_filter(ar_residuals(u, phi, phi.shape[0]), theta)
-    ss = 0.0
-    for t in range(t0, u.shape[0]):
-        ss += eps[t] * eps[t]
-    return eps, ss
-
-
-@njit(cache=True)
 def _gauss_newton(u, phi, theta, t0):
     """One Gauss-Newton step on the CSS from an invertible (phi, theta), with halving."""
     p = phi.shape[0]
@@ -200,7 +242,7 @@ def _gauss_newton(u, phi, theta, t0):
         new_phi = phi + step[:p]
         neg, _, _ = constrain(-(theta + step[p:]), MAX_MA_ROOT)
         new_theta = -neg
-        _, ss1 = _css(u, new_phi, new_theta, t0)
+        ss1 = _css(u, new_phi, new_theta, t0)
         if ss1 < ss0 and np.isfinite(ss1):
             return new_phi, new_theta, ss1, True
         step *= 0.5
