@@ -157,7 +157,9 @@ def test_filters_of_the_gauss_newton_step_equal_scipy_lfilter(theta):
     assert np.allclose(v, signal.lfilter([1.0], ma, u), rtol=1e-12, atol=1e-12)
     assert np.allclose(eta, signal.lfilter([1.0], np.convolve(ma, ma), r), rtol=1e-12,
                        atol=1e-12)
-    assert ss == pytest.approx(float(np.sum(eps[10:] ** 2)), rel=1e-13)
+    expected_ss = float(np.sum(signal.lfilter([1.0], ma, r)[10:] ** 2))
+    assert ss == pytest.approx(expected_ss, rel=1e-12)
+    assert _estimate._css(u, phi, theta, 10) == pytest.approx(expected_ss, rel=1e-12)
 
 
 def test_constant_signal_gives_the_degenerate_model():
