@@ -107,6 +107,61 @@ def test_lag_gram_equals_brute_force():
                        _estimate.lag_gram(a, a.copy(), 6, 6, t0, False), rtol=1e-12, atol=1e-12)
 
 
+
+
+@pytest.mark.parametrize("lags", [1, 3, 4, 21, 43])
+@pytest.mark.parametrize("n_series", [1, 3])
+def test_lag_products_equal_numpy_dot_products(lags, n_series):
+    rng = np.random.default_rng(lags)
+    x, v = rng.standard_normal((3, 500)), rng.standard_normal(500)
+    t0 = 50
+    got = _estimate.lag_products(x[0], x[1], x[2], v, t0, lags, n_series)
+    for j in range(n_series):
+        expected = [np.dot(x[j, t0:], v[t0 - lag : 500 - lag]) for lag in range(lags)]
+        assert np.allclose(got[j], expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("p", [3, 8, 20, 42])
+def test_ar_residuals_equal_a_convolution(p):
+    rng = np.random.default_rng(p)
+    u, a = rng.standard_normal(400), rng.standard_normal(p) * 0.1
+    expected = u - np.convolve(u, np.r_[0.0, a])[:400]
+    expected[:p] = 0.0
+    assert np.allclose(_estimate.ar_residuals(u, a, p), expected, rtol=1e-12, atol=1e-12)
+
+
+
+@pytest.mark.parametrize(("n", "p"), [(5, 21), (9, 8), (400, 7), (400, 21), (400, 30)])
+def test_ar_part_equals_a_convolution(n, p):
+    from railldv.separation._lagged import ar_part
+
+    rng = np.random.default_rng(n + p)
+    x, a = rng.standard_normal(n), rng.standard_normal(p)
+    expected = np.convolve(x, np.r_[0.0, a])[:n]  # sum_{i >= 1} a_i x_{t-i}
+    assert np.allclose(ar_part(x, a), expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("theta", [[0.6], [-0.95], [0.5, -0.3], []])
+def test_filters_of_the_gauss_newton_step_equal_scipy_lfilter(theta):
+    from scipy import signal
+
+    rng = np.random.default_rng(len(theta))
+    u, phi = rng.standard_normal(400), np.array([0.4, -0.2, 0.1])
+    theta = np.array(theta, float)
+    ma = np.r_[1.0, theta]  # theta(B) y = s  <=>  lfilter([1], theta(B), s)
+    assert np.allclose(_estimate.inverse_ma_filter(u, theta), signal.lfilter([1.0], ma, u),
+                       rtol=1e-12, atol=1e-12)
+    r = np.r_[np.zeros(3), u[3:] - signal.lfilter(np.r_[0.0, phi], [1.0], u)[3:]]
+    eps, v, eta, ss = _estimate._gauss_newton_series(u, phi, theta, 10)
+    assert np.allclose(eps, signal.lfilter([1.0], ma, r), rtol=1e-12, atol=1e-12)
+    assert np.allclose(v, signal.lfilter([1.0], ma, u), rtol=1e-12, atol=1e-12)
+    assert np.allclose(eta, signal.lfilter([1.0], np.convolve(ma, ma), r), rtol=1e-12,
+                       atol=1e-12)
+    expected_ss = float(np.sum(signal.lfilter([1.0], ma, r)[10:] ** 2))
+    assert ss == pytest.approx(expected_ss, rel=1e-12)
+    assert _estimate._css(u, phi, theta, 10) == pytest.approx(expected_ss, rel=1e-12)
+
+
 def test_constant_signal_gives_the_degenerate_model():
     model = arima.fit_arima(np.full(300, 2.5), 20, 1, 1)
     assert model.status & _estimate.STATUS_DEGENERATE
