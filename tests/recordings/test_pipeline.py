@@ -58,7 +58,7 @@ def test_estimated_snr_ranks_like_the_true_snr(field, field_centre):
     # true components at the true centres (measured rho 0.93 with seed 0).
     rho = spearmanr(result.sleepers["snr_db"], np.asarray(truth["snr_db_weighted"])).statistic
     assert rho > 0.85
-    # The centre-only cut (Section 4) estimates the centre segment (measured rho 0.91).
+    # The centre-only cut (Section 4) estimates the centre segment (measured rho 0.92).
     rho_centre = spearmanr(field_centre.sleepers["snr_db"],
                            np.asarray(truth["snr_db"])).statistic
     assert rho_centre > 0.85
