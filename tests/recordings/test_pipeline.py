@@ -55,7 +55,7 @@ def test_estimated_snr_ranks_like_the_true_snr(field, field_centre):
     truth = rec.truth
     # Gaussian weighting estimates the SNR over the nine offset segments (Section 5.3),
     # whose outer ones reach onto the ballast: its truth is the same weighting of the
-    # true components at the true centres (measured rho 0.93 with seed 0).
+    # true components at the true centres (measured rho 0.95 with seed 0).
     rho = spearmanr(result.sleepers["snr_db"], np.asarray(truth["snr_db_weighted"])).statistic
     assert rho > 0.85
     # The centre-only cut (Section 4) estimates the centre segment (measured rho 0.92).
