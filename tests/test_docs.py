@@ -29,6 +29,7 @@ import shlex
 import subprocess
 import sys
 import tomllib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -54,6 +55,8 @@ class Block:
     title: str
     body: str
     line: int
+    indent: str = ""
+    span: tuple[int, int] = (0, 0)  # the body's character range in the page
 
     @property
     def skipped(self) -> bool:
@@ -70,7 +73,8 @@ def blocks(text: str) -> list[Block]:
         indent = len(match["indent"])
         body = "\n".join(line[indent:] for line in match["body"].splitlines())
         found.append(Block(language, title["title"] if title else "", body,
-                           text.count("\n", 0, match.start()) + 1))
+                           text.count("\n", 0, match.start()) + 1, match["indent"],
+                           match.span("body")))
     return found
 
 
@@ -118,10 +122,9 @@ def normalise(text: str) -> str:
     return "\n".join(line.rstrip() for line in text.strip("\n").splitlines())
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(DOCS)))
-def test_page_examples_run(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("MPLBACKEND", "Agg")
+def run_page(page: Path, folder: Path) -> Iterator[tuple[Block, str]]:
+    """Run a page's blocks in ``folder`` (the working directory) and yield every
+    ``output`` block with what the block before it printed."""
     namespace: dict[str, object] = {"__name__": "__docs__"}
     last_output: str | None = None
     for block in blocks(page.read_text(encoding="utf-8")):
@@ -130,24 +133,32 @@ def test_page_examples_run(page: Path, tmp_path: Path, monkeypatch: pytest.Monke
             continue
         if block.title == "output":
             assert last_output is not None, f"{where}: an output block follows no run block"
-            assert normalise(last_output) == normalise(block.body), (
-                f"{where}: printed output differs from the page\n--- printed\n{last_output}"
-            )
-            continue
-        if block.language in PYTHON:
+            yield block, last_output
+        elif block.language in PYTHON:
             out = io.StringIO()
             with contextlib.redirect_stdout(out):
                 exec(compile(block.body, where, "exec"), namespace)
             last_output = out.getvalue()
         elif block.language in SHELL:
-            last_output = "".join(run_railldv(c, tmp_path, where)
+            last_output = "".join(run_railldv(c, folder, where)
                                   for c in shell_commands(block.body))
         elif block.title:
-            target = tmp_path / block.title
+            target = folder / block.title
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_text(block.body + "\n", encoding="utf-8")
         elif block.language == "toml":
             tomllib.loads(block.body)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(DOCS)))
+def test_page_examples_run(page: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    for block, printed in run_page(page, tmp_path):
+        assert normalise(printed) == normalise(block.body), (
+            f"{page.relative_to(ROOT)}:{block.line}: printed output differs from the page\n"
+            f"--- printed\n{printed}"
+        )
 
 
 def test_block_parser_conventions() -> None:

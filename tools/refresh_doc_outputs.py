@@ -2,7 +2,7 @@
 
     PYTHONPATH=src python tools/refresh_doc_outputs.py docs/guides/study.md [...]
 
-Runs the page exactly as ``tests/test_docs.py`` does (same parser, same
+Runs the page with the runner of ``tests/test_docs.py`` (same parser, same
 environment, a fresh temporary folder), prints a unified diff of every output
 block that changed and writes the page back through a temporary file. Read the
 diff: a changed number is a changed result, and the prose around it may need
@@ -11,9 +11,7 @@ the same change.
 
 from __future__ import annotations
 
-import contextlib
 import difflib
-import io
 import os
 import sys
 import tempfile
@@ -27,49 +25,32 @@ import test_docs as td  # noqa: E402  (the page runner the tests use)
 
 def refresh(page: Path) -> int:
     text = page.read_text(encoding="utf-8")
-    matches = list(td.FENCE.finditer(text))
-    replacements: list[tuple[int, int, str, str]] = []
-    namespace: dict[str, object] = {"__name__": "__docs__"}
-    last_output = None
+    changed: list[tuple[td.Block, str]] = []
     with tempfile.TemporaryDirectory() as tmp:
         cwd = os.getcwd()
         os.chdir(tmp)
         try:
-            for match, block in zip(matches, td.blocks(text), strict=True):
-                where = f"{page}:{block.line}"
-                if block.skipped:
-                    continue
-                if block.title == "output":
-                    new = td.normalise(last_output or "")
-                    if new != td.normalise(block.body):
-                        replacements.append((match.start("body"), match.end("body"),
-                                             match["indent"], new))
-                        sys.stdout.writelines(difflib.unified_diff(
-                            block.body.splitlines(True), [line + "\n" for line in
-                                                          new.splitlines()],
-                            f"{where} (page)", f"{where} (now)"))
-                elif block.language in td.PYTHON:
-                    out = io.StringIO()
-                    with contextlib.redirect_stdout(out):
-                        exec(compile(block.body, where, "exec"), namespace)
-                    last_output = out.getvalue()
-                elif block.language in td.SHELL:
-                    last_output = "".join(td.run_railldv(c, Path(tmp), where)
-                                          for c in td.shell_commands(block.body))
-                elif block.title:
-                    target = Path(tmp) / block.title
-                    target.parent.mkdir(parents=True, exist_ok=True)
-                    target.write_text(block.body + "\n", encoding="utf-8")
+            for block, printed in td.run_page(page, Path(tmp)):
+                new = td.normalise(printed)
+                if new != td.normalise(block.body):
+                    changed.append((block, new))
+                    where = f"{page}:{block.line}"
+                    sys.stdout.writelines(difflib.unified_diff(
+                        [line + "\n" for line in block.body.splitlines()],
+                        [line + "\n" for line in new.splitlines()],
+                        f"{where} (page)", f"{where} (now)"))
         finally:
             os.chdir(cwd)
-    for start, end, indent, new in reversed(replacements):
-        body = "".join(indent + line + "\n" if line else "\n" for line in new.splitlines())
+    for block, new in reversed(changed):
+        start, end = block.span
+        body = "".join(block.indent + line + "\n" if line else "\n"
+                       for line in new.splitlines())
         text = text[:start] + body + text[end:]
-    if replacements:
+    if changed:
         partial = page.with_name(page.name + ".partial")
         partial.write_text(text, encoding="utf-8")
         partial.replace(page)
-    return len(replacements)
+    return len(changed)
 
 
 if __name__ == "__main__":

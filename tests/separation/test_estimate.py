@@ -45,14 +45,19 @@ def test_coefficients_agree_with_statsmodels_within_sampling_error(ar, ma, d):
         assert ours.mean == pytest.approx(ref.params[0], abs=3 * ref.bse[0])
 
 
-def test_imputations_agree_with_statsmodels_on_a_simulated_arima():
-    x = simulate_arima([0.5, -0.3], [0.4], 1, 1000, seed=5)
+def _gap_to_statsmodels(x, orders):
+    """RMS difference of our imputed values from statsmodels' exact-MLE ones, relative
+    to the RMS size of statsmodels' replacements (25 % labels)."""
     labelled = label_spikes(x, 25)
-    ours, _, _ = arima.impute_numba(x, labelled, 2, 1, 1)
-    ref, _, _ = arima.impute_statsmodels(x, labelled, 2, 1, 1)
+    ours, _, _ = arima.impute_numba(x, labelled, *orders)
+    ref, _, _ = arima.impute_statsmodels(x, labelled, *orders)
     correction = np.sqrt(np.mean((x - ref)[labelled] ** 2))
-    diff = np.sqrt(np.mean((ours - ref)[labelled] ** 2))
-    assert diff < 0.01 * correction, diff / correction  # measured: 0.13 %
+    return np.sqrt(np.mean((ours - ref)[labelled] ** 2)) / correction
+
+
+def test_imputations_agree_with_statsmodels_on_a_simulated_arima():
+    gap = _gap_to_statsmodels(simulate_arima([0.5, -0.3], [0.4], 1, 1000, seed=5), (2, 1, 1))
+    assert gap < 0.01, gap  # measured: 0.13 %
 
 
 @pytest.mark.slow
@@ -60,13 +65,8 @@ def test_default_orders_on_a_sleeper_signal_agree_with_statsmodels():
     """ARIMA(20, 1, 1) on a 720-sample spiky segment: the imputed values differ from the
     exact-MLE ones by a few per cent of the replacement size."""
     vib, noise = sleeper_signal(720, 0)
-    x = (vib + noise) / np.max(np.abs(vib + noise))
-    labelled = label_spikes(x, 25)
-    ours, _, _ = arima.impute_numba(x, labelled, 20, 1, 1)
-    ref, _, _ = arima.impute_statsmodels(x, labelled, 20, 1, 1)
-    correction = np.sqrt(np.mean((x - ref)[labelled] ** 2))
-    diff = np.sqrt(np.mean((ours - ref)[labelled] ** 2))
-    assert diff < 0.03 * correction, diff / correction  # measured: 0.7 %
+    gap = _gap_to_statsmodels((vib + noise) / np.max(np.abs(vib + noise)), (20, 1, 1))
+    assert gap < 0.03, gap  # measured: 0.7 %
 
 
 def _reciprocal_root_moduli(c):

@@ -108,42 +108,35 @@ def _even_sections(sos, zi):
     return sos2, zi2
 
 
+@njit(cache=True, inline="always")
+def _biquad(sos, s, x, z0, z1):
+    """One sample of section s (direct form II transposed): (y, new z0, new z1)."""
+    y = sos[s, 0] * x + z0
+    return y, sos[s, 1] * x - sos[s, 4] * y + z1, sos[s, 2] * x - sos[s, 5] * y
+
+
 @njit(cache=True)
 def _section_pair(buf, sos, zi, scale, s, forward):
-    """Sections s and s+1 over ``buf`` in place in one loop (direct form II transposed).
+    """Sections s and s+1 over ``buf`` in place in one loop.
 
     Each section's recursion is latency-bound; in one loop the CPU overlaps the
     two. Both start in steady state for ``scale`` (scipy scales every section's zi
     by the cascade input's first sample). Per sample the arithmetic is that of
     ``scipy.signal.sosfilt`` section by section, so the output is the same.
     """
-    b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
-    c0, c1, c2, d1, d2 = sos[s + 1, 0], sos[s + 1, 1], sos[s + 1, 2], sos[s + 1, 4], sos[s + 1, 5]
     z0, z1 = zi[s, 0] * scale, zi[s, 1] * scale
     w0, w1 = zi[s + 1, 0] * scale, zi[s + 1, 1] * scale
     m = buf.shape[0]
     for j in range(m):
         i = j if forward else m - 1 - j
-        xi = buf[i]
-        yi = b0 * xi + z0
-        z0 = b1 * xi - a1 * yi + z1
-        z1 = b2 * xi - a2 * yi
-        ui = c0 * yi + w0
-        w0 = c1 * yi - d1 * ui + w1
-        w1 = c2 * yi - d2 * ui
-        buf[i] = ui
+        y, z0, z1 = _biquad(sos, s, buf[i], z0, z1)
+        buf[i], w0, w1 = _biquad(sos, s + 1, y, w0, w1)
 
 
 @njit(cache=True)
 def _section_pairs(ba, sos_a, zi_a, sa, bb, sos_b, zi_b, sb, s, forward):
     """:func:`_section_pair` of cascade a over ``ba`` and of cascade b over ``bb`` in one
     loop: four independent recursions for the CPU to overlap."""
-    b0, b1, b2, a1, a2 = sos_a[s, 0], sos_a[s, 1], sos_a[s, 2], sos_a[s, 4], sos_a[s, 5]
-    c0, c1, c2, d1, d2 = (sos_a[s + 1, 0], sos_a[s + 1, 1], sos_a[s + 1, 2], sos_a[s + 1, 4],
-                          sos_a[s + 1, 5])
-    e0, e1, e2, f1, f2 = sos_b[s, 0], sos_b[s, 1], sos_b[s, 2], sos_b[s, 4], sos_b[s, 5]
-    g0, g1, g2, h1, h2 = (sos_b[s + 1, 0], sos_b[s + 1, 1], sos_b[s + 1, 2], sos_b[s + 1, 4],
-                          sos_b[s + 1, 5])
     z0, z1 = zi_a[s, 0] * sa, zi_a[s, 1] * sa
     w0, w1 = zi_a[s + 1, 0] * sa, zi_a[s + 1, 1] * sa
     y0, y1 = zi_b[s, 0] * sb, zi_b[s, 1] * sb
@@ -151,22 +144,10 @@ def _section_pairs(ba, sos_a, zi_a, sa, bb, sos_b, zi_b, sb, s, forward):
     m = ba.shape[0]
     for j in range(m):
         i = j if forward else m - 1 - j
-        xi = ba[i]
-        yi = b0 * xi + z0
-        z0 = b1 * xi - a1 * yi + z1
-        z1 = b2 * xi - a2 * yi
-        ui = c0 * yi + w0
-        w0 = c1 * yi - d1 * ui + w1
-        w1 = c2 * yi - d2 * ui
-        ba[i] = ui
-        xj = bb[i]
-        yj = e0 * xj + y0
-        y0 = e1 * xj - f1 * yj + y1
-        y1 = e2 * xj - f2 * yj
-        uj = g0 * yj + v0
-        v0 = g1 * yj - h1 * uj + v1
-        v1 = g2 * yj - h2 * uj
-        bb[i] = uj
+        ya, z0, z1 = _biquad(sos_a, s, ba[i], z0, z1)
+        yb, y0, y1 = _biquad(sos_b, s, bb[i], y0, y1)
+        ba[i], w0, w1 = _biquad(sos_a, s + 1, ya, w0, w1)
+        bb[i], v0, v1 = _biquad(sos_b, s + 1, yb, v0, v1)
 
 
 @njit(cache=True)

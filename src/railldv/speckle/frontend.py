@@ -93,8 +93,8 @@ def apply_front_end(xi: np.ndarray, taps: np.ndarray) -> np.ndarray:
         raise InvalidParameterError(
             f"{xi.size} internal samples are fewer than the {taps.size} front-end taps"
         )
-    if taps.size == 1:
-        return xi * taps[0]
+    if taps is IDENTITY_TAPS:  # sampled acquisition: no internal stage, no copy
+        return xi
     return oaconvolve(xi, taps, mode="valid")
 
 

@@ -33,6 +33,7 @@ import numpy as np
 from railldv.config import RailLdvConfig
 from railldv.errors import InvalidParameterError
 from railldv.speckle.frontend import (
+    IDENTITY_TAPS,
     Resampler,
     acquisition_stages,
     apply_front_end,
@@ -263,13 +264,14 @@ def simulate_speckle_diagnostics(
     g = plan.geometry
     # The f_C low-pass on the internal base: the first stage itself, or (sampled
     # acquisition) the same kernel the sampling evaluates, on the grid.
-    shown = plan.taps if plan.taps.size > 1 else grid_taps(plan.resample, g.internal_rate_hz)
+    two_stage = plan.taps is not IDENTITY_TAPS
+    shown = plan.taps if two_stage else grid_taps(plan.resample, g.internal_rate_hz)
     half = (shown.size - 1) // 2
     pattern, sums = _pattern_for(plan, config, j_a, j_b, half, seed, task)
     xi = _raw_xi(plan, sums, pattern, j_a, j_b, half)  # steps j_a - H ... j_b + H
     filtered = apply_front_end(xi, shown)  # steps j_a ... j_b
     xi = xi[half : half + filtered.size]
-    stage_one = filtered if plan.taps.size > 1 else xi
+    stage_one = filtered if two_stage else xi
     field = detector_field(
         sums, pattern.first_column, g.grid_along, g.detector_along_cells, j_a, filtered.size
     )
