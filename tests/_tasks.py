@@ -25,7 +25,7 @@ def kill_worker_once(task):
     import signal
     from pathlib import Path
 
-    from railldv.recordings import checkpoint
+    from railldv.runs import checkpoint
 
     marker = Path(os.environ["RAILLDV_TEST_KILL_MARKER"])
     if not marker.exists():

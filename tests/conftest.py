@@ -7,6 +7,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+# the recording fixtures (make_recording, recording, passages), shared by io/, processing/, runs/
+pytest_plugins = ["_recordings"]
+
 DATA = Path(__file__).parent / "data"
 
 

@@ -168,9 +168,9 @@ EDITS = {
 
 @pytest.mark.parametrize("name", sorted(EDITS))
 def test_broken_recordings_fail_cleanly_and_write_nothing(good_file, tmp_path, name):
+    from railldv.io import read_recording
     from railldv.parallel import Execution
-    from railldv.recordings import read_recording
-    from railldv.recordings.batch import process_recordings
+    from railldv.workflows import process_recordings
 
     path = _broken_copy(good_file, tmp_path, name, EDITS[name])
     with pytest.raises(RecordingError, match=str(path)):
@@ -189,8 +189,8 @@ def test_broken_recordings_fail_cleanly_and_write_nothing(good_file, tmp_path, n
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.floats(0.0, 0.999))
 def test_truncated_recordings(good_file, tmp_path, fraction):
-    from railldv.recordings import read_recording
-    from railldv.recordings.pipeline import process_recording
+    from railldv.io import read_recording
+    from railldv.processing.pipeline import process_recording
 
     data = Path(good_file).read_bytes()
     path = tmp_path / "truncated.h5"
@@ -207,7 +207,7 @@ def test_truncated_recordings(good_file, tmp_path, fraction):
 @FUZZ
 @given(st.lists(st.text(alphabet="0123456789.,-eEnaNix \t\"", max_size=20), max_size=30))
 def test_csv_with_junk_rows(tmp_path, rows):
-    from railldv.recordings.io import import_recording
+    from railldv.io import import_recording
 
     sys.path.insert(0, str(Path(__file__).parent / "recordings"))
     from test_readers import MINIMAL
@@ -226,7 +226,7 @@ def test_csv_with_junk_rows(tmp_path, rows):
     lambda m: m.replace("[track]", "[trak]"),
     lambda m: m + "\n[[[", lambda m: "", lambda m: m.replace("0.6", "0.1")])
 def test_csv_with_wrong_mapping(tmp_path, edit):
-    from railldv.recordings.io import import_recording
+    from railldv.io import import_recording
 
     src = tmp_path / "ok.csv"
     src.write_text("v,cam,cref,lref\n0,0.1,0.1,0.01\n0,0.2,0.3,0.02\n0,0.3,,\n")
@@ -242,7 +242,7 @@ def test_csv_with_wrong_mapping(tmp_path, edit):
 # ------------------------------------------------------------------------ store
 @pytest.fixture(scope="module")
 def small_db(tmp_path_factory):
-    from railldv.store import run_info, sleeper_table, store_results
+    from railldv.results import run_info, sleeper_table, store_results
 
     db = tmp_path_factory.mktemp("db") / "r.duckdb"
     frame = sleeper_table("r1", np.arange(3), time_s=np.arange(3.0), speed_kmh=np.ones(3),
@@ -259,7 +259,7 @@ def small_db(tmp_path_factory):
     "SELECT * FROM nope", "SELECT", ";", "CREATE TABLE t (x INT)", "ATTACH 'x.db'",
     "COPY sleepers TO '/tmp/railldv-fuzz.csv'", "PRAGMA version", "SELECT 1/0"])))
 def test_query_bad_sql_never_writes(small_db, sql):
-    from railldv.store import query, read_sleepers
+    from railldv.results import query, read_sleepers
 
     try:
         query(small_db, sql)

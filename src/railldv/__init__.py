@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from railldv import _compat
 from railldv.config import (
     RailLdvConfig,
     SeparationParams,
@@ -22,29 +23,45 @@ from railldv.config import (
 from railldv.provenance import package_version
 
 __version__ = package_version()
+_compat.install()
 
 # public name -> module that defines it
 _LAZY: dict[str, str] = {
+    # simulation
     "simulate_track": "railldv.dynamics",
     "TrackRun": "railldv.dynamics",
-    "simulate_ldv_signal": "railldv.signals",
-    "sleeper_ldv_signal": "railldv.signals",
+    "simulate_ldv_signal": "railldv.ldv",
+    "sleeper_ldv_signal": "railldv.ldv",
     "simulate_speckle": "railldv.speckle",
     "simulate_speckle_diagnostics": "railldv.speckle",
     "SpeckleDiagnostics": "railldv.speckle",
     "add_speckle_noise": "railldv.speckle",
     "SimulatedLdvSignal": "railldv.speckle",
-    "Recording": "railldv.recordings",
-    "read_recording": "railldv.recordings",
-    "write_recording": "railldv.recordings",
-    "synchronise": "railldv.recordings",
-    "process_recording": "railldv.recordings.pipeline",
-    "RecordingResult": "railldv.recordings.pipeline",
+    # separation
     "separate": "railldv.separation",
+    "separate_batch": "railldv.separation",
     "Separation": "railldv.separation",
+    # recordings
+    "Recording": "railldv.recording",
+    "read_recording": "railldv.io",
+    "write_recording": "railldv.io",
+    "import_recording": "railldv.io",
+    "synchronise": "railldv.processing",
+    "RecordingResult": "railldv.processing",
+    "ProcessOptions": "railldv.processing.options",
+    "process_recording": "railldv.workflows",
+    "process_recordings": "railldv.workflows",
+    "query": "railldv.results",
+    # studies, validation
+    "StudySettings": "railldv.studies",
+    "StudyResult": "railldv.studies",
+    "compute_study": "railldv.studies",
+    "run_study": "railldv.workflows",
     "validate_recording": "railldv.validation",
     "calibrate": "railldv.validation",
-    "simulated_lab_recording": "railldv.validation",
+    "simulated_lab_recording": "railldv.synthetic.lab",
+    # where work runs
+    "Execution": "railldv.parallel",
 }
 
 

@@ -311,6 +311,17 @@ class RailLdvConfig(_Section):
 
 PRESETS = ("vtrack", "vtrack-lab", "ballasted")
 
+#: The default preset of each kind of work, one for the API and the CLI alike.
+SIMULATION_PRESET = "vtrack"
+"""Simulations and studies (``simulate``, ``speckle``, ``study``, ``separate`` of a plain
+signal, ``load_config()``): the V-Track rig of Tables A1 and B1."""
+PROCESS_PRESET = "ballasted"
+"""Field recordings (``process``, ``synth-recording``, ``separate`` of a field recording):
+an operational ballasted track, band f_L-f_H = 80-300 Hz (Section 4)."""
+LAB_PRESET = "vtrack-lab"
+"""Laboratory (encoder) recordings (``validate``, ``calibrate``, ``separate`` of a lab
+recording)."""
+
 
 def preset_names() -> tuple[str, ...]:
     """Names of the embedded presets."""
@@ -372,7 +383,7 @@ def _validate(data: dict[str, Any], source: str) -> RailLdvConfig:
 
 
 def load_config(
-    source: str | Path | RailLdvConfig | None = "vtrack",
+    source: str | Path | RailLdvConfig | None = SIMULATION_PRESET,
     overrides: dict[str, Any] | None = None,
 ) -> RailLdvConfig:
     """Load a configuration from a preset name, a TOML file or an existing config.

@@ -10,10 +10,14 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from railldv.errors import StoreError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @contextlib.contextmanager
@@ -52,3 +56,29 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
+
+
+def write_table(frame: pd.DataFrame, folder: str | os.PathLike, stem: str,
+                metadata: Mapping[str, str] | None = None) -> dict[str, Path]:
+    """Write ``frame`` as ``stem.parquet`` and ``stem.csv`` in ``folder``, each atomically.
+
+    ``metadata`` goes into the Parquet schema metadata (e.g. the resolved configuration
+    and the railldv version), so a table carries what made it.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(folder)
+    paths = {"parquet": out / f"{stem}.parquet", "csv": out / f"{stem}.csv"}
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    if metadata:
+        extra = {k.encode(): v.encode() for k, v in metadata.items()}
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
+    try:
+        with atomic_path(paths["parquet"]) as tmp:
+            pq.write_table(table, tmp)
+        with atomic_path(paths["csv"]) as tmp:
+            frame.to_csv(tmp, index=False)
+    except OSError as exc:
+        raise StoreError(f"{out}: cannot write the {stem} table ({exc})") from exc
+    return paths

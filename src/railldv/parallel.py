@@ -7,8 +7,9 @@ pickled to worker processes).
 
 Back-ends
 ---------
-- ``workers=1``: in this process (no pickling; easiest to debug).
-- ``workers=N`` (default: all cores): a local process pool (spawned
+- ``workers=1`` (the default, for the API and every command): in this process (no
+  pickling; easiest to debug).
+- ``workers=N``, or ``None`` for all cores: a local process pool (spawned
   interpreters, so BLAS/numba thread state is never forked).
 - ``scheduler="tcp://host:port"``: an existing ``dask.distributed`` scheduler.
 - ``dask_local=N``: start a ``LocalCluster`` of N single-threaded workers.
@@ -56,7 +57,7 @@ Progress = Callable[[int, int], None]
 class Execution:
     """Where tasks run. See the module docstring for the back-ends."""
 
-    workers: int | None = None
+    workers: int | None = 1
     scheduler: str | None = None
     dask_local: int | None = None
     connect_timeout_s: float = 10.0

@@ -8,6 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from railldv.config import load_config
+from railldv.oracles.speckle import brute_force_intensity, brute_force_theta, brute_force_xi
 from railldv.speckle import draw_pattern, simulate_speckle_diagnostics, speckle_geometry
 from railldv.speckle.kernels import (
     _window_exact,
@@ -15,7 +16,6 @@ from railldv.speckle.kernels import (
     first_restart,
     phase_increments,
 )
-from railldv.speckle.reference import brute_force_intensity, brute_force_theta, brute_force_xi
 
 CASES = {
     "table-b1": {},

@@ -2,7 +2,7 @@
 
 The input is a 580-sleeper field-like recording (the number of Fig. 9c-d /
 Fig. 11c; 5-30 km/h, 100 kHz, body accelerometers; built by
-:func:`railldv.recordings.simple_synthetic.simple_field_recording`, 120 sleepers
+:func:`railldv.synthetic.simple.simple_field_recording`, 120 sleepers
 with ``--quick``) written to a temporary file. Rows, all on one core (serial,
 one BLAS thread):
 
@@ -27,14 +27,14 @@ from pathlib import Path
 import numpy as np
 
 from railldv.bench import BenchRow, best_time
-from railldv.config import load_config
+from railldv.config import PROCESS_PRESET, load_config
 
 BASELINE_SLEEPERS = 60
 
 
 def _recording(folder: Path, n_sleepers: int) -> Path:
-    from railldv.recordings import write_recording
-    from railldv.recordings.simple_synthetic import SimpleFieldSpec, simple_field_recording
+    from railldv.io import write_recording
+    from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
 
     spec = SimpleFieldSpec(n_sleepers=n_sleepers, recording_id=f"bench-{n_sleepers}")
     return write_recording(folder / "bench.h5", simple_field_recording(spec))
@@ -43,7 +43,7 @@ def _recording(folder: Path, n_sleepers: int) -> Path:
 def _baseline(path: Path, cfg, prep, sleepers: range) -> None:
     import h5py
 
-    from railldv.recordings.integrate import integrate_acceleration
+    from railldv.processing.integrate import integrate_acceleration
     from railldv.separation import separate
 
     with h5py.File(path, "r") as f:
@@ -64,7 +64,7 @@ def _baseline(path: Path, cfg, prep, sleepers: range) -> None:
 
 
 def _separation_only(path: Path, cfg, prep) -> None:
-    from railldv.recordings.blocks import RecordingReader
+    from railldv.processing.blocks import RecordingReader
     from railldv.separation import separate
 
     plan = prep.plan
@@ -79,10 +79,10 @@ def _separation_only(path: Path, cfg, prep) -> None:
 
 def run(quick: bool = False) -> list[BenchRow]:
     from railldv.parallel import Execution
-    from railldv.recordings.options import resolve_options
-    from railldv.recordings.pipeline import prepare_recording, process_recording
+    from railldv.processing.options import resolve_options
+    from railldv.processing.pipeline import prepare_recording, process_recording
 
-    cfg = load_config("ballasted")
+    cfg = load_config(PROCESS_PRESET)
     n_sleepers = 120 if quick else 580
     rows: list[BenchRow] = []
     with tempfile.TemporaryDirectory(prefix="railldv-bench-") as tmp:

@@ -3,7 +3,7 @@
 The recording (1 hour at 100 kHz; 3 minutes with ``--quick``; the environment
 variable ``RAILLDV_BENCH_SCALE_S`` sets another duration in seconds) is
 generated lazily, chunk by chunk, and written chunked to a temporary folder
-(:mod:`railldv.recordings.long_synthetic`). Each run is ``railldv process``'s
+(:mod:`railldv.synthetic.long`). Each run is ``railldv process``'s
 batch path (Gaussian weighting, outputs and database) in a fresh subprocess,
 serial for 1 worker and a spawned process pool for 2. Rows: LDV samples per
 second, peak RSS of the driver (VmHWM) and of the largest worker
@@ -28,7 +28,7 @@ from railldv.bench import BenchRow
 _RUN = r"""
 import json, resource, sys, time
 from railldv.parallel import Execution
-from railldv.recordings.batch import process_recordings
+from railldv.workflows import process_recordings
 path, out, workers = sys.argv[1], sys.argv[2], int(sys.argv[3])
 start = time.perf_counter()
 [o] = process_recordings([path], "ballasted", out_dir=out, execution=Execution(workers=workers))
@@ -59,8 +59,8 @@ def _run(path: Path, out: Path, workers: int) -> dict[str, float]:
 
 
 def run(quick: bool = False) -> list[BenchRow]:
-    from railldv.recordings import write_recording
-    from railldv.recordings.long_synthetic import LongFieldSpec, long_field_recording
+    from railldv.io import write_recording
+    from railldv.synthetic.long import LongFieldSpec, long_field_recording
 
     duration = _duration_s(quick)
     with tempfile.TemporaryDirectory(prefix="railldv-scale-") as tmp:

@@ -2,7 +2,7 @@
 
 Baseline: the straightforward method of Section 2.1 timed in the same run, i.e.
 at every detector step the overlap area with every speckle of the pattern
-(NumPy over speckles, :mod:`railldv.speckle.reference`), Eq. 8, Eqs. 9-10, then
+(NumPy over speckles, :mod:`railldv.oracles.speckle`), Eq. 8, Eqs. 9-10, then
 the same front end. It runs on a shorter duration and is compared per output
 sample; its cost per step grows with the pattern length, so the ratio on a full
 signal would be larger still.
@@ -19,8 +19,8 @@ from railldv.config import load_config
 def _baseline(cfg, speed_kmh: float, duration_s: float, fs_hz: float) -> None:
     import numpy as np
 
+    from railldv.oracles.speckle import brute_force_xi
     from railldv.speckle import simulate as sim
-    from railldv.speckle.reference import brute_force_xi
 
     plan = sim._plan(cfg, speed_kmh, fs_hz)
     t_out = np.arange(round(duration_s * fs_hz)) / fs_hz

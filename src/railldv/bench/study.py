@@ -17,7 +17,7 @@ from railldv.bench import BenchRow
 def _time_study(settings, workers: int) -> float:
     from railldv.config import load_config
     from railldv.parallel import Execution
-    from railldv.studies import run_study
+    from railldv.workflows import run_study
 
     config = load_config("vtrack")
     with tempfile.TemporaryDirectory() as out:

@@ -20,6 +20,7 @@ from rich.progress import (
 from rich.text import Text
 
 from railldv.config import RailLdvConfig, load_config, parse_override
+from railldv.parallel import Execution
 
 # markup=False: paths and user text (e.g. "run[raw].h5") must never be parsed as rich markup.
 console = Console(markup=False)
@@ -47,6 +48,25 @@ SetOption = Annotated[
         help="Override one key, e.g. --set track.support_scatter=0 (repeatable).",
     ),
 ]
+
+
+WorkersOption = Annotated[
+    int,
+    typer.Option(help="Local worker processes (default 1: serial in this process; 0: all cores)."),
+]
+SchedulerOption = Annotated[
+    str | None, typer.Option(help="Address of a Dask scheduler, e.g. tcp://host:8786.")
+]
+DaskLocalOption = Annotated[
+    int | None, typer.Option(help="Start a Dask LocalCluster with this many workers.")
+]
+
+
+def execution_from(workers: int = 1, scheduler: str | None = None,
+                   dask_local: int | None = None) -> Execution:
+    """The one mapping from the CLI's options to an :class:`Execution` (0 workers: all cores)."""
+    return Execution(workers=None if workers == 0 else workers, scheduler=scheduler,
+                     dask_local=dask_local)
 
 
 def resolve_config(config: str, overrides: list[str] | None) -> RailLdvConfig:

@@ -7,8 +7,17 @@ from typing import Annotated
 
 import typer
 
-from railldv.cli._common import ConfigOption, SetOption, console
-from railldv.cli.validate_cmd import config_and_options, execution_from
+from railldv.cli._common import (
+    ConfigOption,
+    DaskLocalOption,
+    SchedulerOption,
+    SetOption,
+    WorkersOption,
+    console,
+    execution_from,
+)
+from railldv.cli.validate_cmd import config_and_options
+from railldv.config import LAB_PRESET
 
 
 def calibrate(
@@ -17,17 +26,15 @@ def calibrate(
     params: Annotated[str, typer.Option(
         "--params", help="Comma-separated: k_r, k_s, c_r, c_s or dotted config keys.")
     ] = "k_r,k_s,c_r,c_s",
-    config: ConfigOption = "vtrack-lab",
+    config: ConfigOption = LAB_PRESET,
     overrides: SetOption = None,
     bound_factor: Annotated[float, typer.Option(
         help="Each parameter stays within \\[p0 / f, p0 * f].")] = 4.0,
     max_evaluations: Annotated[int, typer.Option(help="Objective evaluations at most.")] = 30,
     force: Annotated[bool, typer.Option("--force", help="Overwrite --out.")] = False,
-    workers: Annotated[int | None, typer.Option(
-        help="Local worker processes for the simulations (default 1).")] = None,
-    scheduler: Annotated[str | None, typer.Option(help="Address of a Dask scheduler.")] = None,
-    dask_local: Annotated[int | None, typer.Option(
-        help="Start a Dask LocalCluster with this many workers.")] = None,
+    workers: WorkersOption = 1,
+    scheduler: SchedulerOption = None,
+    dask_local: DaskLocalOption = None,
 ) -> None:
     """Fit track parameters so the simulated sleeper responses match the trackside ones.
 

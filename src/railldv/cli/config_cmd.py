@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from railldv.cli._common import ConfigOption, SetOption, console, resolve_config
-from railldv.config import preset_names
+from railldv.config import SIMULATION_PRESET, preset_names
 
 app = typer.Typer(help="Show presets and resolved configurations.", no_args_is_help=True)
 
@@ -17,7 +17,7 @@ def show(
     preset: Annotated[
         str | None, typer.Option("--preset", "-p", help="Preset to show (default vtrack).")
     ] = None,
-    config: ConfigOption = "vtrack",
+    config: ConfigOption = SIMULATION_PRESET,
     overrides: SetOption = None,
 ) -> None:
     """Print the resolved configuration as TOML."""

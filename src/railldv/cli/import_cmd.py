@@ -29,8 +29,8 @@ def import_recording(
     ] = None,
 ) -> None:
     """Import SRC through the channel mapping and write the canonical recording OUT."""
-    from railldv.recordings.io import convert_recording
-    from railldv.recordings.sync import SyncWarning, synchronise
+    from railldv.io import convert_recording
+    from railldv.processing.sync import SyncWarning, synchronise
 
     if out.exists() and not force:
         raise StoreError(f"{out} exists; pass --force to replace it")

@@ -8,14 +8,26 @@ from typing import Annotated
 
 import typer
 
-from railldv.cli._common import ConfigOption, SetOption, console, err_console, progress_bar, styled
+from railldv.cli._common import (
+    ConfigOption,
+    DaskLocalOption,
+    SchedulerOption,
+    SetOption,
+    WorkersOption,
+    console,
+    err_console,
+    execution_from,
+    progress_bar,
+    styled,
+)
+from railldv.config import PROCESS_PRESET
 
 
 def process(
     recordings: Annotated[list[Path], typer.Argument(help="Recordings (.h5, format v1).")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder: one sub-folder "
                                                           "per recording.")],
-    config: ConfigOption = "ballasted",
+    config: ConfigOption = PROCESS_PRESET,
     overrides: SetOption = None,
     db: Annotated[Path | None, typer.Option(
         "--db", help="Results database (default OUT/railldv.duckdb).")] = None,
@@ -25,12 +37,9 @@ def process(
     force: Annotated[bool, typer.Option(
         "--force", help="Reprocess recordings already complete with the same configuration "
                         "(default: skip them).")] = False,
-    workers: Annotated[int | None, typer.Option(
-        help="Local worker processes (default 1 = serial in this process).")] = None,
-    scheduler: Annotated[str | None, typer.Option(
-        help="Address of a Dask scheduler, e.g. tcp://host:8786.")] = None,
-    dask_local: Annotated[int | None, typer.Option(
-        help="Start a Dask LocalCluster with this many workers.")] = None,
+    workers: WorkersOption = 1,
+    scheduler: SchedulerOption = None,
+    dask_local: DaskLocalOption = None,
 ) -> None:
     """Separate vibration and speckle noise per sleeper for each recording (Sections 4-5).
 
@@ -41,10 +50,9 @@ def process(
     are still processed; the exit code is 2 if any file failed.
     """
     from railldv.config import parse_override
-    from railldv.parallel import Execution
-    from railldv.recordings.batch import process_recordings
-    from railldv.recordings.options import resolve_options, split_overrides
-    from railldv.recordings.pipeline import resolve_config
+    from railldv.processing.options import resolve_options, split_overrides
+    from railldv.processing.pipeline import resolve_config
+    from railldv.workflows import process_recordings
 
     parsed = dict(parse_override(text) for text in overrides or [])
     config_overrides, process_overrides = split_overrides(parsed)
@@ -52,8 +60,7 @@ def process(
     if config_overrides:
         cfg = cfg.with_overrides(config_overrides)
     options = resolve_options(process_overrides, weighting=weighting)
-    execution = Execution(workers=workers if workers is not None else 1,
-                          scheduler=scheduler, dask_local=dask_local)
+    execution = execution_from(workers, scheduler, dask_local)
     console.print(f"process: {len(recordings)} recording(s), {options.weighting} weighting, "
                   f"preset {cfg.preset or 'custom'}, on {execution.describe()}")
     failed = 0

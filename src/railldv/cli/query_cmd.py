@@ -30,7 +30,7 @@ def query(
 ) -> None:
     """Run SQL on the results database (tables: recordings, sleepers); never writes to it."""
     from railldv.fileio import atomic_path
-    from railldv.store import query as run_query
+    from railldv.results.store import query as run_query
 
     frame = run_query(db, sql)
     table = Table(title=f"{len(frame)} row(s)")

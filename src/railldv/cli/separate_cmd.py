@@ -98,7 +98,7 @@ def separate(
 ) -> None:
     """Separate sleeper vibration from speckle noise (Steps 1-3, Section 3.1 of the paper)."""
     from railldv.separation import separate as run_separation
-    from railldv.separation.plot import plot_separation
+    from railldv.viz.separation import plot_separation
 
     extra = [f"separation.{key}={value}" for key, value in (
         ("spike_percent", spike_percent), ("ar_order", ar_order), ("f_low_hz", f_low),

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+from railldv.config import SIMULATION_PRESET
 
 
 def output_paths(out: Path) -> tuple[Path, Path]:
@@ -23,7 +24,7 @@ def simulate(
         Path,
         typer.Option("--out", "-o", help="Output folder (writes run.h5 and run.png) or .h5 file."),
     ],
-    config: ConfigOption = "vtrack",
+    config: ConfigOption = SIMULATION_PRESET,
     overrides: SetOption = None,
     seed: Annotated[
         int, typer.Option("--seed", help="Track seed (irregularity, support scatter).")
@@ -31,8 +32,8 @@ def simulate(
 ) -> None:
     """Simulate the train-track-LDV system at one speed (Section 2.1 of the paper)."""
     from railldv.dynamics import simulate_track
-    from railldv.dynamics.plot import plot_run
     from railldv.units import check_speed_kmh
+    from railldv.viz.dynamics import plot_run
 
     check_speed_kmh(speed)
     cfg = resolve_config(config, overrides)

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+from railldv.config import SIMULATION_PRESET
 
 # Show a progress bar when the run spans more internal steps than this.
 _PROGRESS_STEPS = 4_000_000
@@ -17,7 +18,7 @@ def speckle(
     speed: Annotated[float, typer.Option("--speed", help="Vehicle speed \\[km/h].")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output HDF5 file (.h5).")],
     duration: Annotated[float, typer.Option("--duration", help="Signal length \\[s].")] = 0.1,
-    config: ConfigOption = "vtrack",
+    config: ConfigOption = SIMULATION_PRESET,
     overrides: SetOption = None,
     seed: Annotated[int, typer.Option(help="Seed of the speckle pattern.")] = 0,
     task: Annotated[int, typer.Option(help="Task key, e.g. the sleeper index.")] = 0,
@@ -35,8 +36,8 @@ def speckle(
     from railldv.fileio import atomic_path
     from railldv.provenance import package_version
     from railldv.speckle import simulate_speckle, speckle_geometry
-    from railldv.speckle.plot import plot_speckle_noise
     from railldv.units import check_positive
+    from railldv.viz.speckle import plot_speckle_noise
 
     if out.exists() and not overwrite:
         raise StoreError(f"{out} exists; choose another --out or pass --overwrite")

@@ -8,12 +8,23 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+from railldv.cli._common import (
+    ConfigOption,
+    DaskLocalOption,
+    SchedulerOption,
+    SetOption,
+    WorkersOption,
+    console,
+    execution_from,
+    progress_bar,
+    resolve_config,
+)
+from railldv.config import SIMULATION_PRESET
 
 
 def study(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")],
-    config: ConfigOption = "vtrack",
+    config: ConfigOption = SIMULATION_PRESET,
     overrides: SetOption = None,
     speeds: Annotated[
         str | None,
@@ -25,20 +36,14 @@ def study(
     quick: Annotated[
         bool, typer.Option("--quick", help="A few speeds and fewer sweep points (about a minute).")
     ] = False,
-    workers: Annotated[
-        int | None, typer.Option(help="Local worker processes (default: all cores; 1 = serial).")
-    ] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Address of a Dask scheduler, e.g. tcp://host:8786.")
-    ] = None,
-    dask_local: Annotated[
-        int | None, typer.Option(help="Start a Dask LocalCluster with this many workers.")
-    ] = None,
+    workers: WorkersOption = 1,
+    scheduler: SchedulerOption = None,
+    dask_local: DaskLocalOption = None,
 ) -> None:
     """Separation performance (Table 1), tuning (Fig. 7) and SNR against speed (Fig. 11a)."""
-    from railldv.parallel import Execution
-    from railldv.studies import StudySettings, quick_settings, run_study
+    from railldv.studies import StudySettings, quick_settings
     from railldv.studies.settings import middle_sleepers, parse_speeds
+    from railldv.workflows import run_study
 
     cfg = resolve_config(config, overrides)
     chosen = {"n_sleepers": sleepers, "n_seeds": seeds, "seed": seed}
@@ -46,7 +51,7 @@ def study(
         chosen["speeds_kmh"] = parse_speeds(speeds)
     settings = _settings(quick, chosen, StudySettings, quick_settings)
     middle_sleepers(cfg.track.n_sleepers, settings.n_sleepers)  # fail before any work
-    execution = Execution(workers=workers, scheduler=scheduler, dask_local=dask_local)
+    execution = execution_from(workers, scheduler, dask_local)
     n_tasks = len(settings.speeds_kmh) * settings.n_seeds
     console.print(f"study: {len(settings.speeds_kmh)} speeds × {settings.n_seeds} seed(s) × "
                   f"{settings.n_sleepers} sleepers on {execution.describe()}")

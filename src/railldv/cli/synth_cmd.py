@@ -7,7 +7,16 @@ from typing import Annotated
 
 import typer
 
-from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+from railldv.cli._common import (
+    ConfigOption,
+    SetOption,
+    WorkersOption,
+    console,
+    execution_from,
+    progress_bar,
+    resolve_config,
+)
+from railldv.config import PROCESS_PRESET
 
 
 def _speed_range(text: str) -> tuple[float, float]:
@@ -26,7 +35,7 @@ def synth_recording(
     sleepers: Annotated[int, typer.Option("--sleepers", help="Sleepers in the run.")] = 580,
     speeds: Annotated[str, typer.Option(
         "--speeds", help="Speed range min:max \\[km/h] of the smooth profile.")] = "5:30",
-    config: ConfigOption = "ballasted",
+    config: ConfigOption = PROCESS_PRESET,
     overrides: SetOption = None,
     seed: Annotated[int, typer.Option(help="Seed of the track, noise, clocks and draws.")] = 0,
     sim_speeds: Annotated[int, typer.Option(
@@ -34,16 +43,14 @@ def synth_recording(
     ] = 6,
     recording_id: Annotated[str | None, typer.Option(
         "--id", help="Recording id (default synth-<seed>).")] = None,
-    workers: Annotated[int | None, typer.Option(
-        help="Local worker processes (default 1 = serial).")] = None,
+    workers: WorkersOption = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
 ) -> None:
     """Synthetic field recording: track dynamics + speckle + LDV body vibration + clocks + truth."""
     from railldv.errors import StoreError
-    from railldv.parallel import Execution
-    from railldv.recordings import write_recording
-    from railldv.recordings.figures import plot_synthetic_truth
-    from railldv.recordings.synthetic import SynthSpec, synthetic_recording
+    from railldv.io import write_recording
+    from railldv.synthetic.field import SynthSpec, synthetic_recording
+    from railldv.viz.recording import plot_synthetic_truth
 
     if out.exists() and not force:
         raise StoreError(f"{out} exists; choose another --out or pass --force")
@@ -52,7 +59,7 @@ def synth_recording(
     spec = SynthSpec(n_sleepers=sleepers, speed_min_kmh=lo, speed_max_kmh=hi,
                      n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id)
     spec.check()
-    execution = Execution(workers=workers if workers is not None else 1)
+    execution = execution_from(workers)
     with progress_bar("simulating track and speckle", None) as bar:
         task = bar.tasks[0].id
         rec = synthetic_recording(

@@ -7,14 +7,18 @@ from typing import Annotated
 
 import typer
 
-from railldv.cli._common import ConfigOption, SetOption, console, err_console, styled
-
-
-def execution_from(workers: int | None, scheduler: str | None, dask_local: int | None):
-    from railldv.parallel import Execution
-
-    return Execution(workers=workers if workers is not None else 1, scheduler=scheduler,
-                     dask_local=dask_local)
+from railldv.cli._common import (
+    ConfigOption,
+    DaskLocalOption,
+    SchedulerOption,
+    SetOption,
+    WorkersOption,
+    console,
+    err_console,
+    execution_from,
+    styled,
+)
+from railldv.config import LAB_PRESET
 
 
 def config_and_options(config: str, overrides: list[str] | None):
@@ -34,16 +38,13 @@ def config_and_options(config: str, overrides: list[str] | None):
 def validate(
     recording: Annotated[Path, typer.Argument(help="Recording (.h5, format v1).")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")],
-    config: ConfigOption = "vtrack-lab",
+    config: ConfigOption = LAB_PRESET,
     overrides: SetOption = None,
     force: Annotated[bool, typer.Option(
         "--force", help="Replace validation results already in --out.")] = False,
-    workers: Annotated[int | None, typer.Option(
-        help="Local worker processes for the per-speed simulations (default 1).")] = None,
-    scheduler: Annotated[str | None, typer.Option(
-        help="Address of a Dask scheduler, e.g. tcp://host:8786.")] = None,
-    dask_local: Annotated[int | None, typer.Option(
-        help="Start a Dask LocalCluster with this many workers.")] = None,
+    workers: WorkersOption = 1,
+    scheduler: SchedulerOption = None,
+    dask_local: DaskLocalOption = None,
 ) -> None:
     """Compare a recording with the simulator at each of its speeds.
 
@@ -55,7 +56,7 @@ def validate(
     (band_hz, noise_band_hz, speed_bin_kmh, simulated_sleeper, seed, ...).
     """
     from railldv.errors import RecordingError
-    from railldv.validation.outputs import write_validation
+    from railldv.report.validation import write_validation
     from railldv.validation.validate import validate_recording
 
     if not recording.is_file():

@@ -1,6 +1,6 @@
 """Speed studies: separation performance (Table 1), tuning (Fig. 7), SNR vs speed (Fig. 11a)."""
 
-from railldv.studies.runner import StudyResult, compute_study, run_study, write_study
+from railldv.studies.runner import StudyResult, compute_study
 from railldv.studies.settings import StudySettings, parse_speeds, quick_settings
 
 __all__ = [
@@ -9,6 +9,4 @@ __all__ = [
     "compute_study",
     "parse_speeds",
     "quick_settings",
-    "run_study",
-    "write_study",
 ]

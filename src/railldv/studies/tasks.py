@@ -90,7 +90,7 @@ def _warm_up(fs_hz: float, config: RailLdvConfig) -> None:
 def run_speed_task(task: SpeedTask) -> dict[str, list[dict[str, Any]]]:
     """Simulate one pass and score every requested sleeper. Returns row lists per table."""
     from railldv import simulate_track
-    from railldv.signals import sleeper_ldv_signal
+    from railldv.ldv import sleeper_ldv_signal
 
     config, settings = task.config, task.settings
     run = simulate_track(config, task.speed_kmh, seed=task.seed, sleepers=task.sleepers)

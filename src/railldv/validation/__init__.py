@@ -13,9 +13,9 @@ See ``docs/validation.md``.
 
 from __future__ import annotations
 
+from railldv.synthetic.lab import SimulatedLabSpec, simulated_lab_recording
 from railldv.validation.calibrate import CalibrationResult, calibrate
 from railldv.validation.options import ValidationOptions
-from railldv.validation.synthetic_lab import SimulatedLabSpec, simulated_lab_recording
 from railldv.validation.validate import ValidationResult, validate_recording
 
 __all__ = [

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from railldv.config import RailLdvConfig, load_config
+from railldv.config import LAB_PRESET, RailLdvConfig, load_config
 from railldv.errors import InvalidParameterError, RecordingError
 from railldv.parallel import Execution, run_tasks
 from railldv.validation import compare
@@ -176,7 +176,7 @@ def calibrate(path: str | os.PathLike, params=("k_r", "k_s", "c_r", "c_s"),
     if not names or len(set(names)) != len(names):
         raise InvalidParameterError(f"params must name distinct parameters, got {params!r}")
     keys = tuple(parameter_key(p) for p in names)
-    base = config if isinstance(config, RailLdvConfig) else load_config(config or "vtrack-lab")
+    base = config if isinstance(config, RailLdvConfig) else load_config(config or LAB_PRESET)
     base = base.with_overrides({"track.support_scatter": 0.0})
     p0 = np.array([_get(base, k) for k in keys])
     opts = resolve_validation_options(options)

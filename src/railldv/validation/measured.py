@@ -8,12 +8,12 @@ circumference ``2 pi radius``; a pass is every stretch where the contact point i
 (field), the one pass at the sleeper's own centre time is used: the wheel is over the
 sleeper ``Delta x / v`` after the spot (``ldv.laser_wheel_offset_m`` of the config). The
 velocity of each pass is the acceleration integrated in the frequency domain
-(:func:`railldv.recordings.integrate.integrate_acceleration`, Brandt & Brincker 2014)
+(:func:`railldv.processing.integrate.integrate_acceleration`, Brandt & Brincker 2014)
 over the pass plus ``3 / f_c`` of margin on each side, which is then dropped.
 
 **Noise segments.** The LDV centre segment of every sleeper (``d / v`` at the sleeper
 centre, as ``process --weighting centre``), from the pipeline's sleeper centres and
-speeds (:func:`railldv.recordings.pipeline.prepare_recording`).
+speeds (:func:`railldv.processing.pipeline.prepare_recording`).
 
 **Speeds.** Passes and sleepers are grouped by ``round(v / speed_bin_kmh)``; each
 group is one speed, simulated at the mean speed of its members.
@@ -29,12 +29,12 @@ from pathlib import Path
 import numpy as np
 
 from railldv.config import RailLdvConfig
-from railldv.recordings.integrate import default_margin_samples, integrate_acceleration
-from railldv.recordings.lab import sleeper_times_from_encoder
-from railldv.recordings.options import resolve_options
-from railldv.recordings.pipeline import prepare_recording
-from railldv.recordings.schema import Recording
-from railldv.recordings.segmentation import plan_centre_segments
+from railldv.processing.integrate import default_margin_samples, integrate_acceleration
+from railldv.processing.lab import sleeper_times_from_encoder
+from railldv.processing.options import resolve_options
+from railldv.processing.pipeline import prepare_recording
+from railldv.processing.segmentation import plan_centre_segments
+from railldv.recording import Recording
 from railldv.units import KMH_PER_MS
 from railldv.validation.options import ValidationOptions
 
@@ -152,7 +152,7 @@ def trackside_passes(rec: Recording, centres_s: np.ndarray, speeds_m_s: np.ndarr
 
 def noise_segments(prep, config: RailLdvConfig) -> list[NoiseSegment]:
     """The centre segment of every sleeper with a valid one."""
-    from railldv.recordings.segmentation import DEFAULT_MIN_SAMPLES
+    from railldv.processing.segmentation import DEFAULT_MIN_SAMPLES
     from railldv.separation.method import minimum_length
 
     rec = prep.recording

@@ -22,12 +22,12 @@ import numpy as np
 from scipy import fft as sp_fft
 
 from railldv.config import RailLdvConfig
-from railldv.recordings.integrate import (
+from railldv.processing.integrate import (
     default_margin_samples,
     highpass_magnitude,
     integrate_acceleration,
 )
-from railldv.validation.synthetic_lab import ballast_fill
+from railldv.synthetic.lab import ballast_fill
 
 
 @dataclass(frozen=True, eq=False)

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from railldv.config import RailLdvConfig, load_config
+from railldv.config import LAB_PRESET, RailLdvConfig, load_config
 from railldv.errors import InvalidParameterError
 from railldv.parallel import Execution, run_tasks
 from railldv.validation import compare
@@ -128,7 +128,7 @@ def _spread(items: list, limit: int) -> list:
 
 
 def _measured_noise(data: MeasuredData, segments: list, config: RailLdvConfig) -> list:
-    from railldv.recordings.hdf5 import read_ldv_chunk
+    from railldv.io.hdf5 import read_ldv_chunk
     from railldv.separation import separate
 
     pieces = [np.asarray(read_ldv_chunk(data.path, s.start, s.stop), float) for s in segments]
@@ -207,7 +207,7 @@ def validate_recording(path: str | os.PathLike, config: RailLdvConfig | str | No
     ``config`` is a config, preset name or TOML path (default ``vtrack-lab``);
     ``execution`` says where the per-speed simulations run (default serial).
     """
-    cfg = config if isinstance(config, RailLdvConfig) else load_config(config or "vtrack-lab")
+    cfg = config if isinstance(config, RailLdvConfig) else load_config(config or LAB_PRESET)
     opts = resolve_validation_options(options)
     data = read_measured(Path(path), cfg, opts)
     groups = _groups(data, opts.speed_bin_kmh)

@@ -1,0 +1,32 @@
+"""Recordings on disk: the canonical HDF5 format and the readers of source formats.
+
+- :mod:`railldv.io.hdf5`: the one HDF5 access layer (lazy datasets, chunked reads,
+  the atomic writer of the canonical format);
+- :mod:`railldv.io.native`: the validated reader of the canonical format;
+- :mod:`railldv.io.csv`, :mod:`railldv.io.tdms`, :mod:`railldv.io.matlab`: source
+  formats, each a reader plugin behind :func:`import_recording` and a TOML mapping.
+"""
+
+from railldv.io.build import (
+    convert_recording,
+    import_recording,
+    mapped_recording,
+    rate_from_time,
+)
+from railldv.io.hdf5 import LazyDataset, read_ldv_chunk, write_recording
+from railldv.io.mapping import ImportMapping, load_mapping, parse_mapping
+from railldv.io.native import read_recording
+
+__all__ = [
+    "ImportMapping",
+    "LazyDataset",
+    "convert_recording",
+    "import_recording",
+    "load_mapping",
+    "mapped_recording",
+    "parse_mapping",
+    "rate_from_time",
+    "read_ldv_chunk",
+    "read_recording",
+    "write_recording",
+]

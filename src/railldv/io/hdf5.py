@@ -1,0 +1,174 @@
+"""Write canonical recordings (HDF5, format version 1) and read them lazily.
+
+Writing is atomic (temporary file, then rename) and streams sampled channels in
+chunks, so a source larger than memory can be converted. :class:`LazyDataset`
+and :func:`read_ldv_chunk` read stretches of a channel without the rest;
+validated reading is :func:`railldv.io.native.read_recording`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from railldv.errors import RecordingError
+from railldv.fileio import atomic_path
+from railldv.provenance import history_entry
+from railldv.recording import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    SAMPLE_CHUNK_ROWS,
+    TIME_UNITS,
+    Channel,
+    Recording,
+    recording_problems,
+)
+
+
+class LazyDataset:
+    """Read-on-demand view of one HDF5 dataset.
+
+    The file is opened for each read and closed again, so the view holds no
+    handle, pickles to worker processes, and reads only the slices asked for.
+    """
+
+    def __init__(self, path: str | os.PathLike, name: str, shape: tuple[int, ...],
+                 dtype: np.dtype) -> None:
+        self.path = Path(path)
+        self.name = name
+        self.shape = tuple(shape)
+        self.dtype = np.dtype(dtype)
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, key: Any) -> np.ndarray:
+        try:
+            with h5py.File(self.path, "r") as f:
+                return np.asarray(f[self.name][key])
+        except OSError as exc:
+            raise RecordingError(f"{self.path}: {self.name}: cannot read samples ({exc})") from exc
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        out = self[()]
+        return out if dtype is None else out.astype(dtype)
+
+    def __repr__(self) -> str:
+        return f"LazyDataset({str(self.path)!r}, {self.name!r}, shape={self.shape})"
+
+
+# ----------------------------------------------------------------------------- writing
+def write_recording(path: str | os.PathLike, recording: Recording, *, overwrite: bool = True,
+                    compression: str | None = None) -> Path:
+    """Validate ``recording`` and write it to ``path`` atomically; return the path.
+
+    Sampled channels are copied in blocks of :data:`SAMPLE_CHUNK_ROWS` rows into
+    chunked datasets; a non-finite sample aborts the write (nothing is left at
+    ``path``). ``compression`` is passed to h5py (``"gzip"``, ``"lzf"`` or None).
+
+    Raises
+    ------
+    RecordingError
+        The recording is invalid (every problem listed) or has a non-finite sample.
+    StoreError
+        ``path`` exists and ``overwrite`` is False, or the folder cannot be created.
+    """
+    problems = recording_problems(recording)
+    if problems:
+        raise RecordingError(f"{path}: cannot write recording: " + "; ".join(problems))
+    with atomic_path(path, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+        _write_root(f, recording)
+        ldv = f.create_group("ldv")
+        _write_channel(ldv, "velocity", recording.ldv_velocity, compression)
+        _write_times(ldv, "reference_times_s", recording.ldv_reference_times_s)
+        if recording.body_acceleration is not None:
+            _write_channel(ldv, "body_acceleration", recording.body_acceleration, compression)
+        track = f.create_group("track")
+        track.attrs["sleeper_spacing_m"] = float(recording.track.sleeper_spacing_m)
+        track.attrs["sleeper_width_m"] = float(recording.track.sleeper_width_m)
+        camera = f.create_group("camera")
+        camera.attrs["source"] = recording.camera_source
+        _write_times(camera, "sleeper_times_s", recording.camera_sleeper_times_s)
+        _write_times(camera, "reference_times_s", recording.camera_reference_times_s)
+        if recording.trackside is not None:
+            side = f.create_group("trackside")
+            _write_channel(side, "acceleration", recording.trackside.acceleration, compression)
+            side.create_dataset("sleeper_indices",
+                                data=np.asarray(recording.trackside.sleeper_indices, np.int64))
+        if recording.encoder is not None:
+            enc = f.create_group("encoder")
+            _write_channel(enc, "angle_rad", recording.encoder.angle, compression)
+            for key, value in vars(recording.encoder.geometry).items():
+                enc.attrs[key] = float(value)
+        meta = f.create_group("metadata")
+        for key, value in recording.metadata.items():
+            meta.attrs[key] = value
+        if recording.truth or recording.truth_attrs:
+            truth = f.create_group("truth")
+            for key, value in recording.truth_attrs.items():
+                truth.attrs[key] = value
+            for key, value in recording.truth.items():
+                truth.create_dataset(key, data=np.asarray(value))
+    return Path(path)
+
+
+def _write_root(f: h5py.File, rec: Recording) -> None:
+    f.attrs["format"] = FORMAT_NAME
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["recording_id"] = rec.recording_id
+    history = [*rec.history, history_entry("write_recording", recording_id=rec.recording_id)]
+    f.attrs["history_json"] = json.dumps(history)
+
+
+def _write_times(group: h5py.Group, name: str, times: Any) -> None:
+    ds = group.create_dataset(name, data=np.asarray(times, np.float64))
+    ds.attrs["units"] = TIME_UNITS
+
+
+def _write_channel(group: h5py.Group, name: str, channel: Channel,
+                   compression: str | None) -> None:
+    shape = tuple(channel.data.shape)
+    dtype = np.dtype(channel.data.dtype)
+    rows = min(SAMPLE_CHUNK_ROWS, shape[0])
+    ds = group.create_dataset(name, shape=shape, dtype=dtype, chunks=(rows, *shape[1:]),
+                              compression=compression)
+    ds.attrs["units"] = channel.units
+    ds.attrs["fs_hz"] = float(channel.fs_hz)
+    ds.attrs["t0_s"] = float(channel.t0_s)
+    for start, block in channel.iter_chunks():
+        bad = np.flatnonzero(~np.isfinite(block).reshape(len(block), -1).all(axis=1))
+        if bad.size:
+            raise RecordingError(f"{group.name}/{name}: non-finite sample (NaN/inf) at index "
+                                 f"{start + int(bad[0])}; clean or cut the source first")
+        ds[start:start + len(block)] = block
+
+
+def read_ldv_chunk(path: str | os.PathLike, start: int, stop: int) -> np.ndarray:
+    """LDV velocity samples ``start:stop`` [m/s] from a recording, without reading the rest.
+
+    Only the root ``format`` attribute and the dataset are checked; call
+    :func:`read_recording` once first to validate the whole file.
+    """
+    path = Path(path)
+    try:
+        with h5py.File(path, "r") as f:
+            if f.attrs.get("format") not in (FORMAT_NAME, FORMAT_NAME.encode()):
+                raise RecordingError(f"{path}: not a {FORMAT_NAME} file")
+            ds = f.get("ldv/velocity")
+            if not isinstance(ds, h5py.Dataset):
+                raise RecordingError(f"{path}: /ldv/velocity: dataset is missing")
+            if not 0 <= start <= stop <= ds.shape[0]:
+                raise RecordingError(f"{path}: /ldv/velocity: samples {start}:{stop} outside "
+                                     f"0:{ds.shape[0]}")
+            return np.asarray(ds[start:stop])
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot read /ldv/velocity ({exc})") from exc

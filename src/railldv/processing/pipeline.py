@@ -1,0 +1,358 @@
+"""Recording processing pipeline: one canonical recording to per-sleeper results.
+
+:func:`process_recording` runs, for one file:
+
+1. **validate** the whole file (:func:`read_recording`, lazy: no samples read);
+2. **sleeper centres in the LDV clock**: the camera times mapped by the clock
+   fit from the reference objects (:func:`synchronise`, offset and, with >= 3
+   references, drift). Laboratory recordings (``/camera`` attr ``source =
+   "encoder"``) recompute the times from ``/encoder/angle_rad``
+   (:func:`sleeper_times_from_encoder`), one clock;
+3. **speed** per sleeper from successive centres (uniform spacing d_s);
+4. **segment plan**: Gaussian-weighted offset segments of d / v per sleeper
+   (Section 5.3, Fig. 12), or the centre segment only (Section 4);
+5. **per sleeper**, in blocks of sleepers run as independent tasks
+   (:mod:`railldv.processing.blocks`; serial, processes or Dask via
+   :func:`railldv.parallel.run_tasks`): read only that sleeper's span, subtract
+   the LDV's own vibration, separate each segment, per-segment RMS vibration,
+   RMS noise, spectrum of x1, trackside correlation;
+6. **combine** with the weights (SNR by Eq. 13 per segment, weighted in dB, as
+   in the paper), dominant frequency, quality flags; a
+   :func:`railldv.results.store.sleeper_table` frame.
+
+Peak memory does not grow with the recording's length in samples: the driver
+holds per-sleeper arrays only (about 1 kB per sleeper, most of it the spectrum
+strip), each task holds one sleeper's span and two integration windows.
+Writing figures, report and the results store is :mod:`railldv.runs.outputs`.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from railldv.config import PROCESS_PRESET, RailLdvConfig, load_config
+from railldv.errors import InvalidParameterError, RecordingError
+from railldv.io.native import read_recording
+from railldv.parallel import Execution, run_tasks
+from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
+from railldv.processing.lab import lab_centre_times
+from railldv.processing.options import ProcessOptions, resolve_options
+from railldv.processing.quality import near_reference_mask, sleeper_flags
+from railldv.processing.segmentation import (
+    DEFAULT_MIN_SAMPLES,
+    SegmentPlan,
+    combine_segment_results,
+    plan_segments,
+)
+from railldv.processing.speed import interval_outliers, sleeper_speeds_m_s
+from railldv.processing.sync import ClockSync, SyncWarning, synchronise
+from railldv.recording import Recording
+from railldv.results import sleeper_table
+from railldv.units import KMH_PER_MS
+
+Progress = Callable[[int, int], None]
+"""``progress(sleepers_done, sleepers_total)``."""
+
+
+@dataclass(eq=False)
+class PreparedRecording:
+    """A validated recording with its clock fit, sleeper centres, speeds and segment plan."""
+
+    path: Path
+    recording: Recording
+    sync: ClockSync
+    sync_warning: str | None
+    centre_times_s: np.ndarray  # LDV clock
+    speeds_m_s: np.ndarray
+    plan: SegmentPlan
+    speed_jump: np.ndarray
+    near_reference: np.ndarray
+    lab_mode: bool
+    body_correction: bool
+    body_highpass_hz: float
+    trackside_highpass_hz: float
+    trackside: dict[int, tuple[int, ...]]  # sleeper -> accelerometer columns
+
+    @property
+    def recording_id(self) -> str:
+        return self.recording.recording_id
+
+
+@dataclass(eq=False)
+class RecordingResult:
+    """Everything processing one recording gives (per sleeper; no sample data).
+
+    ``sleepers`` is the store's :func:`~railldv.results.store.sleeper_table` frame;
+    ``trackside`` has one row per (sleeper, trackside accelerometer) or is None.
+    The ``segment_*`` arrays are (n_sleepers, n_offsets); ``spectra`` holds the
+    amplitude spectrum of x1 per sleeper on ``spectrum_freq_hz`` (Fig. 9c-d).
+    """
+
+    recording_id: str
+    source_path: Path
+    config: RailLdvConfig
+    options: ProcessOptions
+    sleepers: pd.DataFrame
+    trackside: pd.DataFrame | None
+    sync: ClockSync
+    plan: SegmentPlan
+    segment_rms_vibration: np.ndarray
+    segment_rms_noise: np.ndarray
+    segment_failed: np.ndarray
+    spectra: np.ndarray
+    spectrum_freq_hz: np.ndarray
+    metadata: dict[str, Any]
+    prepared: PreparedRecording | None = field(default=None, repr=False)
+    outputs: dict[str, Path] = field(default_factory=dict)
+
+    def sleeper_block(self, sleeper: int) -> SleeperBlock:
+        """The one-sleeper task of ``sleeper`` (to re-read and re-separate it, e.g. Fig. 10)."""
+        if self.prepared is None:
+            raise InvalidParameterError("this result does not keep its prepared recording")
+        opts = self.options.model_copy(update={"block_sleepers": 1})
+        return block_tasks(self.prepared, self.config, opts, range(sleeper, sleeper + 1))[0]
+
+
+def resolve_config(config: RailLdvConfig | str | os.PathLike | None) -> RailLdvConfig:
+    """A RailLdvConfig from a config, preset name or TOML path (None: ``ballasted``)."""
+    if isinstance(config, RailLdvConfig):
+        return config
+    return load_config(PROCESS_PRESET if config is None else str(config))
+
+
+def _sync(rec: Recording) -> tuple[ClockSync, str | None]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SyncWarning)
+        sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
+    message = next((str(w.message) for w in caught if issubclass(w.category, SyncWarning)),
+                   None)
+    return sync, message
+
+
+def _check_band(config: RailLdvConfig, fs_hz: float, path: Path) -> None:
+    sep = config.separation
+    if not sep.f_high_hz < fs_hz / 2:
+        raise InvalidParameterError(
+            f"{path}: separation.f_high_hz ({sep.f_high_hz} Hz) must be below half the LDV "
+            f"sampling rate ({fs_hz / 2:g} Hz)")
+
+
+def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
+                      options: ProcessOptions) -> PreparedRecording:
+    """Steps 1-4: validate, clocks, centres, speeds, segment plan (no samples read)."""
+    from railldv.separation.method import minimum_length
+
+    path = Path(path)
+    rec = read_recording(path, lazy=True)
+    ldv = rec.ldv_velocity
+    _check_band(config, ldv.fs_hz, path)
+    sync, sync_warning = _sync(rec)
+    lab = rec.camera_source == "encoder" and rec.encoder is not None
+    centres = lab_centre_times(rec) if lab else sync.camera_to_ldv(rec.camera_sleeper_times_s)
+    if np.any(np.diff(centres) <= 0):
+        raise RecordingError(f"{path}: sleeper centre times do not increase in the LDV clock")
+    spacing = rec.track.sleeper_spacing_m
+    speeds = sleeper_speeds_m_s(centres, spacing)
+    if not np.all(speeds > 0):
+        raise RecordingError(f"{path}: non-positive speed estimate; check the sleeper times")
+    plan = plan_segments(
+        centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
+        sleeper_width_m=rec.track.sleeper_width_m, sleeper_spacing_m=spacing,
+        n_offsets=options.offsets, neighbour_ratio=options.neighbour_ratio,
+        min_samples=max(DEFAULT_MIN_SAMPLES, minimum_length(config.separation)))
+    near = (np.zeros(len(centres), bool) if rec.camera_source == "encoder" else
+            near_reference_mask(centres, speeds, rec.ldv_reference_times_s, spacing))
+    body = {"auto": rec.body_acceleration is not None, "on": True, "off": False}[
+        options.body_correction]
+    if body and rec.body_acceleration is None:
+        raise RecordingError(f"{path}: process.body_correction = 'on' but the recording has "
+                             "no /ldv/body_acceleration")
+    f_low = config.separation.f_low_hz
+    return PreparedRecording(
+        path=path, recording=rec, sync=sync, sync_warning=sync_warning,
+        centre_times_s=centres, speeds_m_s=speeds, plan=plan,
+        speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
+        body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
+        trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
+        trackside=_trackside_map(rec))
+
+
+def _trackside_map(rec: Recording) -> dict[int, tuple[int, ...]]:
+    if rec.trackside is None:
+        return {}
+    out: dict[int, list[int]] = {}
+    for column, sleeper in enumerate(np.asarray(rec.trackside.sleeper_indices)):
+        if 0 <= sleeper < rec.n_sleepers:
+            out.setdefault(int(sleeper), []).append(column)
+    return {k: tuple(v) for k, v in out.items()}
+
+
+def block_tasks(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
+                sleepers: range | None = None) -> list[SleeperBlock]:
+    """The independent tasks: ``options.block_sleepers`` consecutive sleepers each."""
+    plan, size = prep.plan, options.block_sleepers
+    ldv = prep.recording.ldv_velocity
+    tasks = []
+    sleepers = range(0, plan.n_sleepers) if sleepers is None else sleepers
+    for first in range(sleepers.start, sleepers.stop, size):
+        rows = slice(first, min(first + size, sleepers.stop))
+        side = {s - first: cols for s, cols in prep.trackside.items()
+                if rows.start <= s < rows.stop}
+        tasks.append(SleeperBlock(
+            path=str(prep.path), first_sleeper=first, start=plan.start[rows],
+            stop=plan.stop[rows], valid=plan.valid[rows], weights=plan.weights[rows],
+            fs_hz=ldv.fs_hz, t0_s=ldv.t0_s, separation=config.separation,
+            spectrum_max_hz=spectrum_max_hz(config, ldv.fs_hz),
+            spectrum_points=options.spectrum_points, body_correction=prep.body_correction,
+            body_highpass_hz=prep.body_highpass_hz, trackside=side,
+            trackside_highpass_hz=prep.trackside_highpass_hz))
+    return tasks
+
+
+def spectrum_max_hz(config: RailLdvConfig, fs_hz: float) -> float:
+    """Top of the spectrum strip: 2 f_H, at most 0.9 times the Nyquist frequency [Hz]."""
+    return min(2.0 * config.separation.f_high_hz, 0.45 * fs_hz)
+
+
+def run_blocks(tasks: list[Any], execution: Execution | None,
+               progress: Progress | None = None,
+               fn: Callable[[Any], BlockResult] = process_block) -> list[BlockResult]:
+    """Run the block tasks (results in order) on ``execution``; ``progress`` counts sleepers."""
+    total = sum(t.n_sleepers for t in tasks)
+
+    def on_task(done: int, n_tasks: int) -> None:
+        # run_tasks says how many tasks finished, not which: blocks are of equal size
+        # (but the last), so this is the sleeper count to within one block.
+        if progress is not None:
+            progress(round(total * done / n_tasks), total)
+
+    execution = execution or Execution(workers=1)
+    return run_tasks(fn, tasks, execution, progress=on_task)
+
+
+def _stack(results: list[BlockResult], name: str) -> np.ndarray:
+    return np.concatenate([getattr(r, name) for r in results], axis=0)
+
+
+def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
+                   results: list[BlockResult]) -> RecordingResult:
+    """Step 6: weighted metrics, flags and the results tables from the block results."""
+    plan = prep.plan
+    rms_vib, rms_noise = _stack(results, "rms_vibration"), _stack(results, "rms_noise")
+    failed = _stack(results, "failed")
+    metrics = combine_segment_results(plan.weights, rms_vib, rms_noise)
+    flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=prep.speed_jump,
+                          sync=prep.sync, failed_segments=failed,
+                          near_reference=prep.near_reference)
+    n = plan.n_sleepers
+    frame = sleeper_table(
+        prep.recording_id, np.arange(n), time_s=prep.centre_times_s,
+        speed_kmh=prep.speeds_m_s * KMH_PER_MS, rms_vibration=metrics.rms_vibration,
+        rms_noise=metrics.rms_noise, snr_db=metrics.snr_db,
+        dominant_frequency_hz=_stack(results, "dominant_hz"), flags=flags,
+        n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s)
+    trackside = _trackside_frame(prep, frame, results)
+    ldv = prep.recording.ldv_velocity
+    metadata = _metadata(prep, config, options, results)
+    return RecordingResult(
+        recording_id=prep.recording_id, source_path=prep.path, config=config,
+        options=options, sleepers=frame, trackside=trackside, sync=prep.sync, plan=plan,
+        segment_rms_vibration=rms_vib, segment_rms_noise=rms_noise, segment_failed=failed,
+        spectra=_stack(results, "spectra"),
+        spectrum_freq_hz=np.linspace(0.0, spectrum_max_hz(config, ldv.fs_hz),
+                                     options.spectrum_points),
+        metadata=metadata, prepared=prep)
+
+
+def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
+                     results: list[BlockResult]) -> pd.DataFrame | None:
+    rows = [row for r in results for row in r.trackside_rows]
+    if not rows:
+        return None
+    side = pd.DataFrame(rows).sort_values(["sleeper", "trackside_column"], kind="stable")
+    side.insert(0, "recording_id", prep.recording_id)
+    by_sleeper = frame.set_index("sleeper")
+    side["speed_kmh"] = by_sleeper.loc[side["sleeper"], "speed_kmh"].to_numpy()
+    return side.reset_index(drop=True)
+
+
+def _metadata(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
+              results: list[BlockResult]) -> dict[str, Any]:
+    rec = prep.recording
+    uncovered = int(sum(r.body_uncovered.sum() for r in results))
+    messages = [m for r in results for m in r.messages][:10]
+    return {
+        "recording_id": rec.recording_id,
+        "mode": "laboratory (encoder)" if prep.lab_mode else "field (camera)",
+        "n_sleepers": prep.plan.n_sleepers,
+        "ldv_fs_hz": rec.ldv_velocity.fs_hz,
+        "ldv_samples": rec.ldv_velocity.n_samples,
+        "sync": {"method": prep.sync.method, "offset_s": prep.sync.offset_s,
+                 "drift": prep.sync.drift, "max_abs_residual_s": prep.sync.max_abs_residual_s,
+                 "n_references": len(prep.sync.residuals_s),
+                 "exceeds_tolerance": prep.sync.exceeds_tolerance,
+                 "warning": prep.sync_warning},
+        "body_correction": {"used": prep.body_correction,
+                            "setting": options.body_correction,
+                            "channel_present": rec.body_acceleration is not None,
+                            "highpass_hz": prep.body_highpass_hz if prep.body_correction
+                            else None,
+                            "sleepers_not_fully_covered": uncovered},
+        "trackside": {"sleepers": sorted(prep.trackside),
+                      "highpass_hz": prep.trackside_highpass_hz if prep.trackside else None},
+        "weighting": options.weighting,
+        "n_offsets": options.offsets,
+        "separation_failures": int(sum(r.n_failures for r in results)),
+        "failure_messages": messages,
+        "spectrum": {"f_max_hz": spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
+                     "points": options.spectrum_points},
+    }
+
+
+def process_recording(path: str | os.PathLike,
+                      config: RailLdvConfig | str | os.PathLike | None = None, *,
+                      execution: Execution | None = None,
+                      weighting: str | None = None,
+                      options: ProcessOptions | dict[str, Any] | None = None,
+                      progress: Progress | None = None) -> RecordingResult:
+    """Process one recording into per-sleeper vibration, noise and SNR (nothing written).
+
+    Parameters
+    ----------
+    path
+        A canonical recording (``.h5``, format v1).
+    config
+        A :class:`RailLdvConfig`, preset name or TOML file (None: the processing default,
+        :data:`railldv.config.PROCESS_PRESET`); its ``separation`` section sets Steps 1-3
+        (f_L, f_H, P%, ARIMA orders).
+    execution
+        Where the sleeper blocks run (default: serial in this process).
+    weighting
+        ``"gaussian"`` (default, Section 5.3) or ``"centre"`` (Section 4); overrides
+        ``options.weighting``.
+    options
+        :class:`ProcessOptions` (or a dict of its fields).
+    progress
+        Called as ``progress(sleepers_done, sleepers_total)``.
+
+    To write the results, figures and database rows as well, use
+    :func:`railldv.process_recording` with ``out_dir`` (:mod:`railldv.workflows`).
+
+    Raises
+    ------
+    RecordingError
+        The file is missing, invalid or inconsistent (the message names the file).
+    """
+    cfg = resolve_config(config)
+    opts = resolve_options(options, weighting=weighting)
+    prep = prepare_recording(path, cfg, opts)
+    results = run_blocks(block_tasks(prep, cfg, opts), execution, progress)
+    return combine_blocks(prep, cfg, opts, results)

@@ -1,0 +1,54 @@
+"""Per-sleeper quality flags of a processed recording.
+
+The bits and their meaning: :class:`railldv.results.schema.QualityFlag`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from railldv.processing.segmentation import SegmentPlan
+from railldv.processing.sync import ClockSync
+from railldv.results.schema import QualityFlag
+
+
+def near_reference_mask(centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
+                        reference_times_s: np.ndarray, sleeper_spacing_m: float) -> np.ndarray:
+    """True for sleepers within one spacing of a reference object (times in one clock)."""
+    centres = np.asarray(centre_times_s, float)
+    refs = np.asarray(reference_times_s, float)
+    if refs.size == 0:
+        return np.zeros(centres.shape, bool)
+    gap_s = np.min(np.abs(centres[:, None] - refs[None, :]), axis=1)
+    return gap_s * np.asarray(speeds_m_s, float) <= sleeper_spacing_m
+
+
+def sleeper_flags(plan: SegmentPlan, *, snr_db: np.ndarray | None = None,
+                  speed_jump: np.ndarray | None = None, sync: ClockSync | None = None,
+                  failed_segments: np.ndarray | None = None,
+                  near_reference: np.ndarray | None = None) -> np.ndarray:
+    """Quality mask per sleeper from the segment plan and what the pipeline observed.
+
+    ``failed_segments`` is (n_sleepers, n_offsets) bool: separation raised or
+    gave non-finite metrics on that segment.
+    """
+    n = plan.n_sleepers
+    flags = np.zeros(n, np.int64)
+    flags[plan.truncated] |= QualityFlag.EDGE
+    flags[plan.short] |= QualityFlag.SHORT_SEGMENT
+    usable = plan.valid.copy()
+    if failed_segments is not None:
+        failed = np.asarray(failed_segments, bool) & plan.valid
+        flags[failed.any(axis=1)] |= QualityFlag.SEPARATION_FAILED
+        usable &= ~failed
+    flags[~usable.any(axis=1)] |= QualityFlag.NO_RESULT
+    if speed_jump is not None:
+        flags[np.asarray(speed_jump, bool)] |= QualityFlag.SPEED_JUMP
+    if sync is not None and sync.exceeds_tolerance:
+        flags |= QualityFlag.SYNC_RESIDUAL
+    if snr_db is not None:
+        snr = np.asarray(snr_db, float)
+        flags[np.isfinite(snr) & (snr < 0)] |= QualityFlag.LOW_SNR
+    if near_reference is not None:
+        flags[np.asarray(near_reference, bool)] |= QualityFlag.NEAR_REFERENCE
+    return flags

@@ -1,0 +1,135 @@
+"""The figures and ``report.html`` of a processed recording (``railldv process``).
+
+:func:`write_figures_and_report` is the ``extras`` writer of
+:func:`railldv.runs.outputs.write_outputs`: it runs in the recording's folder before the
+database rows are written, so a stored row means the report is there too.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from railldv.processing.blocks import separate_segment
+from railldv.processing.options import options_toml
+from railldv.report.html import Report
+from railldv.results import QualityFlag
+from railldv.runs.outputs import clean_json, json_default
+from railldv.viz import recording as figures
+
+
+def detail_sleepers(sleepers: pd.DataFrame) -> list[int]:
+    """The two sleepers of Fig. 10: lowest and highest speed among those with a result."""
+    ok = sleepers[(sleepers["flags"].to_numpy() & int(QualityFlag.NO_RESULT)) == 0]
+    if ok.empty:
+        return []
+    picks = [int(ok.loc[ok["speed_kmh"].idxmin(), "sleeper"]),
+             int(ok.loc[ok["speed_kmh"].idxmax(), "sleeper"])]
+    return list(dict.fromkeys(picks))
+
+
+def _details(result: Any) -> list[dict[str, Any]]:
+    out = []
+    frame = result.sleepers.set_index("sleeper")
+    for sleeper in detail_sleepers(result.sleepers):
+        block = result.sleeper_block(sleeper)
+        valid = np.flatnonzero(block.valid[0])
+        k = int(valid[np.argmax(block.weights[0, valid])])
+        try:
+            sep, times = separate_segment(block, 0, k)
+        except Exception as exc:  # a figure must not lose the results
+            result.metadata.setdefault("figure_problems", []).append(
+                f"sleeper {sleeper}: {type(exc).__name__}: {exc}")
+            continue
+        out.append({"sleeper": sleeper, "speed_kmh": float(frame.loc[sleeper, "speed_kmh"]),
+                    "time_s": times, "separation": sep})
+    return out
+
+
+def write_figures(result: Any, folder: Path) -> dict[str, Path]:
+    """The PNG figures of ``result`` in ``folder``."""
+    sep = result.config.separation
+    paths = {
+        "speed_spectrum": figures.plot_speed_spectrum(
+            result.sleepers, result.spectra, result.spectrum_freq_hz, sep.f_low_hz,
+            sep.f_high_hz, folder / "speed_spectrum.png",
+            title=f"{result.recording_id}: speed and spectrum of x1 per sleeper (cf. Fig. 9c-d)"),
+        "speed_boxplots": figures.plot_speed_boxplots(
+            result.sleepers, result.options.speed_bin_kmh, folder / "speed_boxplots.png"),
+    }
+    details = _details(result)
+    if details:
+        paths["sleeper_details"] = figures.plot_sleeper_details(
+            details, folder / "sleeper_details.png")
+    if result.trackside is not None:
+        paths["trackside_figure"] = figures.plot_trackside(result.trackside,
+                                                          folder / "trackside.png")
+    return paths
+
+
+def _bin_summary(result: Any) -> pd.DataFrame:
+    rows = figures.usable_rows(result.sleepers)
+    bins = figures.speed_bins(rows["speed_kmh"].to_numpy(), result.options.speed_bin_kmh)
+    grouped = rows.assign(speed_bin_kmh=bins).groupby("speed_bin_kmh")
+    return pd.DataFrame({
+        "sleepers": grouped.size(),
+        "median RMS vibration [mm/s]": grouped["rms_vibration"].median() * 1e3,
+        "median RMS noise [mm/s]": grouped["rms_noise"].median() * 1e3,
+        "median SNR [dB]": grouped["snr_db"].median(),
+        "median dominant f [Hz]": grouped["dominant_frequency_hz"].median(),
+    }).reset_index()
+
+
+def _flag_counts(sleepers: pd.DataFrame) -> pd.DataFrame:
+    bits = sleepers["flags"].to_numpy()
+    return pd.DataFrame([{"flag": f.name, "sleepers": int(((bits & f.value) != 0).sum())}
+                         for f in QualityFlag])
+
+
+def write_report(result: Any, folder: Path, paths: dict[str, Path]) -> Path:
+    """``report.html``: summary, figures, per-bin table, flags, metadata, configuration."""
+    meta, frame = result.metadata, result.sleepers
+    ok = figures.usable_rows(frame)
+    report = Report(f"railldv process: {result.recording_id}")
+    report.paragraph(
+        f"{len(frame)} sleepers ({len(ok)} with a result and away from reference objects), "
+        f"speed {frame['speed_kmh'].min():.1f}-{frame['speed_kmh'].max():.1f} km/h, median "
+        f"SNR {ok['snr_db'].median():.1f} dB. {meta['mode']}; clocks: {result.sync.summary()}; "
+        f"LDV body-vibration correction: {'on' if meta['body_correction']['used'] else 'off'}; "
+        f"weighting: {meta['weighting']} ({meta['n_offsets']} segment(s) per sleeper).",
+        css_class="key")
+    captions = {
+        "speed_spectrum": "Speed per sleeper and amplitude spectrum of the imputed signal x1 "
+                          "(dashed: f_L, f_H; dots: dominant frequency) (cf. Fig. 9c-d).",
+        "sleeper_details": "The lowest- and highest-speed sleepers: raw, imputed, vibration and "
+                           "noise of the highest-weight segment (cf. Fig. 10).",
+        "speed_boxplots": "RMS vibration, RMS noise and SNR per speed bin, sleepers near "
+                          "reference objects left out (cf. Fig. 11b-c).",
+        "trackside_figure": "LDV-separated vibration against trackside velocity (cf. Fig. 8).",
+    }
+    report.heading("Figures")
+    for key, caption in captions.items():
+        if key in paths:
+            report.figure(paths[key], caption, relative_to=folder)
+    report.heading("Per speed bin")
+    report.table(_bin_summary(result), float_format=".3g")
+    if result.trackside is not None:
+        report.heading("Trackside comparison")
+        report.table(result.trackside.drop(columns=["recording_id"]), float_format=".3g")
+    report.heading("Quality flags")
+    report.table(_flag_counts(frame))
+    report.heading("Processing")
+    report.code(json.dumps(clean_json(meta), indent=2, default=json_default))
+    report.code(options_toml(result.options))
+    return report.write(folder / "report.html", config_toml=result.config.to_toml())
+
+
+def write_figures_and_report(result: Any, folder: Path) -> dict[str, Path]:
+    """The PNG figures and ``report.html`` of ``result`` in ``folder``."""
+    paths = write_figures(result, folder)
+    paths["report"] = write_report(result, folder, paths)
+    return paths

@@ -1,0 +1,33 @@
+"""Per-sleeper results: the schema (columns, units, quality flags) and the DuckDB store."""
+
+from railldv.results.schema import (
+    SLEEPER_COLUMNS,
+    QualityFlag,
+    check_sleeper_table,
+    flag_names,
+    sleeper_table,
+)
+from railldv.results.store import (
+    RunInfo,
+    query,
+    read_sleepers,
+    run_info,
+    save_results,
+    store_results,
+    write_sleeper_files,
+)
+
+__all__ = [
+    "SLEEPER_COLUMNS",
+    "QualityFlag",
+    "RunInfo",
+    "check_sleeper_table",
+    "flag_names",
+    "query",
+    "read_sleepers",
+    "run_info",
+    "save_results",
+    "sleeper_table",
+    "store_results",
+    "write_sleeper_files",
+]

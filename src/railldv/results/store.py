@@ -1,0 +1,209 @@
+"""Per-sleeper results: files beside each run and a DuckDB catalogue of all runs.
+
+One processed recording gives one row per sleeper (:data:`SLEEPER_COLUMNS`),
+written as ``sleepers.parquet`` and ``sleepers.csv`` (atomic) with ``run.json``
+(configuration, version) beside them, and into a DuckDB database with two
+tables:
+
+``recordings``
+    one row per recording: ``recording_id`` (key), ``source_path``,
+    ``processed_utc``, ``config_toml``, ``railldv_version``, ``status``
+    (``complete``: every sleeper has a result; ``partial``: some have none),
+    ``n_sleepers``, ``n_sleepers_ok``, ``completion`` (= ok / total), ``message``.
+``sleepers``
+    the rows of every recording, keyed by (``recording_id``, ``sleeper``).
+
+Reprocessing a recording replaces its recording row and all its sleeper rows
+in one transaction: a failure or a killed process at any point leaves the
+previous rows exactly as they were.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from railldv.errors import StoreError
+from railldv.fileio import write_table, write_text_atomic
+from railldv.provenance import package_version
+from railldv.results.schema import (
+    SLEEPER_COLUMNS,
+    QualityFlag,
+    check_sleeper_table,
+)
+
+_RECORDINGS_DDL = """
+CREATE TABLE IF NOT EXISTS recordings (
+    recording_id VARCHAR PRIMARY KEY, source_path VARCHAR, processed_utc TIMESTAMP,
+    config_toml VARCHAR, railldv_version VARCHAR, status VARCHAR, n_sleepers INTEGER,
+    n_sleepers_ok INTEGER, completion DOUBLE, message VARCHAR)
+"""
+_SLEEPERS_DDL = (
+    "CREATE TABLE IF NOT EXISTS sleepers ("
+    + ", ".join(f"{k} {v}" for k, v in SLEEPER_COLUMNS.items())
+    + ", PRIMARY KEY (recording_id, sleeper))"
+)
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """The ``recordings`` row of one processed recording."""
+
+    recording_id: str
+    source_path: str
+    processed_utc: str
+    config_toml: str
+    railldv_version: str
+    status: str
+    n_sleepers: int
+    n_sleepers_ok: int
+    completion: float
+    message: str = ""
+
+
+def run_info(frame: pd.DataFrame, *, source_path: str | os.PathLike, config_toml: str,
+             message: str = "") -> RunInfo:
+    """The recording row for ``frame``: status from how many sleepers have a result."""
+    ok = int((~(frame["flags"].to_numpy() & QualityFlag.NO_RESULT).astype(bool)).sum())
+    total = len(frame)
+    return RunInfo(
+        recording_id=str(frame["recording_id"].iloc[0]) if total else "",
+        source_path=str(source_path),
+        processed_utc=_dt.datetime.now(_dt.UTC).replace(tzinfo=None).isoformat(
+            timespec="seconds"),
+        config_toml=config_toml, railldv_version=package_version(),
+        status="complete" if ok == total else "partial",
+        n_sleepers=total, n_sleepers_ok=ok, completion=ok / total if total else 0.0,
+        message=message,
+    )
+
+
+def write_sleeper_files(out_dir: str | os.PathLike, frame: pd.DataFrame,
+                        run: RunInfo) -> dict[str, Path]:
+    """Write ``sleepers.parquet``, ``sleepers.csv`` and ``run.json`` into ``out_dir``."""
+    frame = check_sleeper_table(frame)
+    out = Path(out_dir)
+    paths = write_table(frame, out, "sleepers", {"railldv_run": json.dumps(asdict(run))})
+    try:
+        paths["run"] = write_text_atomic(out / "run.json", json.dumps(asdict(run), indent=2) + "\n")
+    except OSError as exc:
+        raise StoreError(f"{out}: cannot write result files ({exc})") from exc
+    return paths
+
+
+def _connect(db_path: str | os.PathLike, *, read_only: bool) -> Any:
+    import duckdb
+
+    path = Path(db_path)
+    if read_only and not path.is_file():
+        raise StoreError(f"{path}: no such results database")
+    try:
+        if not read_only:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        return duckdb.connect(str(path), read_only=read_only)
+    except (duckdb.Error, OSError) as exc:
+        raise StoreError(f"{path}: cannot open the results database ({exc})") from exc
+
+
+def _delete_rows(con: Any, recording_id: str) -> None:
+    con.execute("DELETE FROM sleepers WHERE recording_id = ?", [recording_id])
+    con.execute("DELETE FROM recordings WHERE recording_id = ?", [recording_id])
+
+
+def _insert_rows(con: Any, frame: pd.DataFrame, run: RunInfo) -> None:
+    row = asdict(run)
+    con.execute(f"INSERT INTO recordings ({', '.join(row)}) VALUES "
+                f"({', '.join('?' for _ in row)})", list(row.values()))
+    con.register("_railldv_new_rows", frame)
+    try:
+        cols = ", ".join(SLEEPER_COLUMNS)
+        con.execute(f"INSERT INTO sleepers ({cols}) SELECT {cols} FROM _railldv_new_rows")
+    finally:
+        con.unregister("_railldv_new_rows")
+
+
+def store_results(db_path: str | os.PathLike, frame: pd.DataFrame, run: RunInfo) -> None:
+    """Replace the rows of ``run.recording_id`` in the database, in one transaction.
+
+    Raises
+    ------
+    StoreError
+        The database cannot be opened (missing folder rights, locked by another
+        process) or the write failed; the previous rows are then unchanged.
+    """
+    import duckdb
+
+    frame = check_sleeper_table(frame)
+    if str(frame["recording_id"].iloc[0]) != run.recording_id:
+        raise StoreError("results table and run info name different recordings")
+    con = _connect(db_path, read_only=False)
+    try:
+        con.execute(_RECORDINGS_DDL)
+        con.execute(_SLEEPERS_DDL)
+        con.execute("BEGIN TRANSACTION")
+        try:
+            _delete_rows(con, run.recording_id)
+            _insert_rows(con, frame, run)
+            con.execute("COMMIT")
+        except BaseException:
+            with contextlib.suppress(duckdb.Error):
+                con.execute("ROLLBACK")
+            raise
+    except duckdb.Error as exc:
+        raise StoreError(f"{db_path}: cannot store results of {run.recording_id!r} "
+                         f"({exc}); the previous rows are kept") from exc
+    finally:
+        con.close()
+
+
+def save_results(frame: pd.DataFrame, *, out_dir: str | os.PathLike,
+                 db_path: str | os.PathLike | None, source_path: str | os.PathLike,
+                 config_toml: str, message: str = "") -> RunInfo:
+    """Write the result files of one recording and, if ``db_path``, its database rows."""
+    frame = check_sleeper_table(frame)
+    run = run_info(frame, source_path=source_path, config_toml=config_toml, message=message)
+    write_sleeper_files(out_dir, frame, run)
+    if db_path is not None:
+        store_results(db_path, frame, run)
+    return run
+
+
+def query(db_path: str | os.PathLike, sql: str) -> pd.DataFrame:
+    """Run ``sql`` on a read-only connection and return the result.
+
+    Raises
+    ------
+    StoreError
+        Missing database, SQL error, or a statement that would write.
+    """
+    import duckdb
+
+    if not isinstance(sql, str) or not sql.strip():
+        raise StoreError("query failed: the SQL statement is empty")
+    con = _connect(db_path, read_only=True)
+    try:
+        result = con.execute(sql)
+        if result is None or result.description is None:
+            raise StoreError("query failed: the statement returns no rows (comments only, "
+                             "or not a query)")
+        return result.fetchdf()
+    except duckdb.Error as exc:
+        # DuckDB's messages span lines (caret diagrams): one line for the CLI.
+        raise StoreError("query failed: " + " ".join(str(exc).split())) from exc
+    finally:
+        con.close()
+
+
+def read_sleepers(db_path: str | os.PathLike, recording_id: str | None = None) -> pd.DataFrame:
+    """The sleepers table (of one recording if given), ordered by recording and sleeper."""
+    sql = "SELECT * FROM sleepers"
+    if recording_id is not None:
+        sql += " WHERE recording_id = " + "'" + recording_id.replace("'", "''") + "'"
+    return query(db_path, sql + " ORDER BY recording_id, sleeper")

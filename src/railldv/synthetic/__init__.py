@@ -1,0 +1,1 @@
+"""Synthetic recordings built from the simulators, each returned with its ground truth."""

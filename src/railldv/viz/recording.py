@@ -1,0 +1,208 @@
+"""Figures of a processed recording, in the style of the paper.
+
+- :func:`plot_speed_spectrum`: Fig. 9c-d, speed per sleeper and the spectrum strip
+  of the imputed signal x1 per sleeper, with f_L, f_H and the dominant frequency.
+- :func:`plot_sleeper_details`: Fig. 10, two sleepers (lowest and highest speed):
+  raw, imputed, vibration and noise in time and frequency.
+- :func:`plot_speed_boxplots`: Fig. 11b-c, box plots of RMS vibration, RMS noise
+  and SNR per speed bin (sleepers near reference objects and without result left out).
+- :func:`plot_trackside`: Fig. 8-style check, LDV-separated vibration against the
+  trackside velocity per instrumented sleeper.
+
+Each writes a PNG atomically and returns its path; matplotlib runs headless (Agg).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from railldv.fileio import atomic_path
+from railldv.results import QualityFlag
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: str | Path) -> Path:
+    plt = _plt()
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
+    plt.close(fig)
+    return path
+
+
+def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np.ndarray,
+                        f_low_hz: float, f_high_hz: float, path: str | Path,
+                        title: str = "") -> Path:
+    """Fig. 9c-d: speed per sleeper (top) and the spectrum of x1 per sleeper (bottom)."""
+    plt = _plt()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(11, 6), sharex=True,
+                                      gridspec_kw={"height_ratios": [1, 2.2]})
+    number = sleepers["sleeper"].to_numpy()
+    top.plot(number, sleepers["speed_kmh"], color="#2b6cb0", lw=1.2)
+    top.set_ylabel("speed [km/h]")
+    top.grid(alpha=0.3)
+    amp = np.asarray(spectra, float) * 1e3
+    with np.errstate(divide="ignore", invalid="ignore"):
+        level = 20 * np.log10(np.where(amp > 0, amp, np.nan))
+    finite = level[np.isfinite(level)]
+    vmax = float(np.percentile(finite, 99.5)) if finite.size else 0.0
+    image = bottom.imshow(level.T, origin="lower", aspect="auto", cmap="viridis",
+                          extent=(number[0] - 0.5, number[-1] + 0.5, freq_hz[0], freq_hz[-1]),
+                          vmin=vmax - 40, vmax=vmax, interpolation="nearest")
+    for f in (f_low_hz, f_high_hz):
+        if f > 0:
+            bottom.axhline(f, color="w", lw=0.8, ls="--")
+    bottom.plot(number, sleepers["dominant_frequency_hz"], ".", color="#fc8181", ms=3,
+                label="dominant frequency in [f_L, f_H]")
+    bottom.set_ylabel("frequency [Hz]")
+    bottom.set_xlabel("sleeper number")
+    bottom.legend(loc="upper right", fontsize=8)
+    fig.colorbar(image, ax=[top, bottom], label="amplitude of x1 [dB re 1 mm/s]", pad=0.01)
+    fig.suptitle(title or "Speed and spectrum of the imputed signal per sleeper (cf. Fig. 9c-d)")
+    return _save(fig, path)
+
+
+def plot_sleeper_details(details: list[dict[str, Any]], path: str | Path) -> Path:
+    """Fig. 10: per chosen sleeper, raw/imputed/vibration/noise in time and frequency.
+
+    Each entry of ``details`` has ``sleeper``, ``speed_kmh``, ``time_s`` and a
+    ``separation`` (:class:`railldv.separation.Separation`).
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(len(details), 2, figsize=(12, 3.4 * len(details)), squeeze=False)
+    parts = (("raw", "raw x0", "#a0aec0"), ("imputed", "imputed x1", "#2b6cb0"),
+             ("vibration", "vibration x2", "#c53030"), ("noise", "noise xi", "#718096"))
+    for row, item in zip(axes, details, strict=True):
+        sep, t = item["separation"], item["time_s"]
+        peak = 0.0
+        for name, label, colour in parts:
+            x = np.asarray(getattr(sep, name), float)
+            row[0].plot((t - t[0]) * 1e3, x * 1e3, lw=0.7, color=colour, label=label,
+                        alpha=0.8 if name in ("raw", "noise") else 1.0)
+            finite = np.where(np.isfinite(x), x, 0.0)
+            n_fft = 8 * len(x)  # zero padding: a smooth curve through the DFT points
+            spec = np.abs(np.fft.rfft(finite - finite.mean(), n_fft)) * 2 / max(len(x), 1)
+            freq = np.fft.rfftfreq(n_fft, 1 / sep.fs_hz)
+            keep = (freq > 0) & (freq <= 2.5 * sep.params.f_high_hz)
+            row[1].semilogy(freq[keep], spec[keep] * 1e3, lw=0.8, color=colour, label=label)
+            peak = max(peak, float(spec[keep].max()) * 1e3 if keep.any() else 0.0)
+        for f in (sep.params.f_low_hz, sep.params.f_high_hz):
+            if f > 0:
+                row[1].axvline(f, color="k", lw=0.6, ls="--")
+        if peak > 0:
+            row[1].set_ylim(peak * 1e-4, peak * 2)
+        row[0].set_title(f"sleeper {item['sleeper']} at {item['speed_kmh']:.1f} km/h", fontsize=10)
+        row[0].set_xlabel("time in segment [ms]")
+        row[0].set_ylabel("velocity [mm/s]")
+        row[1].set_xlabel("frequency [Hz]")
+        row[1].set_ylabel("amplitude [mm/s]")
+        for ax in row:
+            ax.grid(alpha=0.3)
+        row[0].legend(fontsize=7, loc="upper right")
+    fig.suptitle("Separation of two sleepers: lowest and highest speed (cf. Fig. 10)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def usable_rows(sleepers: pd.DataFrame) -> pd.DataFrame:
+    """Sleepers for the statistics: a result, and not next to a reference object."""
+    bad = int(QualityFlag.NO_RESULT | QualityFlag.NEAR_REFERENCE)
+    return sleepers[(sleepers["flags"].to_numpy() & bad) == 0]
+
+
+def speed_bins(speed_kmh: np.ndarray, width_kmh: float) -> np.ndarray:
+    """Centre of each speed's bin: bins are [k w, (k + 1) w) [km/h]."""
+    return (np.floor(np.asarray(speed_kmh, float) / width_kmh) + 0.5) * width_kmh
+
+
+def plot_speed_boxplots(sleepers: pd.DataFrame, width_kmh: float, path: str | Path) -> Path:
+    """Fig. 11b-c: RMS vibration, RMS noise and SNR per speed bin (box plots)."""
+    plt = _plt()
+    rows = usable_rows(sleepers)
+    bins = speed_bins(rows["speed_kmh"].to_numpy(), width_kmh)
+    centres = np.unique(bins)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    panels = (("rms_vibration", "RMS sleeper vibration [mm/s]", 1e3),
+              ("rms_noise", "RMS speckle noise [mm/s]", 1e3), ("snr_db", "SNR [dB] (Eq. 13)", 1.0))
+    for ax, (column, label, scale) in zip(axes, panels, strict=True):
+        values = rows[column].to_numpy() * scale
+        data = [values[(bins == c) & np.isfinite(values)] for c in centres]
+        if centres.size:
+            ax.boxplot(data, positions=centres, widths=0.7 * width_kmh, showmeans=True,
+                       manage_ticks=False, flierprops={"markersize": 3})
+        ax.set_xlabel("speed [km/h]")
+        ax.set_title(label, fontsize=10)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Speed-dependent characteristics, {len(rows)} sleepers, "
+                 f"{width_kmh:g} km/h bins (cf. Fig. 11b-c)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_trackside(trackside: pd.DataFrame, path: str | Path) -> Path:
+    """Correlation of LDV vibration and trackside velocity, and their RMS, per sleeper."""
+    plt = _plt()
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
+    left.plot(trackside["speed_kmh"], trackside["correlation"], "o", label="centre segment")
+    left.plot(trackside["speed_kmh"], trackside["correlation_weighted"], "x",
+              label="weighted over offset segments")
+    left.set_ylim(-1.05, 1.05)
+    left.set_xlabel("speed [km/h]")
+    left.set_ylabel("Pearson correlation")
+    left.set_title("LDV vibration x2 vs trackside velocity (cf. Fig. 8)", fontsize=10)
+    left.legend(fontsize=8)
+    right.plot(trackside["rms_trackside_velocity"] * 1e3,
+               trackside["rms_vibration_centre"] * 1e3, "o")
+    top = float(np.nanmax(np.r_[trackside["rms_trackside_velocity"],
+                                trackside["rms_vibration_centre"], 1e-6])) * 1e3
+    right.plot([0, top], [0, top], "k--", lw=0.8)
+    right.set_xlabel("RMS trackside velocity in [f_L, f_H] [mm/s]")
+    right.set_ylabel("RMS LDV vibration x2 [mm/s]")
+    right.set_title("centre segment", fontsize=10)
+    for ax in (left, right):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_synthetic_truth(recording: Any, path: str | Path, *, excerpt_s: float = 0.5) -> Path:
+    """A synthetic recording at a glance: speed, true RMS and SNR per sleeper, an LDV excerpt."""
+    plt = _plt()
+    truth = recording.truth
+    number = np.arange(len(np.asarray(truth["speed_kmh"])))
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9))
+    axes[0].plot(number, truth["speed_kmh"], color="#2b6cb0")
+    axes[0].set_ylabel("speed [km/h]")
+    axes[1].plot(number, np.asarray(truth["rms_vibration"]) * 1e3, label="sleeper vibration")
+    axes[1].plot(number, np.asarray(truth["rms_noise"]) * 1e3, label="speckle noise")
+    axes[1].set_ylabel("RMS, centre segment [mm/s]")
+    axes[1].legend(fontsize=8)
+    axes[2].plot(number, truth["snr_db"], label="centre segment")
+    axes[2].plot(number, truth["snr_db_weighted"], label="9 offsets, Gaussian weights")
+    axes[2].set_ylabel("true SNR [dB]")
+    axes[2].set_xlabel("sleeper number")
+    axes[2].legend(fontsize=8)
+    ldv = recording.ldv_velocity
+    centre = float(np.asarray(truth["ldv_sleeper_times_s"])[len(number) // 2])
+    lo = max(0, int((centre - excerpt_s / 2 - ldv.t0_s) * ldv.fs_hz))
+    hi = min(ldv.n_samples, lo + int(excerpt_s * ldv.fs_hz))
+    axes[3].plot(ldv.times_s(lo, hi), ldv.read(lo, hi) * 1e3, lw=0.4, color="#4a5568")
+    axes[3].set_xlabel("time, LDV clock [s]")
+    axes[3].set_ylabel("LDV velocity [mm/s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"synthetic recording {recording.recording_id}: ground truth")
+    fig.tight_layout()
+    return _save(fig, path)

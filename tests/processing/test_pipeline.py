@@ -1,0 +1,84 @@
+"""End to end on a synthetic field recording with known truth (railldv.processing.pipeline)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _pipeline_data import FIELD, built
+from scipy.stats import spearmanr
+
+from railldv.processing.pipeline import process_recording
+from railldv.results import QualityFlag
+
+
+@pytest.fixture(scope="module")
+def field(tmp_path_factory):
+    path, rec = built(FIELD, tmp_path_factory.mktemp("field"))
+    return path, rec, process_recording(path, "ballasted")
+
+
+@pytest.fixture(scope="module")
+def field_centre(field):
+    return process_recording(field[0], "ballasted", weighting="centre")
+
+
+def test_every_sleeper_found_at_its_time(field):
+    _, rec, result = field
+    truth = np.asarray(rec.truth["ldv_sleeper_times_s"])
+    frame = result.sleepers
+    assert list(frame["sleeper"]) == list(range(len(truth)))
+    # Camera detection jitter is 0.2 ms; the clock fit adds less than that.
+    assert np.max(np.abs(frame["time_s"] - truth)) < 1e-3
+    assert (frame["n_segments"] == 9).all()
+    assert not (frame["flags"] & int(QualityFlag.NO_RESULT | QualityFlag.SEPARATION_FAILED)).any()
+
+
+def test_speed_within_two_percent(field):
+    _, rec, result = field
+    error = result.sleepers["speed_kmh"] / np.asarray(rec.truth["speed_kmh"]) - 1
+    assert np.max(np.abs(error)) < 0.02
+
+
+def test_clock_offset_and_drift_recovered(field):
+    _, rec, result = field
+    offset, drift = rec.truth_attrs["clock_offset_s"], rec.truth_attrs["clock_drift"]
+    cam = np.asarray(rec.camera_sleeper_times_s)
+    true_map = offset + (1 + drift) * cam
+    # Over the whole record the fitted map is within 1 ms of the true one.
+    assert np.max(np.abs(result.sync.camera_to_ldv(cam) - true_map)) < 1e-3
+    assert result.sync.method == "offset+drift"
+    assert result.metadata["sync"]["exceeds_tolerance"] is False
+
+
+def test_estimated_snr_ranks_like_the_true_snr(field, field_centre):
+    _, rec, result = field
+    truth = rec.truth
+    # Gaussian weighting estimates the SNR over the nine offset segments (Section 5.3),
+    # whose outer ones reach onto the ballast: its truth is the same weighting of the
+    # true components at the true centres (measured rho 0.95 with seed 0).
+    rho = spearmanr(result.sleepers["snr_db"], np.asarray(truth["snr_db_weighted"])).statistic
+    assert rho > 0.85
+    # The centre-only cut (Section 4) estimates the centre segment (measured rho 0.92).
+    rho_centre = spearmanr(field_centre.sleepers["snr_db"],
+                           np.asarray(truth["snr_db"])).statistic
+    assert rho_centre > 0.85
+    # Noise is measured well either way; vibration is diluted by the ballast segments.
+    noise_ratio = result.sleepers["rms_noise"] / np.asarray(truth["rms_noise_weighted"])
+    assert 0.85 < np.median(noise_ratio) < 1.15
+    vib_ratio = field_centre.sleepers["rms_vibration"] / np.asarray(truth["rms_vibration"])
+    assert 0.8 < np.median(vib_ratio) < 1.1
+
+
+def test_dominant_frequency_of_each_sleeper(field):
+    _, rec, result = field
+    error = result.sleepers["dominant_frequency_hz"] - np.asarray(
+        rec.truth["dominant_frequency_hz"])
+    assert np.median(np.abs(error)) < 10.0  # resonances of 110-250 Hz, segments of 26-160 ms
+
+
+def test_metadata_names_the_body_correction(field):
+    _, _, result = field
+    body = result.metadata["body_correction"]
+    assert body["used"] is True and body["channel_present"] is True
+    assert body["highpass_hz"] == pytest.approx(80.0 / 4)
+    assert body["sleepers_not_fully_covered"] == 0

@@ -1,0 +1,65 @@
+"""``railldv synth-recording`` (track dynamics + speckle + clocks) and the pipeline on it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.stats import spearmanr
+
+import railldv
+from railldv.io import read_recording
+from railldv.processing.pipeline import process_recording
+
+N, LO, HI, SEED = 24, 12.0, 24.0, 5
+
+
+@pytest.fixture(scope="module")
+def synth(tmp_path_factory):
+    out = tmp_path_factory.mktemp("synth") / "synth.h5"
+    proc = subprocess.run(
+        [sys.executable, "-m", "railldv", "synth-recording", "--sleepers", str(N), "--speeds",
+         f"{LO:g}:{HI:g}", "--sim-speeds", "2", "--seed", str(SEED), "--out", str(out)],
+        capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert f"{out}: {N} sleepers" in proc.stdout
+    assert out.with_suffix(".png").is_file()
+    rec = read_recording(out, lazy=False)
+    return out, rec, {k: np.asarray(v) for k, v in rec.truth.items()}
+
+
+def test_truth_is_the_simulated_sleeper_velocity(synth):
+    _, _, truth = synth
+    assert list(np.unique(truth["simulated_speed_kmh"])) == [LO, HI]
+    i = 3  # a sleeper whose nearest simulated speed is the lower one
+    v_local = truth["speed_kmh"][i]
+    assert truth["simulated_speed_kmh"][i] == LO
+    run = railldv.simulate_track(railldv.load_config("ballasted"), LO, seed=SEED)
+    j = int(truth["template_sleeper"][i])
+    t_centre = np.interp(run.sleeper_positions[j], run.ldv_position, run.t)
+    half = 0.22 / (v_local / 3.6) / 2
+    window = np.abs(run.t - t_centre) <= half
+    expected = (v_local / LO) * np.sqrt(np.mean(run.sleeper_velocity[window, run.column(j)] ** 2))
+    assert truth["rms_vibration"][i] == pytest.approx(expected, rel=0.03)
+
+
+def test_pipeline_on_the_simulated_recording(synth):
+    path, rec, truth = synth
+    result = process_recording(path, "ballasted")
+    frame = result.sleepers
+    assert len(frame) == N
+    assert np.max(np.abs(frame["time_s"] - truth["ldv_sleeper_times_s"])) < 1e-3
+    assert np.max(np.abs(frame["speed_kmh"] / truth["speed_kmh"] - 1)) < 0.02
+    cam = np.asarray(rec.camera_sleeper_times_s)
+    attrs = rec.truth_attrs
+    true_map = attrs["clock_offset_s"] + (1 + attrs["clock_drift"]) * cam
+    assert np.max(np.abs(result.sync.camera_to_ldv(cam) - true_map)) < 1e-3
+    assert result.metadata["body_correction"]["used"] is True
+    # Vibration and noise levels follow the truth sleeper by sleeper.
+    assert spearmanr(frame["rms_noise"], truth["rms_noise_weighted"]).statistic > 0.9
+    assert spearmanr(frame["rms_vibration"], truth["rms_vibration_weighted"]).statistic > 0.8
+    # The level of the SNR is right to within a few dB (it is about -18 dB here: the
+    # simulated sleeper moves ~1 mm/s under 4-7 mm/s of speckle noise).
+    assert abs(np.median(frame["snr_db"] - truth["snr_db_weighted"])) < 3.0
