@@ -18,6 +18,7 @@ from typing import Any
 
 #: old module path -> new module path
 MOVED: dict[str, str] = {
+    "railldv.dynamics.baseline": "railldv.oracles.dynamics",
     "railldv.dynamics.plot": "railldv.viz.dynamics",
     "railldv.plots": "railldv.viz.study",
     "railldv.recordings.batch": "railldv.runs.batch",

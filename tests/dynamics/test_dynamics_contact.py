@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from railldv.config import load_config
 from railldv.dynamics import simulate_track
-from railldv.dynamics.baseline import _contact_force
 from railldv.dynamics.kernels import solve_contact
+from railldv.oracles.dynamics import _contact_force
 
 G_VTRACK = 4.57 * 0.065**-0.149 * 1e-8
 

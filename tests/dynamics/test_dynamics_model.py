@@ -6,7 +6,6 @@ import itertools
 
 import numpy as np
 import pytest
-from dynamics_oracles import flexibility_static
 from scipy import integrate, linalg
 
 from railldv.config import GRAVITY_M_S2, load_config
@@ -20,6 +19,7 @@ from railldv.dynamics.model import (
     sleeper_positions,
     static_equilibrium,
 )
+from railldv.oracles.dynamics import flexibility_static
 
 
 def test_unsupported_rail_frequencies_are_the_euler_bernoulli_ones():

@@ -10,6 +10,7 @@ from railldv.config import load_config
 from railldv.dynamics.newmark import diagonalise, newmark_affine
 from railldv.dynamics.simulate import integrate_pass, prepare_pass
 from railldv.errors import SimulationError
+from railldv.oracles.dynamics import integrate_baseline_pass
 
 # A two-DOF chain: masses 2 and 1 kg, springs 4000 and 1500 N/m.
 M2 = np.diag([2.0, 1.0])
@@ -134,7 +135,7 @@ def test_fast_integrators_equal_the_numpy_baseline(noise_dbw, gamma, beta):
                                  "simulation.newmark_gamma": gamma,
                                  "simulation.newmark_beta": beta})
     setup = prepare_pass(cfg, 20.0, seed=4)
-    base = integrate_pass(setup, "baseline")
+    base = integrate_baseline_pass(setup)
     lost = np.mean(base.contact_force == 0)
     assert (lost > 0) == (noise_dbw > -100)
     for method in ("structured", "modal"):

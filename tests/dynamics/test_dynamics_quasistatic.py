@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dynamics_oracles import flexibility_static
 
 from railldv.dynamics import simulate_track
+from railldv.oracles.dynamics import flexibility_static
 
 
 @pytest.fixture(scope="module")

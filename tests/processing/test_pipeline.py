@@ -47,7 +47,7 @@ def test_clock_offset_and_drift_recovered(field):
     # Over the whole record the fitted map is within 1 ms of the true one.
     assert np.max(np.abs(result.sync.camera_to_ldv(cam) - true_map)) < 1e-3
     assert result.sync.method == "offset+drift"
-    assert result.metadata["sync"]["exceeds_tolerance"] is False
+    assert result.summary.sync.exceeds_tolerance is False
 
 
 def test_estimated_snr_ranks_like_the_true_snr(field, field_centre):
@@ -78,7 +78,7 @@ def test_dominant_frequency_of_each_sleeper(field):
 
 def test_metadata_names_the_body_correction(field):
     _, _, result = field
-    body = result.metadata["body_correction"]
-    assert body["used"] is True and body["channel_present"] is True
-    assert body["highpass_hz"] == pytest.approx(80.0 / 4)
-    assert body["sleepers_not_fully_covered"] == 0
+    body = result.summary.body_correction
+    assert body.used is True and body.channel_present is True
+    assert body.highpass_hz == pytest.approx(80.0 / 4)
+    assert body.sleepers_not_fully_covered == 0

@@ -46,7 +46,7 @@ def lab(tmp_path_factory):
 
 def test_lab_sleepers_from_the_encoder(lab):
     rec, result = lab
-    assert result.metadata["mode"] == "laboratory (encoder)"
+    assert result.summary.mode == "laboratory (encoder)"
     assert result.sync.offset_s == 0.0 and result.sync.drift == 0.0
     truth = np.asarray(rec.truth["ldv_sleeper_times_s"])
     # The encoder is sampled at 100 kHz; crossings are interpolated between samples.
@@ -68,4 +68,4 @@ def test_ldv_vibration_correlates_with_trackside_velocity(lab):
     assert ((ratio > 0.75) & (ratio < 1.25)).all()
     # Averaged over all offset segments the outer ones look at the ballast: much lower.
     assert (side["correlation_weighted"] < side["correlation"]).all()
-    assert result.metadata["trackside"]["highpass_hz"] == pytest.approx(50.0 / 4)
+    assert result.summary.trackside.highpass_hz == pytest.approx(50.0 / 4)

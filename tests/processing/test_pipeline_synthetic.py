@@ -56,7 +56,7 @@ def test_pipeline_on_the_simulated_recording(synth):
     attrs = rec.truth_attrs
     true_map = attrs["clock_offset_s"] + (1 + attrs["clock_drift"]) * cam
     assert np.max(np.abs(result.sync.camera_to_ldv(cam) - true_map)) < 1e-3
-    assert result.metadata["body_correction"]["used"] is True
+    assert result.summary.body_correction.used is True
     # Vibration and noise levels follow the truth sleeper by sleeper.
     assert spearmanr(frame["rms_noise"], truth["rms_noise_weighted"]).statistic > 0.9
     assert spearmanr(frame["rms_vibration"], truth["rms_vibration_weighted"]).statistic > 0.8

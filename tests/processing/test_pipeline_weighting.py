@@ -102,8 +102,8 @@ def test_body_vibration_is_removed_before_separation(tmp_path):
     assert in_band_rms(corrected - reference) < 0.03 * body_in_band
     on = process_recording(with_body, "ballasted")
     off = process_recording(with_body, "ballasted", options={"body_correction": "off"})
-    assert on.metadata["body_correction"]["used"] is True
-    assert off.metadata["body_correction"]["used"] is False
+    assert on.summary.body_correction.used is True
+    assert off.summary.body_correction.used is False
     assert not np.array_equal(on.sleepers["rms_vibration"], off.sleepers["rms_vibration"])
     none = process_recording(without, "ballasted")
-    assert none.metadata["body_correction"]["used"] is False
+    assert none.summary.body_correction.used is False

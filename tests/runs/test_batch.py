@@ -129,7 +129,7 @@ def test_reads_only_each_sleepers_span(short, monkeypatch):
     assert max(reads["/ldv/velocity"]) <= longest_span
     assert len(reads["/ldv/velocity"]) == plan.n_sleepers  # one read per sleeper
     # Body acceleration: one integration window (2^17 samples) plus its two margins.
-    margin = int(np.ceil(3 * 100e3 / result.metadata["body_correction"]["highpass_hz"]))
+    margin = int(np.ceil(3 * 100e3 / result.summary.body_correction.highpass_hz))
     assert max(reads["/ldv/body_acceleration"]) <= (1 << 17) + 2 * margin
 
 

@@ -97,7 +97,7 @@ def _max_diff(a, b) -> float:
 def test_blocked_equals_monolithic_with_body_correction(tmp_path_factory):
     path = built(SHORT, tmp_path_factory.mktemp("short"))[0]
     reference = process_recording_monolithic(path, "ballasted")
-    assert reference.metadata["body_correction"]["used"]
+    assert reference.summary.body_correction.used
     for size in (1, 5, 64):
         blocked = process_recording(path, "ballasted", options={"block_sleepers": size})
         diff = _max_diff(blocked, reference)

@@ -8,6 +8,8 @@ import pytest
 
 from railldv.errors import InvalidParameterError
 from railldv.studies.analysis import (
+    RecoveryPeak,
+    SnrExtrema,
     compare_with_paper,
     linear_fit,
     local_extrema,
@@ -82,24 +84,24 @@ def test_recommendation_respects_the_budget():
                         "vibration_corr": score, "noise_corr": score, "vibration_rms_error": 0,
                         "noise_rms_error": 0, "cpu_time_s": cost})
     tuning = tuning_table(pd.DataFrame(records))
-    assert recommend_setting(tuning, budget_factor=2.0)["ar_order"] == 20
-    assert recommend_setting(tuning, budget_factor=5.0)["ar_order"] == 40
-    assert recommend_setting(tuning, budget_factor=0.5)["ar_order"] == 5
+    assert recommend_setting(tuning, budget_factor=2.0).ar_order == 20
+    assert recommend_setting(tuning, budget_factor=5.0).ar_order == 40
+    assert recommend_setting(tuning, budget_factor=0.5).ar_order == 5
     # Within the tolerance the cheaper setting wins: 0.86 vs 0.85 is not worth 5x the cost.
-    assert recommend_setting(tuning, budget_factor=5.0, score_tolerance=0.02)["ar_order"] == 20
+    assert recommend_setting(tuning, budget_factor=5.0, score_tolerance=0.02).ar_order == 20
 
 
 def test_linear_fit_and_extrema():
     x = np.arange(1.0, 11.0)
     fit = linear_fit(x, 3.0 + 2.0 * x)
-    assert fit["slope"] == pytest.approx(2.0) and fit["r2"] == pytest.approx(1.0)
+    assert fit.slope == pytest.approx(2.0) and fit.r2 == pytest.approx(1.0)
     noisy = linear_fit(x, np.array([1, -1] * 5, float))
-    assert noisy["r2"] < 0.1
+    assert noisy.r2 < 0.1
     y = np.array([5, 3, 2, 4, 6, 7, 6, 5], float)
     ext = local_extrema(np.arange(8.0), y)
-    assert ext == {"minima_kmh": [2.0], "maxima_kmh": [5.0]}
+    assert ext == SnrExtrema(minima_kmh=(2.0,), maxima_kmh=(5.0,))
     summary = pd.DataFrame({"speed_kmh": np.arange(8.0), "snr_db_median": y})
-    assert recovery_peak(summary) == {"minimum_kmh": 2.0, "peak_kmh": 5.0, "peak_db": 7.0}
+    assert recovery_peak(summary) == RecoveryPeak(minimum_kmh=2.0, peak_kmh=5.0, peak_db=7.0)
     assert recovery_peak(summary.assign(snr_db_median=np.arange(8.0))) is None
 
 
@@ -110,8 +112,8 @@ def test_optimal_speed_finds_peak_with_band():
         for v in np.arange(2.0, 21.0, 2.0) for s in range(9)
     ]
     result = optimal_speed(pd.DataFrame(records), n_boot=200, seed=3)
-    assert result["optimal_speed_kmh"] == 12.0
-    assert result["band_low_kmh"] <= 12.0 <= result["band_high_kmh"]
-    assert 10.0 <= result["band_low_kmh"] and result["band_high_kmh"] <= 14.0
+    assert result.optimal_speed_kmh == 12.0
+    assert result.band_low_kmh <= 12.0 <= result.band_high_kmh
+    assert 10.0 <= result.band_low_kmh and result.band_high_kmh <= 14.0
     again = optimal_speed(pd.DataFrame(records), n_boot=200, seed=3)
     assert again == result

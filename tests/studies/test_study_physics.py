@@ -57,8 +57,8 @@ def test_fig11a_physics(study):
     summary = study.snr_summary
     speeds = summary["speed_kmh"].to_numpy()
     # Speckle noise RMS close to linear in speed (Section 5.1).
-    assert study.noise_linearity["r2"] >= 0.95
-    assert study.noise_linearity["slope"] > 0
+    assert study.noise_linearity.r2 >= 0.95
+    assert study.noise_linearity.slope > 0
     # Sleeper vibration RMS increases with speed: a positive trend, and 20 km/h above 2 km/h.
     vib = summary["rms_vibration_full_mean"].to_numpy()
     assert np.polyfit(speeds, vib, 1)[0] > 0

@@ -14,7 +14,8 @@ import time
 
 from railldv.bench import BenchRow, best_time
 from railldv.config import load_config
-from railldv.dynamics.simulate import integrate_pass, prepare_pass, simulate_track
+from railldv.dynamics.simulate import prepare_pass, simulate_track
+from railldv.oracles.dynamics import integrate_baseline_pass
 
 SUITE = "dynamics"
 
@@ -23,7 +24,7 @@ def _baseline_steps_per_s(speed_kmh: float, n_steps: int) -> float:
     cfg = load_config("vtrack")
     length = n_steps * speed_kmh / 3.6 * cfg.simulation.time_step_s
     setup = prepare_pass(cfg.with_overrides({"simulation.x_end_m": length}), speed_kmh)
-    seconds = best_time(lambda: integrate_pass(setup, "baseline"), repeat=3, min_total_s=0.0)
+    seconds = best_time(lambda: integrate_baseline_pass(setup), repeat=3, min_total_s=0.0)
     return (setup.x_contact.size - 1) / seconds
 
 

@@ -81,22 +81,22 @@ def _print_summary(result, out: Path) -> None:
     table = Table(title="railldv study")
     table.add_column("result")
     table.add_column("value")
-    table.add_row("optimal speed", f"{opt['optimal_speed_kmh']:g} km/h "
-                  f"(band {opt['band_low_kmh']:g}–{opt['band_high_kmh']:g} km/h, "
-                  f"median SNR {opt['median_snr_db']:.1f} dB)")
+    table.add_row("optimal speed", f"{opt.optimal_speed_kmh:g} km/h "
+                  f"(band {opt.band_low_kmh:g}–{opt.band_high_kmh:g} km/h, "
+                  f"median SNR {opt.median_snr_db:.1f} dB)")
     from railldv.studies.analysis import recovery_peak
 
     peak = recovery_peak(result.snr_summary)
     if peak is not None:
         table.add_row("SNR peak above the low-speed dip",
-                      f"{peak['peak_kmh']:g} km/h ({peak['peak_db']:.1f} dB; dip at "
-                      f"{peak['minimum_kmh']:g} km/h)")
+                      f"{peak.peak_kmh:g} km/h ({peak.peak_db:.1f} dB; dip at "
+                      f"{peak.minimum_kmh:g} km/h)")
     rec = result.recommendation
     if rec is not None:
         table.add_row("recommended separation",
-                      f"P = {rec['spike_percent']:g} %, p_A = {rec['ar_order']} "
-                      f"(score {rec['score']:.3f})")
-    if result.noise_linearity:
-        table.add_row("speckle RMS linear in speed", f"R² = {result.noise_linearity['r2']:.3f}")
+                      f"P = {rec.spike_percent:g} %, p_A = {rec.ar_order} "
+                      f"(score {rec.score:.3f})")
+    if result.noise_linearity is not None:
+        table.add_row("speckle RMS linear in speed", f"R² = {result.noise_linearity.r2:.3f}")
     table.add_row("report", str(out / "report.html"))
     console.print(table)

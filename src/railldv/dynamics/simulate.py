@@ -32,8 +32,8 @@ from railldv.rng import seed_sequence
 from railldv.units import check_speed_kmh, kmh_to_ms
 
 #: Integrators: "structured" (default, fastest), "modal" (diagonal recurrence) and
-#: "baseline" (NumPy per step, slow; the reference).
-METHODS = ("structured", "modal", "baseline")
+#: (The NumPy-per-step reference integrator is :mod:`railldv.oracles.dynamics`.)
+METHODS = ("structured", "modal")
 
 #: Refuse runs whose recorded arrays would exceed this many bytes.
 MAX_OUTPUT_BYTES = 6 * 2**30
@@ -190,13 +190,6 @@ def _integrate(setup: PassSetup, method: str, progress: ProgressCallback | None)
         op = build_modal_operator(setup.track, dt, gamma, beta)
         vehicle_op = build_vehicle_operator(setup.vehicle, dt, gamma, beta)
         return integrate_modal(setup.track, op, vehicle_op, *args, progress=progress)
-    if method == "baseline":
-        from railldv.dynamics.baseline import integrate_baseline
-
-        result = integrate_baseline(setup.track, setup.vehicle, *args, dt, gamma, beta)
-        if progress is not None:
-            progress(setup.x_contact.size - 1, setup.x_contact.size - 1)
-        return result
     raise InvalidParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
 
 

@@ -53,6 +53,13 @@ from railldv.processing.segmentation import (
     plan_segments,
 )
 from railldv.processing.speed import interval_outliers, sleeper_speeds_m_s
+from railldv.processing.summary import (
+    BodyCorrectionSummary,
+    ProcessingSummary,
+    SpectrumSummary,
+    SyncSummary,
+    TracksideSummary,
+)
 from railldv.processing.sync import ClockSync, SyncWarning, synchronise
 from railldv.recording import Recording
 from railldv.results import sleeper_table
@@ -86,14 +93,15 @@ class PreparedRecording:
         return self.recording.recording_id
 
 
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class RecordingResult:
     """Everything processing one recording gives (per sleeper; no sample data).
 
-    ``sleepers`` is the store's :func:`~railldv.results.store.sleeper_table` frame;
+    ``sleepers`` is the store's :func:`~railldv.results.sleeper_table` frame;
     ``trackside`` has one row per (sleeper, trackside accelerometer) or is None.
     The ``segment_*`` arrays are (n_sleepers, n_offsets); ``spectra`` holds the
-    amplitude spectrum of x1 per sleeper on ``spectrum_freq_hz`` (Fig. 9c-d).
+    amplitude spectrum of x1 per sleeper on ``spectrum_freq_hz`` (Fig. 9c-d);
+    ``summary`` says how it was processed.
     """
 
     recording_id: str
@@ -109,9 +117,15 @@ class RecordingResult:
     segment_failed: np.ndarray
     spectra: np.ndarray
     spectrum_freq_hz: np.ndarray
-    metadata: dict[str, Any]
+    summary: ProcessingSummary
     prepared: PreparedRecording | None = field(default=None, repr=False)
-    outputs: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def metadata(self) -> dict[str, Any]:
+        """Deprecated: ``summary.to_dict()`` (the nested dict of railldv 0.1)."""
+        warnings.warn("RecordingResult.metadata is deprecated; use the typed "
+                      "RecordingResult.summary", DeprecationWarning, stacklevel=2)
+        return self.summary.to_dict()
 
     def sleeper_block(self, sleeper: int) -> SleeperBlock:
         """The one-sleeper task of ``sleeper`` (to re-read and re-separate it, e.g. Fig. 10)."""
@@ -261,7 +275,6 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
         n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s)
     trackside = _trackside_frame(prep, frame, results)
     ldv = prep.recording.ldv_velocity
-    metadata = _metadata(prep, config, options, results)
     return RecordingResult(
         recording_id=prep.recording_id, source_path=prep.path, config=config,
         options=options, sleepers=frame, trackside=trackside, sync=prep.sync, plan=plan,
@@ -269,7 +282,7 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
         spectra=_stack(results, "spectra"),
         spectrum_freq_hz=np.linspace(0.0, spectrum_max_hz(config, ldv.fs_hz),
                                      options.spectrum_points),
-        metadata=metadata, prepared=prep)
+        summary=_summary(prep, config, options, results), prepared=prep)
 
 
 def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
@@ -284,37 +297,33 @@ def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
     return side.reset_index(drop=True)
 
 
-def _metadata(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
-              results: list[BlockResult]) -> dict[str, Any]:
-    rec = prep.recording
+def _summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
+             results: list[BlockResult]) -> ProcessingSummary:
+    rec, sync = prep.recording, prep.sync
     uncovered = int(sum(r.body_uncovered.sum() for r in results))
-    messages = [m for r in results for m in r.messages][:10]
-    return {
-        "recording_id": rec.recording_id,
-        "mode": "laboratory (encoder)" if prep.lab_mode else "field (camera)",
-        "n_sleepers": prep.plan.n_sleepers,
-        "ldv_fs_hz": rec.ldv_velocity.fs_hz,
-        "ldv_samples": rec.ldv_velocity.n_samples,
-        "sync": {"method": prep.sync.method, "offset_s": prep.sync.offset_s,
-                 "drift": prep.sync.drift, "max_abs_residual_s": prep.sync.max_abs_residual_s,
-                 "n_references": len(prep.sync.residuals_s),
-                 "exceeds_tolerance": prep.sync.exceeds_tolerance,
-                 "warning": prep.sync_warning},
-        "body_correction": {"used": prep.body_correction,
-                            "setting": options.body_correction,
-                            "channel_present": rec.body_acceleration is not None,
-                            "highpass_hz": prep.body_highpass_hz if prep.body_correction
-                            else None,
-                            "sleepers_not_fully_covered": uncovered},
-        "trackside": {"sleepers": sorted(prep.trackside),
-                      "highpass_hz": prep.trackside_highpass_hz if prep.trackside else None},
-        "weighting": options.weighting,
-        "n_offsets": options.offsets,
-        "separation_failures": int(sum(r.n_failures for r in results)),
-        "failure_messages": messages,
-        "spectrum": {"f_max_hz": spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
-                     "points": options.spectrum_points},
-    }
+    messages = tuple(m for r in results for m in r.messages)[:10]
+    return ProcessingSummary(
+        recording_id=rec.recording_id,
+        mode="laboratory (encoder)" if prep.lab_mode else "field (camera)",
+        n_sleepers=prep.plan.n_sleepers, ldv_fs_hz=rec.ldv_velocity.fs_hz,
+        ldv_samples=rec.ldv_velocity.n_samples,
+        sync=SyncSummary(method=sync.method, offset_s=sync.offset_s, drift=sync.drift,
+                         max_abs_residual_s=sync.max_abs_residual_s,
+                         n_references=len(sync.residuals_s),
+                         exceeds_tolerance=sync.exceeds_tolerance, warning=prep.sync_warning),
+        body_correction=BodyCorrectionSummary(
+            used=prep.body_correction, setting=options.body_correction,
+            channel_present=rec.body_acceleration is not None,
+            highpass_hz=prep.body_highpass_hz if prep.body_correction else None,
+            sleepers_not_fully_covered=uncovered),
+        trackside=TracksideSummary(
+            sleepers=tuple(sorted(prep.trackside)),
+            highpass_hz=prep.trackside_highpass_hz if prep.trackside else None),
+        weighting=options.weighting, n_offsets=options.offsets,
+        separation_failures=int(sum(r.n_failures for r in results)),
+        failure_messages=messages,
+        spectrum=SpectrumSummary(f_max_hz=spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
+                                 points=options.spectrum_points))
 
 
 def process_recording(path: str | os.PathLike,

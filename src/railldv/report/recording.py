@@ -32,7 +32,8 @@ def detail_sleepers(sleepers: pd.DataFrame) -> list[int]:
     return list(dict.fromkeys(picks))
 
 
-def _details(result: Any) -> list[dict[str, Any]]:
+def _details(result: Any, problems: list[str]) -> list[dict[str, Any]]:
+    """The Fig. 10 sleepers re-separated; a failure is noted in ``problems``, not raised."""
     out = []
     frame = result.sleepers.set_index("sleeper")
     for sleeper in detail_sleepers(result.sleepers):
@@ -42,16 +43,15 @@ def _details(result: Any) -> list[dict[str, Any]]:
         try:
             sep, times = separate_segment(block, 0, k)
         except Exception as exc:  # a figure must not lose the results
-            result.metadata.setdefault("figure_problems", []).append(
-                f"sleeper {sleeper}: {type(exc).__name__}: {exc}")
+            problems.append(f"sleeper {sleeper}: {type(exc).__name__}: {exc}")
             continue
         out.append({"sleeper": sleeper, "speed_kmh": float(frame.loc[sleeper, "speed_kmh"]),
                     "time_s": times, "separation": sep})
     return out
 
 
-def write_figures(result: Any, folder: Path) -> dict[str, Path]:
-    """The PNG figures of ``result`` in ``folder``."""
+def write_figures(result: Any, folder: Path, problems: list[str]) -> dict[str, Path]:
+    """The PNG figures of ``result`` in ``folder`` (what could not be drawn: ``problems``)."""
     sep = result.config.separation
     paths = {
         "speed_spectrum": figures.plot_speed_spectrum(
@@ -61,7 +61,7 @@ def write_figures(result: Any, folder: Path) -> dict[str, Path]:
         "speed_boxplots": figures.plot_speed_boxplots(
             result.sleepers, result.options.speed_bin_kmh, folder / "speed_boxplots.png"),
     }
-    details = _details(result)
+    details = _details(result, problems)
     if details:
         paths["sleeper_details"] = figures.plot_sleeper_details(
             details, folder / "sleeper_details.png")
@@ -90,17 +90,18 @@ def _flag_counts(sleepers: pd.DataFrame) -> pd.DataFrame:
                          for f in QualityFlag])
 
 
-def write_report(result: Any, folder: Path, paths: dict[str, Path]) -> Path:
+def write_report(result: Any, folder: Path, paths: dict[str, Path],
+                 problems: list[str] = ()) -> Path:
     """``report.html``: summary, figures, per-bin table, flags, metadata, configuration."""
-    meta, frame = result.metadata, result.sleepers
+    summary, frame = result.summary, result.sleepers
     ok = figures.usable_rows(frame)
     report = Report(f"railldv process: {result.recording_id}")
     report.paragraph(
         f"{len(frame)} sleepers ({len(ok)} with a result and away from reference objects), "
         f"speed {frame['speed_kmh'].min():.1f}-{frame['speed_kmh'].max():.1f} km/h, median "
-        f"SNR {ok['snr_db'].median():.1f} dB. {meta['mode']}; clocks: {result.sync.summary()}; "
-        f"LDV body-vibration correction: {'on' if meta['body_correction']['used'] else 'off'}; "
-        f"weighting: {meta['weighting']} ({meta['n_offsets']} segment(s) per sleeper).",
+        f"SNR {ok['snr_db'].median():.1f} dB. {summary.mode}; clocks: {result.sync.summary()}; "
+        f"LDV body-vibration correction: {'on' if summary.body_correction.used else 'off'}; "
+        f"weighting: {summary.weighting} ({summary.n_offsets} segment(s) per sleeper).",
         css_class="key")
     captions = {
         "speed_spectrum": "Speed per sleeper and amplitude spectrum of the imputed signal x1 "
@@ -123,13 +124,16 @@ def write_report(result: Any, folder: Path, paths: dict[str, Path]) -> Path:
     report.heading("Quality flags")
     report.table(_flag_counts(frame))
     report.heading("Processing")
-    report.code(json.dumps(clean_json(meta), indent=2, default=json_default))
+    if problems:
+        report.paragraph("Figures that could not be drawn: " + "; ".join(problems))
+    report.code(json.dumps(clean_json(summary.to_dict()), indent=2, default=json_default))
     report.code(options_toml(result.options))
     return report.write(folder / "report.html", config_toml=result.config.to_toml())
 
 
 def write_figures_and_report(result: Any, folder: Path) -> dict[str, Path]:
     """The PNG figures and ``report.html`` of ``result`` in ``folder``."""
-    paths = write_figures(result, folder)
-    paths["report"] = write_report(result, folder, paths)
+    problems: list[str] = []
+    paths = write_figures(result, folder, problems)
+    paths["report"] = write_report(result, folder, paths, problems)
     return paths

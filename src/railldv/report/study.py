@@ -22,11 +22,11 @@ from railldv.viz import study as plots
 def _optimum_sentence(result) -> str:
 
     opt = result.optimum
-    band = (f"{opt['band_low_kmh']:g}–{opt['band_high_kmh']:g} km/h"
-            if opt["band_low_kmh"] != opt["band_high_kmh"] else f"{opt['band_low_kmh']:g} km/h")
+    band = (f"{opt.band_low_kmh:g}–{opt.band_high_kmh:g} km/h"
+            if opt.band_low_kmh != opt.band_high_kmh else f"{opt.band_low_kmh:g} km/h")
     return (
-        f"Highest median SNR at {opt['optimal_speed_kmh']:g} km/h "
-        f"({opt['median_snr_db']:.1f} dB); {round(100 * opt['band_level'])} % bootstrap "
+        f"Highest median SNR at {opt.optimal_speed_kmh:g} km/h "
+        f"({opt.median_snr_db:.1f} dB); {round(100 * opt.band_level)} % bootstrap "
         f"band over sleepers and seeds: {band}."
     )
 
@@ -36,12 +36,12 @@ def _recommendation_sentence(result, settings: StudySettings) -> str:
     if rec is None:
         return "No tuning sweeps were run."
     return (
-        f"Recommended separation setting for this configuration: P = {rec['spike_percent']:g} %, "
-        f"p_A = {rec['ar_order']} (mean of vibration and noise correlations {rec['score']:.3f}, "
-        f"{rec['cpu_time_s'] * 1e3:.2f} ms CPU per segment): the cheapest setting within "
-        f"{rec['score_tolerance']:g} of the best score among settings costing at most "
+        f"Recommended separation setting for this configuration: P = {rec.spike_percent:g} %, "
+        f"p_A = {rec.ar_order} (mean of vibration and noise correlations {rec.score:.3f}, "
+        f"{rec.cpu_time_s * 1e3:.2f} ms CPU per segment): the cheapest setting within "
+        f"{rec.score_tolerance:g} of the best score among settings costing at most "
         f"{settings.cost_budget_factor:g}× the paper's P = 25 %, p_A = 20 "
-        f"(score {rec['reference_score']:.3f})."
+        f"(score {rec.reference_score:.3f})."
     )
 
 
@@ -61,12 +61,12 @@ def build_report(result, config: RailLdvConfig, settings: StudySettings) -> Repo
     report.figure("snr_vs_speed.png", "RMS of full response, LDV fragment and speckle noise, "
                   "and SNR (true and estimated) against speed: mean ± std over sleepers.")
     lin = result.noise_linearity
-    if lin:
+    if lin is not None:
         report.paragraph(
-            f"Speckle-noise RMS against speed: linear fit R² = {lin['r2']:.3f}, slope "
-            f"{lin['slope'] * 1e3:.3f} mm/s per km/h. Median-SNR local minima at "
-            f"{result.snr_extrema['minima_kmh'] or 'none'} km/h, maxima at "
-            f"{result.snr_extrema['maxima_kmh'] or 'none'} km/h (the paper's simulation: "
+            f"Speckle-noise RMS against speed: linear fit R² = {lin.r2:.3f}, slope "
+            f"{lin.slope * 1e3:.3f} mm/s per km/h. Median-SNR local minima at "
+            f"{list(result.snr_extrema.minima_kmh) or 'none'} km/h, maxima at "
+            f"{list(result.snr_extrema.maxima_kmh) or 'none'} km/h (the paper's simulation: "
             "minimum near 4 km/h, maximum at 10–15 km/h)."
         )
     report.table(result.snr_summary[["speed_kmh", "rms_vibration_full_mean",

@@ -71,12 +71,12 @@ def clean_json(value: Any) -> Any:
 
 def run_message(result: Any, fingerprint: str | None) -> str:
     """The ``message`` of the ``recordings`` row: JSON with the file fingerprint and summary."""
-    meta = result.metadata
+    summary = result.summary
     return json.dumps(clean_json({
-        "fingerprint": fingerprint, "mode": meta["mode"],
-        "body_correction": meta["body_correction"]["used"],
-        "weighting": meta["weighting"], "sync": result.sync.summary(),
-        "separation_failures": meta["separation_failures"],
+        "fingerprint": fingerprint, "mode": summary.mode,
+        "body_correction": summary.body_correction.used,
+        "weighting": summary.weighting, "sync": result.sync.summary(),
+        "separation_failures": summary.separation_failures,
     }), default=json_default)
 
 
@@ -100,7 +100,7 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
         paths["trackside"] = folder / "trackside.parquet"
     if extras is not None:
         paths.update(extras(result, folder))
-    meta = {**result.metadata, "railldv_version": package_version(),
+    meta = {**result.summary.to_dict(), "railldv_version": package_version(),
             "source_path": str(result.source_path), "fingerprint": fingerprint}
     paths["processing"] = write_text_atomic(
         folder / "processing.json",

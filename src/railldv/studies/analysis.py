@@ -7,6 +7,8 @@ reused by reports. Standard deviations are sample standard deviations
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
@@ -14,6 +16,58 @@ from railldv.errors import InvalidParameterError
 from railldv.rng import generator
 
 METRICS = ("vibration_corr", "noise_corr", "vibration_rms_error", "noise_rms_error")
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    """The tuned separation setting (Fig. 7): best score within the CPU budget."""
+
+    spike_percent: float  # P [%]
+    ar_order: int  # p_A
+    score: float  # mean of the vibration and noise correlations
+    cpu_time_s: float
+    budget_s: float
+    reference_score: float  # the paper's P = 25 %, p_A = 20
+    score_tolerance: float
+
+
+@dataclass(frozen=True)
+class LinearFit:
+    """Least-squares line y = intercept + slope x, its R² and the number of points."""
+
+    intercept: float
+    slope: float
+    r2: float
+    n_points: int
+
+
+@dataclass(frozen=True)
+class SnrExtrema:
+    """Speeds of the interior local minima and maxima of the median SNR [km/h]."""
+
+    minima_kmh: tuple[float, ...]
+    maxima_kmh: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class OptimalSpeed:
+    """Speed of the highest median SNR with its bootstrap band."""
+
+    optimal_speed_kmh: float
+    median_snr_db: float
+    band_low_kmh: float
+    band_high_kmh: float
+    band_level: float  # central share of the bootstrap speeds in the band
+    bootstrap_share_at_optimum: float
+
+
+@dataclass(frozen=True)
+class RecoveryPeak:
+    """The highest median SNR above the first low-speed dip."""
+
+    minimum_kmh: float
+    peak_kmh: float
+    peak_db: float
 
 
 def performance_table(rows: pd.DataFrame) -> pd.DataFrame:
@@ -64,7 +118,7 @@ def tuning_table(rows: pd.DataFrame) -> pd.DataFrame:
 def recommend_setting(
     tuning: pd.DataFrame, *, budget_factor: float, reference: tuple[float, int] = (25.0, 20),
     score_tolerance: float = 0.002,
-) -> dict[str, float]:
+) -> Recommendation:
     """Best-scoring (spike_percent, ar_order) within a CPU budget.
 
     The score is the mean of the vibration and noise correlations; the budget
@@ -83,15 +137,11 @@ def recommend_setting(
     affordable = tuning[tuning["cpu_time_s_mean"] <= budget]
     near_best = affordable[affordable["score"] >= affordable["score"].max() - score_tolerance]
     best = near_best.loc[near_best["cpu_time_s_mean"].idxmin()]
-    return {
-        "spike_percent": float(best["spike_percent"]),
-        "ar_order": int(best["ar_order"]),
-        "score": float(best["score"]),
-        "cpu_time_s": float(best["cpu_time_s_mean"]),
-        "budget_s": budget,
-        "reference_score": float(ref["score"].iloc[0]),
-        "score_tolerance": score_tolerance,
-    }
+    return Recommendation(
+        spike_percent=float(best["spike_percent"]), ar_order=int(best["ar_order"]),
+        score=float(best["score"]), cpu_time_s=float(best["cpu_time_s_mean"]),
+        budget_s=budget, reference_score=float(ref["score"].iloc[0]),
+        score_tolerance=score_tolerance)
 
 
 def snr_summary(rows: pd.DataFrame) -> pd.DataFrame:
@@ -104,7 +154,7 @@ def snr_summary(rows: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
-def linear_fit(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
+def linear_fit(x: np.ndarray, y: np.ndarray) -> LinearFit:
     """Least-squares line y = a + b x with its coefficient of determination R²."""
     x = np.asarray(x, float)
     y = np.asarray(y, float)
@@ -114,10 +164,11 @@ def linear_fit(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
     residual = y - (intercept + slope * x)
     total = np.sum((y - y.mean()) ** 2)
     r2 = 1.0 - np.sum(residual**2) / total if total > 0 else 1.0
-    return {"intercept": float(intercept), "slope": float(slope), "r2": float(r2)}
+    return LinearFit(intercept=float(intercept), slope=float(slope), r2=float(r2),
+                     n_points=int(x.size))
 
 
-def local_extrema(speeds: np.ndarray, values: np.ndarray) -> dict[str, list[float]]:
+def local_extrema(speeds: np.ndarray, values: np.ndarray) -> SnrExtrema:
     """Speeds of interior local minima and maxima of ``values`` (plateaus count once)."""
     speeds = np.asarray(speeds, float)
     values = np.asarray(values, float)
@@ -127,13 +178,13 @@ def local_extrema(speeds: np.ndarray, values: np.ndarray) -> dict[str, list[floa
             minima.append(float(speeds[k]))
         if values[k] > values[k - 1] and values[k] >= values[k + 1]:
             maxima.append(float(speeds[k]))
-    return {"minima_kmh": minima, "maxima_kmh": maxima}
+    return SnrExtrema(minima_kmh=tuple(minima), maxima_kmh=tuple(maxima))
 
 
 def optimal_speed(
     rows: pd.DataFrame, *, column: str = "snr_db", n_boot: int = 1000, seed: int = 0,
     level: float = 0.9,
-) -> dict[str, float]:
+) -> OptimalSpeed:
     """Speed of the highest median SNR, with a bootstrap band over sleepers and seeds.
 
     Each bootstrap sample resamples, independently at every speed, the
@@ -153,17 +204,13 @@ def optimal_speed(
         boot = [np.median(g[rng.integers(0, g.size, g.size)]) for g in groups]
         picks[b] = speeds[int(np.argmax(boot))]
     lo, hi = np.quantile(picks, [(1 - level) / 2, (1 + level) / 2])
-    return {
-        "optimal_speed_kmh": best,
-        "median_snr_db": float(medians.max()),
-        "band_low_kmh": float(lo),
-        "band_high_kmh": float(hi),
-        "band_level": level,
-        "bootstrap_share_at_optimum": float(np.mean(picks == best)),
-    }
+    return OptimalSpeed(
+        optimal_speed_kmh=best, median_snr_db=float(medians.max()), band_low_kmh=float(lo),
+        band_high_kmh=float(hi), band_level=level,
+        bootstrap_share_at_optimum=float(np.mean(picks == best)))
 
 
-def recovery_peak(summary: pd.DataFrame, column: str = "snr_db_median") -> dict[str, float] | None:
+def recovery_peak(summary: pd.DataFrame, column: str = "snr_db_median") -> RecoveryPeak | None:
     """The highest SNR above the first interior local minimum (the paper's 10-15 km/h peak).
 
     At very low speed the SNR can be highest simply because the speckle noise
@@ -173,9 +220,10 @@ def recovery_peak(summary: pd.DataFrame, column: str = "snr_db_median") -> dict[
     """
     speeds = summary["speed_kmh"].to_numpy(float)
     values = summary[column].to_numpy(float)
-    minima = local_extrema(speeds, values)["minima_kmh"]
+    minima = local_extrema(speeds, values).minima_kmh
     if not minima:
         return None
     above = speeds > minima[0]
     k = int(np.argmax(np.where(above, values, -np.inf)))
-    return {"minimum_kmh": minima[0], "peak_kmh": float(speeds[k]), "peak_db": float(values[k])}
+    return RecoveryPeak(minimum_kmh=minima[0], peak_kmh=float(speeds[k]),
+                        peak_db=float(values[k]))

@@ -8,6 +8,7 @@ Writing the tables, figures and report is :func:`railldv.report.study.write_stud
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -21,9 +22,9 @@ from railldv.studies.settings import StudySettings, middle_sleepers
 from railldv.studies.tasks import SpeedTask, run_speed_task
 
 
-@dataclass
+@dataclass(frozen=True)
 class StudyResult:
-    """Tables and headline numbers of a study (and where they were written)."""
+    """Tables and headline numbers of a study; ``files`` names what was written (if any)."""
 
     performance_rows: pd.DataFrame
     performance: pd.DataFrame
@@ -32,11 +33,11 @@ class StudyResult:
     snr: pd.DataFrame
     snr_summary: pd.DataFrame
     paper_comparison: pd.DataFrame
-    recommendation: dict[str, float] | None
-    optimum: dict[str, float]
-    noise_linearity: dict[str, float]
-    snr_extrema: dict[str, list[float]]
-    files: dict[str, Path] = field(default_factory=dict)
+    recommendation: analysis.Recommendation | None
+    optimum: analysis.OptimalSpeed
+    noise_linearity: analysis.LinearFit | None
+    snr_extrema: analysis.SnrExtrema
+    files: Mapping[str, Path] = field(default_factory=dict)
 
 
 def paper_table1() -> pd.DataFrame:
@@ -78,7 +79,7 @@ def compute_study(config: RailLdvConfig, settings: StudySettings,
     summary = analysis.snr_summary(snr)
     speeds = summary["speed_kmh"].to_numpy()
     linearity = (analysis.linear_fit(speeds, summary["rms_noise_mean"].to_numpy())
-                 if speeds.size >= 2 else {})
+                 if speeds.size >= 2 else None)
     return StudyResult(
         performance_rows=perf_rows,
         performance=performance,

@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 from railldv.fileio import atomic_path
+from railldv.studies.analysis import OptimalSpeed
 
 _METHOD_STYLE = {
     "separation": {"color": "#2b6cb0", "marker": "o", "label": "railldv (Steps 1-3)"},
@@ -87,7 +88,7 @@ def plot_performance(performance: pd.DataFrame, paper: pd.DataFrame | None,
 
 
 def plot_speed_characteristics(rows: pd.DataFrame, path: str | Path,
-                               optimum: dict[str, float] | None = None) -> Path:
+                               optimum: OptimalSpeed | None = None) -> Path:
     """Fig. 11a: RMS of full response, LDV fragment, speckle noise, and SNR against speed."""
     grouped = rows.groupby("speed_kmh")
     mean, std = grouped.mean(numeric_only=True), grouped.std(numeric_only=True)
@@ -106,7 +107,7 @@ def plot_speed_characteristics(rows: pd.DataFrame, path: str | Path,
     ax.errorbar(speeds, mean["snr_db_estimated"], std["snr_db_estimated"], marker="s",
                 capsize=3, label="estimated by separation")
     if optimum is not None:
-        ax.axvspan(optimum["band_low_kmh"], optimum["band_high_kmh"], color="#c6f6d5",
+        ax.axvspan(optimum.band_low_kmh, optimum.band_high_kmh, color="#c6f6d5",
                    alpha=0.6, label="optimal speed band")
     ax.set_title("SNR [dB] (Eq. 13)", fontsize=9)
     ax.legend(fontsize=7)
