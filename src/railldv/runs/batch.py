@@ -57,7 +57,7 @@ from railldv.runs.outputs import ExtraOutputs, recording_dir, write_outputs
 Status = Literal["processed", "skipped", "failed"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class FileOutcome:
     """What happened to one file of a batch."""
 

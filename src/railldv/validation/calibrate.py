@@ -98,7 +98,7 @@ def _point_residual(task: _PointTask) -> np.ndarray:
                                                        / task.target.rms)]])
 
 
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class CalibrationResult:
     """Fitted parameters, their uncertainties and identifiability, and the fit quality."""
 

@@ -46,7 +46,8 @@ NOISE_BAND_WIDTH_HZ = 500.0
 
 @dataclass(eq=False)
 class SpeedSpectra:
-    """Spectra and example signals of one speed, for the figures."""
+    """Spectra and example signals of one speed, for the figures (filled in place while
+    the rows are computed: an accumulator, not a result)."""
 
     speed_kmh: float
     vib_freq_hz: np.ndarray | None = None
@@ -64,7 +65,7 @@ class SpeedSpectra:
     noise_example_simulated: np.ndarray | None = None
 
 
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class ValidationResult:
     """Per-speed deviations (``table``), spectra for figures, and what could not be done."""
 
