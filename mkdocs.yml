@@ -80,13 +80,13 @@ nav:
           - railldv.config: api/config.md
           - railldv.dynamics: api/dynamics.md
           - railldv.speckle: api/speckle.md
-          - railldv.ldv: api/signals.md
+          - railldv.ldv: api/ldv.md
           - railldv.separation, metrics: api/separation.md
           - railldv.studies: api/studies.md
-          - railldv.recordings: api/recordings.md
-          - processing recordings: api/processing.md
+          - railldv.recording, railldv.io: api/io.md
+          - processing, runs, synthetic: api/processing.md
           - railldv.validation: api/validation.md
-          - railldv.results.store: api/store.md
+          - railldv.results: api/results.md
           - railldv.parallel: api/parallel.md
           - railldv.rng, units, errors: api/utilities.md
   - Development:
