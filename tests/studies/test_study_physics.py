@@ -65,13 +65,13 @@ def test_fig11a_physics(study):
     assert vib[-1] > 2 * vib[0]
     # SNR: a local minimum at low speed, then recovery (paper: min near 4, max at 10-15 km/h).
     ext = study.snr_extrema
-    print(f"\nmedian-SNR minima {ext['minima_kmh']} km/h, maxima {ext['maxima_kmh']} km/h")
+    print(f"\nmedian-SNR minima {ext.minima_kmh} km/h, maxima {ext.maxima_kmh} km/h")
     snr = summary.set_index("speed_kmh")["snr_db_median"]
-    assert ext["minima_kmh"] and min(ext["minima_kmh"]) <= 8.0
-    low = min(ext["minima_kmh"])
+    assert ext.minima_kmh and min(ext.minima_kmh) <= 8.0
+    low = min(ext.minima_kmh)
     assert snr.loc[snr.index > low].max() > snr.loc[low] + 1.0
     # ...to a later maximum in the paper's 10-15 km/h region or just above it (we find 16).
-    assert any(10.0 <= v <= 18.0 for v in ext["maxima_kmh"]), ext
+    assert any(10.0 <= v <= 18.0 for v in ext.maxima_kmh), ext
     # The separation's SNR estimate tracks the true SNR across speeds.
     rows = study.snr
     assert np.corrcoef(rows["snr_db"], rows["snr_db_estimated"])[0, 1] > 0.8

@@ -334,6 +334,9 @@ def process_recording(path: str | os.PathLike,
                       progress: Progress | None = None) -> RecordingResult:
     """Process one recording into per-sleeper vibration, noise and SNR (nothing written).
 
+    To write the results, figures and database rows as well, use
+    :func:`railldv.process_recording` with ``out_dir`` (:mod:`railldv.workflows`).
+
     Parameters
     ----------
     path
@@ -351,9 +354,6 @@ def process_recording(path: str | os.PathLike,
         :class:`ProcessOptions` (or a dict of its fields).
     progress
         Called as ``progress(sleepers_done, sleepers_total)``.
-
-    To write the results, figures and database rows as well, use
-    :func:`railldv.process_recording` with ``out_dir`` (:mod:`railldv.workflows`).
 
     Raises
     ------
