@@ -17,59 +17,37 @@ DEFAULT_DATASET = "/ldv/velocity"
 
 def read_signal(path: Path, dataset: str, fs_hz: float | None) -> tuple[Any, float, str]:
     """(samples, fs_hz, units) of a 1-D dataset; fs from ``fs_hz`` or the dataset's attr."""
-    import h5py
-    import numpy as np
+    from railldv.io.hdf5 import read_signal_dataset
 
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise RecordingError(f"{path}: not a readable HDF5 file ({exc})") from None
-    with f:
-        ds = f.get(dataset)
-        if not isinstance(ds, h5py.Dataset):
-            raise RecordingError(
-                f"{path}: no dataset {dataset!r}; choose one with --dataset (e.g. /ldv/velocity)"
-            )
-        if ds.ndim != 1 or ds.dtype.kind not in "biuf":
-            raise RecordingError(
-                f"{path}:{dataset} must be a 1-D real array, got shape {ds.shape} dtype {ds.dtype}"
-            )
-        data = np.asarray(ds[()], dtype=np.float64)
-        attr_fs = ds.attrs.get("fs_hz")
-        units = ds.attrs.get("units", "m/s")
+    data, attrs = read_signal_dataset(path, dataset)
     if fs_hz is None:
-        if attr_fs is None:
+        if attrs.get("fs_hz") is None:
             raise RecordingError(
                 f"{path}:{dataset} has no fs_hz attribute; give the sampling rate with --fs"
             )
-        fs_hz = float(attr_fs)
-    units = units.decode() if isinstance(units, bytes) else str(units)
-    return data, float(fs_hz), units
+        fs_hz = float(attrs["fs_hz"])
+    return data, float(fs_hz), str(attrs.get("units", "m/s"))
 
 
 def write_separation(out: Path, sep, *, config_toml: str, source: str, units: str) -> None:
     """OUT.h5 with the components, the parameters, config and version as attributes."""
-    import h5py
-
-    from railldv.fileio import atomic_path
+    from railldv.io.hdf5 import write_datasets
     from railldv.provenance import history_entry, package_version
 
-    with atomic_path(out) as tmp, h5py.File(tmp, "w") as f:
-        for name in ("vibration", "noise", "imputed", "large_spikes", "small_spikes", "raw"):
-            ds = f.create_dataset(name, data=getattr(sep, name))
-            ds.attrs["units"] = units
-            ds.attrs["fs_hz"] = sep.fs_hz
-        f.create_dataset("labelled", data=sep.labelled)
-        f.attrs["fs_hz"] = sep.fs_hz
-        f.attrs["params_json"] = sep.params.model_dump_json()
-        f.attrs["config_toml"] = config_toml
-        f.attrs["railldv_version"] = package_version()
-        f.attrs["source"] = source
-        f.attrs["history_json"] = json.dumps(
-            [history_entry("separate", **sep.params.model_dump(), fs_hz=sep.fs_hz, source=source)]
-        )
+    names = ("vibration", "noise", "imputed", "large_spikes", "small_spikes", "raw")
+    datasets = {name: getattr(sep, name) for name in names}
+    datasets["labelled"] = sep.labelled
+    attrs = {
+        "fs_hz": sep.fs_hz,
+        "params_json": sep.params.model_dump_json(),
+        "config_toml": config_toml,
+        "railldv_version": package_version(),
+        "source": source,
+        "history_json": json.dumps([history_entry("separate", **sep.params.model_dump(),
+                                                  fs_hz=sep.fs_hz, source=source)]),
+    }
+    write_datasets(out, datasets, attrs=attrs,
+                   dataset_attrs={n: {"units": units, "fs_hz": sep.fs_hz} for n in names})
 
 
 def separate(

@@ -30,10 +30,8 @@ def speckle(
     ] = False,
 ) -> None:
     """Speckle noise of a train-borne LDV (Section 2.1): HDF5 dataset 'noise' [m/s] + PNG."""
-    import h5py
-
     from railldv.errors import StoreError
-    from railldv.fileio import atomic_path
+    from railldv.io.hdf5 import write_datasets
     from railldv.provenance import package_version
     from railldv.speckle import simulate_speckle, speckle_geometry
     from railldv.units import check_positive
@@ -55,16 +53,9 @@ def speckle(
             )
     else:
         noise = simulate_speckle(cfg, speed, duration, fs_hz=fs_hz, seed=seed, task=task)
-    with atomic_path(out, overwrite=overwrite) as tmp:
-        with h5py.File(tmp, "w") as h5:
-            data = h5.create_dataset("noise", data=noise)
-            data.attrs["unit"] = "m/s"
-            data.attrs["fs_hz"] = fs_hz
-            data.attrs["speed_kmh"] = float(speed)
-            data.attrs["seed"] = seed
-            data.attrs["task"] = task
-            data.attrs["config_toml"] = cfg.to_toml()
-            data.attrs["railldv_version"] = package_version()
+    attrs = {"unit": "m/s", "fs_hz": fs_hz, "speed_kmh": float(speed), "seed": seed,
+             "task": task, "config_toml": cfg.to_toml(), "railldv_version": package_version()}
+    write_datasets(out, {"noise": noise}, dataset_attrs={"noise": attrs}, overwrite=overwrite)
     figure = plot_speckle_noise(noise, fs_hz, speed, out.with_suffix(".png"))
     rms = float((noise**2).mean() ** 0.5)
     console.print(f"speckle noise: {noise.size} samples at {fs_hz:g} Hz, {speed:g} km/h, "

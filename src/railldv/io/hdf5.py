@@ -1,22 +1,27 @@
-"""Write canonical recordings (HDF5, format version 1) and read them lazily.
+"""The HDF5 access layer: every HDF5 file railldv reads or writes goes through ``railldv.io``.
 
-Writing is atomic (temporary file, then rename) and streams sampled channels in
-chunks, so a source larger than memory can be converted. :class:`LazyDataset`
-and :func:`read_ldv_chunk` read stretches of a channel without the rest;
-validated reading is :func:`railldv.io.native.read_recording`.
+- Any HDF5 file: :class:`Hdf5File` (one file held open for repeated reads, errors that
+  name the file and the dataset), :func:`read_attrs`, :func:`read_signal_dataset` (one
+  1-D signal), :func:`write_datasets` (whole arrays plus attributes, atomically).
+- Canonical recordings (format version 1): :func:`write_recording` is atomic (temporary
+  file, then rename) and streams sampled channels in chunks, so a source larger than
+  memory can be converted; :class:`LazyDataset` and :func:`read_ldv_chunk` read
+  stretches of a channel without the rest; validated reading is
+  :func:`railldv.io.native.read_recording`.
 """
 
 from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
 
-from railldv.errors import RecordingError
+from railldv.errors import InvalidParameterError, RecordingError
 from railldv.fileio import atomic_path
 from railldv.provenance import history_entry
 from railldv.recording import (
@@ -64,6 +69,127 @@ class LazyDataset:
 
     def __repr__(self) -> str:
         return f"LazyDataset({str(self.path)!r}, {self.name!r}, shape={self.shape})"
+
+
+# ----------------------------------------------------------------------------- any file
+def _decode(value: Any) -> Any:
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def _shown(names: list[str]) -> str:
+    return ", ".join(repr(n) for n in names[:30]) + (" ..." if len(names) > 30 else "") or "none"
+
+
+class Hdf5File:
+    """An HDF5 file open for reading; every failure is a :class:`RecordingError` naming it.
+
+    For repeated reads from one file (a task's spans, a reader plugin): :meth:`dataset`
+    returns the dataset itself, which reads only the slices asked for. Use as a context
+    manager, or call :meth:`close`.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise RecordingError(f"{self.path}: no such file")
+        try:
+            self._file = h5py.File(self.path, "r")
+        except (OSError, ValueError) as exc:
+            raise RecordingError(f"{self.path}: not a readable HDF5 file ({exc})") from None
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> Hdf5File:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __contains__(self, name: str) -> bool:
+        return isinstance(self._file.get(name), h5py.Dataset)
+
+    def dataset_names(self) -> list[str]:
+        """Every dataset's path (``"ldv/velocity"``), in the file's order."""
+        out: list[str] = []
+        self._file.visititems(lambda n, obj: out.append(n)
+                              if isinstance(obj, h5py.Dataset) else None)
+        return out
+
+    def dataset(self, name: str) -> h5py.Dataset:
+        """The dataset ``name`` (sliceable, ``shape``, ``dtype``), read on demand."""
+        node = self._file.get(name)
+        if not isinstance(node, h5py.Dataset):
+            raise RecordingError(f"{self.path}: no dataset {name!r}; the file has: "
+                                 f"{_shown(self.dataset_names())}")
+        return node
+
+    def array(self, name: str, kinds: str = "fiu") -> np.ndarray:
+        """All of dataset ``name``; it must be an array of one of the dtype ``kinds``."""
+        data = self.dataset(name)[()]
+        if not isinstance(data, np.ndarray) or data.dtype.kind not in kinds:
+            raise RecordingError(f"{self.path}: dataset {name!r} is not a numeric array")
+        return data
+
+    def attrs(self, name: str = "/") -> dict[str, Any]:
+        """The attributes of group or dataset ``name``; byte strings decoded to ``str``."""
+        node = self._file.get(name)
+        if node is None:
+            raise RecordingError(f"{self.path}: no group or dataset {name!r}")
+        return {key: _decode(value) for key, value in node.attrs.items()}
+
+    def attr(self, key: str, name: str = "/") -> Any:
+        """Attribute ``key`` of ``name`` (the root by default); missing: RecordingError."""
+        attrs = self.attrs(name)
+        if key not in attrs:
+            where = "" if name == "/" else f" of {name!r}"
+            raise RecordingError(f"{self.path}: missing attribute {key!r}{where}")
+        return attrs[key]
+
+
+def read_attrs(path: str | os.PathLike, name: str = "/") -> dict[str, Any]:
+    """The attributes of ``name`` (the root by default) in the HDF5 file ``path``.
+
+    Values are as stored, byte strings decoded to ``str``. Raises :class:`RecordingError`
+    when the file is missing or not HDF5.
+    """
+    with Hdf5File(path) as f:
+        return f.attrs(name)
+
+
+def read_signal_dataset(path: str | os.PathLike, name: str) -> tuple[np.ndarray, dict[str, Any]]:
+    """(samples as float64, attributes) of the 1-D real dataset ``name`` in ``path``."""
+    with Hdf5File(path) as f:
+        ds = f.dataset(name)
+        if ds.ndim != 1 or ds.dtype.kind not in "biuf":
+            raise RecordingError(f"{f.path}:{name} must be a 1-D real array, got shape "
+                                 f"{ds.shape} dtype {ds.dtype}")
+        return np.asarray(ds[()], dtype=np.float64), f.attrs(name)
+
+
+def write_datasets(path: str | os.PathLike, datasets: Mapping[str, Any], *,
+                   attrs: Mapping[str, Any] | None = None,
+                   dataset_attrs: Mapping[str, Mapping[str, Any]] | None = None,
+                   overwrite: bool = True) -> Path:
+    """Write whole arrays to a new HDF5 file at ``path``, atomically; return the path.
+
+    ``attrs`` go on the root group, first; then each dataset in the order given (a name
+    with ``/`` creates its groups), each followed by its ``dataset_attrs``. The same call
+    writes the same bytes. An existing ``path`` with ``overwrite=False`` raises
+    :class:`~railldv.errors.StoreError` before anything is written.
+    """
+    unknown = sorted(set(dataset_attrs or {}) - set(datasets))
+    if unknown:
+        raise InvalidParameterError(f"dataset_attrs name datasets that are not written: "
+                                    f"{unknown}; write them or drop their attributes")
+    with atomic_path(path, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+        for key, value in (attrs or {}).items():
+            f.attrs[key] = value
+        for name, data in datasets.items():
+            ds = f.create_dataset(name, data=data)
+            for key, value in (dataset_attrs or {}).get(name, {}).items():
+                ds.attrs[key] = value
+    return Path(path)
 
 
 # ----------------------------------------------------------------------------- writing

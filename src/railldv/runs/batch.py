@@ -38,10 +38,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import h5py
-
 from railldv.config import RailLdvConfig
-from railldv.errors import RailLdvError, StoreError
+from railldv.errors import RailLdvError, RecordingError, StoreError
+from railldv.io.hdf5 import read_attrs
 from railldv.parallel import Execution, Session, open_execution
 from railldv.processing.options import ProcessOptions, resolve_options, run_config_toml
 from railldv.processing.pipeline import (
@@ -74,12 +73,11 @@ def recording_fingerprint(path: str | os.PathLike) -> str | None:
     path = Path(path)
     try:
         size = path.stat().st_size
-        with h5py.File(path, "r") as f:
-            rec_id = f.attrs.get("recording_id", "")
-            history = f.attrs.get("history_json", "")
-    except OSError:
+        attrs = read_attrs(path)
+    except (OSError, RecordingError):
         return None
-    text = json.dumps([_text(rec_id), size, _text(history)])
+    text = json.dumps([_text(attrs.get("recording_id", "")), size,
+                       _text(attrs.get("history_json", ""))])
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
@@ -89,9 +87,8 @@ def _text(value: Any) -> str:
 
 def _recording_id(path: Path) -> str | None:
     try:
-        with h5py.File(path, "r") as f:
-            value = f.attrs.get("recording_id")
-    except OSError:
+        value = read_attrs(path).get("recording_id")
+    except RecordingError:
         return None
     return None if value is None else _text(value)
 
