@@ -1,4 +1,4 @@
-"""Readers: CSV, NI TDMS, MATLAB 7.2 and 7.3 sources -> canonical recording, same arrays."""
+"""Readers: CSV, NI TDMS, MATLAB 7.2 and 7.3, HDF5 sources -> canonical recording, same arrays."""
 
 from __future__ import annotations
 
@@ -186,6 +186,22 @@ def test_mat_v73_round_trip(tmp_path, raw):
         fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: test HDF5 schema 1.00 .")
     mapping = _mapping(tmp_path / "map.toml", 'fs_from = "ldv.t"', MAT_NAMES)
     _convert_and_check(tmp_path, src, mapping, raw, t0_s=T0_S, fmt="mat")
+
+
+def test_hdf5_round_trip_with_rate_attributes(tmp_path, raw):
+    src = tmp_path / "run.hdf5"
+    with h5py.File(src, "w") as f:
+        for name, key in (("ldv/velocity", "volts"), ("body/acc", "acc_g"),
+                          ("side/acc", "side"), ("rig/angle", "angle_deg")):
+            ds = f.create_dataset(name, data=raw[key])
+            ds.attrs.update(fs_hz=FS_HZ, t0_s=T0_S)
+        for name in ("cam_sleepers_ms", "cam_refs_ms", "ldv_refs_ms"):
+            f[f"events/{name}"] = raw[name]
+    names = {"vel": "ldv/velocity", "acc": '["body/acc"]', "side": '["side/acc"]',
+             "angle": "rig/angle", "cam_sleepers": "events/cam_sleepers_ms",
+             "cam_refs": "events/cam_refs_ms", "ldv_refs": "/events/ldv_refs_ms"}
+    mapping = _mapping(tmp_path / "map.toml", "", names)  # rate from the fs_hz attributes
+    _convert_and_check(tmp_path, src, mapping, raw, t0_s=T0_S, fmt="hdf5")
 
 
 # ----------------------------------------------------------------------- bad input

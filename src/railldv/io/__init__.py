@@ -3,10 +3,12 @@
 - :mod:`railldv.io.hdf5`: the one HDF5 access layer (:class:`Hdf5File`, whole-array
   writes, lazy datasets, chunked reads, the atomic writer of the canonical format);
 - :mod:`railldv.io.native`: the validated reader of the canonical format;
-- :mod:`railldv.io.csv`, :mod:`railldv.io.tdms`, :mod:`railldv.io.matlab`: source
-  formats, each a reader plugin behind :func:`import_recording` and a TOML mapping.
+- :mod:`railldv.io.registry`: the reader registry behind :func:`import_recording` and a
+  TOML mapping; the built-in readers (:mod:`railldv.io.readers`: CSV, NI TDMS, MATLAB
+  v7.2 and v7.3, HDF5) and plugins of the entry-point group ``railldv.readers``.
 """
 
+from railldv.io.base import Source
 from railldv.io.build import (
     convert_recording,
     import_recording,
@@ -24,12 +26,27 @@ from railldv.io.hdf5 import (
 )
 from railldv.io.mapping import ImportMapping, load_mapping, parse_mapping
 from railldv.io.native import read_recording
+from railldv.io.registry import (
+    ENTRY_POINT_GROUP,
+    Reader,
+    format_of,
+    formats,
+    reader_for,
+    readers,
+    register_reader,
+    unregister_reader,
+)
 
 __all__ = [
+    "ENTRY_POINT_GROUP",
     "Hdf5File",
     "ImportMapping",
     "LazyDataset",
+    "Reader",
+    "Source",
     "convert_recording",
+    "format_of",
+    "formats",
     "import_recording",
     "load_mapping",
     "mapped_recording",
@@ -39,6 +56,10 @@ __all__ = [
     "read_ldv_chunk",
     "read_recording",
     "read_signal_dataset",
+    "reader_for",
+    "readers",
+    "register_reader",
+    "unregister_reader",
     "write_datasets",
     "write_recording",
 ]

@@ -27,6 +27,7 @@ from railldv.io.mapping import (
     ImportMapping,
     load_mapping,
 )
+from railldv.io.registry import format_of, reader_for
 from railldv.provenance import history_entry
 from railldv.recording import (
     ACCELERATION_UNITS,
@@ -41,7 +42,6 @@ from railldv.recording import (
     sleeper_times_from_encoder,
 )
 
-FORMATS = {".csv": "csv", ".txt": "csv", ".tdms": "tdms", ".mat": "mat"}
 _BLOCK = 1_000_000
 
 
@@ -81,34 +81,9 @@ class _Sources:
         return self._open[path]
 
 
-def source_format(path: Path, fmt: str | None = None) -> str:
-    """The reader for ``path``: ``fmt`` if given, else from the extension."""
-    if fmt is not None:
-        return fmt
-    try:
-        return FORMATS[path.suffix.lower()]
-    except KeyError:
-        raise RecordingError(f"{path}: unknown source format {path.suffix!r}; use one of "
-                             f"{', '.join(sorted(FORMATS))} or set format in the mapping"
-                             ) from None
-
-
 def open_source(path: Path, fmt: str | None, mapping: ImportMapping) -> Source:
-    """Open ``path`` with the reader for its format."""
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such source file")
-    kind = source_format(path, fmt)
-    if kind == "csv":
-        from railldv.io.csv import CsvSource
-
-        return CsvSource(path, mapping.csv)
-    if kind == "tdms":
-        from railldv.io.tdms import TdmsSource
-
-        return TdmsSource(path)
-    from railldv.io.matlab import MatSource
-
-    return MatSource(path)
+    """Open ``path`` with the registered reader of format ``fmt``, else of its extension."""
+    return reader_for(path, fmt).open(path, mapping)
 
 
 def _times(source: Source, name: str, factor: float, field: str) -> np.ndarray:
@@ -182,7 +157,7 @@ def mapped_recording(src: str | os.PathLike, mapping: ImportMapping | str | os.P
     src = Path(src)
     if not isinstance(mapping, ImportMapping):
         mapping = load_mapping(mapping)
-    fmt = source_format(src, mapping.format)
+    fmt = format_of(src, mapping.format)
     with contextlib.ExitStack() as stack:
         sources = _Sources(src, mapping, stack)
         yield _build(src, fmt, mapping, sources, recording_id)

@@ -29,6 +29,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from railldv.errors import ConfigError
+from railldv.io.registry import formats
 
 #: Factor from each accepted unit to the canonical SI unit.
 VELOCITY_FACTORS = {"m/s": 1.0, "mm/s": 1e-3, "um/s": 1e-6}
@@ -140,8 +141,9 @@ class CsvOptions(_Strict):
 class ImportMapping(_Strict):
     """Which source channels become which canonical fields (see recording-format.md)."""
 
-    format: Literal["csv", "tdms", "mat"] | None = Field(
-        None, description="source format; default from the file extension"
+    format: str | None = Field(
+        None, description="source format, a registered reader's name (railldv.io.formats(): "
+        "csv, hdf5, mat, tdms and any plugin); default from the file extension"
     )
     recording_id: str | None = Field(None, min_length=1, description="default: file stem")
     csv: CsvOptions = CsvOptions()
@@ -152,6 +154,15 @@ class ImportMapping(_Strict):
     trackside: TracksideMap | None = None
     encoder: EncoderMap | None = None
     metadata: dict[str, str | int | float | bool] = Field(default_factory=dict)
+
+    @field_validator("format")
+    @classmethod
+    def _format(cls, value: str | None) -> str | None:
+        known = formats() if value is not None else []
+        if value is not None and value not in known:
+            raise ValueError(f"unknown source format {value!r}; registered formats: "
+                             f"{', '.join(known)} (others come as railldv.readers plugins)")
+        return value
 
     @model_validator(mode="after")
     def _lab(self) -> ImportMapping:

@@ -1,9 +1,10 @@
 """MATLAB source: variables (``"name"`` or struct fields ``"name.field"``).
 
-Files up to v7.2 are read with ``scipy.io.loadmat``; v7.3 files are HDF5 and
-are read lazily with h5py (MATLAB stores them column-major, so axes are
-reversed). A vector may be a row or a column; for a matrix the longer axis is
-taken as samples.
+Files up to v7.2 are read into memory with ``scipy.io.loadmat``
+(:class:`Mat72Source`); v7.3 files are HDF5 and are read lazily with h5py
+(:class:`Mat73Source`; MATLAB stores them column-major, so axes are reversed).
+A vector may be a row or a column; for a matrix the longer axis is taken as
+samples.
 """
 
 from __future__ import annotations
@@ -53,46 +54,58 @@ def _orient(name: str, value: np.ndarray) -> np.ndarray:
     return arr
 
 
-class MatSource(Source):
-    """A .mat file: v7.3 via h5py (lazy), older via scipy.io.loadmat (in memory)."""
+class Mat73Source(Source):
+    """A MATLAB v7.3 file (HDF5): variables read lazily with h5py."""
 
     format = "mat"
+    version = "7.3"
 
     def __init__(self, path: Path) -> None:
         super().__init__(path)
-        self._h5: h5py.File | None = None
-        self._vars: dict[str, Any] = {}
         try:
-            if h5py.is_hdf5(path):
-                self._h5 = h5py.File(path, "r")
-                self.version = "7.3"
-            else:
-                self._vars = scipy.io.loadmat(path, simplify_cells=True)
-                self.version = "<=7.2"
+            self._h5 = h5py.File(path, "r")
+        except (OSError, ValueError) as exc:
+            raise RecordingError(f"{path}: cannot read as a MATLAB file ({exc})") from None
+
+    def names(self) -> list[str]:
+        out: list[str] = []
+        self._h5.visititems(lambda n, obj: out.append(n.replace("/", "."))
+                            if isinstance(obj, h5py.Dataset) and not n.startswith("#")
+                            else None)
+        return out
+
+    def channel(self, name: str, field: str = "channel") -> _LazyMatlabMatrix:
+        node = self._h5.get("/".join(name.split(".")))
+        if not isinstance(node, h5py.Dataset):
+            raise self.missing(name, field)
+        if node.dtype.kind not in "fiub" or node.ndim != 2:
+            raise RecordingError(f"{self.path}: {field}: variable {name!r} is not a "
+                                 "numeric vector or matrix")
+        return _LazyMatlabMatrix(node)
+
+    def close(self) -> None:
+        self._h5.close()
+
+
+class Mat72Source(Source):
+    """A MATLAB file up to v7.2, read into memory with ``scipy.io.loadmat``."""
+
+    format = "mat"
+    version = "7.2"
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path)
+        try:
+            self._vars: dict[str, Any] = scipy.io.loadmat(path, simplify_cells=True)
         except (OSError, ValueError, TypeError, NotImplementedError) as exc:
             raise RecordingError(f"{path}: cannot read as a MATLAB file ({exc})") from None
 
     def names(self) -> list[str]:
-        if self._h5 is not None:
-            out: list[str] = []
-            self._h5.visititems(lambda n, obj: out.append(n.replace("/", "."))
-                                if isinstance(obj, h5py.Dataset) and not n.startswith("#")
-                                else None)
-            return out
         return _flat_names(self._vars)
 
-    def channel(self, name: str, field: str = "channel") -> Any:
-        parts = name.split(".")
-        if self._h5 is not None:
-            node = self._h5.get("/".join(parts))
-            if not isinstance(node, h5py.Dataset):
-                raise self.missing(name, field)
-            if node.dtype.kind not in "fiub" or node.ndim != 2:
-                raise RecordingError(f"{self.path}: {field}: variable {name!r} is not a "
-                                     "numeric vector or matrix")
-            return _LazyMatlabMatrix(node)
+    def channel(self, name: str, field: str = "channel") -> np.ndarray:
         value: Any = self._vars
-        for part in parts:
+        for part in name.split("."):
             if not isinstance(value, dict) or part not in value:
                 raise self.missing(name, field)
             value = value[part]
@@ -104,10 +117,6 @@ class MatSource(Source):
             return _orient(name, arr.astype(np.float64))
         except RecordingError as exc:
             raise RecordingError(f"{self.path}: {field}: {exc}") from None
-
-    def close(self) -> None:
-        if self._h5 is not None:
-            self._h5.close()
 
 
 def _flat_names(tree: dict[str, Any], prefix: str = "") -> list[str]:
