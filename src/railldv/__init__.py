@@ -30,6 +30,8 @@ _LAZY: dict[str, str] = {
     # simulation
     "simulate_track": "railldv.dynamics",
     "TrackRun": "railldv.dynamics",
+    "read_track_run": "railldv.synthetic.trackrun",
+    "write_track_run": "railldv.synthetic.trackrun",
     "simulate_ldv_signal": "railldv.ldv",
     "sleeper_ldv_signal": "railldv.ldv",
     "simulate_speckle": "railldv.speckle",

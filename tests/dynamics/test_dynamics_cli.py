@@ -11,7 +11,7 @@ import numpy as np
 from typer.testing import CliRunner
 
 from railldv.cli import app
-from railldv.dynamics import TrackRun
+from railldv.synthetic.trackrun import read_track_run
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -31,7 +31,7 @@ def test_readme_first_command_writes_run_h5_and_png(tmp_path):
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    run = TrackRun.from_hdf5(tmp_path / "quick-run" / "run.h5")
+    run = read_track_run(tmp_path / "quick-run" / "run.h5")
     assert run.speed_kmh == 10.0 and run.config.preset == "vtrack"
     assert run.x_contact[-1] == run.config.track.rail_length_m
     assert (tmp_path / "quick-run" / "run.png").read_bytes().startswith(PNG_MAGIC)
@@ -45,7 +45,7 @@ def test_out_file_seed_and_overrides(tmp_path):
         "--set", "simulation.x_end_m=0.5", "--set", "track.support_scatter=0",
     ])
     assert result.exit_code == 0, result.output
-    run = TrackRun.from_hdf5(out)
+    run = read_track_run(out)
     assert run.seed == 7 and run.config.track.support_scatter == 0
     assert np.all(run.supports.rail_pad_stiffness_n_per_m == 200e6)
     assert out.with_suffix(".png").read_bytes().startswith(PNG_MAGIC)

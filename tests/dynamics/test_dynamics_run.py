@@ -1,4 +1,4 @@
-"""TrackRun: what the LDV sees (Eq. 6), windows, speed scaling, storage and bad input."""
+"""TrackRun: what the LDV sees (Eq. 6), windows, speed scaling, its HDF5 file and bad input."""
 
 from __future__ import annotations
 
@@ -6,9 +6,17 @@ import h5py
 import numpy as np
 import pytest
 
+import railldv
 from railldv.config import load_config
 from railldv.dynamics import METHODS, TrackRun, simulate_track
+from railldv.dynamics.model import SUPPORT_FIELDS
 from railldv.errors import ConfigError, InvalidParameterError, RecordingError
+from railldv.synthetic.trackrun import (
+    SERIES,
+    SLEEPER_SERIES,
+    read_track_run,
+    write_track_run,
+)
 
 
 @pytest.fixture(scope="module")
@@ -89,8 +97,8 @@ def test_sleeper_velocity_grows_in_proportion_to_speed_on_a_smooth_rail(smooth_n
 
 
 def test_hdf5_round_trip_is_exact(run, tmp_path):
-    path = run.to_hdf5(tmp_path / "pass.h5")
-    back = TrackRun.from_hdf5(path)
+    path = write_track_run(run, tmp_path / "pass.h5")
+    back = read_track_run(path)
     assert back.config == run.config
     assert (back.seed, back.speed_kmh) == (run.seed, run.speed_kmh)
     for name in ("t", "x_contact", "contact_force", "wheel_displacement", "vehicle_displacement",
@@ -98,6 +106,7 @@ def test_hdf5_round_trip_is_exact(run, tmp_path):
                  "sleeper_displacement", "sleeper_velocity", "recorded_sleepers",
                  "sleeper_positions", "ldv_velocity", "ldv_sleeper"):
         np.testing.assert_array_equal(getattr(back, name), getattr(run, name), err_msg=name)
+        assert getattr(back, name).dtype == getattr(run, name).dtype, name
     for name, values in run.supports.as_dict().items():
         np.testing.assert_array_equal(getattr(back.supports, name), values)
     with h5py.File(path) as f:
@@ -106,27 +115,85 @@ def test_hdf5_round_trip_is_exact(run, tmp_path):
     np.testing.assert_array_equal(back.fragment(3).velocity, run.fragment(3).velocity)
 
 
+def _write_as_railldv_0_1(run, path):
+    """TrackRun.to_hdf5 of railldv 0.1, verbatim but for the atomic rename."""
+    with h5py.File(path, "w") as f:
+        f.attrs["format"] = "railldv.TrackRun"
+        f.attrs["format_version"] = 1
+        f.attrs["railldv_version"] = railldv.__version__
+        f.attrs["config_toml"] = run.config.to_toml()
+        f.attrs["seed"] = int(run.seed)
+        f.attrs["speed_kmh"] = float(run.speed_kmh)
+        for name in (*SERIES, *SLEEPER_SERIES, "recorded_sleepers", "sleeper_positions"):
+            f.create_dataset(name, data=getattr(run, name))
+        group = f.create_group("supports")
+        for name in SUPPORT_FIELDS:
+            group.create_dataset(name, data=getattr(run.supports, name))
+
+
+def test_hdf5_file_layout_is_the_one_of_earlier_releases(run, tmp_path):
+    """The same bytes as railldv 0.1 wrote, every time; names and attributes as documented."""
+    path = write_track_run(run, tmp_path / "a.h5")
+    assert write_track_run(run, tmp_path / "b.h5").read_bytes() == path.read_bytes()
+    _write_as_railldv_0_1(run, tmp_path / "old.h5")
+    assert (tmp_path / "old.h5").read_bytes() == path.read_bytes()
+    with h5py.File(path) as f:
+        assert list(f.attrs) == ["config_toml", "format", "format_version", "railldv_version",
+                                 "seed", "speed_kmh"]
+        assert (f.attrs["format"], f.attrs["format_version"]) == ("railldv.TrackRun", 1)
+        assert (f.attrs["seed"], f.attrs["speed_kmh"]) == (3, 15.0)
+        assert list(f) == sorted([
+            "t", "x_contact", "contact_force", "wheel_displacement", "vehicle_displacement",
+            "irregularity", "rail_displacement_contact", "ldv_velocity", "ldv_sleeper",
+            "rail_displacement", "sleeper_displacement", "sleeper_velocity",
+            "recorded_sleepers", "sleeper_positions", "supports"])
+        assert list(f["supports"]) == sorted(run.supports.as_dict())
+        assert not any(f[name].attrs for name in f if name != "supports")
+
+
+def test_the_old_methods_warn_and_write_the_same_file(run, tmp_path):
+    with pytest.warns(DeprecationWarning, match=r"TrackRun\.to_hdf5\(path\) is deprecated .*"
+                      r"railldv\.write_track_run\(run, path\)"):
+        old = run.to_hdf5(tmp_path / "old.h5")
+    assert old.read_bytes() == write_track_run(run, tmp_path / "new.h5").read_bytes()
+    with pytest.warns(DeprecationWarning, match=r"railldv\.read_track_run\(path\)"):
+        back = TrackRun.from_hdf5(old)
+    np.testing.assert_array_equal(back.sleeper_velocity, run.sleeper_velocity)
+
+
 def test_reading_something_else_names_the_file_and_field(run, tmp_path):
     junk = tmp_path / "junk.h5"
     junk.write_bytes(b"not hdf5 at all")
-    with pytest.raises(RecordingError, match=r"junk\.h5"):
-        TrackRun.from_hdf5(junk)
+    with pytest.raises(RecordingError, match=r"junk\.h5: not a readable HDF5 file"):
+        read_track_run(junk)
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:
         f["x"] = np.arange(3)
-    with pytest.raises(RecordingError, match=r"other\.h5.*format"):
-        TrackRun.from_hdf5(other)
-    broken = run.to_hdf5(tmp_path / "broken.h5")
+    with pytest.raises(RecordingError, match=r"other\.h5: not a railldv TrackRun file "
+                       r"\(attribute 'format'"):
+        read_track_run(other)
+    broken = write_track_run(run, tmp_path / "broken.h5")
     with h5py.File(broken, "a") as f:
         del f["sleeper_velocity"]
-    with pytest.raises(RecordingError, match=r"broken\.h5.*'sleeper_velocity'"):
-        TrackRun.from_hdf5(broken)
+    with pytest.raises(RecordingError, match=r"broken\.h5: no dataset 'sleeper_velocity'"):
+        read_track_run(broken)
     with h5py.File(broken, "a") as f:
         f["sleeper_velocity"] = np.zeros((3, 25))
     with pytest.raises(RecordingError, match="'sleeper_velocity' has shape"):
-        TrackRun.from_hdf5(broken)
-    with pytest.raises(RecordingError, match=r"missing\.h5"):
-        TrackRun.from_hdf5(tmp_path / "missing.h5")
+        read_track_run(broken)
+    with h5py.File(broken, "a") as f:
+        del f["sleeper_velocity"]
+        f["sleeper_velocity"] = run.sleeper_velocity
+        f["supports/rail_pad_stiffness_n_per_m"][0] = 1.0  # readable again, but:
+        f.attrs["config_toml"] = "preset = [broken"
+    with pytest.raises(RecordingError, match="attribute 'config_toml' is not a valid config"):
+        read_track_run(broken)
+    with h5py.File(broken, "a") as f:
+        del f.attrs["seed"]
+    with pytest.raises(RecordingError, match=r"broken\.h5: missing attribute 'seed'"):
+        read_track_run(broken)
+    with pytest.raises(RecordingError, match=r"missing\.h5: no such file"):
+        read_track_run(tmp_path / "missing.h5")
 
 
 @pytest.mark.parametrize("speed", [0, -3.0, float("nan"), float("inf"), "fast", None])

@@ -32,6 +32,7 @@ def simulate(
 ) -> None:
     """Simulate the train-track-LDV system at one speed (Section 2.1 of the paper)."""
     from railldv.dynamics import simulate_track
+    from railldv.synthetic.trackrun import write_track_run
     from railldv.units import check_speed_kmh
     from railldv.viz.dynamics import plot_run
 
@@ -47,7 +48,7 @@ def simulate(
 
         run = simulate_track(cfg, speed, seed=seed, progress=report)
     elapsed = time.perf_counter() - start
-    run.to_hdf5(h5)
+    write_track_run(run, h5)
     plot_run(run, png)
     console.print(
         f"{run.t.size - 1:,} steps in {elapsed:.2f} s; wrote {h5} and {png}", highlight=False

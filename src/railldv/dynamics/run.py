@@ -1,32 +1,24 @@
-"""``TrackRun``: the result of one simulated wheel pass, with HDF5 storage."""
+"""``TrackRun``: the result of one simulated wheel pass.
+
+Files: :func:`railldv.write_track_run` and :func:`railldv.read_track_run`
+(:mod:`railldv.synthetic.trackrun`); this floor does no file I/O.
+"""
 
 from __future__ import annotations
 
+import importlib
 import os
-import tomllib
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from pydantic import ValidationError
 
 from railldv.config import RailLdvConfig
-from railldv.dynamics.model import SUPPORT_FIELDS, Supports
-from railldv.errors import InvalidParameterError, RecordingError
-from railldv.fileio import atomic_path
-from railldv.provenance import package_version
+from railldv.dynamics.model import Supports
+from railldv.errors import InvalidParameterError
 from railldv.units import kmh_to_ms
-
-FORMAT_NAME = "railldv.TrackRun"
-FORMAT_VERSION = 1
-
-# per-step series (n_t,) and per-step-per-recorded-sleeper series (n_t, n_rec)
-_SERIES = (
-    "t", "x_contact", "contact_force", "wheel_displacement", "vehicle_displacement",
-    "irregularity", "rail_displacement_contact", "ldv_velocity", "ldv_sleeper",
-)
-_SLEEPER_SERIES = ("rail_displacement", "sleeper_displacement", "sleeper_velocity")
 
 
 class SleeperSignal(NamedTuple):
@@ -120,90 +112,24 @@ class TrackRun:
         if not 0 <= sleeper < n:
             raise InvalidParameterError(f"sleeper index {sleeper} is outside 0..{n - 1}")
 
-    # ------------------------------------------------------------------ HDF5
+    # ------------------------------------------------ storage (deprecated forwarders)
     def to_hdf5(self, path: str | os.PathLike) -> Path:
-        """Write the run to ``path`` (atomically), with the resolved config and version."""
-        import h5py
-
-        with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT_NAME
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["railldv_version"] = package_version()
-            f.attrs["config_toml"] = self.config.to_toml()
-            f.attrs["seed"] = int(self.seed)
-            f.attrs["speed_kmh"] = float(self.speed_kmh)
-            for name in (*_SERIES, *_SLEEPER_SERIES, "recorded_sleepers", "sleeper_positions"):
-                f.create_dataset(name, data=getattr(self, name))
-            group = f.create_group("supports")
-            for name in SUPPORT_FIELDS:
-                group.create_dataset(name, data=getattr(self.supports, name))
-        return Path(path)
+        """Deprecated: use :func:`railldv.write_track_run` (removed in railldv 0.3)."""
+        _deprecated("TrackRun.to_hdf5(path)", "write_track_run(run, path)")
+        return importlib.import_module(_STORAGE).write_track_run(self, path)
 
     @classmethod
     def from_hdf5(cls, path: str | os.PathLike) -> TrackRun:
-        """Read a run written by :meth:`to_hdf5`; anything else raises RecordingError."""
-        import h5py
-
-        path = Path(path)
-        try:
-            f = h5py.File(path, "r")
-        except (OSError, ValueError) as exc:
-            raise RecordingError(f"{path}: not a readable HDF5 file ({exc})") from None
-        with f:
-            if f.attrs.get("format") != FORMAT_NAME:
-                raise RecordingError(f"{path}: not a railldv TrackRun file (attribute 'format')")
-            attrs = {k: _attr(f, path, k) for k in ("config_toml", "seed", "speed_kmh")}
-            config = _parse_config(path, attrs["config_toml"])
-            arrays = {n: _dataset(f, path, n) for n in
-                      (*_SERIES, *_SLEEPER_SERIES, "recorded_sleepers", "sleeper_positions")}
-            supports = Supports(*(_dataset(f, path, f"supports/{n}") for n in SUPPORT_FIELDS))
-        run = cls(config=config, seed=int(attrs["seed"]), speed_kmh=float(attrs["speed_kmh"]),
-                  supports=supports, **arrays)
-        _check_shapes(run, path)
-        return run
+        """Deprecated: use :func:`railldv.read_track_run` (removed in railldv 0.3)."""
+        _deprecated("TrackRun.from_hdf5(path)", "read_track_run(path)")
+        return importlib.import_module(_STORAGE).read_track_run(path)
 
 
-def _attr(f, path: Path, name: str):
-    if name not in f.attrs:
-        raise RecordingError(f"{path}: missing attribute '{name}'")
-    value = f.attrs[name]
-    return value.decode() if isinstance(value, bytes) else value
+# The models do no file I/O: storage lives above them (railldv.synthetic.trackrun, on
+# railldv.io), found by name so that this floor does not depend on it.
+_STORAGE = "railldv.synthetic.trackrun"
 
 
-def _dataset(f, path: Path, name: str) -> np.ndarray:
-    if name not in f:
-        raise RecordingError(f"{path}: missing dataset '{name}'")
-    data = f[name][()]
-    if not isinstance(data, np.ndarray) or data.dtype.kind not in "fiu":
-        raise RecordingError(f"{path}: dataset '{name}' is not a numeric array")
-    return data
-
-
-def _parse_config(path: Path, text: str) -> RailLdvConfig:
-    try:
-        return RailLdvConfig.model_validate(tomllib.loads(str(text)))
-    except (tomllib.TOMLDecodeError, ValidationError) as exc:
-        raise RecordingError(
-            f"{path}: attribute 'config_toml' is not a valid config ({exc})"
-        ) from None
-
-
-def _check_shapes(run: TrackRun, path: Path) -> None:
-    n_t = run.t.shape[0] if run.t.ndim == 1 else -1
-    n_rec = run.recorded_sleepers.shape[0]
-    for name in _SERIES:
-        if getattr(run, name).shape != (n_t,):
-            raise RecordingError(f"{path}: dataset '{name}' has shape "
-                                 f"{getattr(run, name).shape}, expected ({n_t},)")
-    for name in _SLEEPER_SERIES:
-        if getattr(run, name).shape != (n_t, n_rec):
-            raise RecordingError(f"{path}: dataset '{name}' has shape "
-                                 f"{getattr(run, name).shape}, expected ({n_t}, {n_rec})")
-    n_s = run.config.track.n_sleepers
-    for field in ("sleeper_positions", *(f"supports/{n}" for n in SUPPORT_FIELDS)):
-        obj = run.supports if field.startswith("supports/") else run
-        value = getattr(obj, field.split("/")[-1])
-        if value.shape != (n_s,):
-            raise RecordingError(f"{path}: dataset '{field}' has shape {value.shape}, "
-                                 f"expected ({n_s},)")
-
+def _deprecated(old: str, new: str) -> None:
+    warnings.warn(f"{old} is deprecated and goes in railldv 0.3; use railldv.{new} "
+                  f"(from {_STORAGE})", DeprecationWarning, stacklevel=3)
