@@ -80,8 +80,7 @@ class Mat73Reader(Reader):
 class Hdf5Reader(Reader):
     name = "hdf5"
     extensions = (".h5", ".hdf5")
-    description = ("HDF5 datasets by path, e.g. a canonical railldv recording; rate from "
-                   "the fs_hz attribute")
+    description = "HDF5, datasets by path, e.g. a canonical railldv recording (h5py)"
 
     @classmethod
     def sniff(cls, path: Path) -> bool:
