@@ -26,7 +26,7 @@ from railldv.io import (
     write_recording,
 )
 from railldv.io import registry as reg
-from railldv.io.readers import CsvReader, Hdf5Reader, Mat72Reader, Mat73Reader, TdmsReader
+from railldv.io.builtin import CsvReader, Hdf5Reader, Mat72Reader, Mat73Reader, TdmsReader
 
 MINIMAL = {
     "ldv": {"velocity": "v", "fs_hz": 1000, "reference_times": "lref"},
@@ -89,6 +89,14 @@ def test_the_registry_holds_exactly_the_builtin_readers():
     )
 
 
+def test_the_lookup_functions_are_not_shadowed_by_modules():
+    import railldv.io
+    import railldv.io.builtin
+
+    for name in ("readers", "formats", "reader_for", "format_of"):
+        assert getattr(railldv.io, name) is getattr(reg, name), name
+
+
 def test_extension_picks_the_reader_and_sniffing_the_matlab_version(tmp_path, registry):
     files = {"a.csv": CsvReader, "b.TXT": CsvReader, "c.tdms": TdmsReader,
              "d.h5": Hdf5Reader, "e.HDF5": Hdf5Reader}
@@ -145,7 +153,7 @@ def test_bad_reader_classes_are_refused(registry):
     with pytest.raises(ConfigError, match=r"implement the classmethod open"):
         type("Bad", (Reader,), {"name": "wav"})
     with pytest.raises(ConfigError, match=r"format 'csv' is already read by "
-                       r"railldv\.io\.readers\.CsvReader; choose another name"):
+                       r"railldv\.io\.builtin\.CsvReader; choose another name"):
         type("MyCsv", (Reader,), {"name": "csv", "open": classmethod(lambda c, p, m=None: p)})
     assert reg.readers()[0] is CsvReader
 

@@ -4,7 +4,7 @@
   writes, lazy datasets, chunked reads, the atomic writer of the canonical format);
 - :mod:`railldv.io.native`: the validated reader of the canonical format;
 - :mod:`railldv.io.registry`: the reader registry behind :func:`import_recording` and a
-  TOML mapping; the built-in readers (:mod:`railldv.io.readers`: CSV, NI TDMS, MATLAB
+  TOML mapping; the built-in readers (:mod:`railldv.io.builtin`: CSV, NI TDMS, MATLAB
   v7.2 and v7.3, HDF5) and plugins of the entry-point group ``railldv.readers``.
 """
 

@@ -6,7 +6,7 @@ opens a file as a :class:`~railldv.io.base.Source`; defining the class registers
 one, from the file's extension; when several readers claim it (MATLAB v7.2 and v7.3 share
 ``mat`` and ``.mat``), each one's :meth:`Reader.sniff` looks at the file.
 
-The built-in readers live in :mod:`railldv.io.readers`. Other packages add theirs through
+The built-in readers live in :mod:`railldv.io.builtin`. Other packages add theirs through
 the entry-point group ``railldv.readers`` (:data:`ENTRY_POINT_GROUP`); the entry points
 are loaded once, on the first lookup, and one that fails to import stops every lookup with
 a :class:`~railldv.errors.ConfigError` naming it.
@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 #: The entry-point group third-party readers register under.
 ENTRY_POINT_GROUP = "railldv.readers"
 _NAME = re.compile(r"[a-z][a-z0-9_.-]*")
-_BUILTINS = "railldv.io.readers"
+_BUILTINS = "railldv.io.builtin"
 
 
 class Reader:
