@@ -1,4 +1,4 @@
-"""``railldv import``: convert a source recording (CSV, TDMS, MAT) to the canonical HDF5."""
+"""``railldv import``: convert a source recording (CSV, TDMS, MAT, HDF5, ...) to canonical HDF5."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ from railldv.errors import StoreError
 
 
 def import_recording(
-    src: Annotated[Path, typer.Argument(help="Source file (.csv, .tdms, .mat).")],
+    src: Annotated[Path, typer.Argument(
+        help="Source file (.csv, .txt, .tdms, .mat, .h5, .hdf5, or a format a railldv.readers "
+        "plugin adds).")],
     mapping: Annotated[
         Path, typer.Option("--mapping", "-m", help="TOML file naming the source channels.")
     ],

@@ -5,7 +5,8 @@ Example::
 
     recording_id = "rotterdam-A"
     [ldv]
-    velocity = "LDV_vel"          # channel (CSV column, TDMS "group/channel", MAT variable)
+    velocity = "LDV_vel"          # channel (CSV column, TDMS "group/channel", MAT variable,
+                                  #   HDF5 dataset path)
     fs_hz = 100000                # or fs_from = "time" (a time channel or a scalar rate)
     units = "mm/s"
     scale = 5.0                   # raw value x scale is in `units` (e.g. 5 mm/s per V)
