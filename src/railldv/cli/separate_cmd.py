@@ -98,6 +98,7 @@ def separate(
 ) -> None:
     """Separate sleeper vibration from speckle noise (Steps 1-3, Section 3.1 of the paper)."""
     from railldv.separation import separate as run_separation
+    from railldv.viz import save_figure
     from railldv.viz.separation import plot_separation
 
     extra = [f"separation.{key}={value}" for key, value in (
@@ -117,7 +118,8 @@ def separate(
     elapsed = time.perf_counter() - start
     write_separation(out_h5, sep, config_toml=cfg.to_toml(), source=f"{input_h5}:{dataset}",
                      units=units)
-    png = plot_separation(sep, out_h5.with_suffix(".png"), title=f"{input_h5.name}:{dataset}")
+    png = save_figure(plot_separation(sep, title=f"{input_h5.name}:{dataset}"),
+                      out_h5.with_suffix(".png"))
     console.print(
         f"{data.shape[0]:,} samples in {elapsed:.3f} s; {int(sep.labelled.sum()):,} labelled; "
         f"wrote {out_h5} and {png}",

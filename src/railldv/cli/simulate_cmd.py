@@ -33,6 +33,7 @@ def simulate(
     """Simulate the train-track-LDV system at one speed (Section 2.1 of the paper)."""
     from railldv.dynamics import simulate_track
     from railldv.units import check_speed_kmh
+    from railldv.viz import save_figure
     from railldv.viz.dynamics import plot_run
 
     check_speed_kmh(speed)
@@ -48,7 +49,7 @@ def simulate(
         run = simulate_track(cfg, speed, seed=seed, progress=report)
     elapsed = time.perf_counter() - start
     run.to_hdf5(h5)
-    plot_run(run, png)
+    save_figure(plot_run(run), png)
     console.print(
         f"{run.t.size - 1:,} steps in {elapsed:.2f} s; wrote {h5} and {png}", highlight=False
     )

@@ -37,6 +37,7 @@ def speckle(
     from railldv.provenance import package_version
     from railldv.speckle import simulate_speckle, speckle_geometry
     from railldv.units import check_positive
+    from railldv.viz import save_figure
     from railldv.viz.speckle import plot_speckle_noise
 
     if out.exists() and not overwrite:
@@ -65,7 +66,7 @@ def speckle(
             data.attrs["task"] = task
             data.attrs["config_toml"] = cfg.to_toml()
             data.attrs["railldv_version"] = package_version()
-    figure = plot_speckle_noise(noise, fs_hz, speed, out.with_suffix(".png"))
+    figure = save_figure(plot_speckle_noise(noise, fs_hz, speed), out.with_suffix(".png"))
     rms = float((noise**2).mean() ** 0.5)
     console.print(f"speckle noise: {noise.size} samples at {fs_hz:g} Hz, {speed:g} km/h, "
                   f"RMS {rms * 1e3:.3g} mm/s -> {out} and {figure}")

@@ -50,6 +50,7 @@ def synth_recording(
     from railldv.errors import StoreError
     from railldv.io import write_recording
     from railldv.synthetic.field import SynthSpec, synthetic_recording
+    from railldv.viz import save_figure
     from railldv.viz.recording import plot_synthetic_truth
 
     if out.exists() and not force:
@@ -66,7 +67,8 @@ def synth_recording(
             cfg, spec, execution=execution,
             progress=lambda done, total: bar.update(task, completed=done, total=total))
     write_recording(out, rec, overwrite=force)
-    figure = plot_synthetic_truth(rec, out.with_suffix(".png"))
+    # cropped tight, as this figure always was
+    figure = save_figure(plot_synthetic_truth(rec), out.with_suffix(".png"), tight=True)
     truth = rec.truth
     console.print(
         f"{out}: {sleepers} sleepers, {lo:g}-{hi:g} km/h, {rec.ldv_velocity.duration_s:.1f} s at "

@@ -20,6 +20,7 @@ from railldv.report.html import Report
 from railldv.results import QualityFlag
 from railldv.runs.outputs import clean_json, json_default
 from railldv.viz import recording as figures
+from railldv.viz import save_figure
 
 
 def detail_sleepers(sleepers: pd.DataFrame) -> list[int]:
@@ -51,23 +52,27 @@ def _details(result: Any) -> list[dict[str, Any]]:
 
 
 def write_figures(result: Any, folder: Path) -> dict[str, Path]:
-    """The PNG figures of ``result`` in ``folder``."""
+    """The PNG figures of ``result`` in ``folder`` (cropped tight, as they always were)."""
+    def save(fig, name: str) -> Path:
+        return save_figure(fig, folder / name, tight=True)
+
     sep = result.config.separation
     paths = {
-        "speed_spectrum": figures.plot_speed_spectrum(
+        "speed_spectrum": save(figures.plot_speed_spectrum(
             result.sleepers, result.spectra, result.spectrum_freq_hz, sep.f_low_hz,
-            sep.f_high_hz, folder / "speed_spectrum.png",
+            sep.f_high_hz,
             title=f"{result.recording_id}: speed and spectrum of x1 per sleeper (cf. Fig. 9c-d)"),
-        "speed_boxplots": figures.plot_speed_boxplots(
-            result.sleepers, result.options.speed_bin_kmh, folder / "speed_boxplots.png"),
+            "speed_spectrum.png"),
+        "speed_boxplots": save(figures.plot_speed_boxplots(
+            result.sleepers, result.options.speed_bin_kmh), "speed_boxplots.png"),
     }
     details = _details(result)
     if details:
-        paths["sleeper_details"] = figures.plot_sleeper_details(
-            details, folder / "sleeper_details.png")
+        paths["sleeper_details"] = save(figures.plot_sleeper_details(details),
+                                        "sleeper_details.png")
     if result.trackside is not None:
-        paths["trackside_figure"] = figures.plot_trackside(result.trackside,
-                                                          folder / "trackside.png")
+        paths["trackside_figure"] = save(figures.plot_trackside(result.trackside),
+                                         "trackside.png")
     return paths
 
 

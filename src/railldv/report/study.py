@@ -16,6 +16,7 @@ from railldv.provenance import package_version
 from railldv.report.html import Report
 from railldv.studies.runner import StudyResult, paper_table1
 from railldv.studies.settings import StudySettings
+from railldv.viz import save_figure
 from railldv.viz import study as plots
 
 
@@ -110,14 +111,15 @@ def write_study(result: StudyResult, config: RailLdvConfig, settings: StudySetti
         write_table(result.performance_rows, stage, "separation_per_sleeper", meta)
         if not result.tuning.empty:
             write_table(result.tuning, stage, "tuning", meta)
-            plots.plot_tuning(result.tuning, stage / "tuning.png")
+            save_figure(plots.plot_tuning(result.tuning), stage / "tuning.png", tight=True)
         snr_cols = ["speed_kmh", "sleeper", "rms_vibration_full", "rms_vibration_ldv",
                     "rms_noise", "snr_db", "snr_db_estimated", "seed", "n_samples"]
         write_table(result.snr[snr_cols], stage, "snr_vs_speed", meta)
         write_table(result.paper_comparison, stage, "table1_comparison", meta)
-        plots.plot_performance(result.performance, paper_table1(), stage / "table1.png")
-        plots.plot_speed_characteristics(result.snr, stage / "snr_vs_speed.png",
-                                         result.optimum)
+        save_figure(plots.plot_performance(result.performance, paper_table1()),
+                    stage / "table1.png", tight=True)
+        save_figure(plots.plot_speed_characteristics(result.snr, optimum=result.optimum),
+                    stage / "snr_vs_speed.png", tight=True)
         (stage / "config.toml").write_text(
             f"# railldv {package_version()}: resolved configuration of this study\n"
             + config.to_toml(), encoding="utf-8")

@@ -5,69 +5,20 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from railldv.errors import StoreError
 from railldv.fileio import write_table, write_text_atomic
 from railldv.provenance import package_version
 from railldv.report.html import Report
 from railldv.validation.validate import ValidationResult
+from railldv.viz import save_figure
+from railldv.viz.validation import (
+    noise_speeds,
+    plot_noise_comparison,
+    plot_vibration_comparison,
+    vibration_speeds,
+)
 
 TABLE = "validation"
-
-
-def _rows_figure(shown: list, path: Path, draw_row) -> Path | None:
-    """One row of two axes per entry of ``shown`` (time trace, spectrum), saved as PNG."""
-    if not shown:
-        return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(shown), 2, figsize=(11, 3.2 * len(shown)), squeeze=False)
-    for row, sp in zip(axes, shown, strict=True):
-        draw_row(row, sp)
-        row[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def _vibration_figure(result: ValidationResult, path: Path) -> Path | None:
-    lo, hi = result.options.resolved_band_hz(result.config)
-
-    def draw(row, sp) -> None:
-        for data, label in ((sp.vib_window_measured, "measured (trackside)"),
-                            (sp.vib_window_simulated, "simulated")):
-            row[0].plot(np.arange(data.size) / result.fs_hz, data * 1e3, lw=0.8, label=label)
-        row[0].set(xlabel="time in window [s]", ylabel="velocity [mm/s]",
-                   title=f"{sp.speed_kmh:.1f} km/h: sleeper velocity")
-        keep = (sp.vib_freq_hz >= lo / 2) & (sp.vib_freq_hz <= hi * 1.5)
-        row[1].semilogy(sp.vib_freq_hz[keep], sp.vib_measured[keep], lw=0.8, label="measured")
-        row[1].semilogy(sp.vib_freq_hz[keep], sp.vib_simulated[keep], lw=0.8, label="simulated")
-        row[1].axvspan(lo, hi, color="0.9", zorder=0)
-        row[1].set(xlabel="frequency [Hz]", ylabel="ASD [m/s/√Hz]", title="spectrum (band shaded)")
-
-    return _rows_figure([s for s in result.spectra if s.vib_measured is not None], path, draw)
-
-
-def _noise_figure(result: ValidationResult, path: Path) -> Path | None:
-    band = result.options.noise_band_hz
-
-    def draw(row, sp) -> None:
-        for data, label in ((sp.noise_example_measured, "separated from measurement"),
-                            (sp.noise_example_simulated, "separated from simulation")):
-            row[0].plot(np.arange(data.size) / result.fs_hz, data * 1e3, lw=0.6, label=label)
-        row[0].set(xlabel="time in segment [s]", ylabel="noise [mm/s]",
-                   title=f"{sp.speed_kmh:.1f} km/h: speckle noise (one segment)")
-        keep = (sp.noise_freq_hz >= band[0]) & (sp.noise_freq_hz <= band[1])
-        row[1].plot(sp.noise_freq_hz[keep], sp.noise_measured[keep], lw=0.8, label="measured")
-        row[1].plot(sp.noise_freq_hz[keep], sp.noise_simulated[keep], lw=0.8, label="simulated")
-        row[1].set(xlabel="frequency [Hz]", ylabel="mean ASD [m/s/√Hz]", title="mean spectrum")
-
-    return _rows_figure([s for s in result.spectra if s.noise_measured is not None], path, draw)
 
 
 def _report(result: ValidationResult, out: Path, figures: list[tuple[Path, str]]) -> Report:
@@ -111,13 +62,13 @@ def write_validation(result: ValidationResult, out_dir: str | Path, *,
     write_table(result.table, out, TABLE)
     write_table(result.bands(), out, f"{TABLE}_bands")
     figures = []
-    for fn, name, caption in ((_vibration_figure, "vibration.png",
-                               "Sleeper vibration, measured vs simulated (cf. Fig. 5a-b)"),
-                              (_noise_figure, "noise.png",
-                               "Speckle noise, measured vs simulated (cf. Fig. 5c-d)")):
-        got = fn(result, out / name)
-        if got is not None:
-            figures.append((got, caption))
+    for speeds, plot, name, caption in (
+            (vibration_speeds, plot_vibration_comparison, "vibration.png",
+             "Sleeper vibration, measured vs simulated (cf. Fig. 5a-b)"),
+            (noise_speeds, plot_noise_comparison, "noise.png",
+             "Speckle noise, measured vs simulated (cf. Fig. 5c-d)")):
+        if speeds(result):  # nothing measured at any speed: no figure, no caption
+            figures.append((save_figure(plot(result), out / name), caption))
     config_toml = result.config.to_toml()
     write_text_atomic(out / "config.toml", config_toml)
     write_text_atomic(out / "validation.toml", "[validation]\n" + "\n".join(

@@ -2,26 +2,28 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from railldv.dynamics.run import TrackRun
-from railldv.fileio import atomic_path
+from railldv.viz._axes import panels
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: Resolution of the PNG ``railldv simulate`` writes (``run.png``).
+DPI = 120
 
 
-def plot_run(run: TrackRun, path: str | os.PathLike) -> Path:
-    """Write a PNG: F_c(t) against the static load, and the middle sleeper's velocity.
+def plot_run(run: TrackRun, *, axes: Any = None) -> Figure:
+    """F_c(t) against the static load (top), and the middle sleeper's velocity (bottom).
 
     The sleeper's full response is drawn with the fragment the LDV measures on it
-    (Eq. 6) on top. Uses the Agg backend, so it works without a display.
+    (Eq. 6) on top. ``axes``: two axes (force, velocity) to draw into instead of a new
+    9 x 6 in figure; their figure is returned.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    grid = panels(axes, 2, 1, figsize=(9, 6), dpi=DPI, sharex=True, layout="constrained")
+    ax_f, ax_v = grid.axes[:, 0]
     middle = run.sleeper_positions.size // 2
-    fig, (ax_f, ax_v) = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
     ax_f.plot(run.t, run.contact_force / 1e3, lw=0.8, label="contact force $F_c$")
     ax_f.axhline(run.config.vehicle.static_load_n / 1e3, color="k", ls="--", lw=0.8,
                  label="static wheel load $W$")
@@ -40,8 +42,4 @@ def plot_run(run: TrackRun, path: str | os.PathLike) -> Path:
     ax_v.legend(loc="upper right", fontsize="small")
     if fragment.t.size == 0:
         ax_v.text(0.02, 0.9, "the LDV spot never reached this sleeper", transform=ax_v.transAxes)
-    with atomic_path(Path(path)) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return Path(path)
-
+    return grid.finish()

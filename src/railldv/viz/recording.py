@@ -8,47 +8,40 @@
   and SNR per speed bin (sleepers near reference objects and without result left out).
 - :func:`plot_trackside`: Fig. 8-style check, LDV-separated vibration against the
   trackside velocity per instrumented sleeper.
+- :func:`plot_synthetic_truth`: a synthetic recording's ground truth at a glance.
 
-Each writes a PNG atomically and returns its path; matplotlib runs headless (Agg).
+Each returns a Figure and draws into caller's axes when given ``axes``;
+``railldv process`` saves them with :func:`railldv.viz.save_figure`, cropped tight.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
-from railldv.fileio import atomic_path
 from railldv.results import QualityFlag
+from railldv.viz._axes import panels
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, path: str | Path) -> Path:
-    plt = _plt()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
+#: Resolution of the PNGs of a processed recording and of ``railldv synth-recording``.
+DPI = 120
 
 
 def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np.ndarray,
-                        f_low_hz: float, f_high_hz: float, path: str | Path,
-                        title: str = "") -> Path:
-    """Fig. 9c-d: speed per sleeper (top) and the spectrum of x1 per sleeper (bottom)."""
-    plt = _plt()
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(11, 6), sharex=True,
-                                      gridspec_kw={"height_ratios": [1, 2.2]})
+                        f_low_hz: float, f_high_hz: float, *, title: str = "",
+                        axes: Any = None) -> Figure:
+    """Fig. 9c-d: speed per sleeper (top) and the spectrum of x1 per sleeper (bottom).
+
+    ``spectra`` [m/s] is (sleepers, frequencies), drawn in dB re 1 mm/s with a colour bar
+    beside both axes. ``axes``: two axes (speed, spectrum) instead of a new 11 x 6 in figure.
+    """
+    grid = panels(axes, 2, 1, figsize=(11, 6), dpi=DPI, sharex=True,
+                  gridspec_kw={"height_ratios": [1, 2.2]})
+    top, bottom = grid.axes[:, 0]
     number = sleepers["sleeper"].to_numpy()
     top.plot(number, sleepers["speed_kmh"], color="#2b6cb0", lw=1.2)
     top.set_ylabel("speed [km/h]")
@@ -69,22 +62,24 @@ def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np
     bottom.set_ylabel("frequency [Hz]")
     bottom.set_xlabel("sleeper number")
     bottom.legend(loc="upper right", fontsize=8)
-    fig.colorbar(image, ax=[top, bottom], label="amplitude of x1 [dB re 1 mm/s]", pad=0.01)
-    fig.suptitle(title or "Speed and spectrum of the imputed signal per sleeper (cf. Fig. 9c-d)")
-    return _save(fig, path)
+    # The colour bar is part of the content (it gives the levels their unit), so it is
+    # drawn on caller's axes too.
+    top.figure.colorbar(image, ax=[top, bottom], label="amplitude of x1 [dB re 1 mm/s]", pad=0.01)
+    return grid.finish(title or "Speed and spectrum of the imputed signal per sleeper "
+                       "(cf. Fig. 9c-d)")
 
 
-def plot_sleeper_details(details: list[dict[str, Any]], path: str | Path) -> Path:
+def plot_sleeper_details(details: list[dict[str, Any]], *, axes: Any = None) -> Figure:
     """Fig. 10: per chosen sleeper, raw/imputed/vibration/noise in time and frequency.
 
     Each entry of ``details`` has ``sleeper``, ``speed_kmh``, ``time_s`` and a
-    ``separation`` (:class:`railldv.separation.Separation`).
+    ``separation`` (:class:`railldv.separation.Separation`). ``axes``: len(details) x 2
+    axes (time, spectrum per sleeper) instead of a new 12 in wide figure.
     """
-    plt = _plt()
-    fig, axes = plt.subplots(len(details), 2, figsize=(12, 3.4 * len(details)), squeeze=False)
+    grid = panels(axes, len(details), 2, figsize=(12, 3.4 * len(details)), dpi=DPI)
     parts = (("raw", "raw x0", "#a0aec0"), ("imputed", "imputed x1", "#2b6cb0"),
              ("vibration", "vibration x2", "#c53030"), ("noise", "noise xi", "#718096"))
-    for row, item in zip(axes, details, strict=True):
+    for row, item in zip(grid.axes, details, strict=True):
         sep, t = item["separation"], item["time_s"]
         peak = 0.0
         for name, label, colour in parts:
@@ -111,9 +106,8 @@ def plot_sleeper_details(details: list[dict[str, Any]], path: str | Path) -> Pat
         for ax in row:
             ax.grid(alpha=0.3)
         row[0].legend(fontsize=7, loc="upper right")
-    fig.suptitle("Separation of two sleepers: lowest and highest speed (cf. Fig. 10)")
-    fig.tight_layout()
-    return _save(fig, path)
+    return grid.finish("Separation of two sleepers: lowest and highest speed (cf. Fig. 10)",
+                       tight_layout=True)
 
 
 def usable_rows(sleepers: pd.DataFrame) -> pd.DataFrame:
@@ -127,16 +121,20 @@ def speed_bins(speed_kmh: np.ndarray, width_kmh: float) -> np.ndarray:
     return (np.floor(np.asarray(speed_kmh, float) / width_kmh) + 0.5) * width_kmh
 
 
-def plot_speed_boxplots(sleepers: pd.DataFrame, width_kmh: float, path: str | Path) -> Path:
-    """Fig. 11b-c: RMS vibration, RMS noise and SNR per speed bin (box plots)."""
-    plt = _plt()
+def plot_speed_boxplots(sleepers: pd.DataFrame, width_kmh: float, *,
+                        axes: Any = None) -> Figure:
+    """Fig. 11b-c: RMS vibration, RMS noise and SNR per speed bin (box plots).
+
+    ``axes``: three axes instead of a new 15 x 4 in figure.
+    """
     rows = usable_rows(sleepers)
     bins = speed_bins(rows["speed_kmh"].to_numpy(), width_kmh)
     centres = np.unique(bins)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
-    panels = (("rms_vibration", "RMS sleeper vibration [mm/s]", 1e3),
-              ("rms_noise", "RMS speckle noise [mm/s]", 1e3), ("snr_db", "SNR [dB] (Eq. 13)", 1.0))
-    for ax, (column, label, scale) in zip(axes, panels, strict=True):
+    grid = panels(axes, 1, 3, figsize=(15, 4), dpi=DPI)
+    quantities = (("rms_vibration", "RMS sleeper vibration [mm/s]", 1e3),
+                  ("rms_noise", "RMS speckle noise [mm/s]", 1e3),
+                  ("snr_db", "SNR [dB] (Eq. 13)", 1.0))
+    for ax, (column, label, scale) in zip(grid.axes[0], quantities, strict=True):
         values = rows[column].to_numpy() * scale
         data = [values[(bins == c) & np.isfinite(values)] for c in centres]
         if centres.size:
@@ -145,16 +143,17 @@ def plot_speed_boxplots(sleepers: pd.DataFrame, width_kmh: float, path: str | Pa
         ax.set_xlabel("speed [km/h]")
         ax.set_title(label, fontsize=10)
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Speed-dependent characteristics, {len(rows)} sleepers, "
-                 f"{width_kmh:g} km/h bins (cf. Fig. 11b-c)")
-    fig.tight_layout()
-    return _save(fig, path)
+    return grid.finish(f"Speed-dependent characteristics, {len(rows)} sleepers, "
+                       f"{width_kmh:g} km/h bins (cf. Fig. 11b-c)", tight_layout=True)
 
 
-def plot_trackside(trackside: pd.DataFrame, path: str | Path) -> Path:
-    """Correlation of LDV vibration and trackside velocity, and their RMS, per sleeper."""
-    plt = _plt()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
+def plot_trackside(trackside: pd.DataFrame, *, axes: Any = None) -> Figure:
+    """Correlation of LDV vibration and trackside velocity, and their RMS, per sleeper.
+
+    ``axes``: two axes (correlation, RMS) instead of a new 12 x 4 in figure.
+    """
+    grid = panels(axes, 1, 2, figsize=(12, 4), dpi=DPI)
+    left, right = grid.axes[0]
     left.plot(trackside["speed_kmh"], trackside["correlation"], "o", label="centre segment")
     left.plot(trackside["speed_kmh"], trackside["correlation_weighted"], "x",
               label="weighted over offset segments")
@@ -173,36 +172,37 @@ def plot_trackside(trackside: pd.DataFrame, path: str | Path) -> Path:
     right.set_title("centre segment", fontsize=10)
     for ax in (left, right):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
+    return grid.finish(tight_layout=True)
 
 
-def plot_synthetic_truth(recording: Any, path: str | Path, *, excerpt_s: float = 0.5) -> Path:
-    """A synthetic recording at a glance: speed, true RMS and SNR per sleeper, an LDV excerpt."""
-    plt = _plt()
+def plot_synthetic_truth(recording: Any, *, excerpt_s: float = 0.5, axes: Any = None) -> Figure:
+    """A synthetic recording at a glance: speed, true RMS and SNR per sleeper, an LDV excerpt.
+
+    ``axes``: four axes instead of a new 11 x 9 in figure.
+    """
     truth = recording.truth
     number = np.arange(len(np.asarray(truth["speed_kmh"])))
-    fig, axes = plt.subplots(4, 1, figsize=(11, 9))
-    axes[0].plot(number, truth["speed_kmh"], color="#2b6cb0")
-    axes[0].set_ylabel("speed [km/h]")
-    axes[1].plot(number, np.asarray(truth["rms_vibration"]) * 1e3, label="sleeper vibration")
-    axes[1].plot(number, np.asarray(truth["rms_noise"]) * 1e3, label="speckle noise")
-    axes[1].set_ylabel("RMS, centre segment [mm/s]")
-    axes[1].legend(fontsize=8)
-    axes[2].plot(number, truth["snr_db"], label="centre segment")
-    axes[2].plot(number, truth["snr_db_weighted"], label="9 offsets, Gaussian weights")
-    axes[2].set_ylabel("true SNR [dB]")
-    axes[2].set_xlabel("sleeper number")
-    axes[2].legend(fontsize=8)
+    grid = panels(axes, 4, 1, figsize=(11, 9), dpi=DPI)
+    panel = grid.axes[:, 0]
+    panel[0].plot(number, truth["speed_kmh"], color="#2b6cb0")
+    panel[0].set_ylabel("speed [km/h]")
+    panel[1].plot(number, np.asarray(truth["rms_vibration"]) * 1e3, label="sleeper vibration")
+    panel[1].plot(number, np.asarray(truth["rms_noise"]) * 1e3, label="speckle noise")
+    panel[1].set_ylabel("RMS, centre segment [mm/s]")
+    panel[1].legend(fontsize=8)
+    panel[2].plot(number, truth["snr_db"], label="centre segment")
+    panel[2].plot(number, truth["snr_db_weighted"], label="9 offsets, Gaussian weights")
+    panel[2].set_ylabel("true SNR [dB]")
+    panel[2].set_xlabel("sleeper number")
+    panel[2].legend(fontsize=8)
     ldv = recording.ldv_velocity
     centre = float(np.asarray(truth["ldv_sleeper_times_s"])[len(number) // 2])
     lo = max(0, int((centre - excerpt_s / 2 - ldv.t0_s) * ldv.fs_hz))
     hi = min(ldv.n_samples, lo + int(excerpt_s * ldv.fs_hz))
-    axes[3].plot(ldv.times_s(lo, hi), ldv.read(lo, hi) * 1e3, lw=0.4, color="#4a5568")
-    axes[3].set_xlabel("time, LDV clock [s]")
-    axes[3].set_ylabel("LDV velocity [mm/s]")
-    for ax in axes:
+    panel[3].plot(ldv.times_s(lo, hi), ldv.read(lo, hi) * 1e3, lw=0.4, color="#4a5568")
+    panel[3].set_xlabel("time, LDV clock [s]")
+    panel[3].set_ylabel("LDV velocity [mm/s]")
+    for ax in panel:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"synthetic recording {recording.recording_id}: ground truth")
-    fig.tight_layout()
-    return _save(fig, path)
+    return grid.finish(f"synthetic recording {recording.recording_id}: ground truth",
+                       tight_layout=True)

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from railldv.fileio import atomic_path
 from railldv.separation.method import Separation
+from railldv.viz._axes import panels
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: Resolution of the PNG ``railldv separate`` writes.
+DPI = 120
 
 
 def _spectrum(x: np.ndarray, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -17,13 +23,13 @@ def _spectrum(x: np.ndarray, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     return np.fft.rfftfreq(clean.shape[0], 1.0 / fs_hz), amp
 
 
-def plot_separation(sep: Separation, path: str | Path, title: str = "") -> Path:
-    """Raw, imputed, vibration and noise in time (mm/s) and frequency; written atomically."""
-    import matplotlib
+def plot_separation(sep: Separation, *, title: str = "", axes: Any = None) -> Figure:
+    """Raw, imputed, vibration and noise (rows) in time [mm/s] and frequency (columns).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    ``axes``: 4 x 2 axes to draw into instead of a new 11 x 8.5 in figure (the title is
+    then left to the caller); their figure is returned.
+    """
+    grid = panels(axes, 4, 2, figsize=(11, 8.5), dpi=DPI, sharex="col", layout="constrained")
     t_ms = np.arange(len(sep)) / sep.fs_hz * 1e3
     rows = (
         ("raw x0", sep.raw, "0.3"),
@@ -31,9 +37,8 @@ def plot_separation(sep: Separation, path: str | Path, title: str = "") -> Path:
         ("vibration x2", sep.vibration, "#2f855a"),
         ("noise xi", sep.noise, "#c53030"),
     )
-    fig, axes = plt.subplots(4, 2, figsize=(11, 8.5), sharex="col", constrained_layout=True)
     f_max = min(sep.fs_hz / 2, 5.0 * sep.params.f_high_hz)
-    for (label, data, colour), (ax_t, ax_f) in zip(rows, axes, strict=True):
+    for (label, data, colour), (ax_t, ax_f) in zip(rows, grid.axes, strict=True):
         ax_t.plot(t_ms, data * 1e3, color=colour, lw=0.7)
         if data is sep.imputed:
             ax_t.plot(t_ms[sep.labelled], sep.imputed[sep.labelled] * 1e3, ".", ms=2,
@@ -47,16 +52,11 @@ def plot_separation(sep: Separation, path: str | Path, title: str = "") -> Path:
         for f_cut in (sep.params.f_low_hz, sep.params.f_high_hz):
             if f_cut > 0:
                 ax_f.axvline(f_cut, color="0.6", ls="--", lw=0.6)
-    axes[-1, 0].set_xlabel("time [ms]")
-    axes[-1, 1].set_xlabel("frequency [Hz]")
+    grid.axes[-1, 0].set_xlabel("time [ms]")
+    grid.axes[-1, 1].set_xlabel("frequency [Hz]")
     p = sep.params
-    fig.suptitle(
+    return grid.finish(
         title or f"Separation: P = {p.spike_percent:g} %, ARIMA({p.ar_order}, {p.diff_order}, "
         f"{p.ma_order}), f_L = {p.f_low_hz:g} Hz, f_H = {p.f_high_hz:g} Hz",
         fontsize=10,
     )
-    dest = Path(path)
-    with atomic_path(dest) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return dest

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from railldv.fileio import atomic_path
+from railldv.viz._axes import panels
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: Resolution of the PNG ``railldv speckle`` writes.
+DPI = 120
 
 
 def amplitude_spectrum(x: np.ndarray, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -16,18 +22,17 @@ def amplitude_spectrum(x: np.ndarray, fs_hz: float) -> tuple[np.ndarray, np.ndar
     return np.fft.rfftfreq(x.size, 1.0 / fs_hz), spectrum
 
 
-def plot_speckle_noise(
-    noise_m_s: np.ndarray, fs_hz: float, speed_kmh: float, path: str | Path
-) -> Path:
-    """Write a PNG with the noise in time [mm/s] and its amplitude spectrum; return its path."""
-    import matplotlib
+def plot_speckle_noise(noise_m_s: np.ndarray, fs_hz: float, speed_kmh: float, *,
+                       axes: Any = None) -> Figure:
+    """The noise in time [mm/s] (top) and its amplitude spectrum over kHz (bottom).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    ``axes``: two axes (time, spectrum) to draw into instead of a new 9 x 6.5 in figure;
+    their figure is returned.
+    """
+    grid = panels(axes, 2, 1, figsize=(9, 6.5), dpi=DPI)
+    ax_t, ax_f = grid.axes[:, 0]
     t_ms = np.arange(noise_m_s.size) / fs_hz * 1e3
     freq, amp = amplitude_spectrum(noise_m_s, fs_hz)
-    fig, (ax_t, ax_f) = plt.subplots(2, 1, figsize=(9, 6.5))
     ax_t.plot(t_ms, noise_m_s * 1e3, lw=0.6, color="#9b2c2c")
     ax_t.set_xlabel("time [ms]")
     ax_t.set_ylabel("speckle noise [mm/s]")
@@ -37,9 +42,4 @@ def plot_speckle_noise(
     ax_f.set_xlabel("frequency [kHz]")
     ax_f.set_ylabel("amplitude [mm/s]")
     ax_f.set_xlim(0, fs_hz / 2e3)
-    fig.tight_layout()
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return path
+    return grid.finish(tight_layout=True)

@@ -1,20 +1,22 @@
 """Figures of the speed studies in the style of the paper (Fig. 7, Table 1, Fig. 11a).
 
-Each function takes the tables the study writes and a destination PNG, writes
-the figure atomically and returns its path. Matplotlib runs headless (Agg).
+Each function takes the tables the study writes and returns a Figure
+(``railldv study`` saves them with :func:`railldv.viz.save_figure`, cropped tight).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import pandas as pd
 
-from railldv.fileio import atomic_path
+from railldv.viz._axes import panels
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: Resolution of the study's PNGs (``tuning.png``, ``table1.png``, ``snr_vs_speed.png``).
+DPI = 130
 
 _METHOD_STYLE = {
     "separation": {"color": "#2b6cb0", "marker": "o", "label": "railldv (Steps 1-3)"},
@@ -26,49 +28,47 @@ _METHOD_STYLE = {
 }
 
 
-def _save(fig: plt.Figure, path: str | Path) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
+def plot_tuning(tuning: pd.DataFrame, *, axes: Any = None) -> Figure:
+    """Fig. 7: correlations, RMS errors and CPU time (rows) against P% and p_A (columns).
 
-
-def plot_tuning(tuning: pd.DataFrame, path: str | Path) -> Path:
-    """Fig. 7: correlations, RMS errors and CPU time against P% and p_A."""
-    fig, axes = plt.subplots(3, 2, figsize=(10, 9), sharex="col")
+    ``axes``: 3 x 2 axes to draw into instead of a new 10 x 9 in figure.
+    """
+    grid = panels(axes, 3, 2, figsize=(10, 9), dpi=DPI, sharex="col")
     for col, (sweep, xlabel) in enumerate(
         (("spike_percent", "P% (p_A = 20)"), ("ar_order", "p_A (P% = 25)"))
     ):
         part = tuning[tuning["sweep"] == sweep].sort_values(sweep)
         x = part[sweep]
-        ax = axes[0, col]
+        ax = grid.axes[0, col]
         ax.errorbar(x, part["vibration_corr_mean"], part["vibration_corr_std"], marker="o",
                     label="vibration", capsize=3)
         ax.errorbar(x, part["noise_corr_mean"], part["noise_corr_std"], marker="s",
                     label="noise", capsize=3)
         ax.set_ylabel("correlation")
         ax.legend()
-        ax = axes[1, col]
+        ax = grid.axes[1, col]
         ax.plot(x, part["vibration_rms_error_mean"] * 1e3, marker="o", label="vibration")
         ax.plot(x, part["noise_rms_error_mean"] * 1e3, marker="s", label="noise")
         ax.set_ylabel("RMS error [mm/s]\n(equal: x0 = x2 + xi)")
         ax.legend()
-        ax = axes[2, col]
+        ax = grid.axes[2, col]
         ax.plot(x, part["cpu_time_s_mean"] * 1e3, marker="o", color="k")
         ax.set_ylabel("CPU time per segment [ms]")
         ax.set_xlabel(xlabel)
-    for ax in axes.flat:
+    for ax in grid.axes.flat:
         ax.grid(alpha=0.3)
-    fig.suptitle("Separation performance against its parameters (cf. Fig. 7)")
-    return _save(fig, path)
+    return grid.finish("Separation performance against its parameters (cf. Fig. 7)")
 
 
-def plot_performance(performance: pd.DataFrame, paper: pd.DataFrame | None,
-                     path: str | Path) -> Path:
-    """Table 1 as a figure: correlation against speed per method, the paper's beside ours."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-    for ax, quantity in zip(axes, ("vibration", "noise"), strict=True):
+def plot_performance(performance: pd.DataFrame, paper: pd.DataFrame | None, *,
+                     axes: Any = None) -> Figure:
+    """Table 1 as a figure: correlation against speed per method, the paper's beside ours.
+
+    ``axes``: two axes (vibration, noise) to draw into instead of a new 11 x 4.2 in figure.
+    """
+    grid = panels(axes, 1, 2, figsize=(11, 4.2), dpi=DPI, sharey=True)
+    row = grid.axes[0]
+    for ax, quantity in zip(row, ("vibration", "noise"), strict=True):
         for method, part in performance.groupby("method"):
             style = _METHOD_STYLE.get(str(method), {"label": str(method)})
             ax.errorbar(part["speed_kmh"], part[f"{quantity}_corr_mean"],
@@ -80,28 +80,32 @@ def plot_performance(performance: pd.DataFrame, paper: pd.DataFrame | None,
         ax.set_title(f"{quantity} vs truth")
         ax.set_xlabel("speed [km/h]")
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("Pearson correlation")
-    axes[1].legend(fontsize=8, loc="lower right")
-    fig.suptitle("Separation performance against speed (cf. Table 1, Fig. 7a)")
-    return _save(fig, path)
+    row[0].set_ylabel("Pearson correlation")
+    row[1].legend(fontsize=8, loc="lower right")
+    return grid.finish("Separation performance against speed (cf. Table 1, Fig. 7a)")
 
 
-def plot_speed_characteristics(rows: pd.DataFrame, path: str | Path,
-                               optimum: dict[str, float] | None = None) -> Path:
-    """Fig. 11a: RMS of full response, LDV fragment, speckle noise, and SNR against speed."""
+def plot_speed_characteristics(rows: pd.DataFrame, *, optimum: dict[str, float] | None = None,
+                               axes: Any = None) -> Figure:
+    """Fig. 11a: RMS of full response, LDV fragment, speckle noise, and SNR against speed.
+
+    ``optimum`` (the study's ``optimum``) shades the optimal speed band. ``axes``: four
+    axes to draw into instead of a new 15 x 3.8 in figure.
+    """
     grouped = rows.groupby("speed_kmh")
     mean, std = grouped.mean(numeric_only=True), grouped.std(numeric_only=True)
     speeds = mean.index.to_numpy()
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
-    panels = (
+    grid = panels(axes, 1, 4, figsize=(15, 3.8), dpi=DPI)
+    row = grid.axes[0]
+    panel_specs = (
         ("rms_vibration_full", "sleeper response (±1.5 d_s) [mm/s]", 1e3),
         ("rms_vibration_ldv", "LDV fragment [mm/s]", 1e3),
         ("rms_noise", "speckle noise [mm/s]", 1e3),
     )
-    for ax, (column, title, scale) in zip(axes, panels, strict=False):
+    for ax, (column, title, scale) in zip(row, panel_specs, strict=False):
         ax.errorbar(speeds, mean[column] * scale, std[column] * scale, marker="o", capsize=3)
         ax.set_title(f"RMS, {title}", fontsize=9)
-    ax = axes[3]
+    ax = row[3]
     ax.errorbar(speeds, mean["snr_db"], std["snr_db"], marker="o", capsize=3, label="true")
     ax.errorbar(speeds, mean["snr_db_estimated"], std["snr_db_estimated"], marker="s",
                 capsize=3, label="estimated by separation")
@@ -110,9 +114,8 @@ def plot_speed_characteristics(rows: pd.DataFrame, path: str | Path,
                    alpha=0.6, label="optimal speed band")
     ax.set_title("SNR [dB] (Eq. 13)", fontsize=9)
     ax.legend(fontsize=7)
-    for ax in axes:
+    for ax in row:
         ax.set_xlabel("speed [km/h]")
         ax.grid(alpha=0.3)
-    fig.suptitle("Speed-dependent characteristics, mean ± std over sleepers (cf. Fig. 11a)")
-    fig.tight_layout()
-    return _save(fig, path)
+    return grid.finish("Speed-dependent characteristics, mean ± std over sleepers "
+                       "(cf. Fig. 11a)", tight_layout=True)
