@@ -29,6 +29,9 @@ def test_validate_cli_outputs_and_no_trackside_note(tmp_path):
                  "config.toml", "VERSION", "validation.json"):
         assert (out / name).is_file(), name
     assert "no trackside accelerometers" in (out / "report.html").read_text()
+    # no trackside: no vibration figure and no caption for one
+    assert not (out / "vibration.png").exists()
+    assert "Sleeper vibration, measured vs simulated" not in (out / "report.html").read_text()
     again = _run("validate", str(path), "--out", str(out))
     assert again.returncode == 2 and "exists" in again.stderr
     cal = _run("calibrate", str(path), "--params", "k_s", "--out", str(tmp_path / "c.toml"))

@@ -1,0 +1,188 @@
+"""Figures of a recording (Figs. 9c-d, 10, 11b-c, 8 and the synthetic truth) from known data."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+from _viz_checks import (
+    draws_into_given_axes,
+    is_own_figure,
+    legend_labels,
+    line,
+    xy,
+)
+
+from railldv import separate
+from railldv.config import load_config
+from railldv.recording import Channel
+from railldv.results import QualityFlag
+from railldv.viz.recording import (
+    plot_sleeper_details,
+    plot_speed_boxplots,
+    plot_speed_spectrum,
+    plot_synthetic_truth,
+    plot_trackside,
+)
+
+N = 12
+SINE_HZ = {3: 140.0, 9: 220.0}  # the vibration of the two detailed sleepers
+
+
+@pytest.fixture
+def sleepers() -> pd.DataFrame:
+    rng = np.random.default_rng(3)
+    flags = np.zeros(N, dtype=np.int64)
+    flags[2], flags[7] = QualityFlag.NO_RESULT, QualityFlag.NEAR_REFERENCE | QualityFlag.EDGE
+    frame = pd.DataFrame({"sleeper": np.arange(N), "speed_kmh": np.linspace(11.0, 19.0, N),
+                          "dominant_frequency_hz": 150 + 10 * rng.random(N),
+                          "rms_vibration": 1e-3 * (1 + rng.random(N)),
+                          "rms_noise": 2e-4 * (1 + rng.random(N)),
+                          "snr_db": 12 + rng.random(N), "flags": flags})
+    # The left-out sleepers carry values far outside the others: drawn, they would show.
+    frame.loc[[2, 7], ["rms_vibration", "rms_noise", "snr_db"]] = 1.0
+    return frame
+
+
+def test_speed_spectrum_levels_in_db_re_1_mm_per_s(sleepers):
+    freq = np.linspace(0.0, 500.0, 51)
+    spectra = 1e-4 * (1 + np.arange(N)[:, None] + np.arange(51)[None, :])
+    spectra[0, 0] = 0.0  # no level: drawn blank, not -inf
+    fig = plot_speed_spectrum(sleepers, spectra, freq, 100.0, 300.0, title="rec")
+    is_own_figure(fig, (11, 6), 120)
+    top, bottom, colourbar = fig.axes
+    np.testing.assert_allclose(xy(top.get_lines()[0])[1], sleepers["speed_kmh"])
+    level = np.asarray(bottom.images[0].get_array(), float)
+    with np.errstate(divide="ignore"):
+        expected = 20 * np.log10(spectra * 1e3).T
+    assert np.isnan(level[0, 0])
+    np.testing.assert_allclose(level[1:, :], expected[1:, :])
+    assert colourbar.get_ylabel() == "amplitude of x1 [dB re 1 mm/s]"
+    dots = line(bottom, "dominant frequency in [f_L, f_H]")
+    np.testing.assert_allclose(xy(dots)[1], sleepers["dominant_frequency_hz"])
+    assert sorted(ln.get_ydata()[0] for ln in bottom.get_lines() if ln is not dots) == [100, 300]
+    assert legend_labels(bottom) == ["dominant frequency in [f_L, f_H]"]
+    assert (top.get_ylabel(), bottom.get_ylabel()) == ("speed [km/h]", "frequency [Hz]")
+    assert fig.get_suptitle() == "rec"
+
+
+def test_boxplots_leave_out_flagged_sleepers_and_show_mm_per_s(sleepers):
+    fig = plot_speed_boxplots(sleepers, 4.0)
+    is_own_figure(fig, (15, 4), 120)
+    usable = sleepers.drop(index=[2, 7])
+    centres = np.unique((np.floor(usable["speed_kmh"] / 4.0) + 0.5) * 4.0)
+    for ax, (column, scale) in zip(fig.axes, (("rms_vibration", 1e3), ("rms_noise", 1e3),
+                                              ("snr_db", 1.0)), strict=True):
+        drawn = np.concatenate([xy(ln)[1] for ln in ax.get_lines()])
+        values = usable[column].to_numpy() * scale
+        # whiskers and fliers reach the extreme values of the sleepers shown
+        np.testing.assert_allclose([drawn.min(), drawn.max()], [values.min(), values.max()])
+        # caps and medians: horizontal segments centred on each bin
+        flat = [xy(ln) for ln in ax.get_lines() if len(ln.get_ydata()) == 2]
+        positions = {round(float(x.mean()), 6) for x, y in flat if y[0] == y[1]}
+        assert positions == set(centres)
+        assert ax.get_xlabel() == "speed [km/h]"
+    assert [ax.get_title() for ax in fig.axes] == [
+        "RMS sleeper vibration [mm/s]", "RMS speckle noise [mm/s]", "SNR [dB] (Eq. 13)"]
+    assert f"{len(usable)} sleepers, 4 km/h bins" in fig.get_suptitle()
+
+
+def _trackside() -> pd.DataFrame:
+    return pd.DataFrame({"speed_kmh": [10.0, 15.0, 20.0], "correlation": [0.9, 0.8, 0.7],
+                         "correlation_weighted": [0.92, 0.85, 0.75],
+                         "rms_trackside_velocity": [1e-3, 2e-3, 3e-3],
+                         "rms_vibration_centre": [1.1e-3, 1.9e-3, 3.2e-3]})
+
+
+def test_trackside_rms_in_mm_per_s():
+    trackside = _trackside()
+    fig = plot_trackside(trackside)
+    is_own_figure(fig, (12, 4), 120)
+    left, right = fig.axes
+    np.testing.assert_allclose(xy(line(left, "centre segment"))[1], trackside["correlation"])
+    assert legend_labels(left) == ["centre segment", "weighted over offset segments"]
+    x, y = xy(right.get_lines()[0])
+    np.testing.assert_allclose(x, trackside["rms_trackside_velocity"] * 1e3)
+    np.testing.assert_allclose(y, trackside["rms_vibration_centre"] * 1e3)
+    np.testing.assert_allclose(xy(right.get_lines()[1])[1], [0, 3.2])  # the 1:1 line
+    assert right.get_xlabel().endswith("[mm/s]") and right.get_ylabel().endswith("[mm/s]")
+
+
+@pytest.fixture(scope="module")
+def details():
+    fs = 20e3
+    params = load_config("ballasted").separation
+    out = []
+    for sleeper, speed in ((3, 11.0), (9, 19.0)):
+        t = 2.0 + np.arange(600) / fs
+        noise = 1e-4 * np.random.default_rng(sleeper).standard_normal(t.size)
+        x = 1e-3 * np.sin(2 * np.pi * SINE_HZ[sleeper] * t) + noise
+        out.append({"sleeper": sleeper, "speed_kmh": speed, "time_s": t,
+                    "separation": separate(x, fs, params)})
+    return out
+
+
+def test_sleeper_details_in_mm_per_s_over_ms(details):
+    fig = plot_sleeper_details(details)
+    is_own_figure(fig, (12, 6.8), 120)
+    grid = np.array(fig.axes).reshape(2, 2)
+    for (ax_t, ax_f), item in zip(grid, details, strict=True):
+        sep, t = item["separation"], item["time_s"]
+        for name, label in (("raw", "raw x0"), ("vibration", "vibration x2"),
+                            ("noise", "noise xi")):
+            x, y = xy(line(ax_t, label))
+            np.testing.assert_allclose(x, (t - t[0]) * 1e3)
+            np.testing.assert_allclose(y, getattr(sep, name) * 1e3)
+        assert legend_labels(ax_t) == ["raw x0", "imputed x1", "vibration x2", "noise xi"]
+        f, a = xy(line(ax_f, "vibration x2"))
+        assert f.max() <= 2.5 * sep.params.f_high_hz
+        # the 1 mm/s sine: its frequency and amplitude, in mm/s
+        assert abs(f[np.argmax(a)] - SINE_HZ[item["sleeper"]]) < 5
+        assert 0.7 < a.max() < 1.1
+        assert ax_t.get_ylabel() == "velocity [mm/s]" and ax_f.get_ylabel() == "amplitude [mm/s]"
+        assert ax_t.get_title() == f"sleeper {item['sleeper']} at {item['speed_kmh']:.1f} km/h"
+
+
+def _synthetic():
+    fs = 1e3
+    n_sleepers = 6
+    truth = {"speed_kmh": np.linspace(10, 20, n_sleepers),
+             "rms_vibration": np.linspace(1e-3, 2e-3, n_sleepers),
+             "rms_noise": np.linspace(1e-4, 3e-4, n_sleepers),
+             "snr_db": np.linspace(10, 15, n_sleepers), "snr_db_weighted": np.linspace(11, 16, 6),
+             "ldv_sleeper_times_s": np.linspace(1.0, 2.0, n_sleepers)}
+    velocity = 1e-3 * np.sin(np.arange(3000) / 10)
+    return SimpleNamespace(truth=truth, recording_id="syn", ldv_velocity=Channel(
+        velocity, fs, "m/s", t0_s=0.5))
+
+
+def test_synthetic_truth_in_mm_per_s():
+    rec = _synthetic()
+    fig = plot_synthetic_truth(rec, excerpt_s=0.5)
+    is_own_figure(fig, (11, 9), 120)
+    speed, rms, snr, excerpt = fig.axes
+    np.testing.assert_allclose(xy(speed.get_lines()[0])[1], rec.truth["speed_kmh"])
+    np.testing.assert_allclose(xy(line(rms, "sleeper vibration"))[1],
+                               rec.truth["rms_vibration"] * 1e3)
+    np.testing.assert_allclose(xy(line(rms, "speckle noise"))[1], rec.truth["rms_noise"] * 1e3)
+    assert legend_labels(rms) == ["sleeper vibration", "speckle noise"]
+    assert len(legend_labels(snr)) == 2
+    t, v = xy(excerpt.get_lines()[0])
+    # 0.5 s around the middle sleeper (t = 1.6 s) on the LDV clock that starts at 0.5 s
+    lo = int((1.6 - 0.25 - 0.5) * 1e3)
+    np.testing.assert_allclose(t, 0.5 + np.arange(lo, lo + 500) / 1e3)
+    np.testing.assert_allclose(v, rec.ldv_velocity.data[lo:lo + 500] * 1e3)
+    assert rms.get_ylabel().endswith("[mm/s]") and excerpt.get_ylabel() == "LDV velocity [mm/s]"
+
+
+def test_draw_into_given_axes(sleepers, details):
+    spectra = np.full((N, 5), 1e-3)
+    fig = draws_into_given_axes(lambda **kw: plot_speed_spectrum(
+        sleepers, spectra, np.arange(5.0), 1.0, 3.0, **kw), 2, 1, extra_axes=1)
+    assert fig.axes[-1].get_ylabel() == "amplitude of x1 [dB re 1 mm/s]"  # the colour bar
+    draws_into_given_axes(lambda **kw: plot_speed_boxplots(sleepers, 4.0, **kw), 1, 3)
+    draws_into_given_axes(lambda **kw: plot_trackside(_trackside(), **kw), 1, 2)
+    draws_into_given_axes(lambda **kw: plot_sleeper_details(details, **kw), 2, 2)
+    draws_into_given_axes(lambda **kw: plot_synthetic_truth(_synthetic(), **kw), 4, 1)
