@@ -86,6 +86,7 @@ nav:
           - railldv.recordings: api/recordings.md
           - processing recordings: api/processing.md
           - railldv.validation: api/validation.md
+          - railldv.viz (figures): api/viz.md
           - railldv.results.store: api/store.md
           - railldv.parallel: api/parallel.md
           - railldv.rng, units, errors: api/utilities.md
