@@ -55,11 +55,16 @@ print("ok")
 """
 
 
-def test_drawing_keeps_the_users_backend_and_leaves_no_pyplot_figure(tmp_path):
+def _env() -> dict[str, str]:
+    """This checkout's sources first; no MPLBACKEND (the script picks its backend)."""
     src = Path(__file__).resolve().parents[2] / "src"
     env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
     env["PYTHONPATH"] = os.pathsep.join([str(src), env.get("PYTHONPATH", "")])
-    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path)], env=env,
+    return env
+
+
+def test_drawing_keeps_the_users_backend_and_leaves_no_pyplot_figure(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path)], env=_env(),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith("ok")
@@ -72,3 +77,13 @@ def test_drawing_keeps_the_users_backend_and_leaves_no_pyplot_figure(tmp_path):
             assert png.info["dpi"] == dpi, name
     with Image.open(tmp_path / "run.png") as png:
         assert png.size == (1080, 720) and png.info["dpi"] == dpi
+
+
+def test_importing_railldv_loads_no_matplotlib_until_a_figure_is_drawn():
+    code = ("import sys, railldv.cli, railldv.workflows, railldv.viz.recording, "
+            "railldv.viz.study, railldv.viz.validation; "
+            "print('matplotlib' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], env=_env(), capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "False"

@@ -44,6 +44,8 @@ def panels(axes: Any, nrows: int, ncols: int, *, figsize: tuple[float, float], d
     of one figure.
     """
     if axes is None:
+        # Imported only when a figure is drawn: importing railldv, its reports or its
+        # CLI does not load matplotlib.
         from matplotlib.figure import Figure
 
         layout = subplots_kw.pop("layout", None)
