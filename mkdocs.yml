@@ -86,6 +86,7 @@ nav:
           - railldv.recording, railldv.io: api/io.md
           - processing, runs, synthetic: api/processing.md
           - railldv.validation: api/validation.md
+          - railldv.viz (figures): api/viz.md
           - railldv.results: api/results.md
           - railldv.parallel: api/parallel.md
           - railldv.rng, units, errors: api/utilities.md

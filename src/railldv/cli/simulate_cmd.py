@@ -34,6 +34,7 @@ def simulate(
     from railldv.dynamics import simulate_track
     from railldv.synthetic.trackrun import write_track_run
     from railldv.units import check_speed_kmh
+    from railldv.viz import save_figure
     from railldv.viz.dynamics import plot_run
 
     check_speed_kmh(speed)
@@ -49,7 +50,7 @@ def simulate(
         run = simulate_track(cfg, speed, seed=seed, progress=report)
     elapsed = time.perf_counter() - start
     write_track_run(run, h5)
-    plot_run(run, png)
+    save_figure(plot_run(run), png)
     console.print(
         f"{run.t.size - 1:,} steps in {elapsed:.2f} s; wrote {h5} and {png}", highlight=False
     )

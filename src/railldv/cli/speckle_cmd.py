@@ -35,6 +35,7 @@ def speckle(
     from railldv.provenance import package_version
     from railldv.speckle import simulate_speckle, speckle_geometry
     from railldv.units import check_positive
+    from railldv.viz import save_figure
     from railldv.viz.speckle import plot_speckle_noise
 
     if out.exists() and not overwrite:
@@ -56,7 +57,7 @@ def speckle(
     attrs = {"unit": "m/s", "fs_hz": fs_hz, "speed_kmh": float(speed), "seed": seed,
              "task": task, "config_toml": cfg.to_toml(), "railldv_version": package_version()}
     write_datasets(out, {"noise": noise}, dataset_attrs={"noise": attrs}, overwrite=overwrite)
-    figure = plot_speckle_noise(noise, fs_hz, speed, out.with_suffix(".png"))
+    figure = save_figure(plot_speckle_noise(noise, fs_hz, speed), out.with_suffix(".png"))
     rms = float((noise**2).mean() ** 0.5)
     console.print(f"speckle noise: {noise.size} samples at {fs_hz:g} Hz, {speed:g} km/h, "
                   f"RMS {rms * 1e3:.3g} mm/s -> {out} and {figure}")
