@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 from _viz_checks import draws_into_given_axes, errorbar, is_own_figure, legend_labels, line, xy
 
+from railldv.studies.analysis import OptimalSpeed
 from railldv.viz.study import plot_performance, plot_speed_characteristics, plot_tuning
 
 
@@ -79,7 +80,8 @@ def test_performance_per_method_beside_the_paper(performance, table_1):
 
 
 def test_speed_characteristics_mean_and_std_in_mm_per_s(snr_rows):
-    optimum = {"band_low_kmh": 10.0, "band_high_kmh": 14.0}
+    optimum = OptimalSpeed(optimal_speed_kmh=12.0, median_snr_db=-3.0, band_low_kmh=10.0,
+                           band_high_kmh=14.0, band_level=0.9, bootstrap_share_at_optimum=0.6)
     fig = plot_speed_characteristics(snr_rows, optimum=optimum)
     is_own_figure(fig, (15, 3.8), 130)
     grouped = snr_rows.groupby("speed_kmh")

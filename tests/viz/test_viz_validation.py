@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -83,12 +85,12 @@ def test_noise_rows_in_mm_per_s_and_mean_asd_over_the_band(result):
 
 
 def test_nothing_measured_is_an_error_not_an_empty_figure(result):
-    result.spectra = [_speed(8.0, vibration=False, noise=True)]
+    no_vibration = dataclasses.replace(result, spectra=[_speed(8.0, vibration=False, noise=True)])
     with pytest.raises(ValueError, match="no speed has a measured sleeper vibration"):
-        plot_vibration_comparison(result)
-    result.spectra = [_speed(8.0, vibration=True, noise=False)]
+        plot_vibration_comparison(no_vibration)
+    no_noise = dataclasses.replace(result, spectra=[_speed(8.0, vibration=True, noise=False)])
     with pytest.raises(ValueError, match="speckle noise"):
-        plot_noise_comparison(result)
+        plot_noise_comparison(no_noise)
 
 
 def test_draw_into_given_axes(result):
