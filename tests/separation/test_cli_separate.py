@@ -89,3 +89,35 @@ def test_error_is_one_line_on_the_command_line(tmp_path):
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.strip().count("\n") == 0
+
+
+@pytest.mark.parametrize(("kind", "band_hz"), [("field", (80.0, 300.0)), ("lab", (50.0, 1500.0)),
+                                              ("plain", (0.0, 2000.0))])
+def test_default_configuration_follows_the_kind_of_file(tmp_path, kind, band_hz):
+    # A field recording is separated in the field band f_L-f_H of `ballasted` (as `railldv
+    # process` does), a lab recording in vtrack-lab's, any other signal in the simulation's.
+    from railldv.io import write_recording
+    from railldv.synthetic.simple import (
+        SimpleFieldSpec,
+        SimpleLabSpec,
+        simple_field_recording,
+        simple_lab_recording,
+    )
+
+    path = tmp_path / "in.h5"
+    if kind == "plain":
+        with h5py.File(path, "w") as f:
+            ds = f.create_dataset("ldv/velocity", data=np.sum(sleeper_signal(800, 9, "low"), 0))
+            ds.attrs["fs_hz"] = FS_HZ
+    else:
+        rec = (simple_field_recording(SimpleFieldSpec(
+                   n_sleepers=12, speed_min_kmh=12.0, speed_max_kmh=25.0, noise_bins=2,
+                   noise_bank_pitches=4, n_references=3, seed=3))
+               if kind == "field" else simple_lab_recording(SimpleLabSpec()))
+        write_recording(path, rec)
+    out = tmp_path / "sep.h5"
+    result = CliRunner().invoke(app, ["separate", str(path), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    with h5py.File(out, "r") as f:
+        params = json.loads(f.attrs["params_json"])
+    assert (params["f_low_hz"], params["f_high_hz"]) == band_hz

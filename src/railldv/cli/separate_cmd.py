@@ -9,7 +9,7 @@ from typing import Annotated, Any
 
 import typer
 
-from railldv.cli._common import ConfigOption, SetOption, console, progress_bar, resolve_config
+from railldv.cli._common import SetOption, console, progress_bar, resolve_config
 from railldv.errors import RecordingError, StoreError
 
 DEFAULT_DATASET = "/ldv/velocity"
@@ -27,6 +27,16 @@ def read_signal(path: Path, dataset: str, fs_hz: float | None) -> tuple[Any, flo
             )
         fs_hz = float(attrs["fs_hz"])
     return data, float(fs_hz), str(attrs.get("units", "m/s"))
+
+
+def default_preset(path: Path) -> str:
+    """The preset of the kind of file: the field or lab band for a recording, else the
+    simulation's (the API's ``separate`` takes its parameters from the caller)."""
+    from railldv.config import LAB_PRESET, PROCESS_PRESET, SIMULATION_PRESET
+    from railldv.io.native import recording_kind
+
+    kind = recording_kind(path) if path.is_file() else None
+    return {"field": PROCESS_PRESET, "lab": LAB_PRESET}.get(kind, SIMULATION_PRESET)
 
 
 def write_separation(out: Path, sep, *, config_toml: str, source: str, units: str) -> None:
@@ -62,7 +72,11 @@ def separate(
         float | None,
         typer.Option("--fs", help="Sampling rate [Hz] (default: the fs_hz attribute)."),
     ] = None,
-    config: ConfigOption = "vtrack",
+    config: Annotated[str | None, typer.Option(
+        "--config", "-c",
+        help="Preset name (vtrack, vtrack-lab, ballasted) or a TOML file (default: ballasted "
+             "for a field recording, vtrack-lab for a laboratory one, vtrack otherwise).",
+    )] = None,
     overrides: SetOption = None,
     spike_percent: Annotated[
         float | None, typer.Option("--spike-percent", help="P%: share of labelled samples [%].")
@@ -82,7 +96,7 @@ def separate(
     extra = [f"separation.{key}={value}" for key, value in (
         ("spike_percent", spike_percent), ("ar_order", ar_order), ("f_low_hz", f_low),
         ("f_high_hz", f_high)) if value is not None]
-    cfg = resolve_config(config, [*(overrides or []), *extra])
+    cfg = resolve_config(config or default_preset(input_h5), [*(overrides or []), *extra])
     out_h5 = out if out.suffix.lower() in {".h5", ".hdf5"} else out.with_suffix(".h5")
     if out_h5.resolve() == input_h5.resolve():
         raise StoreError(f"{out_h5} is the input file; choose another --out")

@@ -285,3 +285,20 @@ def _attrs(node: h5py.Group | None) -> dict[str, Any]:
         out[key] = value.decode() if isinstance(value, bytes) else (
             value.item() if isinstance(value, np.generic) else value)
     return out
+
+
+def recording_kind(path: str | os.PathLike) -> str | None:
+    """``"lab"`` (encoder), ``"field"`` (camera) for a canonical recording, else None.
+
+    Reads attributes only: what ``railldv separate`` needs to choose its default preset.
+    """
+    from railldv.io.hdf5 import Hdf5File
+
+    with Hdf5File(path) as f:
+        if f.attrs("/").get("format") != FORMAT_NAME:
+            return None
+        try:
+            source = f.attrs("/camera").get("source", "camera")
+        except RecordingError:  # no /camera group: not processable, but a field layout
+            source = "camera"
+    return "lab" if source == "encoder" else "field"
