@@ -11,8 +11,9 @@ from _pipeline_data import SHORT, built
 
 from railldv.config import load_config
 from railldv.io import write_recording
-from railldv.processing.blocks import RecordingReader, band_pass_like_step3
+from railldv.processing.blocks import RecordingReader
 from railldv.processing.pipeline import process_recording
+from railldv.separation.filters import band_pass
 from railldv.synthetic.simple import simple_field_recording
 
 SLEEPER = 6
@@ -95,7 +96,8 @@ def test_body_vibration_is_removed_before_separation(tmp_path):
     fs = 100e3
 
     def in_band_rms(x):
-        return float(np.sqrt(np.mean(band_pass_like_step3(x, fs, params)[2000:-2000] ** 2)))
+        band = band_pass(x, fs, params.f_low_hz, params.f_high_hz, params.filter_order)
+        return float(np.sqrt(np.mean(band[2000:-2000] ** 2)))
 
     body_in_band = in_band_rms(raw - reference)  # the 135 Hz and part of the 47 Hz component
     assert body_in_band > 3e-4

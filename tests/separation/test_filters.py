@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from railldv.errors import InvalidParameterError
+from railldv.errors import InputSignalError, InvalidParameterError
 from railldv.separation.filters import (
+    band_pass,
     butterworth,
     check_band,
     pad_length,
@@ -96,6 +97,33 @@ def test_band_pass_is_the_cascade_of_high_pass_and_low_pass():
     cascade = zero_phase(zero_phase(x, 1500.0, FS, 4, "lowpass"), 50.0, FS, 4, "highpass")
     assert np.array_equal(x2, cascade)
     assert np.array_equal(xi2, zero_phase(x, 1500.0, FS, 4, "highpass"))
+
+
+@pytest.mark.parametrize(("f_low", "f_high", "n"), [(50.0, 1500.0, 5000), (0.0, 2000.0, 720),
+                                                   (80.0, 300.0, 64)])
+def test_public_band_pass_is_step_3s_vibration_filter(f_low, f_high, n):
+    # band_pass is x2 of split_bands bit for bit, and what scipy gives for the same cascade
+    # (the trackside comparison used scipy before).
+    x = np.cumsum(np.random.default_rng(n).standard_normal(n)) * 1e-4
+    got = band_pass(x, FS, f_low, f_high, 4)
+    assert np.array_equal(got, split_bands(x, FS, f_low, f_high, 4)[0])
+    expected = signal.sosfiltfilt(butterworth(4, f_high, FS, "lowpass")[0].copy(), x,
+                                  padtype="odd", padlen=pad_length(n, f_high, FS))
+    if f_low > 0:
+        expected = signal.sosfiltfilt(butterworth(4, f_low, FS, "highpass")[0].copy(), expected,
+                                      padtype="odd", padlen=pad_length(n, f_low, FS))
+    assert np.allclose(got, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
+    as_list = band_pass(list(x.astype(np.float32)), FS, f_low, f_high, 4)
+    assert as_list.dtype == np.float64 and as_list.shape == (n,)
+
+
+def test_band_pass_rejects_what_it_cannot_filter():
+    x = np.ones(100)
+    for bad in (np.array([]), np.ones((10, 10)), np.r_[x, np.nan]):
+        with pytest.raises(InputSignalError, match="band_pass"):
+            band_pass(bad, FS, 50.0, 1500.0, 4)
+    with pytest.raises(InvalidParameterError, match="Nyquist"):
+        band_pass(x, FS, 0.0, 50_000.0, 4)
 
 
 def test_band_checks():

@@ -20,7 +20,8 @@ Per sleeper:
 3. Per segment: RMS of the vibration x2 and NaN-aware RMS of the noise xi
    (NaN at dropouts); the power spectrum of the imputed signal x1.
 4. For a sleeper with a trackside accelerometer: the integrated trackside
-   velocity at the LDV sample times, band-passed like Step 3, and its Pearson
+   velocity at the LDV sample times, band-passed like Step 3
+   (:func:`railldv.separation.filters.band_pass`), and its Pearson
    correlation with x2 on the centre segment (the one on the sleeper, as in
    Fig. 8) with both RMS values, and the weighted mean correlation over all
    offset segments (lower: the outer segments look at the ballast).
@@ -35,7 +36,6 @@ from typing import Any
 
 import h5py
 import numpy as np
-from scipy import signal
 from threadpoolctl import threadpool_limits
 
 from railldv.config import SeparationParams
@@ -170,19 +170,6 @@ class RecordingReader:
         return integrator.velocity_at(t0, self.ldv_times(lo, hi))
 
 
-def band_pass_like_step3(x: np.ndarray, fs_hz: float, params: SeparationParams) -> np.ndarray:
-    """Zero-phase Butterworth band-pass [f_L, f_H] as in Step 3 (odd padding, 3 periods)."""
-    out = np.asarray(x, float)
-    stages = [(params.f_high_hz, "lowpass")]
-    if params.f_low_hz > 0:
-        stages.append((params.f_low_hz, "highpass"))
-    for cutoff, btype in stages:
-        sos = signal.butter(params.filter_order, cutoff, btype=btype, fs=fs_hz, output="sos")
-        padlen = max(0, min(out.shape[0] - 1, math.ceil(3.0 * fs_hz / cutoff)))
-        out = signal.sosfiltfilt(sos, out, padtype="odd", padlen=padlen)
-    return out
-
-
 def _separate_segments(segments: list[np.ndarray], fs_hz: float, params: SeparationParams,
                        messages: list[str]) -> list[Any]:
     """Separation of each segment, None where it fails (batch first, then one by one)."""
@@ -287,6 +274,9 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
 def _trackside_row(reader: RecordingReader, block: SleeperBlock, row: int, column: int,
                    used: list[tuple[int, Any]], lo: int, hi: int) -> dict[str, Any]:
     """Fig. 8 comparison on the centre segment (on the sleeper), and weighted over offsets."""
+    from railldv.separation.filters import band_pass
+
+    params = block.separation
     side = reader.trackside_velocity(column, lo, hi)
     centre_k = block.start.shape[1] // 2
     out = {"sleeper": block.first_sleeper + row, "trackside_column": int(column),
@@ -298,7 +288,8 @@ def _trackside_row(reader: RecordingReader, block: SleeperBlock, row: int, colum
         piece = side[a:b]
         if not np.all(np.isfinite(piece)):
             continue
-        filtered = band_pass_like_step3(piece, block.fs_hz, block.separation)
+        filtered = band_pass(piece, block.fs_hz, params.f_low_hz, params.f_high_hz,
+                             params.filter_order)
         c = _correlation(sep.vibration, filtered)
         if not math.isfinite(c):
             continue

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 from scipy import signal
 
-from railldv.errors import InvalidParameterError
+from railldv.errors import InputSignalError, InvalidParameterError
 
 #: Smallest band edge / sampling rate ratio the Butterworth designs stay regular at
 #: (singular beyond about 1e-10; 80 Hz at 800 MHz is 1e-7).
@@ -185,6 +185,25 @@ def zero_phase(x: np.ndarray, cutoff_hz: float, fs_hz: float, order: int, btype:
     """Zero-phase Butterworth ``btype`` ("lowpass"/"highpass") of a 1-D float array."""
     sos, zi = butterworth(int(order), float(cutoff_hz), float(fs_hz), btype)
     return sosfiltfilt_odd(sos, zi, x, pad_length(x.shape[0], cutoff_hz, fs_hz))
+
+
+def band_pass(x: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float,
+              order: int) -> np.ndarray:
+    """The Step 3 band-pass [f_L, f_H] of a finite 1-D signal, the x2 of :func:`split_bands`.
+
+    A low-pass at f_H, then (f_L > 0) a high-pass at f_L, each zero phase with the odd
+    padding of the module docstring; bit for bit the x2 :func:`split_bands` gives. For a
+    signal other than x1 filtered like the vibration (the trackside velocity of Fig. 8).
+    """
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if x.ndim != 1 or x.shape[0] == 0 or not np.isfinite(x).all():
+        raise InputSignalError(f"band_pass needs a non-empty 1-D array of finite numbers, "
+                               f"got shape {x.shape}; mask dropouts (NaN) out first")
+    check_band(f_low_hz, f_high_hz, fs_hz)
+    out = zero_phase(x, f_high_hz, fs_hz, order, "lowpass")
+    if f_low_hz > 0:
+        out = zero_phase(out, f_low_hz, fs_hz, order, "highpass")
+    return out
 
 
 def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int):
