@@ -8,7 +8,16 @@ import numpy as np
 import pytest
 
 from railldv.errors import InputSignalError
-from railldv.metrics import pearson_correlation, rms, rms_error, snr_db
+from railldv.metrics import (
+    nan_pearson_correlation,
+    nan_rms,
+    pearson_correlation,
+    pooled_rms,
+    rms,
+    rms_error,
+    snr_db,
+    snr_db_from_rms,
+)
 
 N = 1000
 T = np.arange(N) / N  # ten whole periods of the 10-cycle tones below
@@ -80,3 +89,55 @@ def test_single_argument_errors():
         snr_db(np.zeros(2), np.zeros(2))
     with pytest.raises(InputSignalError, match="non-finite"):
         snr_db(np.array([np.inf]), np.ones(1))
+
+
+def test_nan_rms_uses_the_finite_samples_with_the_textbook_arithmetic():
+    x = np.random.default_rng(2).standard_normal(1001)
+    # Bit for bit the formula the per-segment tables were computed with (no rescaling).
+    assert nan_rms(x) == float(np.sqrt(np.mean(x**2)))
+    holed = x.copy()
+    holed[[3, 500, 1000]] = [np.nan, np.inf, -np.inf]
+    kept = np.delete(x, [3, 500, 1000])
+    assert nan_rms(holed) == float(np.sqrt(np.mean(kept**2)))
+    assert nan_rms(np.array([3.0, np.nan, 4.0])) == pytest.approx(math.sqrt(12.5), rel=1e-15)
+    assert math.isnan(nan_rms(np.array([np.nan, np.nan])))
+    assert math.isnan(nan_rms(np.array([])))
+    assert nan_rms([1, 1, 1]) == 1.0  # integers are promoted
+    single = x.astype(np.float32)
+    assert nan_rms(single) == float(np.sqrt(np.mean(single**2)))  # float32 kept
+
+
+def test_pooled_rms_weights_each_signal_equally():
+    short, long = np.full(2, 3.0), np.full(1000, 1.0)
+    assert pooled_rms([short, long]) == pytest.approx(math.sqrt((9 + 1) / 2), rel=1e-15)
+    assert pooled_rms([long]) == nan_rms(long)
+
+
+def test_nan_pearson_correlation():
+    x = np.random.default_rng(3).standard_normal(300)
+    y = 0.5 * x + np.random.default_rng(4).standard_normal(300)
+    assert nan_pearson_correlation(x, y) == pytest.approx(np.corrcoef(x, y)[0, 1], rel=1e-12)
+    assert nan_pearson_correlation(x, -2 * x + 1) == pytest.approx(-1.0, abs=1e-12)
+    holed = y.copy()
+    holed[::7] = np.nan
+    ok = np.isfinite(holed)
+    assert nan_pearson_correlation(x, holed) == pytest.approx(
+        np.corrcoef(x[ok], y[ok])[0, 1], rel=1e-12)
+    assert math.isnan(nan_pearson_correlation(np.ones(10), x[:10]))  # constant
+    assert math.isnan(nan_pearson_correlation(x[:2], y[:2]))  # fewer than 3 pairs
+    assert not math.isnan(nan_pearson_correlation(x[:3], y[:3]))
+    with pytest.raises(InputSignalError, match="one shape"):
+        nan_pearson_correlation(x, y[:-1])
+
+
+def test_snr_db_from_rms_elementwise_eq_13():
+    vib = np.array([[10.0, 1.0, 0.0], [2.0, np.nan, -1.0]])
+    noise = np.array([1.0, 10.0, 1.0])
+    out = snr_db_from_rms(vib, noise)  # broadcasts
+    np.testing.assert_allclose(out[0, :2], [20.0, -20.0], rtol=1e-15)
+    assert out[1, 0] == pytest.approx(20 * math.log10(2 / 1.0))
+    assert np.isnan(out[0, 2]) and np.isnan(out[1, 1:]).all()  # zero, NaN, negative
+    assert np.isnan(snr_db_from_rms(1.0, 0.0))
+    # The same number as snr_db on the signals whose RMS values these are.
+    v, n = _tone(10.0), _tone(1.0, cycles=37)
+    assert float(snr_db_from_rms(rms(v), rms(n))) == pytest.approx(snr_db(v, n), rel=1e-14)

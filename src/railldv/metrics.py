@@ -1,8 +1,18 @@
 """Separation metrics (Sections 3.2 and 5): RMS, RMS error, Pearson correlation, SNR (Eq. 13).
 
-All take 1-D arrays of finite numbers and raise
-:class:`railldv.errors.InputSignalError` on empty, non-finite, non-1-D or
-mismatched input (mask dropouts out before calling).
+The one home of these measures in railldv; each meaning has one function.
+
+Strict (scores of a separation against the truth): :func:`rms`, :func:`rms_error`,
+:func:`pearson_correlation` and :func:`snr_db` take 1-D arrays of finite numbers and
+raise :class:`railldv.errors.InputSignalError` on empty, non-finite, non-1-D or
+mismatched input (mask dropouts out before calling). :func:`rms` is scaled by the peak,
+so it neither overflows nor underflows.
+
+NaN-aware (measurements with dropouts, per-segment tables): :func:`nan_rms` and
+:func:`nan_pearson_correlation` use the finite samples only and return NaN where the
+value is undefined; :func:`pooled_rms` is the RMS of several signals weighted equally;
+:func:`snr_db_from_rms` is Eq. 13 element-wise on arrays of RMS values (NaN where
+undefined). They use the textbook formulas, unscaled.
 """
 
 from __future__ import annotations
@@ -89,3 +99,53 @@ def snr_db(vibration: Any, noise: Any) -> float:
     if rv == 0.0:
         return -math.inf
     return 20.0 * math.log10(rv / rn)
+
+
+def snr_db_from_rms(rms_vibration: Any, rms_noise: Any) -> np.ndarray:
+    """Eq. 13 on RMS values, element-wise: 20 log10(rms_vibration / rms_noise) [dB].
+
+    NaN wherever either value is not > 0 (or NaN); arrays broadcast.
+    """
+    vib = np.asarray(rms_vibration, float)
+    noise = np.asarray(rms_noise, float)
+    ok = (vib > 0) & (noise > 0)
+    ratio = np.divide(vib, noise, out=np.ones(np.broadcast(vib, noise).shape), where=ok)
+    return np.where(ok, 20.0 * np.log10(ratio), np.nan)
+
+
+def _floats(x: Any) -> np.ndarray:
+    arr = np.asarray(x)
+    return arr if arr.dtype.kind == "f" else arr.astype(float)
+
+
+def nan_rms(x: Any) -> float:
+    """sqrt(mean(x^2)) over the finite samples of ``x``; NaN if there is none.
+
+    Float arrays keep their precision (float32 stays float32 until the result).
+    """
+    arr = _floats(x)
+    finite = np.isfinite(arr)
+    if not finite.any():
+        return math.nan
+    return float(np.sqrt(np.mean(np.square(arr[finite]))))
+
+
+def pooled_rms(signals: Any) -> float:
+    """RMS of several signals, each weighted equally: sqrt(mean_i(mean(x_i^2)))."""
+    return math.sqrt(float(np.mean([np.mean(np.square(_floats(x))) for x in signals])))
+
+
+def nan_pearson_correlation(a: Any, b: Any, *, min_samples: int = 3) -> float:
+    """Pearson correlation over the samples finite in both ``a`` and ``b``.
+
+    NaN with fewer than ``min_samples`` such samples or for a constant signal.
+    """
+    x, y = _floats(a), _floats(b)
+    if x.shape != y.shape:
+        raise InputSignalError(f"a and b must have one shape, got {x.shape} and {y.shape}")
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < min_samples:
+        return math.nan
+    x, y = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+    denom = math.sqrt(float(x @ x) * float(y @ y))
+    return float(x @ y) / denom if denom > 0 else math.nan

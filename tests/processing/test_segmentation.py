@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from railldv.errors import InputSignalError, InvalidParameterError
 from railldv.io import read_recording, write_recording
+from railldv.metrics import snr_db_from_rms
 from railldv.processing import (
     combine_segment_results,
     combine_weighted,
@@ -17,7 +18,6 @@ from railldv.processing import (
     plan_centre_segments,
     plan_segments,
     segment_offsets_m,
-    snr_db,
 )
 from railldv.processing.segmentation import gaussian_weight_function
 from railldv.recording import Channel
@@ -140,7 +140,7 @@ def test_off_centre_spike_burst_barely_moves_the_sleeper_result(burst_mm_s, max_
     hit = np.flatnonzero(np.abs(dirty[1][0] - clean[1][0]) > 1e-9)
     assert hit.tolist() == [8]
     seg_change = dirty[1][0, 8] / clean[1][0, 8] - 1
-    seg_snr_drop = snr_db(clean[0], clean[1])[0, 8] - snr_db(dirty[0], dirty[1])[0, 8]
+    seg_snr_drop = snr_db_from_rms(*clean)[0, 8] - snr_db_from_rms(*dirty)[0, 8]
     assert seg_change > 0.9 and seg_snr_drop > 5  # the affected segment itself is ruined
     base = combine_segment_results(plan.weights, *clean)
     spiky = combine_segment_results(plan.weights, *dirty)
@@ -191,4 +191,16 @@ def test_combine_weighted_matches_brute_force_and_skips_nan():
     assert np.isnan(out[7])
     metrics = combine_segment_results(w, np.abs(v), np.full_like(v, 0.5))
     assert metrics.n_segments[3] == 6 and metrics.n_segments[7] == 0
-    np.testing.assert_allclose(snr_db(np.array([1.0, 0.0]), np.array([0.1, 1.0])), [20, np.nan])
+    np.testing.assert_allclose(snr_db_from_rms(np.array([1.0, 0.0]), np.array([0.1, 1.0])),
+                               [20, np.nan])
+
+
+def test_old_snr_db_warns_and_equals_snr_db_from_rms():
+    import railldv.processing
+    from railldv.processing.segmentation import snr_db
+
+    vib, noise = np.array([1.0, 0.0, 2.0, np.nan]), np.array([0.1, 1.0, 0.0, 1.0])
+    with pytest.warns(DeprecationWarning, match="snr_db_from_rms"):
+        old = snr_db(vib, noise)
+    np.testing.assert_array_equal(old, snr_db_from_rms(vib, noise))
+    assert railldv.processing.snr_db is snr_db  # still exported for one release

@@ -28,6 +28,7 @@ import numpy as np
 
 from railldv.bench import BenchRow, best_time
 from railldv.config import PROCESS_PRESET, load_config
+from railldv.metrics import nan_rms
 
 BASELINE_SLEEPERS = 60
 
@@ -56,8 +57,8 @@ def _baseline(path: Path, cfg, prep, sleepers: range) -> None:
         spectra = []
         for k in np.flatnonzero(plan.valid[i]):
             sep = separate(ldv[plan.start[i, k]:plan.stop[i, k]], fs, cfg.separation)
-            np.sqrt(np.mean(sep.vibration**2))
-            np.sqrt(np.nanmean(sep.noise**2))
+            nan_rms(sep.vibration)
+            nan_rms(sep.noise)
             x1 = sep.imputed - sep.imputed.mean()
             spectra.append(np.abs(np.fft.rfft(x1 * np.hanning(x1.size), int(fs))))
         np.average(np.array(spectra) ** 2, axis=0, weights=plan.weights[i, plan.valid[i]])

@@ -17,6 +17,7 @@ import warnings
 import numpy as np
 
 from railldv.bench import BenchRow, best_time
+from railldv.metrics import pearson_correlation
 from railldv.rng import generator
 
 FS_HZ = 100e3
@@ -79,10 +80,6 @@ def reference_separation(x: np.ndarray, fs_hz: float, p=None) -> tuple[np.ndarra
     return vibration, (x - x1) + signal.sosfiltfilt(high, x1)
 
 
-def _corr(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.corrcoef(a, b)[0, 1])
-
-
 def _case(n: int, n_segments: int, n_baseline: int) -> BenchRow:
     from railldv import separate
 
@@ -95,9 +92,9 @@ def _case(n: int, n_segments: int, n_baseline: int) -> BenchRow:
     ours_s = per_batch / n_segments
     ours = [separate(x, FS_HZ) for x in signals[:max(n_baseline, 1)]]
     extra = {
-        "ours_vibration_corr": float(np.mean([_corr(s.vibration, segments[i][0])
+        "ours_vibration_corr": float(np.mean([pearson_correlation(s.vibration, segments[i][0])
                                               for i, s in enumerate(ours)])),
-        "ours_noise_corr": float(np.mean([_corr(s.noise, segments[i][1])
+        "ours_noise_corr": float(np.mean([pearson_correlation(s.noise, segments[i][1])
                                           for i, s in enumerate(ours)])),
         "first_call_s": warm_s,
     }
@@ -109,8 +106,8 @@ def _case(n: int, n_segments: int, n_baseline: int) -> BenchRow:
             t0 = time.perf_counter()
             vib, noise = reference_separation(signals[i], FS_HZ)
             elapsed.append(time.perf_counter() - t0)
-            vib_c.append(_corr(vib, segments[i][0]))
-            noise_c.append(_corr(noise, segments[i][1]))
+            vib_c.append(pearson_correlation(vib, segments[i][0]))
+            noise_c.append(pearson_correlation(noise, segments[i][1]))
         baseline = n / float(np.mean(elapsed))
         extra.update(baseline_s=float(np.mean(elapsed)),
                      baseline_vibration_corr=float(np.mean(vib_c)),

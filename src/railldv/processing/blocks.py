@@ -40,6 +40,7 @@ from threadpoolctl import threadpool_limits
 
 from railldv.config import SeparationParams
 from railldv.errors import RailLdvError, RecordingError
+from railldv.metrics import nan_pearson_correlation, nan_rms
 from railldv.processing.integrate import WindowedIntegrator
 from railldv.processing.spectrum import dominant_frequency, segment_power, weighted_amplitude
 
@@ -189,22 +190,6 @@ def _separate_segments(segments: list[np.ndarray], fs_hz: float, params: Separat
     return out
 
 
-def _rms(x: np.ndarray) -> float:
-    finite = np.isfinite(x)
-    if not finite.any():
-        return math.nan
-    return float(np.sqrt(np.mean(np.square(x[finite]))))
-
-
-def _correlation(a: np.ndarray, b: np.ndarray) -> float:
-    ok = np.isfinite(a) & np.isfinite(b)
-    if ok.sum() < 3:
-        return math.nan
-    a, b = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
-    denom = math.sqrt(float(a @ a) * float(b @ b))
-    return float(a @ b) / denom if denom > 0 else math.nan
-
-
 def process_block(block: SleeperBlock, *, whole_channel: bool = False) -> BlockResult:
     """Separate and measure every sleeper of ``block`` (see the module docstring).
 
@@ -250,7 +235,7 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
         if sep is None:
             result.failed[row, k] = True
             continue
-        vib, noise = _rms(sep.vibration), _rms(sep.noise)
+        vib, noise = nan_rms(sep.vibration), nan_rms(sep.noise)
         if not (math.isfinite(vib) and math.isfinite(noise)):
             result.failed[row, k] = True
             continue
@@ -290,14 +275,14 @@ def _trackside_row(reader: RecordingReader, block: SleeperBlock, row: int, colum
             continue
         filtered = band_pass(piece, block.fs_hz, params.f_low_hz, params.f_high_hz,
                              params.filter_order)
-        c = _correlation(sep.vibration, filtered)
+        c = nan_pearson_correlation(sep.vibration, filtered)
         if not math.isfinite(c):
             continue
         corr.append(c)
         weights.append(block.weights[row, k])
         if k == centre_k:
-            out.update(correlation=c, rms_vibration_centre=_rms(sep.vibration),
-                       rms_trackside_velocity=_rms(filtered))
+            out.update(correlation=c, rms_vibration_centre=nan_rms(sep.vibration),
+                       rms_trackside_velocity=nan_rms(filtered))
     w = np.asarray(weights, float)
     if w.sum() > 0:
         out["correlation_weighted"] = float(np.dot(w, corr) / w.sum())

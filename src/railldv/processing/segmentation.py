@@ -23,12 +23,14 @@ segment, and combines the per-segment metrics with :func:`combine_segment_result
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
 from railldv.errors import InputSignalError, InvalidParameterError
+from railldv.metrics import snr_db_from_rms
 from railldv.recording import Channel
 from railldv.units import check_positive
 
@@ -204,12 +206,11 @@ def combine_weighted(weights: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def snr_db(rms_vibration: np.ndarray, rms_noise: np.ndarray) -> np.ndarray:
-    """SNR = 20 log10(RMS(vibration) / RMS(noise)) [dB] (Eq. 13); NaN where undefined."""
-    vib = np.asarray(rms_vibration, float)
-    noise = np.asarray(rms_noise, float)
-    ok = (vib > 0) & (noise > 0)
-    ratio = np.divide(vib, noise, out=np.ones(np.broadcast(vib, noise).shape), where=ok)
-    return np.where(ok, 20.0 * np.log10(ratio), np.nan)
+    """Deprecated alias of :func:`railldv.metrics.snr_db_from_rms` (goes in railldv 0.3)."""
+    warnings.warn("railldv.processing.segmentation.snr_db is deprecated; use "
+                  "railldv.metrics.snr_db_from_rms (snr_db_from_rms(rms_vibration, rms_noise))",
+                  DeprecationWarning, stacklevel=2)
+    return snr_db_from_rms(rms_vibration, rms_noise)
 
 
 @dataclass(frozen=True)
@@ -231,7 +232,8 @@ def combine_segment_results(weights: np.ndarray, rms_vibration: np.ndarray,
     averaged with the weights, the SNR included (in dB); ``segment_snr_db``
     defaults to Eq. 13 on the per-segment RMS values.
     """
-    seg_snr = snr_db(rms_vibration, rms_noise) if segment_snr_db is None else segment_snr_db
+    seg_snr = (snr_db_from_rms(rms_vibration, rms_noise) if segment_snr_db is None
+               else segment_snr_db)
     w = np.asarray(weights, float)
     used = np.isfinite(np.asarray(rms_vibration, float)) & np.isfinite(
         np.asarray(rms_noise, float)) & (w > 0)

@@ -22,6 +22,7 @@ from typing import Literal
 import numpy as np
 
 from railldv.errors import InputSignalError
+from railldv.metrics import nan_rms
 
 #: Default largest acceptable |residual| [s]: 2 ms is 1 cm of track at 18 km/h,
 #: a small fraction of a sleeper width (0.22 m field, 0.04 m V-Track).
@@ -59,7 +60,7 @@ class ClockSync:
     @property
     def rms_residual_s(self) -> float:
         """RMS of the residuals [s]."""
-        return float(np.sqrt(np.mean(self.residuals_s**2)))
+        return nan_rms(self.residuals_s)
 
     @property
     def max_abs_residual_s(self) -> float:

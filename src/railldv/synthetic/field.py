@@ -44,7 +44,6 @@ the same combined over Section 5.3's nine offset segments (``*_weighted``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -53,6 +52,7 @@ import numpy as np
 
 from railldv.config import RailLdvConfig
 from railldv.errors import InvalidParameterError
+from railldv.metrics import nan_rms
 from railldv.parallel import Execution, run_tasks
 from railldv.recording import Channel, Recording, TrackGeometry
 from railldv.rng import generator
@@ -266,6 +266,6 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
         body_v, body_a = body_vibration(rng, t)
         ldv += body_v
         rec.body_acceleration = Channel(body_a.astype(np.float32), fs, "m/s^2")
-        rec.truth["body_velocity_rms_m_s"] = np.array(math.sqrt(float(np.mean(body_v**2))))
+        rec.truth["body_velocity_rms_m_s"] = np.array(nan_rms(body_v))
     rec.ldv_velocity = Channel(ldv.astype(np.float32), fs, "m/s")
     return rec

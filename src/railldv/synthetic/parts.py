@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from railldv.metrics import nan_rms, snr_db_from_rms
 from railldv.processing.segmentation import (
     combine_segment_results,
     gaussian_weights,
@@ -106,8 +107,7 @@ def segment_rms(signal_: np.ndarray, centre_t: np.ndarray, centre_v: np.ndarray,
     mid = centre_t + offset_m / centre_v
     lo = np.clip(np.rint((mid - half) * fs_hz).astype(int), 0, signal_.size)
     hi = np.clip(np.rint((mid + half) * fs_hz).astype(int), 0, signal_.size)
-    return np.array([np.sqrt(np.mean(signal_[a:b] ** 2)) if b > a else np.nan
-                     for a, b in zip(lo, hi, strict=True)])
+    return np.array([nan_rms(signal_[a:b]) for a, b in zip(lo, hi, strict=True)])
 
 
 def sleeper_truth(vibration: np.ndarray, noise: np.ndarray, centre_t: np.ndarray,
@@ -124,7 +124,7 @@ def sleeper_truth(vibration: np.ndarray, noise: np.ndarray, centre_t: np.ndarray
     weights = np.tile(gaussian_weights(offsets, sleeper_spacing_m), (vib.shape[0], 1))
     metrics = combine_segment_results(weights, vib, noi)
     return {"rms_vibration": rms_vib, "rms_noise": rms_noise,
-            "snr_db": 20 * np.log10(rms_vib / rms_noise),
+            "snr_db": snr_db_from_rms(rms_vib, rms_noise),
             "rms_vibration_weighted": metrics.rms_vibration,
             "rms_noise_weighted": metrics.rms_noise, "snr_db_weighted": metrics.snr_db}
 

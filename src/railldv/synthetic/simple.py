@@ -51,6 +51,7 @@ import numpy as np
 from scipy import signal
 
 from railldv.config import LAB_PRESET, PROCESS_PRESET, RailLdvConfig, load_config
+from railldv.metrics import nan_rms
 from railldv.processing.lab import sleeper_times_from_encoder
 from railldv.recording import (
     Channel,
@@ -108,7 +109,7 @@ def _resonant_process(rng: np.random.Generator, n: int, f_hz: float, fs_hz: floa
     """Unit-RMS resonant random process of n samples (after a settling lead-in)."""
     lead = math.ceil(8 * fs_hz / (2 * math.pi * zeta * f_hz))
     y = _resonance(rng.standard_normal(n + lead), f_hz, fs_hz, zeta)[lead:]
-    return y / np.sqrt(np.mean(y**2))
+    return y / nan_rms(y)
 
 
 def _speed_profile(spec: SimpleFieldSpec, x_m: np.ndarray, length_m: float) -> np.ndarray:
@@ -194,7 +195,7 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
         body_v, body_a = body_vibration(rng, parts.t)
         ldv += body_v
         rec.body_acceleration = Channel(body_a, spec.fs_hz, "m/s^2")
-        rec.truth["body_velocity_rms_m_s"] = np.array(float(np.sqrt(np.mean(body_v**2))))
+        rec.truth["body_velocity_rms_m_s"] = np.array(nan_rms(body_v))
     rec.ldv_velocity = Channel(ldv.astype(np.float32), spec.fs_hz, "m/s")
     return rec
 
@@ -272,7 +273,7 @@ def simple_lab_recording(spec: SimpleLabSpec | None = None,
         on = np.abs(parts.x - s_idx * spec.sleeper_spacing_m) <= spec.sleeper_width_m / 2
         parts.vib[on] = v[on]
         acc_cols.append(np.gradient(v, 1 / fs) + spec.sensor_noise_m_s2 * rng.standard_normal(n))
-        vel_rms.append(float(np.sqrt(np.mean(v**2))))
+        vel_rms.append(nan_rms(v))
     rec = _clocks_and_truth(base, rng, parts)
     ldv = parts.vib + parts.noise + spec.mirror_rms_m_s * math.sqrt(2) * np.sin(
         2 * math.pi * 20.0 * parts.t)

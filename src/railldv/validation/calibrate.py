@@ -33,6 +33,7 @@ from scipy.optimize import least_squares
 
 from railldv.config import LAB_PRESET, RailLdvConfig, load_config
 from railldv.errors import InvalidParameterError, RecordingError
+from railldv.metrics import nan_rms, pooled_rms
 from railldv.parallel import Execution, run_tasks
 from railldv.validation import compare
 from railldv.validation.measured import NO_TRACKSIDE_MESSAGE, read_measured, speed_key
@@ -94,7 +95,7 @@ def _point_residual(task: _PointTask) -> np.ndarray:
     levels = compare.band_levels(freqs, spec, task.edges)
     band = np.log(levels / task.target.levels)
     return np.concatenate([np.nan_to_num(band, nan=0.0),
-                           [task.rms_weight * math.log(compare.rms(sim.velocity)
+                           [task.rms_weight * math.log(nan_rms(sim.velocity)
                                                        / task.target.rms)]])
 
 
@@ -194,7 +195,7 @@ def calibrate(path: str | os.PathLike, params=("k_r", "k_s", "c_r", "c_s"),
         n_fft = compare.fft_length(int(1.2 * max(p.velocity.size for p in passes)))
         freqs, meas = compare.mean_power_asd([p.velocity for p in passes], data.trackside_fs_hz,
                                              n_fft)
-        rms = math.sqrt(float(np.mean([np.mean(p.velocity**2) for p in passes])))
+        rms = pooled_rms([p.velocity for p in passes])
         targets.append(_Target(float(np.mean([p.speed_kmh for p in passes])),
                                compare.band_levels(freqs, meas, edges), rms, n_fft))
     sleeper = (default_simulated_sleeper(base) if opts.simulated_sleeper is None
@@ -247,5 +248,5 @@ def calibrate(path: str | os.PathLike, params=("k_r", "k_s", "c_r", "c_s"),
     cfg_fit = base.with_overrides({k: float(v) for k, v in zip(keys, fitted, strict=True)})
     return CalibrationResult(
         names, keys, p0, fitted, sigma, corr, singular, ok, reasons,
-        float(np.sqrt(np.mean(r0**2))), float(np.sqrt(np.mean(fit.fun**2))), fit.fun.size,
+        nan_rms(r0), nan_rms(fit.fun), fit.fun.size,
         len(cache), cfg_fit, [t.speed_kmh for t in targets], fit.message)

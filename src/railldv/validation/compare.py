@@ -78,12 +78,6 @@ def band_levels(freqs: np.ndarray, spectrum: np.ndarray, edges: np.ndarray) -> n
     return out
 
 
-def rms(x: np.ndarray) -> float:
-    """Root mean square, NaN-aware [units of x]."""
-    x = np.asarray(x, float)
-    return float(np.sqrt(np.nanmean(x**2))) if x.size else math.nan
-
-
 @dataclass(frozen=True)
 class SpectralAgreement:
     """Agreement of measured and simulated band levels (module docstring)."""

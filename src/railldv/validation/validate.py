@@ -34,6 +34,7 @@ import pandas as pd
 
 from railldv.config import LAB_PRESET, RailLdvConfig, load_config
 from railldv.errors import InvalidParameterError
+from railldv.metrics import nan_rms, pooled_rms
 from railldv.parallel import Execution, run_tasks
 from railldv.validation import compare
 from railldv.validation.measured import MeasuredData, read_measured, speed_key
@@ -144,8 +145,8 @@ def _vibration_row(passes: list, sim: np.ndarray, fs: float, edges: np.ndarray,
     spectra.bands_measured = compare.band_levels(freqs, meas, edges)
     spectra.bands_simulated = compare.band_levels(freqs, simulated, edges)
     agree = compare.spectral_agreement(spectra.bands_measured, spectra.bands_simulated, edges)
-    rms_meas = math.sqrt(float(np.mean([np.mean(p.velocity**2) for p in passes])))
-    rms_sim = compare.rms(sim)
+    rms_meas = pooled_rms([p.velocity for p in passes])
+    rms_sim = nan_rms(sim)
     spectra.vib_freq_hz, spectra.vib_measured, spectra.vib_simulated = freqs, meas, simulated
     spectra.vib_window_measured, spectra.vib_window_simulated = passes[0].velocity, sim
     return {"rms_measured_m_s": rms_meas, "rms_simulated_m_s": rms_sim,
