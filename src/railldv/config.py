@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from railldv.errors import ConfigError, InvalidParameterError
+from railldv.errors import ConfigError, InvalidParameterError, format_validation_error
 
 GRAVITY_M_S2 = 9.81
 
@@ -361,25 +361,13 @@ def _dotted_to_nested(overrides: dict[str, Any]) -> dict[str, Any]:
     return nested
 
 
-def _format_validation_error(exc: ValidationError, source: str) -> str:
-    lines = []
-    for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"]) or "(config)"
-        msg = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            lines.append(f"{loc}: unknown key (check the spelling; see 'railldv config show')")
-        else:
-            got = err.get("input")
-            shown = "" if isinstance(got, dict) else f" (got {got!r})"
-            lines.append(f"{loc}: {msg}{shown}")
-    return f"invalid configuration from {source}: " + "; ".join(lines)
-
-
 def _validate(data: dict[str, Any], source: str) -> RailLdvConfig:
     try:
         return RailLdvConfig.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(_format_validation_error(exc, source)) from None
+        raise ConfigError(format_validation_error(
+            exc, f"invalid configuration from {source}", root="(config)",
+            see="'railldv config show'")) from None
 
 
 def load_config(

@@ -65,14 +65,12 @@ def study(
 def _settings(quick, chosen, settings_cls, quick_fn):
     from pydantic import ValidationError
 
-    from railldv.errors import InvalidParameterError
+    from railldv.errors import InvalidParameterError, format_validation_error
 
     try:
         return quick_fn(**chosen) if quick else settings_cls(**chosen)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        raise InvalidParameterError(f"{where}: {first['msg'].removeprefix('Value error, ')}")\
+        raise InvalidParameterError(format_validation_error(exc, "invalid study settings"))\
             from None
 
 

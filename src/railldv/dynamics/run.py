@@ -13,7 +13,7 @@ from pydantic import ValidationError
 
 from railldv.config import RailLdvConfig
 from railldv.dynamics.model import SUPPORT_FIELDS, Supports
-from railldv.errors import InvalidParameterError, RecordingError
+from railldv.errors import InvalidParameterError, RecordingError, format_validation_error
 from railldv.fileio import atomic_path
 from railldv.provenance import package_version
 from railldv.units import kmh_to_ms
@@ -182,10 +182,13 @@ def _dataset(f, path: Path, name: str) -> np.ndarray:
 def _parse_config(path: Path, text: str) -> RailLdvConfig:
     try:
         return RailLdvConfig.model_validate(tomllib.loads(str(text)))
-    except (tomllib.TOMLDecodeError, ValidationError) as exc:
+    except tomllib.TOMLDecodeError as exc:
         raise RecordingError(
             f"{path}: attribute 'config_toml' is not a valid config ({exc})"
         ) from None
+    except ValidationError as exc:
+        raise RecordingError(format_validation_error(
+            exc, f"{path}: attribute 'config_toml' is not a valid config")) from None
 
 
 def _check_shapes(run: TrackRun, path: Path) -> None:

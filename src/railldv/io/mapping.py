@@ -28,7 +28,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from railldv.errors import ConfigError
+from railldv.errors import ConfigError, format_validation_error
 
 #: Factor from each accepted unit to the canonical SI unit.
 VELOCITY_FACTORS = {"m/s": 1.0, "mm/s": 1e-3, "um/s": 1e-6}
@@ -163,23 +163,14 @@ class ImportMapping(_Strict):
         return self
 
 
-def _describe(exc: ValidationError, source: str) -> str:
-    parts = []
-    for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"]) or "(mapping)"
-        msg = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            msg = "unknown key (check the spelling; see docs/recording-format.md)"
-        parts.append(f"{loc}: {msg}")
-    return f"{source}: invalid import mapping: " + "; ".join(parts)
-
-
 def parse_mapping(data: dict, source: str = "mapping") -> ImportMapping:
     """Validate a mapping given as a dict (e.g. parsed TOML)."""
     try:
         return ImportMapping.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(_describe(exc, source)) from None
+        raise ConfigError(format_validation_error(exc, f"{source}: invalid import mapping",
+                                                  root="(mapping)",
+                                                  see="docs/recording-format.md")) from None
 
 
 def load_mapping(path: str | Path) -> ImportMapping:

@@ -20,7 +20,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from railldv.config import RailLdvConfig
-from railldv.errors import ConfigError
+from railldv.errors import ConfigError, format_validation_error
 
 Weighting = Literal["gaussian", "centre"]
 
@@ -93,13 +93,8 @@ def resolve_options(options: ProcessOptions | dict[str, Any] | None = None,
     try:
         out = ProcessOptions(**data)
     except ValidationError as exc:
-        msg = "; ".join(
-            f"process.{'.'.join(str(p) for p in e['loc'])}: "
-            + ("unknown key" if e["type"] == "extra_forbidden"
-               else e["msg"].removeprefix("Value error, "))
-            for e in exc.errors()
-        )
-        raise ConfigError(f"invalid processing options: {msg}") from None
+        raise ConfigError(format_validation_error(exc, "invalid processing options",
+                                                  prefix="process.")) from None
     if out.weighting == "gaussian" and out.n_offsets % 2 != 1:
         raise ConfigError(f"process.n_offsets must be odd, got {out.n_offsets}")
     return out

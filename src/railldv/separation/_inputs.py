@@ -9,7 +9,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from railldv.config import RailLdvConfig, SeparationParams
-from railldv.errors import InputSignalError, InvalidParameterError
+from railldv.errors import InputSignalError, InvalidParameterError, format_validation_error
 
 
 def resolve_params(params: Any = None) -> SeparationParams:
@@ -24,11 +24,9 @@ def resolve_params(params: Any = None) -> SeparationParams:
         try:
             return SeparationParams(**params)
         except ValidationError as exc:
-            msg = "; ".join(
-                f"{'.'.join(str(p) for p in e['loc'])}: {e['msg'].removeprefix('Value error, ')}"
-                for e in exc.errors()
-            )
-            raise InvalidParameterError(f"invalid separation parameters: {msg}") from None
+            raise InvalidParameterError(format_validation_error(
+                exc, "invalid separation parameters",
+                see="the [separation] keys of 'railldv config show'")) from None
     raise InvalidParameterError(
         "params must be None, a SeparationParams, a RailLdvConfig or a dict, "
         f"got {type(params).__name__}"

@@ -7,7 +7,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from railldv.config import RailLdvConfig
-from railldv.errors import ConfigError
+from railldv.errors import ConfigError, format_validation_error
 
 
 class ValidationOptions(BaseModel):
@@ -59,9 +59,8 @@ def resolve_validation_options(options: ValidationOptions | dict[str, Any] | Non
     try:
         return ValidationOptions.model_validate(dict(options or {}))
     except ValidationError as exc:
-        parts = [f"validation.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}"
-                 for e in exc.errors()]
-        raise ConfigError("invalid validation options: " + "; ".join(parts)) from None
+        raise ConfigError(format_validation_error(exc, "invalid validation options",
+                                                  prefix="validation.")) from None
 
 
 def split_validation_overrides(overrides: dict[str, Any] | None
