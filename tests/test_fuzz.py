@@ -57,6 +57,7 @@ def test_separate_any_float_signal(x):
     np.zeros(300, complex), [np.zeros(300), np.zeros(0)]], ids=repr)
 def test_separate_edge_signals(x):
     _ok_or_railldv_error(lambda: railldv.separate(x, FS))
+    _ok_or_railldv_error(lambda: railldv.separate_batch(x, FS))
 
 
 @FUZZ

@@ -24,8 +24,8 @@ def test_call_shape_and_identities(name):
     assert isinstance(res, Separation) and len(res) == 2000
     assert np.allclose(res.large_spikes + res.imputed, x, atol=1e-18)
     assert np.max(np.abs(res.residual)) < 1e-3 * np.std(x)
-    batch = baselines.BASELINES[name]([x, x[:700]], FS)
-    assert np.array_equal(batch[1].vibration, baselines.BASELINES[name](x[:700], FS).vibration)
+    with pytest.raises(InputSignalError, match="once per segment"):
+        baselines.BASELINES[name]([x, x[:700]], FS)
 
 
 def test_direct_is_step_3_on_the_raw_signal():

@@ -1,5 +1,5 @@
-"""separate(): separation quality on a sleeper-like signal, component identities, batches,
-parameters, and bad input."""
+"""separate() and separate_batch(): separation quality on a sleeper-like signal, component
+identities, batches, parameters, and bad input."""
 
 from __future__ import annotations
 
@@ -76,15 +76,64 @@ def test_band_pass_residual_is_the_band_below_f_low():
     assert np.max(np.abs(sep.residual - below)) < 1e-3 * np.std(vib + noise)
 
 
-def test_batches_equal_single_segments():
+_ARRAYS = ("raw", "imputed", "vibration", "large_spikes", "small_spikes", "noise", "labelled")
+
+
+def _assert_identical(a, b):
+    """Every array of two Separations equal bit for bit (NaN where NaN), and their settings."""
+    for name in _ARRAYS:
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=True), name
+    assert a.params == b.params and a.fs_hz == b.fs_hz
+    for fa, fb in ((a.arima_forward, b.arima_forward), (a.arima_backward, b.arima_backward)):
+        assert np.array_equal(fa.ar, fb.ar) and np.array_equal(fa.ma, fb.ma)
+        assert (fa.diff_order, fa.sigma2, fa.mean, fa.status, fa.scale) == (
+            fb.diff_order, fb.sigma2, fb.mean, fb.status, fb.scale)
+
+
+def test_batch_equals_separate_on_each_segment():
     segs = [np.sum(sleeper_signal(n, 3, "low"), axis=0) for n in (720, 900, 7200)]
-    batch = railldv.separate(segs, FS_HZ)
+    segs[1][[10, 11, 400]] = np.nan  # dropouts too
+    batch = railldv.separate_batch(segs, FS_HZ)
     assert isinstance(batch, list) and len(batch) == 3
     for seg, res in zip(segs, batch, strict=True):
-        assert np.array_equal(res.vibration, railldv.separate(seg, FS_HZ).vibration)
+        _assert_identical(res, railldv.separate(seg, FS_HZ))
     rows = np.stack([segs[0], segs[0][::-1]])
-    as_rows = railldv.separate(rows, FS_HZ)
-    assert np.array_equal(as_rows[1].noise, railldv.separate(segs[0][::-1], FS_HZ).noise)
+    as_rows = railldv.separate_batch(rows, FS_HZ, {"spike_percent": 10})
+    assert len(as_rows) == 2
+    _assert_identical(as_rows[1], railldv.separate(segs[0][::-1], FS_HZ, {"spike_percent": 10}))
+    assert len(railldv.separate_batch((segs[0],), FS_HZ)) == 1  # a tuple of one segment
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(1, 4), st.integers(200, 900), st.integers(0, 2**32 - 1))
+def test_batch_of_copies_gives_identical_results(k, n, seed):
+    x = np.random.default_rng(seed).standard_normal(n) * 1e-3
+    results = railldv.separate_batch([x] * k, FS_HZ)
+    assert len(results) == k
+    for res in results:
+        _assert_identical(res, results[0])
+    _assert_identical(results[0], railldv.separate(x, FS_HZ))
+
+
+@pytest.mark.parametrize("batch", [np.zeros((2, 300)), np.zeros((1, 300)),
+                                   [np.zeros(300), np.zeros(400)], [np.zeros(300)]])
+def test_separate_takes_one_segment_and_points_to_separate_batch(batch):
+    with pytest.raises(InputSignalError, match="separate_batch"):
+        railldv.separate(batch, FS_HZ)
+    with pytest.raises(InputSignalError, match="once per segment"):
+        baselines.direct(batch, FS_HZ)
+
+
+@pytest.mark.parametrize(("bad", "match"), [
+    (np.zeros(300), "use separate for one segment"), ([0.0] * 300, "use separate"),
+    ([], "empty batch"), (np.zeros((0, 300)), "empty batch"), (np.zeros((2, 2, 300)), "shape"),
+    ([np.zeros(300), np.zeros((2, 2))], "list of 1-D arrays"),
+    ([np.zeros(300), np.zeros(100)], "segment 1 has 100 samples"),
+    ([np.zeros(300), np.r_[np.zeros(200), np.inf]], "segment 1 has an infinite value"),
+])
+def test_bad_batches(bad, match):
+    with pytest.raises(InputSignalError, match=match):
+        railldv.separate_batch(bad, FS_HZ)
 
 
 def test_parameters_from_none_config_dict():
@@ -131,8 +180,8 @@ def test_minimum_length_is_documented_and_enforced():
 @pytest.mark.parametrize(
     ("bad", "match"),
     [(np.array([]), "empty"), (np.zeros((2, 2, 200)), "1-D"), ([], "empty"),
-     (np.zeros(300, dtype=complex), "real"), (["a"] * 300, "real"), (np.zeros((0, 300)), "empty"),
-     ([np.zeros(300), np.zeros((2, 2))], "list of 1-D")],
+     (np.zeros(300, dtype=complex), "real"), (["a"] * 300, "real"),
+     (np.zeros((0, 300)), "separate_batch"), ([np.zeros(300), np.zeros((2, 2))], "separate_batch")],
 )
 def test_bad_shapes_and_types(bad, match):
     with pytest.raises(InputSignalError, match=match):

@@ -66,7 +66,7 @@ def _baseline(path: Path, cfg, prep, sleepers: range) -> None:
 
 def _separation_only(path: Path, cfg, prep) -> None:
     from railldv.processing.blocks import RecordingReader
-    from railldv.separation import separate
+    from railldv.separation import separate_batch
 
     plan = prep.plan
     with RecordingReader(path) as reader:
@@ -74,8 +74,8 @@ def _separation_only(path: Path, cfg, prep) -> None:
             ks = np.flatnonzero(plan.valid[i])
             lo, hi = int(plan.start[i, ks].min()), int(plan.stop[i, ks].max())
             x, _ = reader.ldv_span(lo, hi, body_correction=False)
-            separate([x[plan.start[i, k] - lo: plan.stop[i, k] - lo] for k in ks],
-                     plan.fs_hz, cfg.separation)
+            separate_batch([x[plan.start[i, k] - lo: plan.stop[i, k] - lo] for k in ks],
+                           plan.fs_hz, cfg.separation)
 
 
 def run(quick: bool = False) -> list[BenchRow]:

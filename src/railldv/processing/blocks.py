@@ -174,10 +174,10 @@ class RecordingReader:
 def _separate_segments(segments: list[np.ndarray], fs_hz: float, params: SeparationParams,
                        messages: list[str]) -> list[Any]:
     """Separation of each segment, None where it fails (batch first, then one by one)."""
-    from railldv.separation import separate
+    from railldv.separation import separate, separate_batch
 
     try:
-        return list(separate(segments, fs_hz, params))
+        return separate_batch(segments, fs_hz, params)
     except _SEPARATION_ERRORS:
         pass
     out: list[Any] = []

@@ -1,4 +1,4 @@
-"""Input handling shared by :func:`~railldv.separation.separate` and the baselines."""
+"""Input handling of :func:`~railldv.separation.separate`, ``separate_batch`` and the baselines."""
 
 from __future__ import annotations
 
@@ -67,42 +67,64 @@ def check_segment(x: np.ndarray, n_min: int, name: str) -> None:
         )
 
 
-def split_segments(x: Any) -> tuple[list[np.ndarray], bool]:
-    if isinstance(x, np.ndarray) or not isinstance(x, Sequence):
+def one_segment(x: Any, hint: str) -> np.ndarray:
+    """``x`` as one float64 segment; a batch (2-D array, list of arrays) raises, with ``hint``."""
+    if isinstance(x, Sequence) and not isinstance(x, str) and any(np.ndim(i) > 0 for i in x):
+        raise InputSignalError(f"x is a list of arrays, not one segment; {hint}")
+    if isinstance(x, np.ndarray) and x.ndim == 2:
+        raise InputSignalError(f"x has shape {x.shape}, not one 1-D segment; {hint}")
+    return as_segment(x)
+
+
+def batch_segments(segments: Any) -> list[np.ndarray]:
+    """Float64 segments of a batch: the rows of a 2-D array, or a list of 1-D arrays."""
+    use = ("; separate_batch takes a 2-D array (one segment per row) or a list of 1-D arrays "
+           "(use separate for one segment)")
+    if isinstance(segments, np.ndarray) or not isinstance(segments, Sequence):
         try:
-            arr = np.asarray(x)
+            arr = np.asarray(segments)
         except (TypeError, ValueError) as exc:
-            raise InputSignalError(f"x is not an array of numbers: {exc}") from None
-        if arr.ndim == 1:
-            return [as_segment(arr)], False
-        if arr.ndim == 2:
-            if arr.shape[0] == 0:
-                raise InputSignalError("x is an empty batch (0 rows)")
-            return [as_segment(row, f"segment {i}") for i, row in enumerate(arr)], True
-        raise InputSignalError(
-            f"x must be 1-D (one segment) or 2-D (one segment per row), got shape {arr.shape}"
-        )
-    if len(x) == 0:
-        raise InputSignalError("x is empty")
-    if all(np.ndim(item) == 0 for item in x):
-        return [as_segment(x)], False
-    if len(x) and all(np.ndim(item) == 1 for item in x):
-        return [as_segment(item, f"segment {i}") for i, item in enumerate(x)], True
-    raise InputSignalError("a batch must be a list of 1-D arrays (one segment each)")
+            raise InputSignalError(f"segments is not an array of numbers: {exc}") from None
+        if arr.ndim != 2:
+            raise InputSignalError(f"segments has shape {arr.shape}{use}")
+        if arr.shape[0] == 0:
+            raise InputSignalError("segments is an empty batch (0 rows)")
+        return [as_segment(row, f"segment {i}") for i, row in enumerate(arr)]
+    if len(segments) == 0:
+        raise InputSignalError("segments is an empty batch")
+    if not all(np.ndim(item) == 1 for item in segments):
+        raise InputSignalError(f"segments is not a list of 1-D arrays{use}")
+    return [as_segment(item, f"segment {i}") for i, item in enumerate(segments)]
 
 
-def prepare(
-    x: Any, fs_hz: float, params: Any, n_min_for: Callable[[SeparationParams], int]
-) -> tuple[list[np.ndarray], bool, SeparationParams, float]:
-    """Validate a call: (segments, is_batch, params, fs_hz) or a railldv error."""
+def _checked_settings(fs_hz: float, params: Any, n_min_for: Callable[[SeparationParams], int]
+                      ) -> tuple[SeparationParams, float, int]:
     from railldv.separation.filters import check_band
     from railldv.units import check_positive
 
     p = resolve_params(params)
     fs = check_positive("fs_hz", fs_hz)
     check_band(p.f_low_hz, p.f_high_hz, fs)
-    n_min = n_min_for(p)
-    segments, batch = split_segments(x)
-    for i, seg in enumerate(segments):
-        check_segment(seg, n_min, f"segment {i}" if batch else "x")
-    return segments, batch, p, fs
+    return p, fs, n_min_for(p)
+
+
+def prepare_one(x: Any, fs_hz: float, params: Any,
+                n_min_for: Callable[[SeparationParams], int], *,
+                hint: str = "use separate_batch for several segments",
+                ) -> tuple[np.ndarray, SeparationParams, float]:
+    """Validate a one-segment call: (segment, params, fs_hz) or a railldv error."""
+    p, fs, n_min = _checked_settings(fs_hz, params, n_min_for)
+    x0 = one_segment(x, hint)
+    check_segment(x0, n_min, "x")
+    return x0, p, fs
+
+
+def prepare_batch(segments: Any, fs_hz: float, params: Any,
+                  n_min_for: Callable[[SeparationParams], int]
+                  ) -> tuple[list[np.ndarray], SeparationParams, float]:
+    """Validate a batch call: (segments, params, fs_hz) or a railldv error."""
+    p, fs, n_min = _checked_settings(fs_hz, params, n_min_for)
+    out = batch_segments(segments)
+    for i, seg in enumerate(out):
+        check_segment(seg, n_min, f"segment {i}")
+    return out, p, fs

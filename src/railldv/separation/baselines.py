@@ -1,9 +1,12 @@
 """Baselines with the call shape of :func:`~railldv.separation.separate`.
 
-Each takes ``(x, fs_hz, params=None)`` (one segment or a batch) and returns
-:class:`~railldv.separation.Separation` results. Each replaces Steps 1-2 by a
-simpler despiking of x0 into x1 and keeps Step 3 (the same zero-phase
-band-pass / high-pass with ``params``), so the comparison isolates Steps 1-2:
+Each takes ``(x, fs_hz, params=None)`` with one 1-D segment ``x``, as
+:func:`~railldv.separation.separate` does, and returns one
+:class:`~railldv.separation.Separation` (a 2-D array or a list of arrays
+raises :class:`~railldv.errors.InputSignalError`: call it once per segment).
+Each replaces Steps 1-2 by a simpler despiking of x0 into x1 and keeps Step 3
+(the same zero-phase band-pass / high-pass with ``params``), so the
+comparison isolates Steps 1-2:
 
 - :func:`direct`: Step 3 only, x1 = x0 ("Direct" in Fig. 7 of the paper).
 - :func:`median_filter`: x1 = running median of x0 (``kernel_size`` samples,
@@ -30,7 +33,7 @@ from scipy import ndimage
 
 from railldv.config import SeparationParams
 from railldv.errors import InvalidParameterError
-from railldv.separation._inputs import prepare
+from railldv.separation._inputs import prepare_one
 from railldv.separation.filters import split_bands
 from railldv.separation.method import Separation, make_result
 
@@ -46,15 +49,13 @@ def _fill_nan(x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.interp(idx, idx[~missing], x0[~missing]), missing
 
 
-def _run(x: Any, fs_hz: float, params: Any, despike) -> Separation | list[Separation]:
-    segments, batch, p, fs = prepare(x, fs_hz, params, lambda _p: MIN_LENGTH)
-    out = []
-    for x0 in segments:
-        filled, missing = _fill_nan(x0)
-        x1, labelled = despike(filled)
-        x2, xi2 = split_bands(x1, fs, p.f_low_hz, p.f_high_hz, p.filter_order)
-        out.append(make_result(x0, x1, x2, xi2, labelled | missing, p, fs))
-    return out if batch else out[0]
+def _run(x: Any, fs_hz: float, params: Any, despike) -> Separation:
+    x0, p, fs = prepare_one(x, fs_hz, params, lambda _p: MIN_LENGTH,
+                            hint="call the baseline once per segment")
+    filled, missing = _fill_nan(x0)
+    x1, labelled = despike(filled)
+    x2, xi2 = split_bands(x1, fs, p.f_low_hz, p.f_high_hz, p.filter_order)
+    return make_result(x0, x1, x2, xi2, labelled | missing, p, fs)
 
 
 def direct(x: Any, fs_hz: float, params: SeparationParams | Any = None):

@@ -8,8 +8,9 @@
 
 Input rules (all raise :class:`railldv.errors.InputSignalError` otherwise):
 
-- a 1-D array (one segment), or a batch: a 2-D array (one segment per row) or
-  a list of 1-D arrays of any lengths; a batch returns a list of results;
+- :func:`separate` takes one segment, a 1-D array, and returns one
+  :class:`Separation`; :func:`separate_batch` takes a batch, a 2-D array (one
+  segment per row) or a list of 1-D arrays of any lengths, and returns a list;
 - at least :func:`minimum_length` samples, and as many finite ones;
 - NaN marks a dropout: it is always labelled in Step 1 and imputed in Step 2;
   ``noise`` and ``large_spikes`` are NaN there (nothing was measured to
@@ -33,7 +34,7 @@ import numpy as np
 
 from railldv.config import SeparationParams
 from railldv.separation import arima
-from railldv.separation._inputs import prepare, resolve_params
+from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params
 from railldv.separation.filters import split_bands
 from railldv.separation.spikes import label_spikes
 
@@ -119,16 +120,14 @@ def _rescaled(model: arima.ArimaModel, scale: float) -> arima.ArimaModel:
     return dataclasses.replace(model, scale=scale)
 
 
-def separate(
-    x: Any, fs_hz: float, params: Any = None
-) -> Separation | list[Separation]:
-    """Separate sleeper vibration and speckle noise (Steps 1-3 of Section 3.1).
+def separate(x: Any, fs_hz: float, params: Any = None) -> Separation:
+    """Separate sleeper vibration and speckle noise in one segment (Steps 1-3, Section 3.1).
 
     Parameters
     ----------
     x
-        One segment x0 (1-D array), or a batch: a 2-D array with one segment
-        per row, or a list of 1-D arrays (lengths may differ).
+        One segment x0: a 1-D array (or a list of numbers). For several segments use
+        :func:`separate_batch`.
     fs_hz
         Sampling rate [Hz].
     params
@@ -136,17 +135,24 @@ def separate(
         Section 3.2), a :class:`~railldv.config.RailLdvConfig` (its
         ``separation`` section) or a dict of its fields.
 
-    Returns
-    -------
-    Separation, or a list of them (one per segment) for a batch.
-
     Raises
     ------
     InputSignalError
-        Empty, too short, infinite, non-numeric or wrongly shaped input.
+        Empty, too short, infinite or non-numeric input; a 2-D array or a list of
+        arrays (the message points to :func:`separate_batch`).
     InvalidParameterError
         fs_hz not finite > 0, f_high_hz >= fs/2, invalid parameters.
     """
-    segments, batch, p, fs = prepare(x, fs_hz, params, minimum_length)
-    results = [_separate_one(seg, fs, p) for seg in segments]
-    return results if batch else results[0]
+    x0, p, fs = prepare_one(x, fs_hz, params, minimum_length)
+    return _separate_one(x0, fs, p)
+
+
+def separate_batch(segments: Any, fs_hz: float, params: Any = None) -> list[Separation]:
+    """:func:`separate` of each segment of a batch, in order: one :class:`Separation` each.
+
+    ``segments`` is a 2-D array (one segment per row) or a list of 1-D arrays (lengths
+    may differ); every segment is checked before any is separated. The results equal
+    :func:`separate` on each segment, bit for bit.
+    """
+    checked, p, fs = prepare_batch(segments, fs_hz, params, minimum_length)
+    return [_separate_one(seg, fs, p) for seg in checked]

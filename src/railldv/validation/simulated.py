@@ -83,7 +83,7 @@ def _window_velocity(run, task: SpeedTask) -> np.ndarray:
 
 
 def _noise_segments(run, task: SpeedTask) -> list[np.ndarray]:
-    from railldv.separation import separate
+    from railldv.separation import separate_batch
     from railldv.speckle import simulate_speckle
 
     cfg = run.config
@@ -101,7 +101,7 @@ def _noise_segments(run, task: SpeedTask) -> list[np.ndarray]:
         a = min(max(0, centre - n // 2), signal.size - n)
         pieces.append(signal[a: a + n] + speckle[used: used + n])
         used += n
-    return [s.noise for s in separate(pieces, fs, cfg.separation)]
+    return [s.noise for s in separate_batch(pieces, fs, cfg.separation)]
 
 
 def simulate_speed(task: SpeedTask) -> SimulatedSpeed:

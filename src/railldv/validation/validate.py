@@ -130,10 +130,10 @@ def _spread(items: list, limit: int) -> list:
 
 def _measured_noise(data: MeasuredData, segments: list, config: RailLdvConfig) -> list:
     from railldv.io.hdf5 import read_ldv_chunk
-    from railldv.separation import separate
+    from railldv.separation import separate_batch
 
     pieces = [np.asarray(read_ldv_chunk(data.path, s.start, s.stop), float) for s in segments]
-    return [s.noise for s in separate(pieces, data.ldv_fs_hz, config.separation)]
+    return [s.noise for s in separate_batch(pieces, data.ldv_fs_hz, config.separation)]
 
 
 def _vibration_row(passes: list, sim: np.ndarray, fs: float, edges: np.ndarray,
