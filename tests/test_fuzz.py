@@ -54,7 +54,8 @@ def test_separate_any_float_signal(x):
     np.full(2000, 1e300), np.full(2000, 5e-324), np.ones(2000), np.zeros(2000),
     np.full(2000, np.nan), np.r_[np.zeros(999), np.inf, np.zeros(1000)], np.zeros(0),
     np.zeros(1), np.zeros((0, 300)), np.zeros((2, 2, 300)), "abc", None,
-    np.zeros(300, complex), [np.zeros(300), np.zeros(0)]], ids=repr)
+    np.zeros(300, complex), [np.zeros(300), np.zeros(0)], [[1.0], [2.0, 3.0]], [1.0, [2.0]],
+    [[[1.0], [2.0, 3.0]]]], ids=repr)
 def test_separate_edge_signals(x):
     _ok_or_railldv_error(lambda: railldv.separate(x, FS))
     _ok_or_railldv_error(lambda: railldv.separate_batch(x, FS))

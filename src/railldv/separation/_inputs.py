@@ -67,9 +67,17 @@ def check_segment(x: np.ndarray, n_min: int, name: str) -> None:
         )
 
 
+def _ndim(item: Any) -> int:
+    """np.ndim, or -1 for a ragged nested list (not an array of any shape)."""
+    try:
+        return np.ndim(item)
+    except (TypeError, ValueError):
+        return -1
+
+
 def one_segment(x: Any, hint: str) -> np.ndarray:
     """``x`` as one float64 segment; a batch (2-D array, list of arrays) raises, with ``hint``."""
-    if isinstance(x, Sequence) and not isinstance(x, str) and any(np.ndim(i) > 0 for i in x):
+    if isinstance(x, Sequence) and not isinstance(x, str) and any(_ndim(i) != 0 for i in x):
         raise InputSignalError(f"x is a list of arrays, not one segment; {hint}")
     if isinstance(x, np.ndarray) and x.ndim == 2:
         raise InputSignalError(f"x has shape {x.shape}, not one 1-D segment; {hint}")
@@ -92,7 +100,7 @@ def batch_segments(segments: Any) -> list[np.ndarray]:
         return [as_segment(row, f"segment {i}") for i, row in enumerate(arr)]
     if len(segments) == 0:
         raise InputSignalError("segments is an empty batch")
-    if not all(np.ndim(item) == 1 for item in segments):
+    if not all(_ndim(item) == 1 for item in segments):
         raise InputSignalError(f"segments is not a list of 1-D arrays{use}")
     return [as_segment(item, f"segment {i}") for i, item in enumerate(segments)]
 
