@@ -29,6 +29,7 @@ import numpy as np
 from scipy import fft as sp_fft
 
 from railldv.errors import InvalidParameterError
+from railldv.metrics import nan_rms
 
 
 def fft_length(n_samples: int) -> int:
@@ -74,7 +75,7 @@ def band_levels(freqs: np.ndarray, spectrum: np.ndarray, edges: np.ndarray) -> n
     for b in range(edges.size - 1):
         inside = (freqs >= edges[b]) & (freqs < edges[b + 1])
         if inside.any():
-            out[b] = math.sqrt(float(np.mean(spectrum[inside] ** 2)))
+            out[b] = nan_rms(spectrum[inside])
     return out
 
 
