@@ -20,7 +20,8 @@ Per sleeper:
 3. Per segment: RMS of the vibration x2 and NaN-aware RMS of the noise xi
    (NaN at dropouts); the power spectrum of the imputed signal x1.
 4. For a sleeper with a trackside accelerometer: the integrated trackside
-   velocity at the LDV sample times, band-passed like Step 3, and its Pearson
+   velocity at the LDV sample times, band-passed like Step 3
+   (:func:`railldv.separation.filters.band_pass`), and its Pearson
    correlation with x2 on the centre segment (the one on the sleeper, as in
    Fig. 8) with both RMS values, and the weighted mean correlation over all
    offset segments (lower: the outer segments look at the ballast).
@@ -35,11 +36,11 @@ from typing import Any
 
 import h5py
 import numpy as np
-from scipy import signal
 from threadpoolctl import threadpool_limits
 
 from railldv.config import SeparationParams
 from railldv.errors import RailLdvError, RecordingError
+from railldv.metrics import nan_pearson_correlation, nan_rms
 from railldv.processing.integrate import WindowedIntegrator
 from railldv.processing.spectrum import dominant_frequency, segment_power, weighted_amplitude
 
@@ -170,26 +171,13 @@ class RecordingReader:
         return integrator.velocity_at(t0, self.ldv_times(lo, hi))
 
 
-def band_pass_like_step3(x: np.ndarray, fs_hz: float, params: SeparationParams) -> np.ndarray:
-    """Zero-phase Butterworth band-pass [f_L, f_H] as in Step 3 (odd padding, 3 periods)."""
-    out = np.asarray(x, float)
-    stages = [(params.f_high_hz, "lowpass")]
-    if params.f_low_hz > 0:
-        stages.append((params.f_low_hz, "highpass"))
-    for cutoff, btype in stages:
-        sos = signal.butter(params.filter_order, cutoff, btype=btype, fs=fs_hz, output="sos")
-        padlen = max(0, min(out.shape[0] - 1, math.ceil(3.0 * fs_hz / cutoff)))
-        out = signal.sosfiltfilt(sos, out, padtype="odd", padlen=padlen)
-    return out
-
-
 def _separate_segments(segments: list[np.ndarray], fs_hz: float, params: SeparationParams,
                        messages: list[str]) -> list[Any]:
     """Separation of each segment, None where it fails (batch first, then one by one)."""
-    from railldv.separation import separate
+    from railldv.separation import separate, separate_batch
 
     try:
-        return list(separate(segments, fs_hz, params))
+        return separate_batch(segments, fs_hz, params)
     except _SEPARATION_ERRORS:
         pass
     out: list[Any] = []
@@ -200,22 +188,6 @@ def _separate_segments(segments: list[np.ndarray], fs_hz: float, params: Separat
             messages.append(f"{type(exc).__name__}: {exc}")
             out.append(None)
     return out
-
-
-def _rms(x: np.ndarray) -> float:
-    finite = np.isfinite(x)
-    if not finite.any():
-        return math.nan
-    return float(np.sqrt(np.mean(np.square(x[finite]))))
-
-
-def _correlation(a: np.ndarray, b: np.ndarray) -> float:
-    ok = np.isfinite(a) & np.isfinite(b)
-    if ok.sum() < 3:
-        return math.nan
-    a, b = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
-    denom = math.sqrt(float(a @ a) * float(b @ b))
-    return float(a @ b) / denom if denom > 0 else math.nan
 
 
 def process_block(block: SleeperBlock, *, whole_channel: bool = False) -> BlockResult:
@@ -263,7 +235,7 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
         if sep is None:
             result.failed[row, k] = True
             continue
-        vib, noise = _rms(sep.vibration), _rms(sep.noise)
+        vib, noise = nan_rms(sep.vibration), nan_rms(sep.noise)
         if not (math.isfinite(vib) and math.isfinite(noise)):
             result.failed[row, k] = True
             continue
@@ -287,6 +259,9 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
 def _trackside_row(reader: RecordingReader, block: SleeperBlock, row: int, column: int,
                    used: list[tuple[int, Any]], lo: int, hi: int) -> dict[str, Any]:
     """Fig. 8 comparison on the centre segment (on the sleeper), and weighted over offsets."""
+    from railldv.separation.filters import band_pass
+
+    params = block.separation
     side = reader.trackside_velocity(column, lo, hi)
     centre_k = block.start.shape[1] // 2
     out = {"sleeper": block.first_sleeper + row, "trackside_column": int(column),
@@ -298,15 +273,16 @@ def _trackside_row(reader: RecordingReader, block: SleeperBlock, row: int, colum
         piece = side[a:b]
         if not np.all(np.isfinite(piece)):
             continue
-        filtered = band_pass_like_step3(piece, block.fs_hz, block.separation)
-        c = _correlation(sep.vibration, filtered)
+        filtered = band_pass(piece, block.fs_hz, params.f_low_hz, params.f_high_hz,
+                             params.filter_order)
+        c = nan_pearson_correlation(sep.vibration, filtered)
         if not math.isfinite(c):
             continue
         corr.append(c)
         weights.append(block.weights[row, k])
         if k == centre_k:
-            out.update(correlation=c, rms_vibration_centre=_rms(sep.vibration),
-                       rms_trackside_velocity=_rms(filtered))
+            out.update(correlation=c, rms_vibration_centre=nan_rms(sep.vibration),
+                       rms_trackside_velocity=nan_rms(filtered))
     w = np.asarray(weights, float)
     if w.sum() > 0:
         out["correlation_weighted"] = float(np.dot(w, corr) / w.sum())

@@ -20,7 +20,7 @@ from pydantic import ValidationError
 from railldv.config import RailLdvConfig
 from railldv.dynamics.model import SUPPORT_FIELDS, Supports
 from railldv.dynamics.run import TrackRun
-from railldv.errors import RecordingError
+from railldv.errors import RecordingError, format_validation_error
 from railldv.io.hdf5 import Hdf5File, write_datasets
 from railldv.provenance import package_version
 
@@ -72,10 +72,13 @@ def read_track_run(path: str | os.PathLike) -> TrackRun:
 def _parse_config(path: Path, text: str) -> RailLdvConfig:
     try:
         return RailLdvConfig.model_validate(tomllib.loads(str(text)))
-    except (tomllib.TOMLDecodeError, ValidationError) as exc:
+    except tomllib.TOMLDecodeError as exc:
         raise RecordingError(
             f"{path}: attribute 'config_toml' is not a valid config ({exc})"
         ) from None
+    except ValidationError as exc:
+        raise RecordingError(format_validation_error(
+            exc, f"{path}: attribute 'config_toml' is not a valid config")) from None
 
 
 def _check_shapes(run: TrackRun, path: Path) -> None:

@@ -34,6 +34,7 @@ import pandas as pd
 
 from railldv.config import LAB_PRESET, RailLdvConfig, load_config
 from railldv.errors import InvalidParameterError
+from railldv.metrics import nan_rms, pooled_rms
 from railldv.parallel import Execution, run_tasks
 from railldv.validation import compare
 from railldv.validation.measured import MeasuredData, read_measured, speed_key
@@ -130,10 +131,10 @@ def _spread(items: list, limit: int) -> list:
 
 def _measured_noise(data: MeasuredData, segments: list, config: RailLdvConfig) -> list:
     from railldv.io.hdf5 import read_ldv_chunk
-    from railldv.separation import separate
+    from railldv.separation import separate_batch
 
     pieces = [np.asarray(read_ldv_chunk(data.path, s.start, s.stop), float) for s in segments]
-    return [s.noise for s in separate(pieces, data.ldv_fs_hz, config.separation)]
+    return [s.noise for s in separate_batch(pieces, data.ldv_fs_hz, config.separation)]
 
 
 def _vibration_row(passes: list, sim: np.ndarray, fs: float, edges: np.ndarray,
@@ -145,8 +146,8 @@ def _vibration_row(passes: list, sim: np.ndarray, fs: float, edges: np.ndarray,
     spectra.bands_measured = compare.band_levels(freqs, meas, edges)
     spectra.bands_simulated = compare.band_levels(freqs, simulated, edges)
     agree = compare.spectral_agreement(spectra.bands_measured, spectra.bands_simulated, edges)
-    rms_meas = math.sqrt(float(np.mean([np.mean(p.velocity**2) for p in passes])))
-    rms_sim = compare.rms(sim)
+    rms_meas = pooled_rms([p.velocity for p in passes])
+    rms_sim = nan_rms(sim)
     spectra.vib_freq_hz, spectra.vib_measured, spectra.vib_simulated = freqs, meas, simulated
     spectra.vib_window_measured, spectra.vib_window_simulated = passes[0].velocity, sim
     return {"rms_measured_m_s": rms_meas, "rms_simulated_m_s": rms_sim,
