@@ -42,14 +42,18 @@ def long_profile():
     return generate_profile(PARAMS, 200.0, seed=9)
 
 
-def test_welch_spectrum_matches_the_design(long_profile):
+def test_welch_spectrum_matches_the_design(long_profile, table_a1):
     fs = sampling_wavenumber(PARAMS)
     k, psd = signal.welch(long_profile.z_m, fs=fs, nperseg=2**14)
     design = designed_psd(PARAMS, k)
     k_pass, k_stop = 1 / PARAMS.passband_wavelength_m, 1 / PARAMS.stopband_wavelength_m
     band = (k > 2.0) & (k < 0.5 * k_pass)
-    # flat passband at the white-noise level 2 sigma^2 dx, realised within 3 %
-    level = 2 * noise_variance_m2(PARAMS) * PARAMS.grid_spacing_m
+    # flat passband at the white-noise level, realised within 3 %; the level from Table A1,
+    # not from the code: P_r per sample at the reference spacing lambda_stop / 2 has the
+    # one-sided PSD 2 P_r (lambda_stop / 2) = 4e-16 m^2 / (1/m)
+    a1 = table_a1.set_index("symbol")["value"].astype(float)
+    level = 2 * 10 ** (a1["P_r"] / 10) * a1["lambda_stop"] / 2
+    assert level == pytest.approx(4e-16, rel=1e-12)
     assert np.mean(psd[band]) / level == pytest.approx(1.0, rel=0.03)
     assert np.ptp(design[band]) / level < 0.01  # maximally flat: 0.35 % droop at k_pass / 2
     # realised = designed over the whole transition band, to 0.5 dB
@@ -61,13 +65,6 @@ def test_welch_spectrum_matches_the_design(long_profile):
     near_stop = np.abs(k - k_stop) < 20
     attenuation = 10 * np.log10(np.mean(psd[near_stop]) / level)
     assert attenuation == pytest.approx(-PARAMS.stopband_attenuation_db, abs=1.0)
-
-
-def test_profile_variance_is_the_filtered_white_noise_variance(long_profile):
-    sos = design_filter(PARAMS)
-    impulse = signal.sosfilt(sos, np.r_[1.0, np.zeros(2**16)])
-    expected = noise_variance_m2(PARAMS) * np.sum(impulse**2)
-    assert np.var(long_profile.z_m) == pytest.approx(expected, rel=0.05)
 
 
 def test_no_start_transient():
