@@ -41,29 +41,72 @@ def _ok_or_railldv_error(fn):
 
 
 # ------------------------------------------------------------------ separation
+def _separation_invariants(x, out, fs):
+    sys.path.insert(0, str(Path(__file__).parent / "separation"))
+    from _invariants import assert_separation_invariants
+
+    from railldv.config import SeparationParams
+
+    assert_separation_invariants(x, out, fs, SeparationParams())
+
+
+# up to 1e300 (the documented range); a step between +-DBL_MAX overflows in the filters'
+# overshoot (tests/separation/test_method.py, an xfail)
+SIGNAL_FLOAT = st.one_of(st.floats(-1e300, 1e300, width=64), st.sampled_from([
+    math.nan, math.inf, -math.inf]))
+
+
 @FUZZ
-@given(arrays(np.float64, st.integers(0, 600), elements=ANY_FLOAT))
+@given(arrays(np.float64, st.integers(0, 600), elements=SIGNAL_FLOAT))
 def test_separate_any_float_signal(x):
+    from railldv.errors import InputSignalError
+    from railldv.separation import minimum_length
+
     out = _ok_or_railldv_error(lambda: railldv.separate(x, FS))
-    if not isinstance(out, RailLdvError):
-        assert out.vibration.shape == x.shape == out.imputed.shape
-        assert np.isfinite(out.vibration).all()  # NaN input is imputed, never passed on
+    valid = not np.isinf(x).any() and np.isfinite(x).sum() >= minimum_length()
+    if valid:  # x0 = x1 + xi1, xi = xi1 + xi2, Step 3 = SciPy on x1, labels, ...
+        assert not isinstance(out, RailLdvError), out
+        _separation_invariants(x, out, FS)
+    else:  # too few finite samples, or +-inf: refused, never a result
+        assert isinstance(out, InputSignalError)
 
 
-@pytest.mark.parametrize("x", [
-    np.full(2000, 1e300), np.full(2000, 5e-324), np.ones(2000), np.zeros(2000),
-    np.full(2000, np.nan), np.r_[np.zeros(999), np.inf, np.zeros(1000)], np.zeros(0),
-    np.zeros(1), np.zeros((0, 300)), np.zeros((2, 2, 300)), "abc", None,
-    np.zeros(300, complex), [np.zeros(300), np.zeros(0)]], ids=repr)
-def test_separate_edge_signals(x):
-    _ok_or_railldv_error(lambda: railldv.separate(x, FS))
+@pytest.mark.parametrize(("x", "expected"), [
+    (np.full(2000, 1e300), 1e300), (np.full(2000, 5e-324), 5e-324), (np.ones(2000), 1.0),
+    (np.zeros(2000), 0.0), (np.full(2000, np.nan), None),
+    (np.r_[np.zeros(999), np.inf, np.zeros(1000)], None), (np.zeros(0), None),
+    (np.zeros(1), None), (np.zeros((0, 300)), None), (np.zeros((2, 2, 300)), None),
+    ("abc", None), (None, None), (np.zeros(300, complex), None),
+    ([np.zeros(300), np.zeros(0)], None)], ids=repr)
+def test_separate_edge_signals(x, expected):
+    """Constants are valid (vibration = the constant, noise 0); the rest is refused."""
+    from railldv.errors import InputSignalError
+
+    out = _ok_or_railldv_error(lambda: railldv.separate(x, FS))
+    if expected is None:
+        assert isinstance(out, InputSignalError)
+        return
+    assert not isinstance(out, RailLdvError), out
+    _separation_invariants(x, out, FS)
+    np.testing.assert_allclose(out.vibration, expected, rtol=1e-12, atol=0)
+    assert np.max(np.abs(out.noise)) <= 1e-12 * expected
 
 
 @FUZZ
 @given(st.one_of(ANY_FLOAT, JUNK))
 def test_separate_any_sampling_rate(fs):
-    _ok_or_railldv_error(lambda: railldv.separate(np.random.default_rng(0).standard_normal(
-        400), fs))
+    """A result exactly for a real fs with f_H = 2 kHz < fs / 2 and f_H >= 1e-7 fs."""
+    from railldv.errors import InvalidParameterError
+
+    x = np.random.default_rng(0).standard_normal(400)
+    out = _ok_or_railldv_error(lambda: railldv.separate(x, fs))
+    number = isinstance(fs, (int, float)) and not isinstance(fs, bool)
+    if number and math.isfinite(fs) and 4000.0 < fs <= 2e10:
+        assert not isinstance(out, RailLdvError), out
+        assert out.fs_hz == fs
+        _separation_invariants(x, out, fs)
+    else:
+        assert isinstance(out, InvalidParameterError)
 
 
 # ------------------------------------------------------------------ simulators

@@ -1,0 +1,73 @@
+"""Invariants every ``railldv.separate`` result must satisfy, whatever the input.
+
+Used by the property tests (tests/separation/test_method.py) and the fuzz tests
+(tests/test_fuzz.py). The references are computed here, not with railldv's code:
+Step 1's indicator R_d from the Haar pairs, Step 3 with ``scipy.signal.butter`` and
+``sosfiltfilt`` (odd padding of min(N - 1, ceil(3 fs / f_c)) samples, models.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import signal
+
+
+def _zero_phase(x, cutoff_hz, fs_hz, order, btype):
+    sos = signal.butter(order, cutoff_hz, btype=btype, fs=fs_hz, output="sos")
+    pad = max(0, min(x.shape[0] - 1, math.ceil(3.0 * fs_hz / cutoff_hz)))
+    return signal.sosfiltfilt(sos, x, padtype="odd", padlen=pad)
+
+
+def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
+    """x0 = x1 + xi1, xi = xi1 + xi2, Step 3 = SciPy's zero-phase Butterworth on x1,
+    labels: the count, NaN always labelled, the largest R_d; outputs no larger than the
+    input allows."""
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    for arr in (sep.raw, sep.imputed, sep.vibration, sep.large_spikes, sep.small_spikes,
+                sep.noise, sep.labelled):
+        assert arr.shape == (n,)
+    finite = np.isfinite(x)
+    missing = np.isnan(x)
+    lab = np.asarray(sep.labelled, bool)
+    # Step 1: NaN always labelled; round-half-up of P % N labelled (or every dropout)
+    k = math.floor(params.spike_percent * n / 100.0 + 0.5)
+    assert np.all(lab[missing])
+    assert int(lab.sum()) == max(k, int(missing.sum()))
+    if not missing.any() and 0 < k < n:
+        # the labelled samples have the largest R_d = |x[2j] - x[2j+1]| / 2 (on the
+        # paired samples; an odd last sample has R_d = 0)
+        scale = float(np.max(np.abs(x)))
+        xs = x / scale if scale > 0 else x
+        r = np.zeros(n)
+        m = n - n % 2
+        r[:m] = np.repeat(np.abs(xs[0:m:2] - xs[1:m:2]) / 2, 2)
+        if lab.any() and (~lab).any():
+            assert r[lab].min() >= r[~lab].max() * (1 - 1e-12)
+    # Step 2: unlabelled samples are x0 exactly, so xi1 is exactly 0 there
+    np.testing.assert_array_equal(sep.raw[finite], x[finite])
+    np.testing.assert_array_equal(sep.imputed[~lab], x[~lab])
+    assert np.all(sep.large_spikes[~lab] == 0)
+    assert np.isfinite(sep.imputed).all() and np.isfinite(sep.vibration).all()
+    # xi1 = x0 - x1 and xi = xi1 + xi2, exactly as computed (NaN where x0 is NaN)
+    np.testing.assert_array_equal(sep.large_spikes, sep.raw - sep.imputed)
+    np.testing.assert_array_equal(sep.noise, sep.large_spikes + sep.small_spikes)
+    assert np.all(np.isnan(sep.noise[missing]))
+    assert np.isfinite(sep.noise[finite]).all()
+    # Step 3 on x1: SciPy's zero-phase Butterworth at f_H (and f_L), to round-off
+    # (relative to the input's scale, as the method works: subnormal details may vanish)
+    scale = max(float(np.max(np.abs(sep.imputed))),
+                float(np.max(np.abs(x[finite]), initial=0.0)))
+    if scale == 0:
+        assert np.all(sep.vibration == 0) and np.all(sep.small_spikes == 0)
+        return
+    x1 = sep.imputed / scale
+    order = params.filter_order
+    low = _zero_phase(x1, params.f_high_hz, fs_hz, order, "lowpass")
+    if params.f_low_hz > 0:
+        low = _zero_phase(low, params.f_low_hz, fs_hz, order, "highpass")
+    high = _zero_phase(x1, params.f_high_hz, fs_hz, order, "highpass")
+    np.testing.assert_allclose(sep.vibration / scale, low, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sep.small_spikes / scale, high, rtol=0, atol=1e-9)
