@@ -21,6 +21,7 @@ from railldv.separation.filters import zero_phase
 from railldv.separation.spikes import spike_count
 
 sys.path.insert(0, str(Path(__file__).parent))
+from _invariants import assert_separation_invariants
 from _separation_signals import FS_HZ, sleeper_signal
 
 SEEDS = range(4)
@@ -199,6 +200,16 @@ def test_any_finite_input_gives_finite_output_property(x):
     for arr in (sep.vibration, sep.noise, sep.imputed, sep.large_spikes, sep.small_spikes):
         assert arr.shape == x.shape and np.isfinite(arr).all()
     assert sep.labelled.sum() == spike_count(x.shape[0], 25)
+    assert_separation_invariants(x, sep, FS_HZ, SeparationParams())
+
+
+@pytest.mark.xfail(strict=True, raises=RuntimeWarning,
+                   reason="known bug: a step between +-DBL_MAX overflows when the filters' "
+                   "overshoot is scaled back (the docstring promises any finite input)")
+def test_a_step_between_the_largest_floats_does_not_overflow():
+    big = np.finfo(float).max
+    sep = railldv.separate(np.r_[np.full(200, big), np.full(200, -big)], FS_HZ)
+    assert np.isfinite(sep.vibration).all() and np.isfinite(sep.noise).all()
 
 
 @settings(max_examples=50, deadline=None)
@@ -214,3 +225,6 @@ def test_any_orders_and_percentages_property(data, p, d, q, percent):
     sep = railldv.separate(x, FS_HZ, params)
     assert np.isfinite(sep.vibration).all() and np.isfinite(sep.noise).all()
     assert sep.labelled.sum() == spike_count(n, percent)
+    # share P %: round-half-up of P N / 100, so within half a sample of it
+    assert abs(sep.labelled.sum() - percent * n / 100) <= 0.5
+    assert_separation_invariants(x, sep, FS_HZ, params)
