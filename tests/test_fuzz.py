@@ -140,7 +140,11 @@ def test_simulate_track_bad_arguments(kwargs):
 def test_load_config_random_toml(tmp_path, text):
     path = tmp_path / "random.toml"
     path.write_text(text, encoding="utf-8")
-    _ok_or_railldv_error(lambda: railldv.load_config(str(path)))
+    out = _ok_or_railldv_error(lambda: railldv.load_config(str(path)))
+    if not isinstance(out, RailLdvError):  # a config that loads survives its own TOML
+        again = tmp_path / "again.toml"
+        again.write_text(out.to_toml(), encoding="utf-8")
+        assert railldv.load_config(str(again)) == out
 
 
 _KEYS = ["separation.f_low_hz", "separation.f_high_hz", "separation.ar_order",
@@ -152,7 +156,23 @@ _KEYS = ["separation.f_low_hz", "separation.f_high_hz", "separation.ar_order",
 @given(st.sampled_from(_KEYS), st.one_of(ANY_FLOAT, JUNK, st.integers(-10**20, 10**20),
                                          st.just("80 Hz"), st.just("1e3")))
 def test_config_overrides_wrong_types_units_ranges(key, value):
-    _ok_or_railldv_error(lambda: railldv.load_config("ballasted", {key: value}))
+    out = _ok_or_railldv_error(lambda: railldv.load_config("ballasted", {key: value}))
+    if isinstance(out, RailLdvError):
+        return
+    # accepted: the key is a real field, now holding the value (numbers compared as floats)
+    section, _, name = key.partition(".")
+    assert name, f"{key!r} accepted without a field"
+    got = getattr(getattr(out, section), name)
+    assert isinstance(got, (int, float)) and not math.isnan(got)
+    assert float(got) == float(value)
+    assert type(out).model_validate(out.model_dump()) == out  # still a valid configuration
+
+
+@pytest.mark.xfail(strict=True, reason="known bug: gt=0 fields accept +inf (f_H = inf is "
+                   "refused only later, by the separation's band check)")
+def test_config_refuses_an_infinite_cut_off():
+    with pytest.raises(RailLdvError):
+        railldv.load_config("ballasted", {"separation.f_high_hz": math.inf})
 
 
 # ------------------------------------------------------------------- recordings
