@@ -40,12 +40,22 @@ def test_recording_to_results_table(tmp_path, make_recording):
     rms_noise = np.full(plan.valid.shape, np.nan)
     for i in range(plan.n_sleepers):
         for k, _, samples in iter_sleeper_segments(ldv, plan, i):
-            rms_vib[i, k] = np.sqrt(np.mean(samples.astype(float) ** 2))
-            rms_noise[i, k] = rms_vib[i, k] / 3
+            x = samples.astype(float)
+            rms_vib[i, k] = np.sqrt(np.mean(x**2))
+            # the stub's "noise": the RMS of the first differences over sqrt(2), which for
+            # white noise is its RMS again and for a smooth signal far less
+            rms_noise[i, k] = np.sqrt(np.mean(np.diff(x) ** 2) / 2)
     metrics = combine_segment_results(plan.weights, rms_vib, rms_noise)
-    # The test signal is white noise of 1 mm/s RMS; every sleeper sees that.
+    # The test signal is white noise of 1 mm/s RMS; every sleeper sees that, so the
+    # white-noise "SNR" is 0 dB within the sampling error of ~400-sample segments.
     np.testing.assert_allclose(metrics.rms_vibration, 1e-3, rtol=0.1)
-    np.testing.assert_allclose(metrics.snr_db, 20 * np.log10(3), rtol=1e-9)
+    assert np.all(np.abs(metrics.snr_db) < 1.0)
+    # the combination is the weighted mean over the valid segments, computed here
+    ok = plan.valid
+    brute = np.array([np.sum(plan.weights[i, ok[i]] * rms_vib[i, ok[i]])
+                      / np.sum(plan.weights[i, ok[i]]) for i in range(plan.n_sleepers)])
+    np.testing.assert_allclose(metrics.rms_vibration, brute, rtol=1e-12)
+    np.testing.assert_array_equal(metrics.n_segments, ok.sum(axis=1))
     near = near_reference_mask(centres, speeds, rec.ldv_reference_times_s,
                                rec.track.sleeper_spacing_m)
     flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=interval_outliers(centres),

@@ -69,14 +69,61 @@ def test_segment_length_is_the_spot_crossing_time():
     expected = np.rint(WIDTH_M / speeds * FS_HZ)
     np.testing.assert_array_equal(plan.stop - plan.start, np.repeat(expected[:, None], 9, 1))
     np.testing.assert_allclose(plan.segment_duration_s, WIDTH_M / speeds)
-    # Centre segment is centred on the estimated centre (within one sample).
-    mid_s = (plan.start[:, 4] + plan.stop[:, 4]) / 2 / FS_HZ
-    np.testing.assert_allclose(mid_s, centres, atol=1 / FS_HZ)
-    # Offset k is k * d_s / 5 along the track, i.e. that over the local speed in time.
-    shift_s = (plan.start - plan.start[:, [4]]) / FS_HZ
-    np.testing.assert_allclose(shift_s, plan.offsets_m[None, :] / speeds[:, None],
-                               atol=1.01 / FS_HZ)
+    # Every segment is centred on its own time, centre + offset / v, to half a sample:
+    # [start, stop) / fs spans the spot's crossing, its edges the nearest sample instants.
+    mid = centres[:, None] + plan.offsets_m[None, :] / speeds[:, None]
+    assert np.all(np.abs((plan.start + plan.stop) / 2 / FS_HZ - mid) <= 0.5 / FS_HZ + 1e-12)
     np.testing.assert_allclose(plan.weights.sum(axis=1), 1.0)
+
+
+# sample j at T0 + j / fs; d / v = 800 samples exactly (0.22 m at 5.5 m/s)
+T0_S, V_EXACT = 0.125, 5.5
+
+
+def _crossing(t0_s, fs_hz, mid_s, half_s, n_samples):
+    """The spot enters at mid - half and leaves at mid + half: the window runs from the
+    sample instant nearest the entry to the one nearest the exit (exclusive), found here by
+    brute force on the time axis (the convention of the synthetic recordings too)."""
+    t = t0_s + np.arange(n_samples) / fs_hz
+    return (int(np.argmin(np.abs(t - (mid_s - half_s)))),
+            int(np.argmin(np.abs(t - (mid_s + half_s)))))
+
+
+@pytest.mark.parametrize("frac", [0.3, 0.7, 0.05, 0.95])
+def test_windows_start_and_stop_at_the_spot_crossing(frac):
+    """A centre at a known sub-sample time t0 + (k + frac) / fs: exact indices, no tolerance."""
+    k = np.array([30_000, 31_234, 40_001])
+    centres = T0_S + (k + frac) / FS_HZ
+    n_samples = 60_000
+    plan = _plan(centres, [V_EXACT] * 3, n_samples, t0_s=T0_S)
+    assert np.all(plan.stop - plan.start == 800) and plan.valid.all()
+    half = WIDTH_M / V_EXACT / 2
+    for i, c in enumerate(centres):
+        for m, offset in enumerate(plan.offsets_m):
+            expected = _crossing(T0_S, FS_HZ, c + offset / V_EXACT, half, n_samples)
+            assert (plan.start[i, m], plan.stop[i, m]) == expected, (i, m)
+    # the centre segment by hand: entry at k + frac - 400 samples, exit at k + frac + 400
+    near = np.rint(k + frac - 400).astype(int)
+    np.testing.assert_array_equal(plan.start[:, 4], near)
+    np.testing.assert_array_equal(plan.stop[:, 4], near + 800)
+    # the centre-only cut (Section 4) is the same window as the centre offset
+    centre = plan_centre_segments(centres, [V_EXACT] * 3, fs_hz=FS_HZ, n_samples=n_samples,
+                                  sleeper_width_m=WIDTH_M, sleeper_spacing_m=SPACING_M,
+                                  t0_s=T0_S)
+    np.testing.assert_array_equal(centre.start[:, 0], plan.start[:, 4])
+    np.testing.assert_array_equal(centre.stop[:, 0], plan.stop[:, 4])
+
+
+@pytest.mark.xfail(strict=True, reason="known: the window is placed on sample intervals "
+                   "[j, j + 1) / fs, so it is half a sample early against the sample instants "
+                   "with the spot on the sleeper (Eq. 6, as TrackRun.fragment cuts them)")
+def test_windows_hold_the_samples_with_the_spot_on_the_sleeper():
+    centres = T0_S + (np.array([30_000, 31_234]) + 0.3) / FS_HZ
+    plan = _plan(centres, [V_EXACT] * 2, 60_000, t0_s=T0_S)
+    t = T0_S + np.arange(60_000) / FS_HZ
+    for i, c in enumerate(centres):
+        on = np.flatnonzero(np.abs(t - c) < WIDTH_M / V_EXACT / 2)
+        assert (plan.start[i, 4], plan.stop[i, 4]) == (on[0], on[-1] + 1)
 
 
 def test_centre_only_variant():
@@ -167,12 +214,16 @@ def test_iter_segments_reads_lazily_from_disk(tmp_path, make_recording):
     path = write_recording(tmp_path / "r.h5", rec)
     lazy = read_recording(path).ldv_velocity
     full = np.asarray(rec.ldv_velocity.data)
-    plan = _plan([0.8, 1.5], [SPEED_M_S] * 2, lazy.n_samples)
+    # centres between samples (at a sample, an even window cannot be centred: Eq. 6 ties)
+    plan = _plan(np.array([0.8, 1.5]) + 0.3 / FS_HZ, [SPEED_M_S] * 2, lazy.n_samples)
     for i in range(2):
         got = list(iter_sleeper_segments(lazy, plan, i))
         assert [k for k, _, _ in got] == list(range(9))
         for k, w, seg in got:
-            np.testing.assert_array_equal(seg, full[plan.start[i, k]:plan.stop[i, k]])
+            # the samples with the spot on the sleeper at this offset (Eq. 6), found here
+            mid = plan.centre_times_s[i] + plan.offsets_m[k] / SPEED_M_S
+            a, b = _crossing(0.0, FS_HZ, mid, WIDTH_M / SPEED_M_S / 2, full.size)
+            np.testing.assert_array_equal(seg, full[a:b])
             assert w == plan.weights[i, k]
 
 
