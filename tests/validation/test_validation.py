@@ -26,8 +26,24 @@ def config():
 
 @pytest.fixture(scope="module")
 def lab_file(tmp_path_factory, config):
+    """The "measurement" comes from a second model: the laps are integrated by the modal
+    recurrence (``railldv.dynamics.modal``, diagonalised), while the validation simulates
+    with the default structured Newmark integrator; the two agree only if both are right."""
+    from railldv import dynamics
+
+    structured = dynamics.simulate_track
+    calls = []
+
+    def modal(*args, **kwargs):
+        calls.append(args[1] if len(args) > 1 else kwargs["speed_kmh"])
+        kwargs["method"] = "modal"
+        return structured(*args, **kwargs)
+
     path = tmp_path_factory.mktemp("val") / "lab.h5"
-    rec = simulated_lab_recording(config, SimulatedLabSpec(sensor_noise_m_s2=NOISE_M_S2))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(dynamics, "simulate_track", modal)
+        rec = simulated_lab_recording(config, SimulatedLabSpec(sensor_noise_m_s2=NOISE_M_S2))
+    assert calls == [8.0, 12.0]  # every lap from the second model
     railldv.write_recording(path, rec)
     return path
 
