@@ -41,31 +41,74 @@ def _ok_or_railldv_error(fn):
 
 
 # ------------------------------------------------------------------ separation
+def _separation_invariants(x, out, fs):
+    sys.path.insert(0, str(Path(__file__).parent / "separation"))
+    from _invariants import assert_separation_invariants
+
+    from railldv.config import SeparationParams
+
+    assert_separation_invariants(x, out, fs, SeparationParams())
+
+
+# up to 1e300 (the documented range); a step between +-DBL_MAX overflows in the filters'
+# overshoot (tests/separation/test_method.py, an xfail)
+SIGNAL_FLOAT = st.one_of(st.floats(-1e300, 1e300, width=64), st.sampled_from([
+    math.nan, math.inf, -math.inf]))
+
+
 @FUZZ
-@given(arrays(np.float64, st.integers(0, 600), elements=ANY_FLOAT))
+@given(arrays(np.float64, st.integers(0, 600), elements=SIGNAL_FLOAT))
 def test_separate_any_float_signal(x):
+    from railldv.errors import InputSignalError
+    from railldv.separation import minimum_length
+
     out = _ok_or_railldv_error(lambda: railldv.separate(x, FS))
-    if not isinstance(out, RailLdvError):
-        assert out.vibration.shape == x.shape == out.imputed.shape
-        assert np.isfinite(out.vibration).all()  # NaN input is imputed, never passed on
+    valid = not np.isinf(x).any() and np.isfinite(x).sum() >= minimum_length()
+    if valid:  # x0 = x1 + xi1, xi = xi1 + xi2, Step 3 = SciPy on x1, labels, ...
+        assert not isinstance(out, RailLdvError), out
+        _separation_invariants(x, out, FS)
+    else:  # too few finite samples, or +-inf: refused, never a result
+        assert isinstance(out, InputSignalError)
 
 
-@pytest.mark.parametrize("x", [
-    np.full(2000, 1e300), np.full(2000, 5e-324), np.ones(2000), np.zeros(2000),
-    np.full(2000, np.nan), np.r_[np.zeros(999), np.inf, np.zeros(1000)], np.zeros(0),
-    np.zeros(1), np.zeros((0, 300)), np.zeros((2, 2, 300)), "abc", None,
-    np.zeros(300, complex), [np.zeros(300), np.zeros(0)], [[1.0], [2.0, 3.0]], [1.0, [2.0]],
-    [[[1.0], [2.0, 3.0]]]], ids=repr)
-def test_separate_edge_signals(x):
-    _ok_or_railldv_error(lambda: railldv.separate(x, FS))
-    _ok_or_railldv_error(lambda: railldv.separate_batch(x, FS))
+@pytest.mark.parametrize(("x", "expected"), [
+    (np.full(2000, 1e300), 1e300), (np.full(2000, 5e-324), 5e-324), (np.ones(2000), 1.0),
+    (np.zeros(2000), 0.0), (np.full(2000, np.nan), None),
+    (np.r_[np.zeros(999), np.inf, np.zeros(1000)], None), (np.zeros(0), None),
+    (np.zeros(1), None), (np.zeros((0, 300)), None), (np.zeros((2, 2, 300)), None),
+    ("abc", None), (None, None), (np.zeros(300, complex), None),
+    ([np.zeros(300), np.zeros(0)], None), ([[1.0], [2.0, 3.0]], None), ([1.0, [2.0]], None),
+    ([[[1.0], [2.0, 3.0]]], None)], ids=repr)
+def test_separate_edge_signals(x, expected):
+    """Constants are valid (vibration = the constant, noise 0); the rest is refused."""
+    from railldv.errors import InputSignalError
+
+    _ok_or_railldv_error(lambda: railldv.separate_batch(x, FS))  # a result or a railldv error
+    out = _ok_or_railldv_error(lambda: railldv.separate(x, FS))
+    if expected is None:
+        assert isinstance(out, InputSignalError)
+        return
+    assert not isinstance(out, RailLdvError), out
+    _separation_invariants(x, out, FS)
+    np.testing.assert_allclose(out.vibration, expected, rtol=1e-12, atol=0)
+    assert np.max(np.abs(out.noise)) <= 1e-12 * expected
 
 
 @FUZZ
 @given(st.one_of(ANY_FLOAT, JUNK))
 def test_separate_any_sampling_rate(fs):
-    _ok_or_railldv_error(lambda: railldv.separate(np.random.default_rng(0).standard_normal(
-        400), fs))
+    """A result exactly for a real fs with f_H = 2 kHz < fs / 2 and f_H >= 1e-7 fs."""
+    from railldv.errors import InvalidParameterError
+
+    x = np.random.default_rng(0).standard_normal(400)
+    out = _ok_or_railldv_error(lambda: railldv.separate(x, fs))
+    number = isinstance(fs, (int, float)) and not isinstance(fs, bool)
+    if number and math.isfinite(fs) and 4000.0 < fs <= 2e10:
+        assert not isinstance(out, RailLdvError), out
+        assert out.fs_hz == fs
+        _separation_invariants(x, out, fs)
+    else:
+        assert isinstance(out, InvalidParameterError)
 
 
 # ------------------------------------------------------------------ simulators
@@ -99,7 +142,11 @@ def test_simulate_track_bad_arguments(kwargs):
 def test_load_config_random_toml(tmp_path, text):
     path = tmp_path / "random.toml"
     path.write_text(text, encoding="utf-8")
-    _ok_or_railldv_error(lambda: railldv.load_config(str(path)))
+    out = _ok_or_railldv_error(lambda: railldv.load_config(str(path)))
+    if not isinstance(out, RailLdvError):  # a config that loads survives its own TOML
+        again = tmp_path / "again.toml"
+        again.write_text(out.to_toml(), encoding="utf-8")
+        assert railldv.load_config(str(again)) == out
 
 
 _KEYS = ["separation.f_low_hz", "separation.f_high_hz", "separation.ar_order",
@@ -111,7 +158,23 @@ _KEYS = ["separation.f_low_hz", "separation.f_high_hz", "separation.ar_order",
 @given(st.sampled_from(_KEYS), st.one_of(ANY_FLOAT, JUNK, st.integers(-10**20, 10**20),
                                          st.just("80 Hz"), st.just("1e3")))
 def test_config_overrides_wrong_types_units_ranges(key, value):
-    _ok_or_railldv_error(lambda: railldv.load_config("ballasted", {key: value}))
+    out = _ok_or_railldv_error(lambda: railldv.load_config("ballasted", {key: value}))
+    if isinstance(out, RailLdvError):
+        return
+    # accepted: the key is a real field, now holding the value (numbers compared as floats)
+    section, _, name = key.partition(".")
+    assert name, f"{key!r} accepted without a field"
+    got = getattr(getattr(out, section), name)
+    assert isinstance(got, (int, float)) and not math.isnan(got)
+    assert float(got) == float(value)
+    assert type(out).model_validate(out.model_dump()) == out  # still a valid configuration
+
+
+@pytest.mark.xfail(strict=True, reason="known bug: gt=0 fields accept +inf (f_H = inf is "
+                   "refused only later, by the separation's band check)")
+def test_config_refuses_an_infinite_cut_off():
+    with pytest.raises(RailLdvError):
+        railldv.load_config("ballasted", {"separation.f_high_hz": math.inf})
 
 
 # ------------------------------------------------------------------- recordings
