@@ -180,7 +180,7 @@ def test_config_refuses_an_infinite_cut_off():
 # ------------------------------------------------------------------- recordings
 @pytest.fixture(scope="module")
 def good_file(tmp_path_factory):
-    sys.path.insert(0, str(Path(__file__).parent / "recordings"))
+    sys.path.insert(0, str(Path(__file__).parent / "io"))
     from _pipeline_data import SHORT, built
 
     return built(SHORT, tmp_path_factory.mktemp("fuzz"))[0]
@@ -274,7 +274,7 @@ def test_truncated_recordings(good_file, tmp_path, fraction):
 def test_csv_with_junk_rows(tmp_path, rows):
     from railldv.io import import_recording
 
-    sys.path.insert(0, str(Path(__file__).parent / "recordings"))
+    sys.path.insert(0, str(Path(__file__).parent / "io"))
     from test_readers import MINIMAL
 
     src = tmp_path / "junk.csv"
@@ -295,7 +295,7 @@ def test_csv_with_wrong_mapping(tmp_path, edit):
 
     src = tmp_path / "ok.csv"
     src.write_text("v,cam,cref,lref\n0,0.1,0.1,0.01\n0,0.2,0.3,0.02\n0,0.3,,\n")
-    sys.path.insert(0, str(Path(__file__).parent / "recordings"))
+    sys.path.insert(0, str(Path(__file__).parent / "io"))
     from test_readers import MINIMAL
 
     mapping = tmp_path / "map.toml"
