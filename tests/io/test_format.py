@@ -223,7 +223,7 @@ def test_declared_size_without_data_is_rejected(tmp_path, recording):
     _corrupt(path, forge)
     assert path.stat().st_size < 4 * 10**10 / 1000  # the file holds < 0.1 % of the 40 GB
     with pytest.raises(RecordingError, match=r"/ldv/velocity: declares shape \(10000000000,\) "
-                       r"but only 1 of 152588 chunks are stored"):
+                       r"but stores only 1 of 152588 chunks \(0 %\); the file is truncated"):
         read_recording(path)
 
     def forge_contiguous(f):

@@ -32,12 +32,14 @@ def import_recording(
 ) -> None:
     """Import SRC through the channel mapping and write the canonical recording OUT."""
     from railldv.io import convert_recording
+    from railldv.io.destination import check_destination
     from railldv.processing.sync import SyncWarning, synchronise
 
-    if out.exists() and not force:
-        raise StoreError(f"{out} exists; pass --force to replace it")
     if compression not in (None, "gzip", "lzf"):
         raise StoreError(f"--compression must be gzip or lzf, got {compression!r}")
+    check_destination(out, create=False)  # a folder, under a file, a name too long: say so
+    if out.exists() and not force:
+        raise StoreError(f"{out} exists; pass --force to replace it")
     rec = convert_recording(src, mapping, out, overwrite=force, recording_id=recording_id,
                             compression=compression)
     ldv = rec.ldv_velocity

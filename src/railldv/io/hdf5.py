@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,8 @@ import numpy as np
 
 from railldv.errors import InvalidParameterError, RecordingError
 from railldv.fileio import atomic_path
+from railldv.io.destination import writing
+from railldv.io.storage import storage_problem
 from railldv.provenance import history_entry
 from railldv.recording import (
     FORMAT_NAME,
@@ -96,6 +98,7 @@ class Hdf5File:
             self._file = h5py.File(self.path, "r")
         except (OSError, ValueError) as exc:
             raise RecordingError(f"{self.path}: not a readable HDF5 file ({exc})") from None
+        self._complete: set[str] = set()
 
     def close(self) -> None:
         self._file.close()
@@ -122,6 +125,11 @@ class Hdf5File:
         if not isinstance(node, h5py.Dataset):
             raise RecordingError(f"{self.path}: no dataset {name!r}; the file has: "
                                  f"{_shown(self.dataset_names())}")
+        if node.name not in self._complete:  # missing chunks would read as zeros
+            problem = storage_problem(node)
+            if problem is not None:
+                raise RecordingError(f"{self.path}: {problem}")
+            self._complete.add(node.name)
         return node
 
     def array(self, name: str, kinds: str = "fiu") -> np.ndarray:
@@ -136,7 +144,17 @@ class Hdf5File:
         node = self._file.get(name)
         if node is None:
             raise RecordingError(f"{self.path}: no group or dataset {name!r}")
-        return {key: _decode(value) for key, value in node.attrs.items()}
+        out = {}
+        for key in node.attrs:
+            try:
+                out[key] = _decode(node.attrs[key])
+            except UnicodeDecodeError as exc:
+                where = "" if name == "/" else f" of {name!r}"
+                raise RecordingError(
+                    f"{self.path}: attribute {key!r}{where} is not valid UTF-8 text "
+                    f"({exc.reason} at byte {exc.start}); rewrite it as text or re-import "
+                    "the file") from None
+        return out
 
     def attr(self, key: str, name: str = "/") -> Any:
         """Attribute ``key`` of ``name`` (the root by default); missing: RecordingError."""
@@ -182,7 +200,8 @@ def write_datasets(path: str | os.PathLike, datasets: Mapping[str, Any], *,
     if unknown:
         raise InvalidParameterError(f"dataset_attrs name datasets that are not written: "
                                     f"{unknown}; write them or drop their attributes")
-    with atomic_path(path, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+    with (writing(path) as dest, atomic_path(dest, overwrite=overwrite) as tmp,
+          h5py.File(tmp, "w") as f):
         for key, value in (attrs or {}).items():
             f.attrs[key] = value
         for name, data in datasets.items():
@@ -206,12 +225,15 @@ def write_recording(path: str | os.PathLike, recording: Recording, *, overwrite:
     RecordingError
         The recording is invalid (every problem listed) or has a non-finite sample.
     StoreError
-        ``path`` exists and ``overwrite`` is False, or the folder cannot be created.
+        ``path`` exists and ``overwrite`` is False, is a folder, or cannot be written
+        (folder not creatable, read-only, disk full, name too long: the message says
+        which); nothing is left at ``path`` or beside it.
     """
     problems = recording_problems(recording)
     if problems:
         raise RecordingError(f"{path}: cannot write recording: " + "; ".join(problems))
-    with atomic_path(path, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+    with (writing(path) as dest, atomic_path(dest, overwrite=overwrite) as tmp,
+          h5py.File(tmp, "w") as f):
         _write_root(f, recording)
         ldv = f.create_group("ldv")
         _write_channel(ldv, "velocity", recording.ldv_velocity, compression)
@@ -270,12 +292,24 @@ def _write_channel(group: h5py.Group, name: str, channel: Channel,
     ds.attrs["units"] = channel.units
     ds.attrs["fs_hz"] = float(channel.fs_hz)
     ds.attrs["t0_s"] = float(channel.t0_s)
-    for start, block in channel.iter_chunks():
+    for start, block in _source_blocks(group.name, name, channel):
         bad = np.flatnonzero(~np.isfinite(block).reshape(len(block), -1).all(axis=1))
         if bad.size:
             raise RecordingError(f"{group.name}/{name}: non-finite sample (NaN/inf) at index "
                                  f"{start + int(bad[0])}; clean or cut the source first")
         ds[start:start + len(block)] = block
+
+
+def _source_blocks(group: str, name: str, channel: Channel) -> Iterator[tuple[int, np.ndarray]]:
+    """The channel's blocks; a failing source read is a RecordingError, not a write error."""
+    n = channel.n_samples
+    for start in range(0, n, SAMPLE_CHUNK_ROWS):
+        try:
+            block = channel.read(start, min(start + SAMPLE_CHUNK_ROWS, n))
+        except OSError as exc:
+            raise RecordingError(f"{group}/{name}: cannot read the source samples from "
+                                 f"index {start} ({exc}); check the source file") from exc
+        yield start, block
 
 
 def read_ldv_chunk(path: str | os.PathLike, start: int, stop: int) -> np.ndarray:

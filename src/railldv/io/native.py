@@ -18,6 +18,7 @@ import numpy as np
 
 from railldv.errors import RecordingError
 from railldv.io.hdf5 import LazyDataset
+from railldv.io.storage import storage_problem
 from railldv.recording import (
     ACCELERATION_UNITS,
     ANGLE_UNITS,
@@ -44,6 +45,7 @@ class _Reader:
     def __init__(self, f: h5py.File, path: Path, lazy: bool) -> None:
         self.f, self.path, self.lazy = f, path, lazy
         self.problems: list[str] = []
+        self.file_size = path.stat().st_size
 
     def fail(self, message: str) -> None:
         self.problems.append(message)
@@ -54,10 +56,12 @@ class _Reader:
             if required and node is not None:
                 self.fail(f"{obj}: attribute {key!r} is missing")
             return None
-        value = node.attrs[key]
-        if isinstance(value, bytes):
-            return value.decode()
-        return value.item() if isinstance(value, np.generic) else value
+        try:
+            return _value(node.attrs[key])
+        except UnicodeDecodeError as exc:
+            self.fail(f"{obj}: attribute {key} is not valid UTF-8 text ({exc.reason} at byte "
+                      f"{exc.start}); rewrite it as text or re-import the recording")
+            return None
 
     def number(self, obj: str, key: str, *, positive: bool, required: bool = True) -> Any:
         value = self.attr(obj, key, required=required)
@@ -82,11 +86,16 @@ class _Reader:
         if not isinstance(node, h5py.Dataset):
             self.fail(f"{name}: must be a dataset, found a group")
             return None
+        problem = storage_problem(node, self.file_size)
+        if problem is not None:  # missing chunks would read as zeros: never use them
+            self.fail(problem)
+            return None
         return node
 
     def units(self, ds: h5py.Dataset, expected: str) -> None:
+        known = len(self.problems)
         got = self.attr(ds.name, "units", required=False)
-        if got != expected:
+        if got != expected and len(self.problems) == known:  # else: reported as not text
             shown = "missing" if got is None else repr(got)
             self.fail(f"{ds.name}: units attribute is {shown}; must be {expected!r}")
 
@@ -117,7 +126,6 @@ class _Reader:
         self.units(ds, units)
         fs = self.number(name, "fs_hz", positive=True)
         t0 = self.number(name, "t0_s", positive=False, required=False)
-        self._storage(ds)
         if fs is None:
             return None
         if self.lazy:
@@ -130,22 +138,6 @@ class _Reader:
         channel = Channel(data, fs, units, 0.0 if t0 is None else t0)
         self.problems += channel_problems(name, channel, units, ndim)
         return channel
-
-    def _storage(self, ds: h5py.Dataset) -> None:
-        """A declared size that no stored data backs is a truncated or forged file."""
-        if ds.size == 0 or ds.compression is not None:
-            pass
-        elif ds.chunks is not None:
-            expected = math.prod(math.ceil(n / c) for n, c in zip(ds.shape, ds.chunks,
-                                                                    strict=True))
-            stored = ds.id.get_num_chunks()
-            if stored < expected:
-                self.fail(f"{ds.name}: declares shape {ds.shape} but only {stored} of "
-                          f"{expected} chunks are stored (file truncated or written "
-                          "incompletely)")
-        elif ds.id.get_storage_size() < ds.size * ds.dtype.itemsize:
-            self.fail(f"{ds.name}: declares shape {ds.shape} but its data is not stored "
-                      "(file truncated or written incompletely)")
 
 
 def read_recording(path: str | os.PathLike, *, lazy: bool = True,
@@ -231,7 +223,7 @@ def _parse(r: _Reader) -> Recording | None:
     required = (rec_id, velocity, spacing, width, sleepers, cam_refs, ldv_refs)
     if any(v is None for v in required):
         return None
-    history = json.loads(r.attr("/", "history_json", required=False) or "[]")
+    history = _history(r)
     truth, truth_attrs = _parse_truth(r)
     return Recording(
         recording_id=str(rec_id), ldv_velocity=velocity,
@@ -239,7 +231,7 @@ def _parse(r: _Reader) -> Recording | None:
         camera_reference_times_s=cam_refs, ldv_reference_times_s=ldv_refs,
         body_acceleration=body, trackside=trackside, encoder=encoder,
         camera_source=r.attr("/camera", "source", required=False) or "camera",
-        metadata=_attrs(r.f.get("metadata")), truth=truth, truth_attrs=truth_attrs,
+        metadata=_attrs(r, "/metadata"), truth=truth, truth_attrs=truth_attrs,
         history=history,
     )
 
@@ -267,21 +259,37 @@ def _parse_encoder(r: _Reader) -> Encoder | None:
 
 def _parse_truth(r: _Reader) -> tuple[dict[str, Any], dict[str, Any]]:
     group = r.f.get("truth")
-    if group is None:
+    if not isinstance(group, h5py.Group):
         return {}, {}
     data: dict[str, Any] = {}
-    for key, ds in group.items():
-        if isinstance(ds, h5py.Dataset):
+    for key, node in group.items():
+        ds = r.dataset(node.name) if isinstance(node, h5py.Dataset) else None
+        if ds is not None:
             data[key] = (LazyDataset(r.path, ds.name, ds.shape, ds.dtype)
-                         if r.lazy and ds.ndim else np.asarray(ds[()]))
-    return data, _attrs(group)
+                         if r.lazy and ds.ndim else r.read_all(ds))
+    return data, _attrs(r, "/truth")
 
 
-def _attrs(node: h5py.Group | None) -> dict[str, Any]:
-    if node is None:
-        return {}
-    out = {}
-    for key, value in node.attrs.items():
-        out[key] = value.decode() if isinstance(value, bytes) else (
-            value.item() if isinstance(value, np.generic) else value)
-    return out
+def _attrs(r: _Reader, name: str) -> dict[str, Any]:
+    node = r.f.get(name)
+    return {} if node is None else {key: r.attr(name, key) for key in node.attrs}
+
+
+def _value(value: Any) -> Any:
+    """An attribute as Python: text decoded (UTF-8, strictly), NumPy scalars unwrapped."""
+    if isinstance(value, bytes):
+        return value.decode()
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _history(r: _Reader) -> list[Any]:
+    text = r.attr("/", "history_json", required=False)
+    try:
+        history = json.loads(text or "[]")
+    except (TypeError, ValueError):
+        history = None
+    if not isinstance(history, list):
+        r.fail("/: attribute history_json is not a JSON list; rewrite it (or delete it) "
+               "or re-import the recording")
+        return []
+    return history
