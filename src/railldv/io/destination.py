@@ -28,6 +28,7 @@ _FIXES = {
     errno.ENOTDIR: "a part of the path is a file, not a folder; choose a path whose "
                    "folders are folders",
     errno.EISDIR: "it is a folder; give the path of the file to write",
+    errno.EEXIST: "a file of that name is in the way of its folder; choose another path",
     errno.ENOENT: "its folder does not exist and cannot be created; choose an existing "
                   "folder",
 }
@@ -72,6 +73,10 @@ def _check_not_folder(dest: Path) -> None:
         raise StoreError(f"cannot write {dest}: it is a folder; give the path of the file "
                          f"to write, e.g. {dest / 'recording.h5'}")
     for parent in dest.parents:
+        if parent.is_symlink() and not parent.exists():
+            raise StoreError(f"cannot write {dest}: {parent} is a link to "
+                             f"{os.readlink(parent)}, which does not exist; create it or "
+                             "choose another folder")
         if parent.exists():
             if not parent.is_dir():
                 raise StoreError(f"cannot write {dest}: {parent} is a file, not a folder; "
