@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -16,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -163,7 +164,31 @@ EDITS = {
     "body_1d": lambda f: _replace(f, "ldv/body_acceleration", np.zeros(1000)),
     "huge_event_list": lambda f: _replace(f, "camera/sleeper_times_s", None,
                                           shape=(10**9,), dtype=np.float64, chunks=(4096,)),
+    # issue 19: compressed data with chunks missing, text attributes that are not UTF-8
+    "gzip_half_stored": lambda f: _keep_chunks(f, "ldv/velocity", {0, 2}, "gzip"),
+    "lzf_body_half_stored": lambda f: _keep_chunks(f, "ldv/body_acceleration", {1, 3}, "lzf"),
+    "gzip_claims_1e10": lambda f: _replace(f, "ldv/velocity", None, shape=(10**10,),
+                                           dtype=np.float32, chunks=(65536,),
+                                           compression="gzip"),
+    "units_not_utf8": lambda f: f["ldv/velocity"].attrs.__setitem__("units",
+                                                                    np.bytes_(b"\xffm/s")),
+    "id_not_utf8": lambda f: f.attrs.__setitem__("recording_id", np.bytes_(b"run-\xff\xfe")),
+    "metadata_not_utf8": lambda f: f["metadata"].attrs.__setitem__("operator",
+                                                                   np.bytes_(b"\xe9")),
+    "history_not_json": lambda f: f.attrs.__setitem__("history_json", "[{not json"),
 }
+
+
+def _keep_chunks(f, name, keep, compression, rows=65536):
+    """Rewrite ``name`` compressed, storing only the chunks in ``keep``."""
+    data, attrs = f[name][()], dict(f[name].attrs)
+    del f[name]
+    ds = f.create_dataset(name, shape=data.shape, dtype=data.dtype,
+                          chunks=(min(rows, len(data)), *data.shape[1:]),
+                          compression=compression)
+    for i in sorted(keep):
+        ds[i * rows:(i + 1) * rows] = data[i * rows:(i + 1) * rows]
+    ds.attrs.update(attrs)
 
 
 @pytest.mark.parametrize("name", sorted(EDITS))
@@ -183,6 +208,55 @@ def test_broken_recordings_fail_cleanly_and_write_nothing(good_file, tmp_path, n
     assert "internal error" not in outcome.message
     assert not (out / "railldv.duckdb").exists()
     assert not list(out.rglob("sleepers.parquet"))
+
+
+def test_batch_goes_on_after_a_recording_id_that_is_not_utf8(good_file, tmp_path):
+    from railldv.runs.batch import process_recordings
+
+    bad = _broken_copy(good_file, tmp_path, "bad-id", EDITS["id_not_utf8"])
+    first, second = process_recordings([bad, good_file], "ballasted", out_dir=tmp_path / "o")
+    assert first.status == "failed" and "\n" not in first.message
+    assert first.message.startswith(f"{bad}: invalid railldv recording: /: attribute "
+                                    "recording_id is not valid UTF-8 text"), first.message
+    assert second.status == "processed", second.message
+
+
+@settings(max_examples=30, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.sampled_from(["ldv/velocity", "ldv/body_acceleration"]),
+       st.sampled_from([None, "gzip", "lzf"]), st.integers(1000, 300_000),
+       st.sets(st.integers(0, 120), max_size=3), st.booleans())
+def test_compressed_and_chunked_channels(good_file, tmp_path, name, compression, rows,
+                                         dropped, shuffle):
+    """Any chunking and filter: a clean RecordingError, or every sample read back equal."""
+    from railldv.io import read_recording
+
+    path = tmp_path / "chunked.h5"
+    path.write_bytes(Path(good_file).read_bytes())
+    with h5py.File(path, "r+") as f:
+        original, attrs = f[name][()], dict(f[name].attrs)
+        rows = min(rows, len(original))
+        n_chunks = math.ceil(len(original) / rows)
+        keep = set(range(n_chunks)) - dropped
+        del f[name]
+        ds = f.create_dataset(name, shape=original.shape, dtype=original.dtype,
+                              chunks=(rows, *original.shape[1:]), compression=compression,
+                              shuffle=shuffle and compression is not None)
+        for i in sorted(keep):
+            ds[i * rows:(i + 1) * rows] = original[i * rows:(i + 1) * rows]
+        ds.attrs.update(attrs)
+    event("chunks missing" if len(keep) < n_chunks else "fully stored")
+    if len(keep) < n_chunks:
+        share = math.floor(100 * len(keep) / n_chunks)
+        with pytest.raises(RecordingError, match=rf"{re.escape(str(path))}: .*/{name}: "
+                           rf"declares shape .* but stores only {len(keep)} of {n_chunks} chunks "
+                           rf"\({share} %\); the file is truncated"):
+            read_recording(path)
+    else:
+        for lazy in (True, False):
+            back = read_recording(path, lazy=lazy)
+            channel = back.ldv_velocity if name == "ldv/velocity" else back.body_acceleration
+            np.testing.assert_array_equal(np.asarray(channel.data), original)
 
 
 @settings(max_examples=25, deadline=None,
