@@ -3,6 +3,10 @@
 - :mod:`railldv.io.hdf5`: the one HDF5 access layer (:class:`Hdf5File`, whole-array
   writes, lazy datasets, chunked reads, the atomic writer of the canonical format);
 - :mod:`railldv.io.native`: the validated reader of the canonical format;
+- :mod:`railldv.io.storage`: is every dataset's declared extent stored (every chunk,
+  compressed or not, inside the file)? Checked by every reader, without reading data;
+- :mod:`railldv.io.destination`: where a file is written, checked first, and every OS
+  failure of the write one :class:`~railldv.errors.StoreError` saying what to change;
 - :mod:`railldv.io.registry`: the reader registry behind :func:`import_recording` and a
   TOML mapping; the built-in readers (:mod:`railldv.io.builtin`: CSV, NI TDMS, MATLAB
   v7.2 and v7.3, HDF5) and plugins of the entry-point group ``railldv.readers``.
