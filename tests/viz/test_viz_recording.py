@@ -25,6 +25,7 @@ from railldv.viz.recording import (
     plot_speed_spectrum,
     plot_synthetic_truth,
     plot_trackside,
+    strip_levels,
 )
 
 N = 12
@@ -66,6 +67,22 @@ def test_speed_spectrum_levels_in_db_re_1_mm_per_s(sleepers):
     assert legend_labels(bottom) == ["dominant frequency in [f_L, f_H]"]
     assert (top.get_ylabel(), bottom.get_ylabel()) == ("speed [km/h]", "frequency [Hz]")
     assert fig.get_suptitle() == "rec"
+
+
+def test_a_long_strip_is_averaged_to_the_figure_columns():
+    # 10 sleepers into 4 columns of 2-3 sleepers: each column is the level of the mean
+    # amplitude of its sleepers, those without a spectrum (NaN or 0) left out.
+    spectra = np.array([[1.0, 2.0], [3.0, np.nan], [2.0, 0.0], [4.0, 4.0], [6.0, 8.0],
+                        [1.0, 1.0], [3.0, 3.0], [np.nan, np.nan], [5.0, 5.0], [7.0, 9.0]],
+                       np.float32) * 1e-3
+    level = strip_levels(spectra, max_columns=4)
+    means = np.array([[2.0, 2.0], [4.0, 6.0], [2.0, 2.0], [6.0, 7.0]])  # edges 0 2 5 7 10
+    np.testing.assert_allclose(level, 20 * np.log10(means))
+    assert np.all(np.isnan(strip_levels(np.full((5, 3), np.nan, np.float32), max_columns=2)))
+    # Up to max_columns sleepers: one column each, the level of its own spectrum.
+    short = strip_levels(spectra[:4], max_columns=4)
+    with np.errstate(divide="ignore"):
+        np.testing.assert_array_equal(short[:2], 20 * np.log10(spectra[:2].astype(float) * 1e3))
 
 
 def test_boxplots_leave_out_flagged_sleepers_and_show_mm_per_s(sleepers):

@@ -31,13 +31,46 @@ if TYPE_CHECKING:
 DPI = 120
 
 
+#: Columns of the spectrum strip image at most: more than the 11 in x 120 dpi figure has
+#: pixels, so a longer recording's strip is averaged to this many columns before drawing.
+MAX_STRIP_COLUMNS = 2048
+
+
+def _level_db(amplitude_m_s: np.ndarray) -> np.ndarray:
+    amp = np.asarray(amplitude_m_s, float) * 1e3
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 20 * np.log10(np.where(amp > 0, amp, np.nan))
+
+
+def strip_levels(spectra: np.ndarray, max_columns: int = MAX_STRIP_COLUMNS) -> np.ndarray:
+    """The strip in dB re 1 mm/s, (columns, frequencies): one column per sleeper, or, for
+    more than ``max_columns`` sleepers, ``max_columns`` columns of consecutive sleepers
+    (sizes differing by at most one), each the level of their mean amplitude (sleepers
+    without a spectrum left out). Works one column at a time: no full-size copies."""
+    n = spectra.shape[0]
+    if n <= max_columns:
+        return _level_db(spectra)
+    edges = np.linspace(0, n, max_columns + 1).astype(np.int64)
+    out = np.empty((max_columns, spectra.shape[1]))
+    for i in range(max_columns):
+        amp = np.asarray(spectra[edges[i]:edges[i + 1]], float)
+        amp = np.where(amp > 0, amp, np.nan)
+        count = np.isfinite(amp).sum(axis=0)
+        mean = np.divide(np.nansum(amp, axis=0), count, out=np.full(amp.shape[1], np.nan),
+                         where=count > 0)
+        out[i] = _level_db(mean)
+    return out
+
+
 def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np.ndarray,
                         f_low_hz: float, f_high_hz: float, *, title: str = "",
                         axes: Any = None) -> Figure:
     """Fig. 9c-d: speed per sleeper (top) and the spectrum of x1 per sleeper (bottom).
 
     ``spectra`` [m/s] is (sleepers, frequencies), drawn in dB re 1 mm/s with a colour bar
-    beside both axes. ``axes``: two axes (speed, spectrum) instead of a new 11 x 6 in figure.
+    beside both axes (more than :data:`MAX_STRIP_COLUMNS` sleepers: averaged to that many
+    columns, :func:`strip_levels`). ``axes``: two axes (speed, spectrum) instead of a new
+    11 x 6 in figure.
     """
     grid = panels(axes, 2, 1, figsize=(11, 6), dpi=DPI, sharex=True,
                   gridspec_kw={"height_ratios": [1, 2.2]})
@@ -46,9 +79,7 @@ def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np
     top.plot(number, sleepers["speed_kmh"], color="#2b6cb0", lw=1.2)
     top.set_ylabel("speed [km/h]")
     top.grid(alpha=0.3)
-    amp = np.asarray(spectra, float) * 1e3
-    with np.errstate(divide="ignore", invalid="ignore"):
-        level = 20 * np.log10(np.where(amp > 0, amp, np.nan))
+    level = strip_levels(spectra)
     finite = level[np.isfinite(level)]
     vmax = float(np.percentile(finite, 99.5)) if finite.size else 0.0
     image = bottom.imshow(level.T, origin="lower", aspect="auto", cmap="viridis",
