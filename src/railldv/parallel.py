@@ -50,6 +50,8 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 Progress = Callable[[int, int], None]
+OnResult = Callable[[int, Any], None]
+"""``on_result(task_index, result)``: a result as it arrives (any order), not kept."""
 """Called as ``progress(done, total)`` after each finished task."""
 
 
@@ -99,12 +101,15 @@ def run_tasks(
     execution: Execution | None = None,
     *,
     progress: Progress | None = None,
+    on_result: OnResult | None = None,
 ) -> list[R]:
     """Apply ``fn`` to every task and return the results in task order.
 
     With a live session (:func:`open_execution`) the tasks run on it; otherwise
     the back-end is started for this call only (one task, or ``workers=1``: in
-    this process).
+    this process). With ``on_result`` each result is passed to it as it arrives
+    instead of being kept (the list returned holds None), so the caller can fold
+    the results into bounded memory.
     """
     execution = execution or Execution()
     tasks = list(tasks)
@@ -112,17 +117,27 @@ def run_tasks(
         return []
     if execution.session is not None:
         session = execution.session
-        return session.gather(fn, tasks, [session.submit(fn, t) for t in tasks], progress)
+        return session.gather(fn, tasks, [session.submit(fn, t) for t in tasks], progress,
+                              on_result)
     if execution.kind == "serial" or (execution.kind == "processes" and len(tasks) == 1):
-        return _run_serial(fn, tasks, progress)
+        return _run_serial(fn, tasks, progress, on_result)
     with open_execution(execution) as live:
-        return run_tasks(fn, tasks, live, progress=progress)
+        return run_tasks(fn, tasks, live, progress=progress, on_result=on_result)
 
 
-def _run_serial(fn: Callable[[T], R], tasks: list[T], progress: Progress | None) -> list[R]:
-    results = []
+def _keep(results: list[Any], i: int, value: Any, on_result: OnResult | None) -> None:
+    """``results[i] = value``, or ``value`` to ``on_result`` (and None kept)."""
+    if on_result is None:
+        results[i] = value
+    else:
+        on_result(i, value)
+
+
+def _run_serial(fn: Callable[[T], R], tasks: list[T], progress: Progress | None,
+                on_result: OnResult | None = None) -> list[R]:
+    results: list[Any] = [None] * len(tasks)
     for i, task in enumerate(tasks):
-        results.append(fn(task))
+        _keep(results, i, fn(task), on_result)
         if progress:
             progress(i + 1, len(tasks))
     return results
@@ -201,30 +216,37 @@ class Session:
         return _Deferred(fn, task)
 
     def gather(self, fn: Callable[[T], R], tasks: list[T], futures: list[Any],
-               progress: Progress | None = None) -> list[R]:
+               progress: Progress | None = None,
+               on_result: OnResult | None = None) -> list[R]:
         """Results of ``futures`` (from :meth:`submit` of ``tasks``) in task order.
+
+        With ``on_result`` each result goes there as it arrives (see :func:`run_tasks`)
+        and its entry of ``futures`` is set to None, so no future keeps it alive.
 
         Raises :class:`ParallelError` for a failing task (its index and error) and
         for workers that died more often than ``Execution.retries`` allows.
         """
         if self.kind == "dask":
-            return self._gather_dask(futures, progress)
+            return self._gather_dask(futures, progress, on_result)
         if self.kind == "processes":
             try:
-                return self._gather_processes(fn, tasks, futures, progress)
+                return self._gather_processes(fn, tasks, futures, progress, on_result)
             except BaseException:
                 for future in futures:  # a failed recording: do not finish its other tasks
-                    future.cancel()
+                    if future is not None:
+                        future.cancel()
                 raise
-        results = []
+        results: list[Any] = [None] * len(futures)
         for i, future in enumerate(futures):
-            results.append(_result_or_raise(future.result, i))
+            _keep(results, i, _result_or_raise(future.result, i), on_result)
+            if on_result is not None:
+                futures[i] = None
             if progress:
                 progress(i + 1, len(futures))
         return results
 
     def _gather_processes(self, fn: Callable[[T], R], tasks: list[T], futures: list[Any],
-                          progress: Progress | None) -> list[R]:
+                          progress: Progress | None, on_result: OnResult | None) -> list[R]:
         results: list[Any] = [None] * len(tasks)
         pending = dict(enumerate(futures))
         done = 0
@@ -233,15 +255,18 @@ class Session:
             current_pool_broke = False
             index = {f: i for i, f in pending.items()}
             for future in as_completed(index):
-                i = index[future]
+                i = index.pop(future)
                 try:
-                    results[i] = future.result()
+                    value = future.result()
                 except BrokenProcessPool:
                     lost.append(i)
                     current_pool_broke |= getattr(future, "railldv_pool", None) is self._pool
                     continue
                 except Exception:
-                    results[i] = _result_or_raise(future.result, i)
+                    value = _result_or_raise(future.result, i)
+                _keep(results, i, value, on_result)
+                if on_result is not None:
+                    futures[i] = pending[i] = None
                 done += 1
                 if progress:
                     progress(done, len(tasks))
@@ -257,7 +282,8 @@ class Session:
             f"{min(lost)} ({len(lost)} task(s) unfinished, after {self.execution.retries} "
             "retry(ies)); run again to resume from the finished work, or use fewer workers")
 
-    def _gather_dask(self, futures: list[Any], progress: Progress | None) -> list[Any]:
+    def _gather_dask(self, futures: list[Any], progress: Progress | None,
+                     on_result: OnResult | None = None) -> list[Any]:
         from distributed import KilledWorker
         from distributed import as_completed as dask_as_completed
 
@@ -267,16 +293,20 @@ class Session:
             for done, future in enumerate(dask_as_completed(futures), start=1):
                 i = index[future.key]
                 try:
-                    results[i] = _result_or_raise(future.result, i)
+                    value = _result_or_raise(future.result, i)
                 except KilledWorker as exc:
                     raise ParallelError(
                         f"task {i} killed the Dask worker(s) running it ({exc}); run again to "
                         "resume from the finished work") from None
+                _keep(results, i, value, on_result)
+                if on_result is not None:
+                    futures[i] = None
                 if progress:
                     progress(done, len(futures))
         except BaseException:
             for future in futures:
-                future.cancel()
+                if future is not None:
+                    future.cancel()
             raise
         return results
 

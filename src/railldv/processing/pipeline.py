@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +43,7 @@ from railldv.errors import InvalidParameterError, RecordingError
 from railldv.io.native import read_recording
 from railldv.parallel import Execution, run_tasks
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
+from railldv.processing.combine import BlockCombiner
 from railldv.processing.lab import lab_centre_times
 from railldv.processing.options import ProcessOptions, resolve_options
 from railldv.processing.quality import near_reference_mask, sleeper_flags
@@ -238,8 +239,14 @@ def spectrum_max_hz(config: RailLdvConfig, fs_hz: float) -> float:
 
 def run_blocks(tasks: list[Any], execution: Execution | None,
                progress: Progress | None = None,
-               fn: Callable[[Any], BlockResult] = process_block) -> list[BlockResult]:
-    """Run the block tasks (results in order) on ``execution``; ``progress`` counts sleepers."""
+               fn: Callable[[Any], BlockResult] = process_block,
+               on_result: Callable[[int, BlockResult], None] | None = None,
+               ) -> list[BlockResult | None]:
+    """Run the block tasks (results in order) on ``execution``; ``progress`` counts sleepers.
+
+    With ``on_result(index, result)`` each result goes there as it arrives and is not
+    kept (the list returned holds None).
+    """
     total = sum(t.n_sleepers for t in tasks)
 
     def on_task(done: int, n_tasks: int) -> None:
@@ -249,45 +256,56 @@ def run_blocks(tasks: list[Any], execution: Execution | None,
             progress(round(total * done / n_tasks), total)
 
     execution = execution or Execution(workers=1)
-    return run_tasks(fn, tasks, execution, progress=on_task)
+    return run_tasks(fn, tasks, execution, progress=on_task, on_result=on_result)
 
 
-def _stack(results: list[BlockResult], name: str) -> np.ndarray:
-    return np.concatenate([getattr(r, name) for r in results], axis=0)
+def block_combiner(prep: PreparedRecording, options: ProcessOptions) -> BlockCombiner:
+    """An empty :class:`BlockCombiner` for ``prep``'s segment plan."""
+    plan = prep.plan
+    return BlockCombiner(plan.n_sleepers, plan.start.shape[1], options.spectrum_points)
 
 
 def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
-                   results: list[BlockResult]) -> RecordingResult:
-    """Step 6: weighted metrics, flags and the results tables from the block results."""
+                   results: Iterable[BlockResult] | BlockCombiner) -> RecordingResult:
+    """Step 6: weighted metrics, flags and the results tables from the block results.
+
+    ``results``: the block results (any order), or a :class:`BlockCombiner` they were
+    added to as they arrived.
+    """
+    if isinstance(results, BlockCombiner):
+        blocks = results
+    else:
+        blocks = block_combiner(prep, options)
+        for r in results:
+            blocks.add(r)
+    blocks.check_complete()
     plan = prep.plan
-    rms_vib, rms_noise = _stack(results, "rms_vibration"), _stack(results, "rms_noise")
-    failed = _stack(results, "failed")
-    metrics = combine_segment_results(plan.weights, rms_vib, rms_noise)
+    metrics = combine_segment_results(plan.weights, blocks.rms_vibration, blocks.rms_noise)
     flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=prep.speed_jump,
-                          sync=prep.sync, failed_segments=failed,
+                          sync=prep.sync, failed_segments=blocks.failed,
                           near_reference=prep.near_reference)
     n = plan.n_sleepers
     frame = sleeper_table(
         prep.recording_id, np.arange(n), time_s=prep.centre_times_s,
         speed_kmh=prep.speeds_m_s * KMH_PER_MS, rms_vibration=metrics.rms_vibration,
         rms_noise=metrics.rms_noise, snr_db=metrics.snr_db,
-        dominant_frequency_hz=_stack(results, "dominant_hz"), flags=flags,
+        dominant_frequency_hz=blocks.dominant_hz, flags=flags,
         n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s)
-    trackside = _trackside_frame(prep, frame, results)
     ldv = prep.recording.ldv_velocity
     return RecordingResult(
         recording_id=prep.recording_id, source_path=prep.path, config=config,
-        options=options, sleepers=frame, trackside=trackside, sync=prep.sync, plan=plan,
-        segment_rms_vibration=rms_vib, segment_rms_noise=rms_noise, segment_failed=failed,
-        spectra=_stack(results, "spectra"),
+        options=options, sleepers=frame, trackside=_trackside_frame(prep, frame, blocks),
+        sync=prep.sync, plan=plan, segment_rms_vibration=blocks.rms_vibration,
+        segment_rms_noise=blocks.rms_noise, segment_failed=blocks.failed,
+        spectra=blocks.spectra,
         spectrum_freq_hz=np.linspace(0.0, spectrum_max_hz(config, ldv.fs_hz),
                                      options.spectrum_points),
-        summary=_summary(prep, config, options, results), prepared=prep)
+        summary=_summary(prep, config, options, blocks), prepared=prep)
 
 
 def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
-                     results: list[BlockResult]) -> pd.DataFrame | None:
-    rows = [row for r in results for row in r.trackside_rows]
+                     blocks: BlockCombiner) -> pd.DataFrame | None:
+    rows = blocks.trackside_rows
     if not rows:
         return None
     side = pd.DataFrame(rows).sort_values(["sleeper", "trackside_column"], kind="stable")
@@ -298,10 +316,10 @@ def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
 
 
 def _summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
-             results: list[BlockResult]) -> ProcessingSummary:
+             blocks: BlockCombiner) -> ProcessingSummary:
     rec, sync = prep.recording, prep.sync
-    uncovered = int(sum(r.body_uncovered.sum() for r in results))
-    messages = tuple(m for r in results for m in r.messages)[:10]
+    uncovered = int(blocks.body_uncovered.sum())
+    messages = blocks.messages
     return ProcessingSummary(
         recording_id=rec.recording_id,
         mode="laboratory (encoder)" if prep.lab_mode else "field (camera)",
@@ -320,7 +338,7 @@ def _summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpt
             sleepers=tuple(sorted(prep.trackside)),
             highpass_hz=prep.trackside_highpass_hz if prep.trackside else None),
         weighting=options.weighting, n_offsets=options.offsets,
-        separation_failures=int(sum(r.n_failures for r in results)),
+        separation_failures=blocks.n_failures,
         failure_messages=messages,
         spectrum=SpectrumSummary(f_max_hz=spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
                                  points=options.spectrum_points))
@@ -363,5 +381,7 @@ def process_recording(path: str | os.PathLike,
     cfg = resolve_config(config)
     opts = resolve_options(options, weighting=weighting)
     prep = prepare_recording(path, cfg, opts)
-    results = run_blocks(block_tasks(prep, cfg, opts), execution, progress)
-    return combine_blocks(prep, cfg, opts, results)
+    blocks = block_combiner(prep, opts)
+    run_blocks(block_tasks(prep, cfg, opts), execution, progress,
+               on_result=lambda _, result: blocks.add(result))
+    return combine_blocks(prep, cfg, opts, blocks)

@@ -46,6 +46,7 @@ from railldv.processing.options import ProcessOptions, resolve_options, run_conf
 from railldv.processing.pipeline import (
     PreparedRecording,
     RecordingResult,
+    block_combiner,
     block_tasks,
     combine_blocks,
     prepare_recording,
@@ -173,8 +174,10 @@ def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: 
         if progress is not None:
             progress(round(total * done / n_tasks), total)
 
-    results = session.gather(job.fn, job.tasks, job.futures, on_task)
-    result = combine_blocks(job.prep, config, options, results)
+    blocks = block_combiner(job.prep, options)  # filled as the blocks arrive
+    session.gather(job.fn, job.tasks, job.futures, on_task,
+                   on_result=lambda _, block: blocks.add(block))
+    result = combine_blocks(job.prep, config, options, blocks)
     paths = write_outputs(result, out_dir, db_path=db_path, fingerprint=job.fingerprint,
                           extras=extras)
     remove_checkpoints(job.folder)
