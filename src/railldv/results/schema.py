@@ -78,7 +78,9 @@ def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: An
     if len(set(lengths.values())) != 1:
         raise StoreError(f"result columns have different lengths: {lengths}")
     frame = pd.DataFrame({"recording_id": recording_id, **arrays})
-    frame["flag_names"] = [flag_names(b) for b in frame["flags"]]
+    # One string per distinct mask, shared by its rows (not one string object per sleeper).
+    names = {int(b): flag_names(b) for b in np.unique(arrays["flags"])}
+    frame["flag_names"] = [names[b] for b in arrays["flags"].tolist()]
     return check_sleeper_table(frame)
 
 
