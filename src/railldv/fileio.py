@@ -58,6 +58,11 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     return Path(path)
 
 
+#: Rows per Parquet row group: the writer buffers one group (a single group of 33 300
+#: sleeper rows raised the peak by ~900 B per row; in groups of this size, by ~300 B).
+PARQUET_ROW_GROUP = 16384
+
+
 def write_table(frame: pd.DataFrame, folder: str | os.PathLike, stem: str,
                 metadata: Mapping[str, str] | None = None) -> dict[str, Path]:
     """Write ``frame`` as ``stem.parquet`` and ``stem.csv`` in ``folder``, each atomically.
@@ -76,7 +81,9 @@ def write_table(frame: pd.DataFrame, folder: str | os.PathLike, stem: str,
         table = table.replace_schema_metadata({**(table.schema.metadata or {}), **extra})
     try:
         with atomic_path(paths["parquet"]) as tmp:
-            pq.write_table(table, tmp)
+            # Row groups of PARQUET_ROW_GROUP rows: the writer buffers one group, not the table.
+            pq.write_table(table, tmp, row_group_size=PARQUET_ROW_GROUP)
+        del table  # the Arrow copy is not held while the CSV is written
         with atomic_path(paths["csv"]) as tmp:
             frame.to_csv(tmp, index=False)
     except OSError as exc:
