@@ -7,10 +7,12 @@ sleeper is a fast ``NO_RESULT`` row, and what grows with the sleeper count is
 only what the driver keeps per sleeper. The peak RSS (VmHWM) of a fresh
 subprocess running the batch path with figures, report and database is measured.
 
-Measured on the 2-core machine (MiB): 1e5 sleepers 1767 before the change (the
-spectrum strip's image ~13 KB per sleeper at its peak, the block results held
-beside their combined copies), 578 after; the sleeper counts of a 200 s and a
-1 h run at 20 km/h (1850 and 33 300): 409 -> 858 MiB before (2.1x), ~1.1x after.
+Measured with this file on the code before the change and after (MiB): 1e5
+sleepers 1722 before (the spectrum strip's image ~13 KB per sleeper while it was
+saved, the block results held beside their combined copies, one Parquet row
+group), 549 after; the sleeper counts of a 200 s and a 1 h run at 20 km/h (1850
+and 33 300): 356 -> 780 before (2.19x), 355 -> 420 after (1.18x). Per sleeper
+over the first: 14.6 kB before, 2.1 kB after.
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ def _peak_mib(path: Path, out: Path) -> float:
 
 
 def test_1e5_empty_sleepers_stay_under_a_fixed_peak(tmp_path):
-    # Before: 1767 MiB (14.6 KB per sleeper over the imports); after: 578 MiB.
+    # Before: 1722 MiB; after: 549 MiB.
     peak = _peak_mib(_many_sleepers(tmp_path, 100_000), tmp_path / "out")
     print(f"1e5 empty sleepers: driver peak RSS {peak:.0f} MiB")
     assert peak < 1000

@@ -22,7 +22,9 @@
 
 Peak memory does not grow with the recording's length in samples: the driver
 holds per-sleeper arrays only (about 1 kB per sleeper, most of it the spectrum
-strip), each task holds one sleeper's span and two integration windows.
+strip), filled block by block as the results arrive
+(:class:`~railldv.processing.combine.BlockCombiner`); each task holds one
+sleeper's span and two integration windows.
 Writing figures, report and the results store is :mod:`railldv.runs.outputs`.
 """
 
