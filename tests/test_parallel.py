@@ -55,3 +55,18 @@ def test_bad_execution_settings():
         Execution(scheduler="tcp://x:1", dask_local=2)
     assert run_tasks(noisy_sum, [], Execution(workers=2)) == []
     assert Execution(workers=1).describe() == "serial"
+
+
+@pytest.mark.parametrize("execution", [
+    pytest.param(Execution(workers=1), id="serial"),
+    pytest.param(Execution(workers=2), id="processes"),
+    pytest.param(Execution(dask_local=2), id="dask", marks=pytest.mark.slow)])
+def test_on_result_receives_every_result_and_none_is_kept(execution):
+    serial = run_tasks(noisy_sum, TASKS, Execution(workers=1))
+    got: dict[int, object] = {}
+    kept = run_tasks(noisy_sum, TASKS, execution,
+                     on_result=lambda i, r: got.__setitem__(i, r))
+    assert kept == [None] * len(TASKS)
+    assert sorted(got) == list(range(len(TASKS)))
+    for i, r in got.items():
+        assert np.array_equal(r, serial[i])
