@@ -1,5 +1,6 @@
 """Per-sleeper results: the schema (columns, units, quality flags) and the DuckDB store."""
 
+from railldv.results.database import ResultsDatabase, check_database_path
 from railldv.results.schema import (
     SLEEPER_COLUMNS,
     QualityFlag,
@@ -14,13 +15,16 @@ from railldv.results.store import (
     run_info,
     save_results,
     store_results,
+    store_rows,
     write_sleeper_files,
 )
 
 __all__ = [
     "SLEEPER_COLUMNS",
     "QualityFlag",
+    "ResultsDatabase",
     "RunInfo",
+    "check_database_path",
     "check_sleeper_table",
     "flag_names",
     "query",
@@ -29,5 +33,6 @@ __all__ = [
     "save_results",
     "sleeper_table",
     "store_results",
+    "store_rows",
     "write_sleeper_files",
 ]

@@ -24,6 +24,7 @@ import contextlib
 import datetime as _dt
 import json
 import os
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -33,22 +34,11 @@ import pandas as pd
 from railldv.errors import StoreError
 from railldv.fileio import write_table, write_text_atomic
 from railldv.provenance import package_version
+from railldv.results.database import ResultsDatabase, check_query, read_only_connection
 from railldv.results.schema import (
     SLEEPER_COLUMNS,
     QualityFlag,
     check_sleeper_table,
-)
-
-_RECORDINGS_DDL = """
-CREATE TABLE IF NOT EXISTS recordings (
-    recording_id VARCHAR PRIMARY KEY, source_path VARCHAR, processed_utc TIMESTAMP,
-    config_toml VARCHAR, railldv_version VARCHAR, status VARCHAR, n_sleepers INTEGER,
-    n_sleepers_ok INTEGER, completion DOUBLE, message VARCHAR)
-"""
-_SLEEPERS_DDL = (
-    "CREATE TABLE IF NOT EXISTS sleepers ("
-    + ", ".join(f"{k} {v}" for k, v in SLEEPER_COLUMNS.items())
-    + ", PRIMARY KEY (recording_id, sleeper))"
 )
 
 
@@ -66,10 +56,11 @@ class RunInfo:
     n_sleepers_ok: int
     completion: float
     message: str = ""
+    folder: str = ""
 
 
 def run_info(frame: pd.DataFrame, *, source_path: str | os.PathLike, config_toml: str,
-             message: str = "") -> RunInfo:
+             message: str = "", folder: str = "") -> RunInfo:
     """The recording row for ``frame``: status from how many sleepers have a result."""
     ok = int((~(frame["flags"].to_numpy() & QualityFlag.NO_RESULT).astype(bool)).sum())
     total = len(frame)
@@ -81,7 +72,7 @@ def run_info(frame: pd.DataFrame, *, source_path: str | os.PathLike, config_toml
         config_toml=config_toml, railldv_version=package_version(),
         status="complete" if ok == total else "partial",
         n_sleepers=total, n_sleepers_ok=ok, completion=ok / total if total else 0.0,
-        message=message,
+        message=message, folder=folder,
     )
 
 
@@ -96,20 +87,6 @@ def write_sleeper_files(out_dir: str | os.PathLike, frame: pd.DataFrame,
     except OSError as exc:
         raise StoreError(f"{out}: cannot write result files ({exc})") from exc
     return paths
-
-
-def _connect(db_path: str | os.PathLike, *, read_only: bool) -> Any:
-    import duckdb
-
-    path = Path(db_path)
-    if read_only and not path.is_file():
-        raise StoreError(f"{path}: no such results database")
-    try:
-        if not read_only:
-            path.parent.mkdir(parents=True, exist_ok=True)
-        return duckdb.connect(str(path), read_only=read_only)
-    except (duckdb.Error, OSError) as exc:
-        raise StoreError(f"{path}: cannot open the results database ({exc})") from exc
 
 
 def _delete_rows(con: Any, recording_id: str) -> None:
@@ -129,38 +106,50 @@ def _insert_rows(con: Any, frame: pd.DataFrame, run: RunInfo) -> None:
         con.unregister("_railldv_new_rows")
 
 
-def store_results(db_path: str | os.PathLike, frame: pd.DataFrame, run: RunInfo) -> None:
-    """Replace the rows of ``run.recording_id`` in the database, in one transaction.
+def store_rows(db: ResultsDatabase, frame: pd.DataFrame, run: RunInfo,
+               before_commit: Callable[[], None] | None = None) -> None:
+    """Replace the rows of ``run.recording_id`` in ``db`` in one transaction.
 
-    Raises
-    ------
-    StoreError
-        The database cannot be opened (missing folder rights, locked by another
-        process) or the write failed; the previous rows are then unchanged.
+    ``before_commit`` runs inside the transaction after the new rows are inserted
+    (the per-recording folder is published there); if it raises, the transaction
+    rolls back and the exception propagates.
     """
     import duckdb
 
     frame = check_sleeper_table(frame)
     if str(frame["recording_id"].iloc[0]) != run.recording_id:
         raise StoreError("results table and run info name different recordings")
-    con = _connect(db_path, read_only=False)
+    con = db.con
     try:
-        con.execute(_RECORDINGS_DDL)
-        con.execute(_SLEEPERS_DDL)
         con.execute("BEGIN TRANSACTION")
         try:
             _delete_rows(con, run.recording_id)
             _insert_rows(con, frame, run)
+            if before_commit is not None:
+                before_commit()
             con.execute("COMMIT")
         except BaseException:
             with contextlib.suppress(duckdb.Error):
                 con.execute("ROLLBACK")
             raise
     except duckdb.Error as exc:
-        raise StoreError(f"{db_path}: cannot store results of {run.recording_id!r} "
-                         f"({exc}); the previous rows are kept") from exc
-    finally:
-        con.close()
+        raise StoreError(f"{db.path}: cannot store results of {run.recording_id!r} "
+                         f"({' '.join(str(exc).split())}); the previous rows are kept") \
+            from exc
+
+
+def store_results(db_path: str | os.PathLike, frame: pd.DataFrame, run: RunInfo) -> None:
+    """Replace the rows of ``run.recording_id`` in the database, in one transaction.
+
+    Raises
+    ------
+    StoreError
+        The database cannot be opened (not a DuckDB file, missing folder rights,
+        locked by another process) or the write failed; the previous rows are then
+        unchanged.
+    """
+    with ResultsDatabase(db_path) as db:
+        store_rows(db, frame, run)
 
 
 def save_results(frame: pd.DataFrame, *, out_dir: str | os.PathLike,
@@ -176,23 +165,28 @@ def save_results(frame: pd.DataFrame, *, out_dir: str | os.PathLike,
 
 
 def query(db_path: str | os.PathLike, sql: str) -> pd.DataFrame:
-    """Run ``sql`` on a read-only connection and return the result.
+    """Run ``sql`` on a read-only connection and return the result of its last statement.
+
+    Only queries run (SELECT, WITH, DESCRIBE, SHOW, EXPLAIN), on a connection that can
+    read no file but the database: nothing is written, nothing outside is read.
 
     Raises
     ------
     StoreError
-        Missing database, SQL error, or a statement that would write.
+        Missing database, SQL error, or a statement that is not a query.
     """
     import duckdb
 
     if not isinstance(sql, str) or not sql.strip():
         raise StoreError("query failed: the SQL statement is empty")
-    con = _connect(db_path, read_only=True)
+    if check_query(sql) == 0:
+        raise StoreError("query failed: the statement returns no rows (comments only, "
+                         "or not a query)")
+    con = read_only_connection(db_path)
     try:
         result = con.execute(sql)
         if result is None or result.description is None:
-            raise StoreError("query failed: the statement returns no rows (comments only, "
-                             "or not a query)")
+            raise StoreError("query failed: the statement returns no rows (not a query)")
         return result.fetchdf()
     except duckdb.Error as exc:
         # DuckDB's messages span lines (caret diagrams): one line for the CLI.
