@@ -80,6 +80,10 @@ def test_quick_study_end_to_end_and_report_renders(tmp_path):
         (["--speeds", ""], "speed list is empty"),
         (["--speeds", "0,4"], "> 0 km/h"),
         (["--speeds", "-2:5:1"], "km/h"),
+        (["--speeds", "1:2:1e-9"], "at most 200"),
+        (["--speeds", "1:1000000:1"], "at most 200"),
+        (["--speeds", ",".join(str(v) for v in range(1, 202))], "at most 200"),
+        (["--speeds", "5,2000"], "at most 1000 km/h"),
         (["--sleepers", "40"], "only 25"),
         (["--scheduler", "tcp://127.0.0.1:9"], "cannot reach the Dask scheduler"),
     ],
@@ -94,3 +98,12 @@ def test_bad_input_is_one_line_and_no_report(tmp_path, args, needle):
     assert "Traceback" not in proc.stderr
     assert len([ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]) == 1
     assert not (out / "report.html").exists()
+
+
+def test_study_settings_refuse_too_many_or_too_fast_speeds():
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="at most 200"):
+        StudySettings(speeds_kmh=tuple(float(v) for v in range(1, 300)))
+    with pytest.raises(ValidationError, match="1000 km/h"):
+        StudySettings(speeds_kmh=(5.0, 5000.0))

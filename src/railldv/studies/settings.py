@@ -7,6 +7,10 @@ import math
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from railldv.errors import InvalidParameterError
+from railldv.units import MAX_SPEED_KMH
+
+#: Most speeds one study runs (each is a full simulation and separation per seed).
+MAX_STUDY_SPEEDS = 200
 
 PAPER_SPIKE_PERCENTS = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0, 60.0)
 PAPER_AR_ORDERS = (1, 2, 5, 10, 15, 20, 30, 40)
@@ -55,9 +59,7 @@ class StudySettings(BaseModel):
             return None
         if not speeds and info.field_name == "speeds_kmh":
             raise ValueError("the speed list is empty; give at least one speed in km/h")
-        bad = [v for v in speeds if not (math.isfinite(v) and v > 0)]
-        if bad:
-            raise ValueError(f"speeds must be finite and > 0 km/h, got {bad}")
+        _check_speed_list(speeds)
         return tuple(sorted(set(speeds)))
 
     @property
@@ -95,6 +97,10 @@ def parse_speeds(text: str) -> tuple[float, ...]:
                     f"speed range {text!r} needs start <= stop and a step > 0"
                 )
             count = math.floor((stop - start) / step + 1e-9) + 1
+            if count > MAX_STUDY_SPEEDS:
+                raise InvalidParameterError(
+                    f"speed range {text!r} gives {count:.4g} speeds; a study runs at most "
+                    f"{MAX_STUDY_SPEEDS}: use a larger step")
             speeds = tuple(round(start + k * step, 10) for k in range(count))
         else:
             speeds = tuple(float(p) for p in text.split(",") if p.strip())
@@ -106,10 +112,22 @@ def parse_speeds(text: str) -> tuple[float, ...]:
         ) from None
     if not speeds:
         raise InvalidParameterError("the speed list is empty; use e.g. --speeds 2,4,8")
-    bad = [v for v in speeds if not (math.isfinite(v) and v > 0)]
-    if bad:
-        raise InvalidParameterError(f"speeds must be > 0 km/h, got {bad}")
+    try:
+        _check_speed_list(speeds)
+    except ValueError as exc:
+        raise InvalidParameterError(str(exc)) from None
     return speeds
+
+
+def _check_speed_list(speeds: tuple[float, ...]) -> None:
+    """At most :data:`MAX_STUDY_SPEEDS` speeds, each in (0, MAX_SPEED_KMH] km/h."""
+    if len(speeds) > MAX_STUDY_SPEEDS:
+        raise ValueError(f"{len(speeds)} speeds; a study runs at most {MAX_STUDY_SPEEDS}: "
+                         "give fewer speeds")
+    bad = [v for v in speeds if not (math.isfinite(v) and 0 < v <= MAX_SPEED_KMH)]
+    if bad:
+        raise ValueError(f"speeds must be finite, > 0 km/h and at most {MAX_SPEED_KMH:g} km/h, "
+                         f"got {bad[:5]}")
 
 
 def middle_sleepers(n_track_sleepers: int, count: int) -> list[int]:
