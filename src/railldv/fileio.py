@@ -8,7 +8,9 @@ and Windows for files on the same filesystem).
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import re
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -20,22 +22,71 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
+_HINTS = {
+    errno.EROFS: "the disk is read-only; choose an output folder on a writable disk",
+    errno.ENOSPC: "the disk is full; free some space or choose an output folder on "
+                  "another disk",
+    errno.EDQUOT: "the disk quota is used up; free some space or choose another folder",
+    errno.ENAMETOOLONG: "a file name is too long; use a shorter output path or a shorter "
+                        "recording id",
+    errno.ENOTDIR: "part of the path is a file, not a folder; choose another output folder",
+    errno.EEXIST: "a file is in the way of a folder; choose another output folder",
+    errno.EACCES: "permission denied; choose a folder you may write to",
+    errno.EPERM: "permission denied; choose a folder you may write to",
+}
+
+# ``atomic_path``'s temporary files: ".<name>.<8 random characters>.tmp".
+_TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
+
+
+def describe_os_error(exc: OSError, path: str | os.PathLike | None = None) -> str:
+    """One line: which path could not be written, why, and how to fix it."""
+    where = path if path is not None else exc.filename
+    what = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
+    hint = _HINTS.get(exc.errno or 0)
+    text = f"{where}: cannot write ({what})" if where is not None else f"cannot write ({what})"
+    return f"{text}; {hint}" if hint else text
+
+
+def clean_temporaries(folder: str | os.PathLike, *, older_than: float) -> list[Path]:
+    """Delete railldv's temporary files (:func:`atomic_path`) left by a killed run.
+
+    Looks in ``folder``, its sub-folders and their sub-folders; only names of
+    :func:`atomic_path`'s pattern last modified before ``older_than`` (a
+    ``time.time()``) are removed, so other files and a running write are left alone.
+    """
+    root = Path(folder)
+    removed: list[Path] = []
+    for pattern in ("*", "*/*", "*/*/*"):
+        for path in root.glob(pattern):
+            try:
+                if (_TEMPORARY.match(path.name) and path.is_file()
+                        and path.stat().st_mtime < older_than):
+                    path.unlink()
+                    removed.append(path)
+            except OSError:
+                continue  # vanished or not ours to remove: leave it
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, *, overwrite: bool = True) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it to ``path`` on success.
 
-    On an exception the temporary file is removed and ``path`` is untouched.
-    With ``overwrite=False`` an existing ``path`` raises :class:`StoreError`
-    before anything is written.
+    On an exception the temporary file is removed and ``path`` is untouched; an
+    ``OSError`` (read-only or full disk, a name too long) becomes a one-line
+    :class:`StoreError` saying how to fix it. With ``overwrite=False`` an existing
+    ``path`` raises :class:`StoreError` before anything is written.
     """
     dest = Path(path)
     if not overwrite and dest.exists():
         raise StoreError(f"{dest} exists; choose another output path or remove it first")
     try:
         dest.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp",
+                                        dir=dest.parent)
     except OSError as exc:
-        raise StoreError(f"cannot create folder {dest.parent}: {exc.strerror}") from exc
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
+        raise StoreError(describe_os_error(exc, dest)) from exc
     os.close(fd)
     tmp = Path(tmp_name)
     # mkstemp creates 0600; results are ordinary files, so honour the user's umask.
@@ -45,9 +96,11 @@ def atomic_path(path: str | os.PathLike, *, overwrite: bool = True) -> Iterator[
     try:
         yield tmp
         os.replace(tmp, dest)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+        if isinstance(exc, OSError) and not isinstance(exc, StoreError):
+            raise StoreError(describe_os_error(exc, dest)) from exc
         raise
 
 

@@ -14,6 +14,7 @@ from _pipeline_data import SHORT, built
 
 from railldv.parallel import Execution
 from railldv.results import query, read_sleepers
+from railldv.runs.outputs import recording_dir
 from railldv.workflows import process_recording, process_recordings
 
 
@@ -63,7 +64,7 @@ def test_batch_reports_bad_files_and_processes_the_others(short, bad_files, tmp_
     assert all("\n" not in o.message for o in outcomes)
     rows = read_sleepers(tmp_path / "railldv.duckdb")
     assert set(rows["recording_id"]) == {SHORT.recording_id}
-    folder = tmp_path / SHORT.recording_id
+    folder = recording_dir(tmp_path, SHORT.recording_id)
     for name in ("sleepers.parquet", "sleepers.csv", "run.json", "report.html", "config.toml",
                  "process.toml", "processing.json", "VERSION", "speed_spectrum.png",
                  "sleeper_details.png", "speed_boxplots.png"):
@@ -108,7 +109,7 @@ def test_cli_one_line_per_bad_file_and_nonzero_exit(short, bad_files, tmp_path):
         assert line.startswith(f"error: {path}")
     assert "Traceback" not in proc.stderr
     assert f"{short}: {SHORT.n_sleepers} sleepers" in proc.stdout
-    assert (tmp_path / SHORT.recording_id / "report.html").is_file()
+    assert (recording_dir(tmp_path, SHORT.recording_id) / "report.html").is_file()
 
 
 def test_reads_only_each_sleepers_span(short, monkeypatch):
@@ -143,7 +144,7 @@ def test_interrupted_run_resumes_from_block_checkpoints(short, tmp_path, monkeyp
     monkeypatch.setattr(batch, "write_outputs", killed)
     with pytest.raises(KeyboardInterrupt):
         process_recording(short, "ballasted", out_dir=tmp_path, options=options)
-    blocks = tmp_path / SHORT.recording_id / ".blocks"
+    blocks = recording_dir(tmp_path, SHORT.recording_id) / ".blocks"
     assert len(list(blocks.glob("*.npz"))) == 3  # 12 sleepers in blocks of 4
     monkeypatch.undo()
 

@@ -19,6 +19,7 @@ import pytest
 from railldv.io import write_recording
 from railldv.parallel import Execution
 from railldv.results import query, read_sleepers
+from railldv.runs.outputs import recording_dir
 from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
 from railldv.workflows import process_recordings
 
@@ -83,7 +84,7 @@ def test_sigkill_of_the_main_process_then_rerun_equals_a_clean_run(recordings, c
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     # Kill once the first recording is complete (its folder has no .blocks left and
     # the second recording has checkpointed at least one block), i.e. mid-batch.
-    second = tmp_path / "resume-1" / ".blocks"
+    second = recording_dir(tmp_path, "resume-1") / ".blocks"
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and proc.poll() is None:
         if second.is_dir() and any(second.glob("*.npz")):

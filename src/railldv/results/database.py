@@ -98,6 +98,8 @@ class ResultsDatabase:
         import duckdb
 
         self.path = check_database_path(path)
+        self.created = not self.path.exists()
+        self.wrote = False
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -122,7 +124,11 @@ class ResultsDatabase:
         return None if row is None else dict(zip(names, row, strict=True))
 
     def close(self) -> None:
+        """Close; a database this object created and never wrote to is removed again."""
         self.con.close()
+        if self.created and not self.wrote:
+            for leftover in (self.path, self.path.with_name(self.path.name + ".wal")):
+                leftover.unlink(missing_ok=True)
 
     def __enter__(self) -> ResultsDatabase:
         return self

@@ -128,6 +128,7 @@ def store_rows(db: ResultsDatabase, frame: pd.DataFrame, run: RunInfo,
             if before_commit is not None:
                 before_commit()
             con.execute("COMMIT")
+            db.wrote = True
         except BaseException:
             with contextlib.suppress(duckdb.Error):
                 con.execute("ROLLBACK")

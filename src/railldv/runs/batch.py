@@ -12,10 +12,17 @@ a recording is skipped when the results database already has its
 - status ``complete`` or ``partial`` (the run finished; ``partial`` only means some
   sleepers have no usable segment, which a re-run would not change),
 
-and its ``sleepers.parquet`` is still in ``OUT/<recording_id>/``. The row is
-written last, in one transaction with the sleeper rows, so a run killed
-half-way leaves no row and the recording is processed again on the next run.
+and its ``sleepers.parquet`` is still in its folder (``OUT/<slug>-<hash>/``, or for a
+store written before folders were unique, the old ``OUT/<recording_id>/``). The
+folder is published together with the rows (:mod:`railldv.runs.publish`), so a run
+killed half-way leaves neither and the recording is processed again on the next run.
 Reprocessing replaces the recording's rows in one transaction (one copy).
+
+Before anything is computed the batch checks ``--out`` and ``--db``, takes the
+database's write lock (held until the batch ends), settles folders a killed run left
+(:func:`railldv.runs.publish.recover`) and removes railldv's own temporary files older
+than the run (:func:`railldv.fileio.clean_temporaries`). Warnings raised while a
+recording is processed go into its ``processing.json`` (``warnings``), not the terminal.
 
 Execution: one back-end (process pool or Dask client,
 :func:`railldv.parallel.open_execution`) serves the whole batch. With a pool or
@@ -32,6 +39,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
+import warnings
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -40,6 +49,7 @@ from typing import Any, Literal
 
 from railldv.config import RailLdvConfig
 from railldv.errors import RailLdvError, RecordingError, StoreError
+from railldv.fileio import clean_temporaries, describe_os_error
 from railldv.io.hdf5 import read_attrs
 from railldv.parallel import Execution, Session, open_execution
 from railldv.processing.options import ProcessOptions, resolve_options, run_config_toml
@@ -51,7 +61,9 @@ from railldv.processing.pipeline import (
     prepare_recording,
     resolve_config,
 )
-from railldv.runs.outputs import ExtraOutputs, recording_dir, write_outputs
+from railldv.results import ResultsDatabase, check_database_path
+from railldv.runs.outputs import ExtraOutputs, legacy_recording_dir, recording_dir, write_outputs
+from railldv.runs.publish import recover
 
 Status = Literal["processed", "skipped", "failed"]
 
@@ -93,32 +105,29 @@ def _recording_id(path: Path) -> str | None:
     return None if value is None else _text(value)
 
 
-def already_done(db_path: Path, out_dir: Path, recording_id: str, run_toml: str,
+def already_done(db: ResultsDatabase, out_dir: Path, recording_id: str, run_toml: str,
                  fingerprint: str | None) -> bool:
     """True when the database holds a finished run of this file with this run key."""
-    if fingerprint is None or not db_path.is_file():
+    if fingerprint is None:
         return False
-    from railldv.results import query
-
-    literal = recording_id.replace("'", "''")
-    try:
-        rows = query(db_path, "SELECT config_toml, status, message FROM recordings "
-                              f"WHERE recording_id = '{literal}'")
-    except StoreError:
+    row = db.run_row(recording_id)
+    if row is None:
         return False
-    if rows.empty:
-        return False
-    row = rows.iloc[0]
     try:
         stored_fp = json.loads(row["message"] or "{}").get("fingerprint")
     except (ValueError, AttributeError):
         stored_fp = None
+    # A store from before unique folders has no ``folder``: its run is in the old layout.
+    folder = (out_dir / row["folder"] if row.get("folder")
+              else legacy_recording_dir(out_dir, recording_id))
     return (row["config_toml"] == run_toml and row["status"] in ("complete", "partial")
-            and stored_fp == fingerprint
-            and (recording_dir(out_dir, recording_id) / "sleepers.parquet").is_file())
+            and stored_fp == fingerprint and (folder / "sleepers.parquet").is_file())
 
 
 def _one_line(path: Path, exc: BaseException) -> str:
+    if isinstance(exc, OSError) and not isinstance(exc, RailLdvError):
+        text = describe_os_error(exc, exc.filename or path)
+        return text if text.startswith(str(path)) else f"{path}: {text}"
     text = " ".join(str(exc).split()) or type(exc).__name__
     if not isinstance(exc, RailLdvError):
         text = f"internal error: {type(exc).__name__}: {text}"
@@ -140,6 +149,7 @@ class _Job:
     tasks: list[Any]
     futures: list[Any]
     folder: Path
+    caught: list[Any] = field(default_factory=list)
 
 
 def _submit(path: Path, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
@@ -161,7 +171,7 @@ def _submit(path: Path, config: RailLdvConfig, options: ProcessOptions, out_dir:
 
 
 def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
-            db_path: Path | None, session: Session,
+            db: ResultsDatabase | None, session: Session,
             progress: Callable[[int, int], None] | None,
             extras: ExtraOutputs | None) -> tuple[RecordingResult, dict[str, Path]]:
     """Gather the blocks, combine (step 6), write files, then the database rows."""
@@ -173,10 +183,13 @@ def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: 
         if progress is not None:
             progress(round(total * done / n_tasks), total)
 
-    results = session.gather(job.fn, job.tasks, job.futures, on_task)
-    result = combine_blocks(job.prep, config, options, results)
-    paths = write_outputs(result, out_dir, db_path=db_path, fingerprint=job.fingerprint,
-                          extras=extras)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")  # into processing.json, not the terminal
+        caught[:0] = job.caught
+        results = session.gather(job.fn, job.tasks, job.futures, on_task)
+        result = combine_blocks(job.prep, config, options, results)
+        paths = write_outputs(result, out_dir, database=db, fingerprint=job.fingerprint,
+                              extras=extras, warnings=caught)
     remove_checkpoints(job.folder)
     return result, paths
 
@@ -186,10 +199,44 @@ def process_one(path: Path, config: RailLdvConfig, options: ProcessOptions, *,
                 progress: Callable[[int, int], None] | None = None,
                 extras: ExtraOutputs | None = None) -> RecordingResult:
     """Process and write one recording, with block checkpoints (raises on failure)."""
-    with open_execution(execution or Execution()) as live:
-        job = _submit(path, config, options, out_dir, live.session)
-        return _finish(job, config, options, out_dir, db_path, live.session, progress,
-                       extras)[0]
+    _check_out_dir(out_dir)
+    db = None if db_path is None else ResultsDatabase(db_path)  # the lock before any work
+    try:
+        _tidy(out_dir, db)
+        with open_execution(execution or Execution()) as live:
+            job = _submit_quietly(path, config, options, out_dir, live.session)
+            return _finish(job, config, options, out_dir, db, live.session, progress,
+                           extras)[0]
+    finally:
+        if db is not None:
+            db.close()
+
+
+def _check_out_dir(out: Path) -> None:
+    """``out`` is (or can become) a folder: refused with one line before any work."""
+    if out.exists() and not out.is_dir():
+        raise StoreError(f"--out {out} is a file; give a folder (it is created if missing)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StoreError(describe_os_error(exc, exc.filename or out)) from exc
+
+
+def _tidy(out: Path, db: ResultsDatabase | None) -> None:
+    """Settle what a killed run left in ``out`` (folders, railldv's temporary files)."""
+    started = time.time()
+    recover(out, None if db is None else db.run_row)
+    clean_temporaries(out, older_than=started)
+
+
+def _submit_quietly(path: Path, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
+                    session: Session) -> _Job:
+    """:func:`_submit` with its warnings kept for the recording's ``processing.json``."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        job = _submit(path, config, options, out_dir, session)
+    job.caught.extend(caught)
+    return job
 
 
 def process_recordings(paths: Sequence[str | os.PathLike],
@@ -218,10 +265,13 @@ def process_recordings(paths: Sequence[str | os.PathLike],
     cfg = resolve_config(config)
     opts = resolve_options(options)
     out = Path(out_dir)
-    db = out / "railldv.duckdb" if db_path is None else Path(db_path)
+    db_file = check_database_path(out / "railldv.duckdb" if db_path is None else db_path)
+    _check_out_dir(out)
     run_toml = run_config_toml(cfg, opts)
     outcomes: list[FileOutcome] = []
-    with open_execution(execution or Execution()) as live:
+    # The database's write lock is taken before any work and held for the batch.
+    with ResultsDatabase(db_file) as db, open_execution(execution or Execution()) as live:
+        _tidy(out, db)
         session = live.session
         lookahead = 0 if session.kind == "serial" else LOOKAHEAD
         batch = _Batch(cfg, opts, out, db, run_toml, session, force, on_start, progress,
@@ -250,7 +300,7 @@ def process_recordings(paths: Sequence[str | os.PathLike],
 class _Batch:
     """State of one batch: what was done, what is in flight, how to start and finish."""
 
-    def __init__(self, cfg: RailLdvConfig, opts: ProcessOptions, out: Path, db: Path,
+    def __init__(self, cfg: RailLdvConfig, opts: ProcessOptions, out: Path, db: ResultsDatabase,
                  run_toml: str, session: Session, force: bool,
                  on_start: Callable[[Path], None] | None,
                  progress: Callable[[int, int], None] | None, keep_results: bool,
@@ -272,7 +322,7 @@ class _Batch:
             return FileOutcome(path, "skipped", rec_id,
                                "already processed with this configuration")
         try:
-            job = _submit(path, self.cfg, self.opts, self.out, self.session)
+            job = _submit_quietly(path, self.cfg, self.opts, self.out, self.session)
         except Exception as exc:  # one bad file must not stop the batch
             return FileOutcome(path, "failed", rec_id, _one_line(path, exc))
         self.in_flight[job.prep.recording_id] = path

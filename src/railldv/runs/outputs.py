@@ -1,4 +1,8 @@
-"""Everything a processed recording leaves on disk, in ``OUT/<recording_id>/``.
+"""Everything a processed recording leaves on disk, in ``OUT/<folder>/``.
+
+``<folder>`` (:func:`folder_name`) is a readable slug of the recording id plus 8 hex
+digits of the SHA-256 of the exact id, so two ids never share a folder; it is kept in
+the ``folder`` column of the ``recordings`` table.
 
 ========================== ===========================================================
 ``sleepers.parquet/.csv``  the per-sleeper table (:mod:`railldv.results.store`), ``run.json``
@@ -14,17 +18,21 @@
 ``VERSION``                the railldv version that wrote the folder
 ========================== ===========================================================
 
-The database rows are written last (:func:`railldv.results.store.save_results`), in one
-transaction, so a recording whose row is present has all its files.
+Every file is written into a staging folder first and published together with the
+database rows (:mod:`railldv.runs.publish`), so a recording's folder and its rows always
+belong to the same run.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
 import re
-from collections.abc import Callable
+import unicodedata
+import warnings as _warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,19 +41,49 @@ import numpy as np
 from railldv.fileio import write_table, write_text_atomic
 from railldv.processing.options import options_toml, run_config_toml
 from railldv.provenance import package_version
-from railldv.results import save_results
+from railldv.results import ResultsDatabase, run_info, store_rows, write_sleeper_files
+from railldv.runs.publish import publish, staging_dir
 
 ExtraOutputs = Callable[[Any, Path], dict[str, Path]]
 """``extras(result, folder) -> {name: path}``: more files (figures, a report) written into
 the recording's folder before its database rows."""
 
-_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+_LEGACY_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+# Path-unsafe on some system: separators, Windows' reserved characters, controls.
+_PATH_UNSAFE = re.compile(r'[\\/:*?"<>|\x00-\x1f\x7f]+')
+_SLUG_CHARS = 60
+
+
+def folder_name(recording_id: str) -> str:
+    """``<slug>-<8 hex>``: the id (NFC, letters and digits of any script kept, path-unsafe
+    characters and spaces replaced by ``_``, at most 60 characters) and a SHA-256 of the
+    exact id."""
+    text = unicodedata.normalize("NFC", recording_id)
+    text = "".join(c if c.isalnum() or c in "._-" else "_" for c in _PATH_UNSAFE.sub("_", text))
+    slug = re.sub(r"_+", "_", text)[:_SLUG_CHARS].strip("._") or "recording"
+    digest = hashlib.sha256(recording_id.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+    return f"{slug}-{digest}"
 
 
 def recording_dir(out_dir: str | os.PathLike, recording_id: str) -> Path:
-    """``out_dir/<recording_id>`` with characters unsafe in file names replaced by ``_``."""
-    name = _UNSAFE.sub("_", recording_id).strip("._") or "recording"
+    """``out_dir/<folder_name(recording_id)>``: one folder per exact recording id."""
+    return Path(out_dir) / folder_name(recording_id)
+
+
+def legacy_recording_dir(out_dir: str | os.PathLike, recording_id: str) -> Path:
+    """The folder railldv 0.2 and older used (not unique per id): found on rerun only."""
+    name = _LEGACY_UNSAFE.sub("_", recording_id).strip("._") or "recording"
     return Path(out_dir) / name
+
+
+def warning_lines(caught: Sequence[_warnings.WarningMessage]) -> list[str]:
+    """Captured warnings as distinct lines (with counts), for ``processing.json``."""
+    counts: dict[str, int] = {}
+    for w in caught:
+        line = (f"{w.category.__name__}: {' '.join(str(w.message).split())} "
+                f"({Path(w.filename).name}:{w.lineno})")
+        counts[line] = counts.get(line, 0) + 1
+    return [line if n == 1 else f"{line} [x{n}]" for line, n in list(counts.items())[:100]]
 
 
 def json_default(value: Any) -> Any:
@@ -83,31 +121,58 @@ def run_message(result: Any, fingerprint: str | None) -> str:
 def write_outputs(result: Any, out_dir: str | os.PathLike, *,
                   db_path: str | os.PathLike | None = None,
                   fingerprint: str | None = None,
-                  extras: ExtraOutputs | None = None) -> dict[str, Path]:
-    """Write every output of ``result`` into ``out_dir/<recording_id>/``; rows to ``db_path``.
+                  extras: ExtraOutputs | None = None,
+                  database: ResultsDatabase | None = None,
+                  warnings: Sequence[_warnings.WarningMessage] = ()) -> dict[str, Path]:
+    """Write every output of ``result`` into ``out_dir/<folder>/``; rows to the database.
 
-    Files first, the database rows last (one transaction), so a row in the
-    ``recordings`` table means the folder is complete.
+    ``database`` (an open :class:`ResultsDatabase`) or ``db_path`` receives the rows.
+    The files go to a staging folder and are published with the rows
+    (:func:`railldv.runs.publish.publish`). ``warnings`` (captured while the recording
+    was processed; the list may still grow while the figures are drawn) go into
+    ``processing.json``.
     """
-    folder = recording_dir(out_dir, result.recording_id)
-    folder.mkdir(parents=True, exist_ok=True)
-    paths: dict[str, Path] = {"folder": folder}
-    paths["config"] = write_text_atomic(folder / "config.toml", result.config.to_toml())
-    paths["process"] = write_text_atomic(folder / "process.toml", options_toml(result.options))
-    paths["version"] = write_text_atomic(folder / "VERSION", package_version() + "\n")
+    if database is None and db_path is not None:
+        with ResultsDatabase(db_path) as opened:
+            return write_outputs(result, out_dir, fingerprint=fingerprint, extras=extras,
+                                 database=opened, warnings=warnings)
+    final = recording_dir(out_dir, result.recording_id)
+    staging = staging_dir(final)
+    try:
+        names = _write_files(result, staging, fingerprint, extras, warnings)
+        run = run_info(result.sleepers, source_path=result.source_path,
+                       config_toml=run_config_toml(result.config, result.options),
+                       message=run_message(result, fingerprint), folder=final.name)
+        write_sleeper_files(staging, result.sleepers, run)
+    except BaseException:
+        import shutil
+
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    store = None if database is None else (
+        lambda before_commit: store_rows(database, result.sleepers, run, before_commit))
+    publish(staging, final, store)
+    return {"folder": final, **{k: final / v for k, v in names.items()},
+            "sleepers": final / "sleepers.parquet"}
+
+
+def _write_files(result: Any, folder: Path, fingerprint: str | None,
+                 extras: ExtraOutputs | None,
+                 warnings: Sequence[_warnings.WarningMessage]) -> dict[str, str]:
+    """Every file but the sleeper tables, into ``folder``; their names by key."""
+    names = {"config": "config.toml", "process": "process.toml", "version": "VERSION"}
+    write_text_atomic(folder / "config.toml", result.config.to_toml())
+    write_text_atomic(folder / "process.toml", options_toml(result.options))
+    write_text_atomic(folder / "VERSION", package_version() + "\n")
     if result.trackside is not None:
         write_table(result.trackside, folder, "trackside")
-        paths["trackside"] = folder / "trackside.parquet"
+        names["trackside"] = "trackside.parquet"
     if extras is not None:
-        paths.update(extras(result, folder))
+        names.update({k: Path(p).name for k, p in extras(result, folder).items()})
     meta = {**result.summary.to_dict(), "railldv_version": package_version(),
-            "source_path": str(result.source_path), "fingerprint": fingerprint}
-    paths["processing"] = write_text_atomic(
-        folder / "processing.json",
-        json.dumps(clean_json(meta), indent=2, default=json_default) + "\n")
-    save_results(result.sleepers, out_dir=folder, db_path=db_path,
-                 source_path=result.source_path,
-                 config_toml=run_config_toml(result.config, result.options),
-                 message=run_message(result, fingerprint))
-    paths["sleepers"] = folder / "sleepers.parquet"
-    return paths
+            "source_path": str(result.source_path), "fingerprint": fingerprint,
+            "warnings": warning_lines(warnings)}
+    write_text_atomic(folder / "processing.json",
+                      json.dumps(clean_json(meta), indent=2, default=json_default) + "\n")
+    names["processing"] = "processing.json"
+    return names
