@@ -71,22 +71,16 @@ def publish(staging: Path, final: Path,
     ``store`` replaces the database rows in one transaction and calls its argument
     just before COMMIT; ``None`` (no database) publishes the folder alone.
     """
-    swapped = False
-
-    def swap() -> None:
-        nonlocal swapped
-        _swap_in(staging, final)
-        swapped = True
-
     try:
         if store is None:
-            swap()
+            _swap_in(staging, final)
         else:
-            store(swap)
+            store(lambda: _swap_in(staging, final))
     except BaseException:
-        if swapped:
+        if staging.exists():  # never moved into place
+            shutil.rmtree(staging, ignore_errors=True)
+        else:  # moved into place, rows not committed: put the previous folder back
             _swap_back(final)
-        shutil.rmtree(staging, ignore_errors=True)
         raise
     shutil.rmtree(_backup(final), ignore_errors=True)
 
