@@ -43,17 +43,23 @@ def process(
 ) -> None:
     """Separate vibration and speckle noise per sleeper for each recording (Sections 4-5).
 
-    Writes OUT/<recording_id>/ (sleepers.parquet/.csv, figures, report.html,
-    config.toml, process.toml, processing.json, VERSION) and the recording's rows
-    in the DuckDB database. Recordings already stored with the same configuration
+    Writes OUT/<slug>-<hash>/ (one folder per recording id: sleepers.parquet/.csv,
+    figures, report.html, config.toml, process.toml, processing.json, VERSION) together
+    with the recording's rows in the DuckDB database (--db: a DuckDB file or a new path;
+    locked for the whole batch). Recordings already stored with the same configuration
     and file are skipped unless --force. A bad file prints one line and the others
     are still processed; the exit code is 2 if any file failed.
     """
     from railldv.config import parse_override
+    from railldv.errors import StoreError
     from railldv.processing.options import resolve_options, split_overrides
     from railldv.processing.pipeline import resolve_config
+    from railldv.results import check_database_path
     from railldv.workflows import process_recordings
 
+    check_database_path(db if db is not None else out / "railldv.duckdb")  # before any work
+    if out.exists() and not out.is_dir():
+        raise StoreError(f"--out {out} is a file; give a folder (it is created if missing)")
     parsed = dict(parse_override(text) for text in overrides or [])
     config_overrides, process_overrides = split_overrides(parsed)
     cfg = resolve_config(config)

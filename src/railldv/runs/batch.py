@@ -251,7 +251,7 @@ def process_recordings(paths: Sequence[str | os.PathLike],
                        on_done: Callable[[FileOutcome], None] | None = None,
                        keep_results: bool = False,
                        extras: ExtraOutputs | None = None) -> list[FileOutcome]:
-    """Process each file into ``out_dir/<recording_id>/`` and the database.
+    """Process each file into ``out_dir/<folder>/`` (:func:`recording_dir`) and the database.
 
     ``db_path`` defaults to ``out_dir/railldv.duckdb``. Every file gets a
     :class:`FileOutcome` (also passed to ``on_done`` as soon as it is known, in

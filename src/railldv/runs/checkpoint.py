@@ -1,7 +1,7 @@
 """Block checkpoints: resume a long recording where a killed run stopped.
 
 With an output folder, every finished block of sleepers is saved to
-``OUT/<recording_id>/.blocks/<key>.npz`` (atomically, by the worker that
+``OUT/<folder>/.blocks/<key>.npz`` (atomically, by the worker that
 computed it). The key hashes everything the block's result depends on: the
 run key (configuration and processing options), the recording's fingerprint
 and the block's own task (its sleepers, segment ranges, weights and
