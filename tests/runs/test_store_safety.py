@@ -225,3 +225,24 @@ def test_temporaries_of_a_killed_run_are_removed_on_the_next(short, tmp_path):
     assert [o.status for o in run([short], out)] == ["skipped"]
     assert not [p for p in ours if p.exists()]
     assert all(p.exists() for p in theirs)
+
+
+def test_warnings_of_the_blocks_go_to_processing_json(short, tmp_path, monkeypatch):
+    from railldv.runs import checkpoint
+
+    original = checkpoint.process_block
+
+    def noisy_block(block):
+        warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
+        return original(block)
+
+    monkeypatch.setattr(checkpoint, "process_block", noisy_block)
+    with warnings.catch_warnings(record=True) as escaped:
+        warnings.simplefilter("always")
+        [outcome] = run([short], tmp_path / "out", options={"block_sleepers": 4})
+    assert outcome.status == "processed"
+    assert not [w for w in escaped if "overflow" in str(w.message)]
+    meta = json.loads((outcome.outputs["folder"] / "processing.json").read_text())
+    [line] = [w for w in meta["warnings"] if "overflow" in w]
+    assert line.startswith("RuntimeWarning: overflow encountered in multiply")
+    assert line.endswith("[x3]")  # 12 sleepers in blocks of 4, one line with its count

@@ -175,7 +175,7 @@ def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: 
             progress: Callable[[int, int], None] | None,
             extras: ExtraOutputs | None) -> tuple[RecordingResult, dict[str, Path]]:
     """Gather the blocks, combine (step 6), write files, then the database rows."""
-    from railldv.runs.checkpoint import remove_checkpoints
+    from railldv.runs.checkpoint import block_warnings, remove_checkpoints
 
     total = sum(t.n_sleepers for t in job.tasks)
 
@@ -188,6 +188,7 @@ def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: 
         caught[:0] = job.caught
         results = session.gather(job.fn, job.tasks, job.futures, on_task)
         result = combine_blocks(job.prep, config, options, results)
+        caught[:0] = block_warnings(job.folder)  # those of the blocks, kept beside them
         paths = write_outputs(result, out_dir, database=db, fingerprint=job.fingerprint,
                               extras=extras, warnings=caught)
     remove_checkpoints(job.folder)

@@ -9,6 +9,10 @@ parameters). A re-run of the same recording with the same settings loads the
 finished blocks instead of recomputing them, so an interrupted hour-long
 recording resumes block by block; any change gives new keys and old files are
 ignored. The folder is removed once the recording's outputs are written.
+
+Warnings a block raises (in a worker process or not) are kept beside it in
+``<key>.warnings.json`` and go into the recording's ``processing.json``
+(:func:`block_warnings`), not to the worker's terminal.
 """
 
 from __future__ import annotations
@@ -16,12 +20,13 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import warnings
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
-from railldv.fileio import atomic_path
+from railldv.fileio import atomic_path, write_text_atomic
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
 
 _ARRAYS = ("rms_vibration", "rms_noise", "failed", "spectra", "dominant_hz", "body_uncovered")
@@ -87,9 +92,27 @@ def process_block_checkpointed(task: CheckpointedBlock) -> BlockResult:
     saved = load_block(task.path) if Path(task.path).is_file() else None
     if saved is not None:
         return saved
-    result = process_block(task.block)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = process_block(task.block)
+    if caught:
+        from railldv.runs.outputs import warning_lines
+
+        write_text_atomic(Path(task.path).with_suffix(".warnings.json"),
+                          json.dumps(warning_lines(caught)))
     save_block(task.path, result)
     return result
+
+
+def block_warnings(folder: Path) -> list[str]:
+    """The warning lines the blocks in ``folder`` saved (see the module docstring)."""
+    lines: list[str] = []
+    for path in sorted(folder.glob("*.warnings.json")):
+        try:
+            lines.extend(str(line) for line in json.loads(path.read_text(encoding="utf-8")))
+        except (OSError, ValueError, TypeError):
+            continue
+    return lines
 
 
 def remove_checkpoints(folder: Path) -> None:

@@ -76,12 +76,13 @@ def legacy_recording_dir(out_dir: str | os.PathLike, recording_id: str) -> Path:
     return Path(out_dir) / name
 
 
-def warning_lines(caught: Sequence[_warnings.WarningMessage]) -> list[str]:
-    """Captured warnings as distinct lines (with counts), for ``processing.json``."""
+def warning_lines(caught: Sequence[_warnings.WarningMessage | str]) -> list[str]:
+    """Captured warnings (or lines of them) as distinct lines with counts, at most 100."""
     counts: dict[str, int] = {}
     for w in caught:
-        line = (f"{w.category.__name__}: {' '.join(str(w.message).split())} "
-                f"({Path(w.filename).name}:{w.lineno})")
+        line = w if isinstance(w, str) else (
+            f"{w.category.__name__}: {' '.join(str(w.message).split())} "
+            f"({Path(w.filename).name}:{w.lineno})")
         counts[line] = counts.get(line, 0) + 1
     return [line if n == 1 else f"{line} [x{n}]" for line, n in list(counts.items())[:100]]
 
@@ -123,7 +124,7 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
                   fingerprint: str | None = None,
                   extras: ExtraOutputs | None = None,
                   database: ResultsDatabase | None = None,
-                  warnings: Sequence[_warnings.WarningMessage] = ()) -> dict[str, Path]:
+                  warnings: Sequence[_warnings.WarningMessage | str] = ()) -> dict[str, Path]:
     """Write every output of ``result`` into ``out_dir/<folder>/``; rows to the database.
 
     ``database`` (an open :class:`ResultsDatabase`) or ``db_path`` receives the rows.
@@ -158,7 +159,7 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
 
 def _write_files(result: Any, folder: Path, fingerprint: str | None,
                  extras: ExtraOutputs | None,
-                 warnings: Sequence[_warnings.WarningMessage]) -> dict[str, str]:
+                 warnings: Sequence[_warnings.WarningMessage | str]) -> dict[str, str]:
     """Every file but the sleeper tables, into ``folder``; their names by key."""
     names = {"config": "config.toml", "process": "process.toml", "version": "VERSION"}
     write_text_atomic(folder / "config.toml", result.config.to_toml())
