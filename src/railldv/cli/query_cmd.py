@@ -23,7 +23,7 @@ def _sql_and_db(args: list[str], db: Path | None, file: str | None) -> tuple[str
 
     args = list(args)
     if db is None:
-        if not args:
+        if not args or (len(args) == 1 and file is None):
             raise InvalidParameterError("give the database: railldv query DB \"SQL\" "
                                         "(or --db DB)")
         db = Path(args.pop(0))
