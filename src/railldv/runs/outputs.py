@@ -30,6 +30,7 @@ import json
 import math
 import os
 import re
+import shutil
 import unicodedata
 import warnings as _warnings
 from collections.abc import Callable, Sequence
@@ -146,8 +147,6 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
                        message=run_message(result, fingerprint), folder=final.name)
         write_sleeper_files(staging, result.sleepers, run)
     except BaseException:
-        import shutil
-
         shutil.rmtree(staging, ignore_errors=True)
         raise
     store = None if database is None else (
