@@ -22,30 +22,45 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
+# What each OS failure of a write means to the user and what to change: the one table
+# for every writer (files, HDF5, the results database).
 _HINTS = {
-    errno.EROFS: "the disk is read-only; choose an output folder on a writable disk",
-    errno.ENOSPC: "the disk is full; free some space or choose an output folder on "
-                  "another disk",
-    errno.EDQUOT: "the disk quota is used up; free some space or choose another folder",
-    errno.ENAMETOOLONG: "a file name is too long; use a shorter output path or a shorter "
-                        "recording id",
-    errno.ENOTDIR: "part of the path is a file, not a folder; choose another output folder",
-    errno.EEXIST: "a file is in the way of a folder; choose another output folder",
-    errno.EACCES: "permission denied; choose a folder you may write to",
-    errno.EPERM: "permission denied; choose a folder you may write to",
+    errno.EROFS: "the destination is on a read-only file system; write to a writable folder",
+    errno.EACCES: "permission denied; write to a folder you may write to, or change its "
+                  "permissions",
+    errno.EPERM: "operation not permitted; write to a folder you may write to",
+    errno.ENOSPC: "no space left on the device; free some space or write to another disk",
+    errno.EDQUOT: "the disk quota is exceeded; free some space or write to another disk",
+    errno.ENAMETOOLONG: "the file name or path is too long; choose a shorter name or folder",
+    errno.ENOTDIR: "a part of the path is a file, not a folder; choose a path whose "
+                   "folders are folders",
+    errno.EISDIR: "it is a folder; give the path of the file to write",
+    errno.EEXIST: "a file of that name is in the way of its folder; choose another path",
+    errno.ENOENT: "its folder does not exist and cannot be created; choose an existing "
+                  "folder",
 }
 
 # ``atomic_path``'s temporary files: ".<name>.<8 random characters>.tmp".
 _TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
 
 
+def os_error_code(exc: OSError) -> int | None:
+    """The errno of ``exc``; HDF5 failures carry it in their message only (``errno = 28``)."""
+    if exc.errno:
+        return exc.errno
+    found = re.search(r"errno = (\d+)", str(exc))
+    return int(found.group(1)) if found else None
+
+
 def describe_os_error(exc: OSError, path: str | os.PathLike | None = None) -> str:
-    """One line: which path could not be written, why, and how to fix it."""
+    """One line: which path could not be written, why, and what to change."""
     where = path if path is not None else exc.filename
-    what = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
-    hint = _HINTS.get(exc.errno or 0)
-    text = f"{where}: cannot write ({what})" if where is not None else f"cannot write ({what})"
-    return f"{text}; {hint}" if hint else text
+    why = _HINTS.get(os_error_code(exc) or 0)
+    if why is None:
+        reason = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
+        why = f"{reason}; check the destination and try again"
+    target = f"cannot write {where}" if where is not None else "cannot write"
+    return f"{target}: {why} (nothing was written)"
 
 
 def clean_temporaries(folder: str | os.PathLike, *, older_than: float) -> list[Path]:

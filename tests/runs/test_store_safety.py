@@ -80,7 +80,7 @@ def test_bad_db_or_out_is_refused_before_any_work(short, tmp_path, monkeypatch, 
         assert out.read_text() == "my notes\n"
 
 
-@pytest.mark.parametrize(("code", "hint"), [(errno.EROFS, "writable disk"),
+@pytest.mark.parametrize(("code", "hint"), [(errno.EROFS, "writable folder"),
                                             (errno.ENOSPC, "free some space"),
                                             (errno.ENAMETOOLONG, "shorter")])
 @pytest.mark.parametrize("where", ["file", "folder"])
@@ -98,7 +98,7 @@ def test_os_errors_are_one_line_saying_how_to_fix(short, tmp_path, monkeypatch, 
     [outcome] = run([short], tmp_path / "out")
     assert outcome.status == "failed"
     assert outcome.message.startswith(str(short))
-    assert hint in outcome.message and os.strerror(code) in outcome.message
+    assert hint in outcome.message  # the fix, in words (fileio.describe_os_error)
     assert "internal error" not in outcome.message and "\n" not in outcome.message
 
 

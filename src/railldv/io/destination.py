@@ -9,47 +9,17 @@ that names the file and what to change, instead of a bare ``OSError``.
 from __future__ import annotations
 
 import contextlib
-import errno
 import os
-import re
 from collections.abc import Iterator
 from pathlib import Path
 
 from railldv.errors import StoreError
-
-_FIXES = {
-    errno.EROFS: "the destination is on a read-only file system; write to a writable folder",
-    errno.EACCES: "permission denied; write to a folder you may write to, or change its "
-                  "permissions",
-    errno.EPERM: "operation not permitted; write to a folder you may write to",
-    errno.ENOSPC: "no space left on the device; free some space or write to another disk",
-    errno.EDQUOT: "the disk quota is exceeded; free some space or write to another disk",
-    errno.ENAMETOOLONG: "the file name or path is too long; choose a shorter name or folder",
-    errno.ENOTDIR: "a part of the path is a file, not a folder; choose a path whose "
-                   "folders are folders",
-    errno.EISDIR: "it is a folder; give the path of the file to write",
-    errno.EEXIST: "a file of that name is in the way of its folder; choose another path",
-    errno.ENOENT: "its folder does not exist and cannot be created; choose an existing "
-                  "folder",
-}
-
-
-def _code(exc: OSError) -> int | None:
-    """The errno of ``exc``; HDF5 failures carry it in their message (``errno = 28``)."""
-    if exc.errno:
-        return exc.errno
-    found = re.search(r"errno = (\d+)", str(exc))
-    return int(found.group(1)) if found else None
+from railldv.fileio import describe_os_error
 
 
 def write_error(path: Path, exc: OSError) -> StoreError:
     """A :class:`StoreError` naming ``path``, why writing it failed and what to change."""
-    code = _code(exc)
-    why = _FIXES.get(code) if code is not None else None
-    if why is None:
-        reason = exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
-        why = f"{reason}; check the destination and try again"
-    return StoreError(f"cannot write {path}: {why} (nothing was written)")
+    return StoreError(describe_os_error(exc, path))
 
 
 def check_destination(path: str | os.PathLike, *, create: bool = True) -> Path:
