@@ -16,6 +16,8 @@ from pathlib import Path
 import pytest
 from PIL import Image  # matplotlib's own PNG dependency
 
+from railldv.runs.outputs import recording_dir
+
 SCRIPT = r"""
 import sys
 from pathlib import Path
@@ -73,7 +75,7 @@ def test_drawing_keeps_the_users_backend_and_leaves_no_pyplot_figure(tmp_path):
     # at 9 x 6 in.
     dpi = pytest.approx((120, 120), rel=1e-3)
     for name in ("speed_spectrum.png", "speed_boxplots.png", "sleeper_details.png"):
-        with Image.open(tmp_path / "processed" / "tiny" / name) as png:
+        with Image.open(recording_dir(tmp_path / "processed", "tiny") / name) as png:
             assert png.info["dpi"] == dpi, name
     with Image.open(tmp_path / "run.png") as png:
         assert png.size == (1080, 720) and png.info["dpi"] == dpi

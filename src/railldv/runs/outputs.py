@@ -72,7 +72,7 @@ def recording_dir(out_dir: str | os.PathLike, recording_id: str) -> Path:
 
 
 def legacy_recording_dir(out_dir: str | os.PathLike, recording_id: str) -> Path:
-    """The folder railldv 0.2 and older used (not unique per id): found on rerun only."""
+    """The folder railldv 0.1 used (not unique per id): found on rerun only."""
     name = _LEGACY_UNSAFE.sub("_", recording_id).strip("._") or "recording"
     return Path(out_dir) / name
 
