@@ -46,7 +46,7 @@ class Channel:
 
     ``data`` has shape (n,) or (n, k) and is a numpy array or any array-like that
     supports ``shape``, ``dtype`` and slicing (e.g. the lazy HDF5 view returned by
-    :func:`railldv.recordings.read_recording`), so it need not fit in memory.
+    :func:`railldv.io.read_recording`), so it need not fit in memory.
     """
 
     data: Any

@@ -2,7 +2,7 @@
 
 Each row times :func:`railldv.simulate_track` end to end (models, irregularity,
 integration, TrackRun) on the Table A1 model (vtrack: 52 DOF) and compares it
-per step with the NumPy-per-step baseline (:mod:`railldv.dynamics.baseline`,
+per step with the NumPy-per-step baseline (:mod:`railldv.oracles.dynamics`,
 timed in the same run on the first 1,500 (quick) or 6,000 steps of the same
 pass). The modal (diagonalised) integrator is shown too, as the measured
 alternative. Times are the best of several repeats after a warm-up run.

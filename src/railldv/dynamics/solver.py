@@ -22,7 +22,7 @@ along by the same linear Newmark updates instead of being recomputed, and the
 response to a unit contact force, (T^-1 Z, Zs T^-1 Z)(x_{n+1}), is computed for a
 block of steps by one BLAS product (the positions are known in advance). This
 is the textbook Newmark step rearranged, not an approximation; the tests compare
-it with :mod:`railldv.dynamics.baseline` and :mod:`railldv.dynamics.modal`. It
+it with :mod:`railldv.oracles.dynamics` and :mod:`railldv.dynamics.modal`. It
 was measured about twice as fast as the modal recurrence (``railldv bench
 dynamics``), whose per-step projections in and out of modal space cost more.
 """

@@ -220,7 +220,7 @@ def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
 def import_recording(src: str | os.PathLike, mapping: ImportMapping | str | os.PathLike, *,
                      recording_id: str | None = None) -> Recording:
     """Read ``src`` through ``mapping`` into an in-memory :class:`Recording` (not validated;
-    :func:`railldv.recordings.write_recording` validates)."""
+    :func:`railldv.io.write_recording` validates)."""
     with mapped_recording(src, mapping, recording_id=recording_id) as rec:
         for channel in rec.sampled_channels().values():
             channel.data = np.asarray(channel.data[0:channel.n_samples])

@@ -4,7 +4,7 @@
 whose LDV channel is a :class:`GeneratedSignal`: an array-like that computes the
 samples of any slice on demand from the slice's fixed-size chunks (each chunk
 from its own ``railldv.rng.generator(seed, ..., chunk)``), so the same samples
-come out in any read order and :func:`~railldv.recordings.write_recording`
+come out in any read order and :func:`~railldv.io.write_recording`
 streams an hour of signal to disk in bounded memory. Used by the scale tests
 and ``railldv bench scale``; :mod:`railldv.synthetic.simple` is the
 one with a known per-sleeper truth.
