@@ -40,3 +40,24 @@ def kill_worker_always(task):
     import signal
 
     os.kill(os.getpid(), signal.SIGKILL)
+
+
+def noisy_speed_task(task):
+    """The study's speed task, warning first (in whichever process runs it)."""
+    import warnings
+
+    from railldv.studies.tasks import run_speed_task
+
+    warnings.warn("Maximum Likelihood optimization failed to converge", UserWarning,
+                  stacklevel=1)
+    return run_speed_task(task)
+
+
+def warn_twice(index: int) -> int:
+    """Warns twice (the same line) and returns its index."""
+    import warnings
+
+    for _ in range(2):
+        warnings.warn(f"overflow encountered in task {index % 2}", RuntimeWarning,
+                      stacklevel=1)
+    return index

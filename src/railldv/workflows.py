@@ -22,6 +22,7 @@ from railldv.processing.options import ProcessOptions, resolve_options
 from railldv.report.recording import write_figures_and_report
 from railldv.report.study import write_study
 from railldv.runs import batch
+from railldv.runs.warning_log import captured_warnings, warning_lines
 from railldv.studies import StudyResult, StudySettings, compute_study
 
 __all__ = ["process_recording", "process_recordings", "run_study"]
@@ -84,8 +85,10 @@ def run_study(config: RailLdvConfig, settings: StudySettings, out_dir: str | os.
     """Compute the study and write its tables, figures and report into ``out_dir``.
 
     Returns the :class:`~railldv.studies.StudyResult` with ``files`` naming what was
-    written.
+    written. Warnings (computing and drawing) go into ``study.json``, not the terminal.
     """
-    result = compute_study(config, settings, execution, progress=progress)
-    files = write_study(result, config, settings, out_dir)
-    return dataclasses.replace(result, files=files)
+    with captured_warnings() as caught:
+        result = compute_study(config, settings, execution, progress=progress)
+        files = write_study(result, config, settings, out_dir, warnings=caught)
+    return dataclasses.replace(result, files=files,
+                               warnings=tuple(warning_lines([*result.warnings, *caught])))

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
+import warnings as _warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -14,6 +17,7 @@ from railldv.errors import StoreError
 from railldv.fileio import write_table
 from railldv.provenance import package_version
 from railldv.report.html import Report
+from railldv.runs.warning_log import warning_lines
 from railldv.studies.runner import StudyResult, paper_table1
 from railldv.studies.settings import StudySettings
 from railldv.viz import save_figure
@@ -96,8 +100,14 @@ def build_report(result, config: RailLdvConfig, settings: StudySettings) -> Repo
 
 
 def write_study(result: StudyResult, config: RailLdvConfig, settings: StudySettings,
-                out_dir: str | os.PathLike) -> dict[str, Path]:
-    """Write tables (CSV + Parquet), figures, config.toml and report.html into ``out_dir``."""
+                out_dir: str | os.PathLike,
+                warnings: Sequence[_warnings.WarningMessage | str] = ()) -> dict[str, Path]:
+    """Write tables (CSV + Parquet), figures, config.toml, study.json and report.html.
+
+    ``study.json`` (the study's log: version and ``warnings``) holds ``result.warnings``
+    and ``warnings`` (captured while writing; the list may still grow while the figures
+    are drawn, so it is read after them).
+    """
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -124,6 +134,9 @@ def write_study(result: StudyResult, config: RailLdvConfig, settings: StudySetti
             f"# railldv {package_version()}: resolved configuration of this study\n"
             + config.to_toml(), encoding="utf-8")
         (stage / "study_settings.json").write_text(settings.model_dump_json(indent=2))
+        log = {"railldv_version": package_version(),
+               "warnings": warning_lines([*result.warnings, *warnings])}
+        (stage / "study.json").write_text(json.dumps(log, indent=2) + "\n", encoding="utf-8")
         build_report(result, config, settings).write(stage / "report.html",
                                                      config_toml=config.to_toml())
         files = {}

@@ -40,7 +40,6 @@ import hashlib
 import json
 import os
 import time
-import warnings
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -65,6 +64,7 @@ from railldv.processing.pipeline import (
 from railldv.results import ResultsDatabase, check_database_path
 from railldv.runs.outputs import ExtraOutputs, legacy_recording_dir, recording_dir, write_outputs
 from railldv.runs.publish import recover
+from railldv.runs.warning_log import captured_warnings
 
 Status = Literal["processed", "skipped", "failed"]
 
@@ -184,8 +184,7 @@ def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: 
         if progress is not None:
             progress(round(total * done / n_tasks), total)
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")  # into processing.json, not the terminal
+    with captured_warnings() as caught:  # into processing.json, not the terminal
         caught[:0] = job.caught
         blocks = block_combiner(job.prep, options)  # filled as the blocks arrive
         session.gather(job.fn, job.tasks, job.futures, on_task,
@@ -236,8 +235,7 @@ def _tidy(out: Path, db: ResultsDatabase | None) -> None:
 def _submit_quietly(path: Path, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
                     session: Session) -> _Job:
     """:func:`_submit` with its warnings kept for the recording's ``processing.json``."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with captured_warnings() as caught:
         job = _submit(path, config, options, out_dir, session)
     job.caught.extend(caught)
     return job

@@ -20,7 +20,6 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
-import warnings
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -28,6 +27,7 @@ import numpy as np
 
 from railldv.fileio import atomic_path, write_text_atomic
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
+from railldv.runs.warning_log import captured_warnings, warning_lines
 
 _ARRAYS = ("rms_vibration", "rms_noise", "failed", "spectra", "dominant_hz", "body_uncovered")
 
@@ -92,12 +92,9 @@ def process_block_checkpointed(task: CheckpointedBlock) -> BlockResult:
     saved = load_block(task.path) if Path(task.path).is_file() else None
     if saved is not None:
         return saved
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with captured_warnings() as caught:
         result = process_block(task.block)
     if caught:
-        from railldv.runs.outputs import warning_lines
-
         write_text_atomic(Path(task.path).with_suffix(".warnings.json"),
                           json.dumps(warning_lines(caught)))
     save_block(task.path, result)

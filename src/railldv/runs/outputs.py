@@ -44,6 +44,7 @@ from railldv.processing.options import options_toml, run_config_toml
 from railldv.provenance import package_version
 from railldv.results import ResultsDatabase, run_info, store_rows, write_sleeper_files
 from railldv.runs.publish import publish, staging_dir
+from railldv.runs.warning_log import warning_lines
 
 ExtraOutputs = Callable[[Any, Path], dict[str, Path]]
 """``extras(result, folder) -> {name: path}``: more files (figures, a report) written into
@@ -75,17 +76,6 @@ def legacy_recording_dir(out_dir: str | os.PathLike, recording_id: str) -> Path:
     """The folder railldv 0.1 used (not unique per id): found on rerun only."""
     name = _LEGACY_UNSAFE.sub("_", recording_id).strip("._") or "recording"
     return Path(out_dir) / name
-
-
-def warning_lines(caught: Sequence[_warnings.WarningMessage | str]) -> list[str]:
-    """Captured warnings (or lines of them) as distinct lines with counts, at most 100."""
-    counts: dict[str, int] = {}
-    for w in caught:
-        line = w if isinstance(w, str) else (
-            f"{w.category.__name__}: {' '.join(str(w.message).split())} "
-            f"({Path(w.filename).name}:{w.lineno})")
-        counts[line] = counts.get(line, 0) + 1
-    return [line if n == 1 else f"{line} [x{n}]" for line, n in list(counts.items())[:100]]
 
 
 def json_default(value: Any) -> Any:

@@ -2,6 +2,8 @@
 
 Tasks (one per speed and seed) run through :mod:`railldv.parallel`; their rows
 are gathered in task order and aggregated (:mod:`railldv.studies.analysis`).
+Warnings raised while computing, in the tasks (in workers too) or the aggregation,
+are recorded in ``StudyResult.warnings`` (:mod:`railldv.runs.warning_log`), not printed.
 Writing the tables, figures and report is :func:`railldv.report.study.write_study`;
 :func:`railldv.run_study` does both.
 """
@@ -9,7 +11,7 @@ Writing the tables, figures and report is :func:`railldv.report.study.write_stud
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -17,6 +19,7 @@ import pandas as pd
 
 from railldv.config import RailLdvConfig
 from railldv.parallel import Execution, Progress, run_tasks
+from railldv.runs.warning_log import Capturing, captured_warnings, warning_lines
 from railldv.studies import analysis
 from railldv.studies.settings import StudySettings, middle_sleepers
 from railldv.studies.tasks import SpeedTask, run_speed_task
@@ -24,7 +27,8 @@ from railldv.studies.tasks import SpeedTask, run_speed_task
 
 @dataclass(frozen=True)
 class StudyResult:
-    """Tables and headline numbers of a study; ``files`` names what was written (if any)."""
+    """Tables and headline numbers of a study; ``files`` names what was written (if any),
+    ``warnings`` what was warned while computing."""
 
     performance_rows: pd.DataFrame
     performance: pd.DataFrame
@@ -38,6 +42,7 @@ class StudyResult:
     noise_linearity: analysis.LinearFit | None
     snr_extrema: analysis.SnrExtrema
     files: Mapping[str, Path] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()  # lines with counts (railldv.runs.warning_log)
 
 
 def paper_table1() -> pd.DataFrame:
@@ -64,9 +69,20 @@ def build_tasks(config: RailLdvConfig, settings: StudySettings) -> list[SpeedTas
 def compute_study(config: RailLdvConfig, settings: StudySettings,
                   execution: Execution | None = None, *,
                   progress: Progress | None = None) -> StudyResult:
-    """Run all tasks and aggregate; writes nothing."""
+    """Run all tasks and aggregate; writes nothing, prints no warning (see ``warnings``)."""
+    with captured_warnings() as caught:
+        result = _compute(config, settings, execution, progress, caught)
+        return replace(result, warnings=tuple(warning_lines(caught)))
+
+
+def _compute(config: RailLdvConfig, settings: StudySettings, execution: Execution | None,
+             progress: Progress | None, caught: list) -> StudyResult:
     tasks = build_tasks(config, settings)
-    outputs = run_tasks(run_speed_task, tasks, execution, progress=progress)
+    captured = run_tasks(Capturing(run_speed_task), tasks, execution, progress=progress)
+    outputs = []
+    for output in captured:  # the tasks' own warnings, from wherever they ran
+        caught.extend(output.warnings)
+        outputs.append(output.result)
     perf_rows = pd.DataFrame([r for o in outputs for r in o["performance"]])
     tuning_rows = pd.DataFrame([r for o in outputs for r in o["tuning"]])
     snr = pd.DataFrame([r for o in outputs for r in o["snr"]])
