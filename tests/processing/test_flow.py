@@ -16,7 +16,8 @@ from railldv.processing import (
     synchronise,
 )
 from railldv.processing.quality import near_reference_mask, sleeper_flags
-from railldv.results import read_sleepers, save_results, sleeper_table
+from railldv.results import read_sleepers, sleeper_table
+from railldv.runs.outputs import save_results
 
 
 def test_recording_to_results_table(tmp_path, make_recording):

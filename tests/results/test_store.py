@@ -21,9 +21,9 @@ from railldv.results import (
     check_sleeper_table,
     query,
     read_sleepers,
-    save_results,
     sleeper_table,
 )
+from railldv.runs.outputs import save_results
 
 
 def results(recording_id="rec-A", n=40, level=1e-3, no_result=()):

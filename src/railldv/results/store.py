@@ -153,18 +153,6 @@ def store_results(db_path: str | os.PathLike, frame: pd.DataFrame, run: RunInfo)
         store_rows(db, frame, run)
 
 
-def save_results(frame: pd.DataFrame, *, out_dir: str | os.PathLike,
-                 db_path: str | os.PathLike | None, source_path: str | os.PathLike,
-                 config_toml: str, message: str = "") -> RunInfo:
-    """Write the result files of one recording and, if ``db_path``, its database rows."""
-    frame = check_sleeper_table(frame)
-    run = run_info(frame, source_path=source_path, config_toml=config_toml, message=message)
-    write_sleeper_files(out_dir, frame, run)
-    if db_path is not None:
-        store_results(db_path, frame, run)
-    return run
-
-
 def query(db_path: str | os.PathLike, sql: str) -> pd.DataFrame:
     """Run ``sql`` on a read-only connection and return the result of its last statement.
 

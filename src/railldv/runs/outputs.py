@@ -25,6 +25,7 @@ belong to the same run.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -39,11 +40,19 @@ from typing import Any
 
 import numpy as np
 
+from railldv.errors import StoreError
 from railldv.fileio import write_table, write_text_atomic
 from railldv.processing.options import options_toml, run_config_toml
 from railldv.provenance import package_version
-from railldv.results import ResultsDatabase, run_info, store_rows, write_sleeper_files
-from railldv.runs.publish import publish, staging_dir
+from railldv.results import (
+    ResultsDatabase,
+    RunInfo,
+    check_sleeper_table,
+    run_info,
+    store_rows,
+    write_sleeper_files,
+)
+from railldv.runs.publish import publish, recover, staging_dir
 from railldv.runs.warning_log import warning_lines
 
 ExtraOutputs = Callable[[Any, Path], dict[str, Path]]
@@ -166,3 +175,50 @@ def _write_files(result: Any, folder: Path, fingerprint: str | None,
                       json.dumps(clean_json(meta), indent=2, default=json_default) + "\n")
     names["processing"] = "processing.json"
     return names
+
+
+#: What :func:`save_results` writes into its folder (and may therefore replace).
+_SAVED_FILES = frozenset({"sleepers.parquet", "sleepers.csv", "run.json"})
+
+
+def save_results(frame: Any, *, out_dir: str | os.PathLike,
+                 db_path: str | os.PathLike | None, source_path: str | os.PathLike,
+                 config_toml: str, message: str = "") -> RunInfo:
+    """Write one recording's sleeper table into ``out_dir`` (``sleepers.parquet``/``.csv``,
+    ``run.json``) and, if ``db_path``, its database rows: published together.
+
+    The files are staged beside ``out_dir`` and swapped in inside the rows' transaction
+    (:func:`railldv.runs.publish.publish`): a failure at any point leaves the previous
+    files and rows; what a killed call left is settled by the next one
+    (:func:`railldv.runs.publish.recover`, before anything is written). ``out_dir`` is
+    replaced as a whole, so it must hold nothing but these files (else
+    :class:`~railldv.errors.StoreError`, nothing changed).
+    """
+    frame = check_sleeper_table(frame)
+    final = Path(out_dir)
+    _check_save_folder(final)
+    run = run_info(frame, source_path=source_path, config_toml=config_toml, message=message)
+    opened = contextlib.nullcontext() if db_path is None else ResultsDatabase(db_path)
+    with opened as db:
+        recover(final.parent, None if db is None else db.run_row)
+        staging = staging_dir(final)
+        try:
+            write_sleeper_files(staging, frame, run)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+        store = None if db is None else (
+            lambda before_commit: store_rows(db, frame, run, before_commit))
+        publish(staging, final, store)
+    return run
+
+
+def _check_save_folder(final: Path) -> None:
+    if final.exists() and not final.is_dir():
+        raise StoreError(f"{final} is a file; give a folder for the result files")
+    others = sorted(p.name for p in final.iterdir() if p.name not in _SAVED_FILES) \
+        if final.is_dir() else []
+    if others:
+        raise StoreError(f"{final} holds other files ({', '.join(others[:3])}"
+                         f"{', ...' if len(others) > 3 else ''}), which saving would replace; "
+                         "give a folder of its own (nothing was changed)")
