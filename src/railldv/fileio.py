@@ -157,3 +157,85 @@ def write_table(frame: pd.DataFrame, folder: str | os.PathLike, stem: str,
     except OSError as exc:
         raise StoreError(f"{out}: cannot write the {stem} table ({exc})") from exc
     return paths
+
+
+class TableWriter:
+    """``stem.parquet`` and ``stem.csv`` in ``folder``, written a frame at a time.
+
+    A context manager: :meth:`write` appends rows (held until :data:`PARQUET_ROW_GROUP`
+    of them make a row group, so memory is bounded by a group, not the table);
+    leaving the ``with`` block without an exception writes the rest, the ``metadata``
+    (set it before; it goes into the Parquet file's key-value metadata, read back as
+    the schema metadata) and renames both files into place (:func:`atomic_path`). With
+    an exception neither file appears. The files equal :func:`write_table`'s of the
+    concatenated frames.
+    """
+
+    def __init__(self, folder: str | os.PathLike, stem: str) -> None:
+        out = Path(folder)
+        self.paths = {"parquet": out / f"{stem}.parquet", "csv": out / f"{stem}.csv"}
+        self.metadata: dict[str, str] = {}
+        self.n_rows = 0
+        self._pending: list[pd.DataFrame] = []
+        self._pending_rows = 0
+        self._writer = None
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self) -> TableWriter:
+        with self._stack as stack:
+            self._parquet = stack.enter_context(atomic_path(self.paths["parquet"]))
+            csv = stack.enter_context(atomic_path(self.paths["csv"]))
+            self._csv = stack.enter_context(open(csv, "w", encoding="utf-8", newline=""))
+            self._stack = stack.pop_all()
+        return self
+
+    def write(self, frame: pd.DataFrame) -> None:
+        """Append ``frame``'s rows (the same columns and types every time)."""
+        self._pending.append(frame)
+        self._pending_rows += len(frame)
+        if self._pending_rows >= PARQUET_ROW_GROUP:
+            self._flush()
+
+    def _flush(self, *, last: bool = False) -> None:
+        """Write whole row groups of the pending rows (``last``: all of them)."""
+        import pandas as pd
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        group = PARQUET_ROW_GROUP
+        n = self._pending_rows if last else self._pending_rows // group * group
+        if n == 0:
+            return
+        frame = pd.concat(self._pending, ignore_index=True) if len(self._pending) > 1 \
+            else self._pending[0].reset_index(drop=True)
+        rest = frame.iloc[n:]
+        frame = frame.iloc[:n]
+        self._pending, self._pending_rows = ([rest], len(rest)) if len(rest) else ([], 0)
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+        if self._writer is None:
+            # store_schema=False: the key-value metadata added at the end is then the
+            # schema metadata readers see (pyarrow.parquet.read_schema).
+            self._writer = pq.ParquetWriter(self._parquet, table.schema, store_schema=False)
+        self._writer.write_table(table, row_group_size=group)
+        del table
+        frame.to_csv(self._csv, index=False, header=self.n_rows == 0)
+        self.n_rows += len(frame)
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            if exc[0] is None:
+                try:
+                    self._flush(last=True)
+                    if self._writer is None:
+                        raise StoreError(f"{self.paths['parquet']}: no rows were written")
+                    self._writer.add_key_value_metadata(
+                        {k.encode(): v.encode() for k, v in self.metadata.items()})
+                except OSError as exc_os:
+                    raise StoreError(describe_os_error(exc_os, self.paths["parquet"])) \
+                        from exc_os
+            if self._writer is not None:
+                self._writer.close()
+        except BaseException as failure:
+            self._stack.__exit__(type(failure), failure, failure.__traceback__)
+            raise
+        self._stack.__exit__(*exc)

@@ -45,14 +45,14 @@ from railldv.errors import InvalidParameterError, RecordingError
 from railldv.io.native import read_recording
 from railldv.parallel import Execution, run_tasks
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
-from railldv.processing.combine import BlockCombiner
+from railldv.processing.combine import BlockCombiner, BlockTally
 from railldv.processing.lab import lab_centre_times
 from railldv.processing.options import ProcessOptions, resolve_options
-from railldv.processing.quality import near_reference_mask, sleeper_flags
+from railldv.processing.quality import near_reference_mask
+from railldv.processing.rows import sleeper_rows
 from railldv.processing.segmentation import (
     DEFAULT_MIN_SAMPLES,
     SegmentPlan,
-    combine_segment_results,
     plan_segments,
 )
 from railldv.processing.speed import interval_outliers, sleeper_speeds_m_s
@@ -65,7 +65,6 @@ from railldv.processing.summary import (
 )
 from railldv.processing.sync import ClockSync, SyncWarning, synchronise
 from railldv.recording import Recording
-from railldv.results import sleeper_table
 from railldv.units import KMH_PER_MS
 
 Progress = Callable[[int, int], None]
@@ -282,45 +281,37 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
             blocks.add(r)
     blocks.check_complete()
     plan = prep.plan
-    metrics = combine_segment_results(plan.weights, blocks.rms_vibration, blocks.rms_noise)
-    flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=prep.speed_jump,
-                          sync=prep.sync, failed_segments=blocks.failed,
-                          near_reference=prep.near_reference)
-    n = plan.n_sleepers
-    frame = sleeper_table(
-        prep.recording_id, np.arange(n), time_s=prep.centre_times_s,
-        speed_kmh=prep.speeds_m_s * KMH_PER_MS, rms_vibration=metrics.rms_vibration,
-        rms_noise=metrics.rms_noise, snr_db=metrics.snr_db,
-        dominant_frequency_hz=blocks.dominant_hz, flags=flags,
-        n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s)
+    frame = sleeper_rows(prep, 0, blocks.rms_vibration, blocks.rms_noise, blocks.failed,
+                         blocks.dominant_hz)
     ldv = prep.recording.ldv_velocity
     return RecordingResult(
         recording_id=prep.recording_id, source_path=prep.path, config=config,
-        options=options, sleepers=frame, trackside=_trackside_frame(prep, frame, blocks),
+        options=options, sleepers=frame, trackside=trackside_frame(prep, blocks),
         sync=prep.sync, plan=plan, segment_rms_vibration=blocks.rms_vibration,
         segment_rms_noise=blocks.rms_noise, segment_failed=blocks.failed,
         spectra=blocks.spectra,
         spectrum_freq_hz=np.linspace(0.0, spectrum_max_hz(config, ldv.fs_hz),
                                      options.spectrum_points),
-        summary=_summary(prep, config, options, blocks), prepared=prep)
+        summary=summary(prep, config, options, blocks), prepared=prep)
 
 
-def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
-                     blocks: BlockCombiner) -> pd.DataFrame | None:
+def trackside_frame(prep: PreparedRecording, blocks: BlockTally) -> pd.DataFrame | None:
+    """The trackside comparison rows of the blocks, with their sleepers' speeds."""
     rows = blocks.trackside_rows
     if not rows:
         return None
     side = pd.DataFrame(rows).sort_values(["sleeper", "trackside_column"], kind="stable")
     side.insert(0, "recording_id", prep.recording_id)
-    by_sleeper = frame.set_index("sleeper")
-    side["speed_kmh"] = by_sleeper.loc[side["sleeper"], "speed_kmh"].to_numpy()
+    # The rows' own speed_kmh: the same product as in sleeper_rows, so the same bits.
+    side["speed_kmh"] = prep.speeds_m_s[side["sleeper"].to_numpy()] * KMH_PER_MS
     return side.reset_index(drop=True)
 
 
-def _summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
-             blocks: BlockCombiner) -> ProcessingSummary:
+def summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
+            blocks: BlockTally) -> ProcessingSummary:
+    """How the recording was processed (from the prepared recording and the blocks' tally)."""
     rec, sync = prep.recording, prep.sync
-    uncovered = int(blocks.body_uncovered.sum())
+    uncovered = blocks.n_body_uncovered
     messages = blocks.messages
     return ProcessingSummary(
         recording_id=rec.recording_id,

@@ -22,6 +22,7 @@ segment, and combines the per-segment metrics with :func:`combine_segment_result
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Iterator
@@ -104,6 +105,15 @@ class SegmentPlan:
     def truncated(self) -> np.ndarray:
         """Sleepers with some, but not all, segments outside the record."""
         return (self.n_valid < self.valid.shape[1]) & ~self.short
+
+    def rows(self, sleepers: slice) -> SegmentPlan:
+        """The plan of the sleepers ``sleepers`` (a slice; views, not copies)."""
+        return dataclasses.replace(
+            self, centre_times_s=self.centre_times_s[sleepers],
+            speeds_m_s=self.speeds_m_s[sleepers], start=self.start[sleepers],
+            stop=self.stop[sleepers], valid=self.valid[sleepers],
+            weights=self.weights[sleepers],
+            segment_duration_s=self.segment_duration_s[sleepers], short=self.short[sleepers])
 
     def span(self, sleeper: int) -> tuple[int, int]:
         """Sample range covering every valid segment of ``sleeper`` ((0, 0) if none)."""

@@ -64,8 +64,18 @@ def run_info(frame: pd.DataFrame, *, source_path: str | os.PathLike, config_toml
     """The recording row for ``frame``: status from how many sleepers have a result."""
     ok = int((~(frame["flags"].to_numpy() & QualityFlag.NO_RESULT).astype(bool)).sum())
     total = len(frame)
+    return counted_run_info(str(frame["recording_id"].iloc[0]) if total else "", total, ok,
+                            source_path=source_path, config_toml=config_toml,
+                            message=message, folder=folder)
+
+
+def counted_run_info(recording_id: str, n_sleepers: int, n_sleepers_ok: int, *,
+                     source_path: str | os.PathLike, config_toml: str, message: str = "",
+                     folder: str = "") -> RunInfo:
+    """The recording row of ``n_sleepers`` rows of which ``n_sleepers_ok`` have a result."""
+    total, ok = int(n_sleepers), int(n_sleepers_ok)
     return RunInfo(
-        recording_id=str(frame["recording_id"].iloc[0]) if total else "",
+        recording_id=recording_id,
         source_path=str(source_path),
         processed_utc=_dt.datetime.now(_dt.UTC).replace(tzinfo=None).isoformat(
             timespec="seconds"),
@@ -82,11 +92,17 @@ def write_sleeper_files(out_dir: str | os.PathLike, frame: pd.DataFrame,
     frame = check_sleeper_table(frame)
     out = Path(out_dir)
     paths = write_table(frame, out, "sleepers", {"railldv_run": json.dumps(asdict(run))})
+    paths["run"] = write_run_json(out, run)
+    return paths
+
+
+def write_run_json(out_dir: str | os.PathLike, run: RunInfo) -> Path:
+    """``run.json`` (the recording row: configuration, version, counts) in ``out_dir``."""
+    out = Path(out_dir)
     try:
-        paths["run"] = write_text_atomic(out / "run.json", json.dumps(asdict(run), indent=2) + "\n")
+        return write_text_atomic(out / "run.json", json.dumps(asdict(run), indent=2) + "\n")
     except OSError as exc:
         raise StoreError(f"{out}: cannot write result files ({exc})") from exc
-    return paths
 
 
 def _delete_rows(con: Any, recording_id: str) -> None:
@@ -94,16 +110,28 @@ def _delete_rows(con: Any, recording_id: str) -> None:
     con.execute("DELETE FROM recordings WHERE recording_id = ?", [recording_id])
 
 
-def _insert_rows(con: Any, frame: pd.DataFrame, run: RunInfo) -> None:
+def _insert_run(con: Any, run: RunInfo) -> None:
     row = asdict(run)
     con.execute(f"INSERT INTO recordings ({', '.join(row)}) VALUES "
                 f"({', '.join('?' for _ in row)})", list(row.values()))
+
+
+def _insert_rows(con: Any, frame: pd.DataFrame, run: RunInfo) -> None:
+    _insert_run(con, run)
     con.register("_railldv_new_rows", frame)
     try:
         cols = ", ".join(SLEEPER_COLUMNS)
         con.execute(f"INSERT INTO sleepers ({cols}) SELECT {cols} FROM _railldv_new_rows")
     finally:
         con.unregister("_railldv_new_rows")
+
+
+def _insert_table(con: Any, parquet: Path, run: RunInfo) -> None:
+    _insert_run(con, run)
+    cols = ", ".join(SLEEPER_COLUMNS)
+    # DuckDB reads the file in row groups: the rows are never all in this process at once.
+    con.execute(f"INSERT INTO sleepers ({cols}) SELECT {cols} FROM read_parquet(?)",
+                [str(parquet)])
 
 
 def store_rows(db: ResultsDatabase, frame: pd.DataFrame, run: RunInfo,
@@ -114,17 +142,39 @@ def store_rows(db: ResultsDatabase, frame: pd.DataFrame, run: RunInfo,
     (the per-recording folder is published there); if it raises, the transaction
     rolls back and the exception propagates.
     """
-    import duckdb
-
     frame = check_sleeper_table(frame)
     if str(frame["recording_id"].iloc[0]) != run.recording_id:
         raise StoreError("results table and run info name different recordings")
+    _replace(db, run, lambda con: _insert_rows(con, frame, run), before_commit)
+
+
+def store_table(db: ResultsDatabase, parquet: str | os.PathLike, run: RunInfo,
+                before_commit: Callable[[], None] | None = None) -> None:
+    """:func:`store_rows` from a ``sleepers.parquet`` written by :func:`write_sleeper_files`
+    or a :class:`SleeperTableWriter` (its rows must all be ``run.recording_id``'s)."""
+    path = Path(parquet)
+
+    def insert(con: Any) -> None:
+        _insert_table(con, path, run)
+        found = con.execute("SELECT count(*), count(DISTINCT recording_id), "
+                            "min(recording_id) FROM read_parquet(?)", [str(path)]).fetchone()
+        if found[0] != run.n_sleepers or found[1] != 1 or found[2] != run.recording_id:
+            raise StoreError(f"{path}: the table does not hold the {run.n_sleepers} rows "
+                             f"of {run.recording_id!r}")
+
+    _replace(db, run, insert, before_commit)
+
+
+def _replace(db: ResultsDatabase, run: RunInfo, insert: Callable[[Any], None],
+             before_commit: Callable[[], None] | None) -> None:
+    import duckdb
+
     con = db.con
     try:
         con.execute("BEGIN TRANSACTION")
         try:
             _delete_rows(con, run.recording_id)
-            _insert_rows(con, frame, run)
+            insert(con)
             if before_commit is not None:
                 before_commit()
             con.execute("COMMIT")

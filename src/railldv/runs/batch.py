@@ -64,6 +64,7 @@ from railldv.processing.pipeline import (
 from railldv.results import ResultsDatabase, check_database_path
 from railldv.runs.outputs import ExtraOutputs, legacy_recording_dir, recording_dir, write_outputs
 from railldv.runs.publish import recover
+from railldv.runs.stream import StreamedResult, write_streamed
 from railldv.runs.warning_log import captured_warnings
 
 Status = Literal["processed", "skipped", "failed"]
@@ -174,8 +175,13 @@ def _submit(path: Path, config: RailLdvConfig, options: ProcessOptions, out_dir:
 def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
             db: ResultsDatabase | None, session: Session,
             progress: Callable[[int, int], None] | None,
-            extras: ExtraOutputs | None) -> tuple[RecordingResult, dict[str, Path]]:
-    """Gather the blocks, combine (step 6), write files, then the database rows."""
+            extras: ExtraOutputs | None, *,
+            keep: bool = True) -> tuple[RecordingResult | StreamedResult, dict[str, Path]]:
+    """Gather the blocks, combine (step 6), write files, then the database rows.
+
+    ``keep``: the whole :class:`RecordingResult` (memory grows with the sleepers); else
+    the rows stream to the staged table as the blocks arrive (:mod:`railldv.runs.stream`).
+    """
     from railldv.runs.checkpoint import block_warnings, remove_checkpoints
 
     total = sum(t.n_sleepers for t in job.tasks)
@@ -184,15 +190,28 @@ def _finish(job: _Job, config: RailLdvConfig, options: ProcessOptions, out_dir: 
         if progress is not None:
             progress(round(total * done / n_tasks), total)
 
+    def gather(add: Callable[[Any], None]) -> None:
+        session.gather(job.fn, job.tasks, job.futures, on_task,
+                       on_result=lambda _, block: add(block))
+
     with captured_warnings() as caught:  # into processing.json, not the terminal
         caught[:0] = job.caught
-        blocks = block_combiner(job.prep, options)  # filled as the blocks arrive
-        session.gather(job.fn, job.tasks, job.futures, on_task,
-                       on_result=lambda _, block: blocks.add(block))
-        result = combine_blocks(job.prep, config, options, blocks)
-        caught[:0] = block_warnings(job.folder)  # those of the blocks, kept beside them
-        paths = write_outputs(result, out_dir, database=db, fingerprint=job.fingerprint,
-                              extras=extras, warnings=caught)
+
+        def all_warnings() -> list[Any]:
+            caught[:0] = block_warnings(job.folder)  # those of the blocks, kept beside them
+            return caught
+
+        if keep:
+            blocks = block_combiner(job.prep, options)  # filled as the blocks arrive
+            gather(blocks.add)
+            result: RecordingResult | StreamedResult = combine_blocks(job.prep, config,
+                                                                      options, blocks)
+            paths = write_outputs(result, out_dir, database=db, fingerprint=job.fingerprint,
+                                  extras=extras, warnings=all_warnings())
+        else:
+            result, paths = write_streamed(job.prep, config, options, out_dir, gather,
+                                           database=db, fingerprint=job.fingerprint,
+                                           extras=extras, warnings=all_warnings)
     remove_checkpoints(job.folder)
     return result, paths
 
@@ -338,7 +357,8 @@ class _Batch:
         rec_id = item.prep.recording_id
         try:
             result, paths = _finish(item, self.cfg, self.opts, self.out, self.db,
-                                    self.session, self.progress, self.extras)
+                                    self.session, self.progress, self.extras,
+                                    keep=self.keep_results)
         except Exception as exc:  # one bad file must not stop the batch
             return FileOutcome(item.path, "failed", rec_id, _one_line(item.path, exc))
         finally:
@@ -349,7 +369,7 @@ class _Batch:
                            message=_summary(result, paths["folder"]), outputs=paths)
 
 
-def _summary(result: RecordingResult, folder: Path) -> str:
+def _summary(result: RecordingResult | StreamedResult, folder: Path) -> str:
     frame = result.sleepers
     ok = int(frame["snr_db"].notna().sum())
     return (f"{len(frame)} sleepers ({ok} with a result), "

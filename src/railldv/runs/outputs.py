@@ -140,7 +140,7 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
     final = recording_dir(out_dir, result.recording_id)
     staging = staging_dir(final)
     try:
-        names = _write_files(result, staging, fingerprint, extras, warnings)
+        names = write_run_files(result, staging, fingerprint, extras, warnings)
         run = run_info(result.sleepers, source_path=result.source_path,
                        config_toml=run_config_toml(result.config, result.options),
                        message=run_message(result, fingerprint), folder=final.name)
@@ -155,10 +155,12 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
             "sleepers": final / "sleepers.parquet"}
 
 
-def _write_files(result: Any, folder: Path, fingerprint: str | None,
+def write_run_files(result: Any, folder: Path, fingerprint: str | None,
                  extras: ExtraOutputs | None,
                  warnings: Sequence[_warnings.WarningMessage | str]) -> dict[str, str]:
-    """Every file but the sleeper tables, into ``folder``; their names by key."""
+    """Every file but the sleeper tables and ``run.json``, into ``folder``; their names by
+    key. ``result`` is a :class:`~railldv.processing.pipeline.RecordingResult` or a
+    :class:`~railldv.runs.stream.StreamedResult`."""
     names = {"config": "config.toml", "process": "process.toml", "version": "VERSION"}
     write_text_atomic(folder / "config.toml", result.config.to_toml())
     write_text_atomic(folder / "process.toml", options_toml(result.options))

@@ -1,0 +1,172 @@
+"""One recording's sleeper rows streamed to its staged table as the blocks arrive.
+
+``railldv process`` (a batch that does not keep its results) does not hold a recording's
+per-segment arrays or spectra: every block result is, as it arrives,
+
+- turned into its sleepers' result rows (step 6, :func:`railldv.processing.rows.sleeper_rows`,
+  the same computation the in-memory :func:`~railldv.processing.pipeline.combine_blocks`
+  runs on the whole recording) and appended, in sleeper order, to ``sleepers.parquet``
+  and ``sleepers.csv`` in the recording's staging folder (:class:`railldv.fileio.TableWriter`:
+  row groups of :data:`~railldv.fileio.PARQUET_ROW_GROUP` rows);
+- folded into the spectrum strip of Fig. 9c-d (:class:`~railldv.processing.combine.SpectrumStrip`,
+  at most 2048 columns) and the summary's counts (:class:`~railldv.processing.combine.BlockTally`).
+
+Blocks that finish early wait for the ones before them (so the table is in sleeper
+order); their spectra are folded and dropped at once. The database rows are inserted
+from the staged Parquet file (:func:`railldv.results.store.store_table`), and the
+figures and report read the numeric columns back from it (:class:`StreamedResult`).
+So what the driver holds per sleeper is the segment plan (the tasks' inputs) and, while
+drawing, ten numbers per sleeper; nothing per segment.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from railldv.config import RailLdvConfig
+from railldv.fileio import TableWriter
+from railldv.processing.blocks import BlockResult, SleeperBlock
+from railldv.processing.combine import BlockTally, SpectrumStrip
+from railldv.processing.options import ProcessOptions, run_config_toml
+from railldv.processing.pipeline import (
+    PreparedRecording,
+    block_tasks,
+    spectrum_max_hz,
+    summary,
+    trackside_frame,
+)
+from railldv.processing.rows import sleeper_rows
+from railldv.processing.summary import ProcessingSummary
+from railldv.processing.sync import ClockSync
+from railldv.results import SLEEPER_COLUMNS, QualityFlag, ResultsDatabase, RunInfo
+from railldv.results.store import counted_run_info, store_table, write_run_json
+from railldv.runs.outputs import ExtraOutputs, recording_dir, run_message, write_run_files
+from railldv.runs.publish import publish, staging_dir
+
+#: Columns the figures, the report and the summary read back (every one but the two
+#: text columns: one string object per row is what the stream avoids holding).
+READ_BACK_COLUMNS = tuple(c for c in SLEEPER_COLUMNS if c not in ("recording_id", "flag_names"))
+
+
+@dataclass(frozen=True, eq=False)
+class StreamedResult:
+    """A recording whose rows are in its table; what the figures and report need of it.
+
+    ``sleepers`` has :data:`READ_BACK_COLUMNS` of every row, in sleeper order;
+    ``spectra`` is the strip of Fig. 9c-d: (columns, frequencies) mean amplitude of x1
+    [m/s] on ``spectrum_freq_hz``, one column per sleeper up to 2048 sleepers, else
+    2048 columns of consecutive sleepers (:class:`~railldv.processing.combine.SpectrumStrip`).
+    """
+
+    recording_id: str
+    source_path: Path
+    config: RailLdvConfig
+    options: ProcessOptions
+    sleepers: pd.DataFrame
+    trackside: pd.DataFrame | None
+    sync: ClockSync
+    spectra: np.ndarray
+    spectrum_freq_hz: np.ndarray
+    summary: ProcessingSummary
+    prepared: PreparedRecording
+
+    def sleeper_block(self, sleeper: int) -> SleeperBlock:
+        """The one-sleeper task of ``sleeper`` (to re-read and re-separate it, e.g. Fig. 10)."""
+        opts = self.options.model_copy(update={"block_sleepers": 1})
+        return block_tasks(self.prepared, self.config, opts, range(sleeper, sleeper + 1))[0]
+
+
+class SleeperStream:
+    """The fold of one recording's blocks (see the module docstring); a context manager
+    whose table files appear in ``folder`` only when it is left without an exception."""
+
+    def __init__(self, prep: PreparedRecording, options: ProcessOptions, folder: Path) -> None:
+        n = prep.plan.n_sleepers
+        self.prep = prep
+        self.tally = BlockTally(n)
+        self.strip = SpectrumStrip(n, options.spectrum_points)
+        self.table = TableWriter(folder, "sleepers")
+        self.n_ok = 0
+        self._next = 0
+        self._waiting: dict[int, BlockResult] = {}
+
+    def __enter__(self) -> SleeperStream:
+        self.table.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.table.__exit__(*exc)
+
+    def add(self, block: BlockResult) -> None:
+        """Fold one block (any order; each once)."""
+        self.tally.add(block)
+        self.strip.add(block.first_sleeper, block.spectra)
+        self._waiting[block.first_sleeper] = dataclasses.replace(
+            block, spectra=np.empty((0, 0), np.float32), trackside_rows=[], messages=[])
+        while self._next in self._waiting:
+            ready = self._waiting.pop(self._next)
+            rows = sleeper_rows(self.prep, ready.first_sleeper, ready.rms_vibration,
+                                ready.rms_noise, ready.failed, ready.dominant_hz)
+            self.n_ok += int(np.count_nonzero(
+                (rows["flags"].to_numpy() & int(QualityFlag.NO_RESULT)) == 0))
+            self.table.write(rows)
+            self._next += len(rows)
+
+    def finish(self, run: RunInfo) -> None:
+        """Check every sleeper's block arrived; ``run`` goes into the table's metadata."""
+        self.tally.check_complete()
+        self.table.metadata["railldv_run"] = json.dumps(dataclasses.asdict(run))
+
+
+def write_streamed(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
+                   out_dir: Path, gather: Callable[[Callable[[BlockResult], None]], None], *,
+                   database: ResultsDatabase | None, fingerprint: str | None,
+                   extras: ExtraOutputs | None,
+                   warnings: Callable[[], Sequence[Any]]) -> tuple[StreamedResult, dict[str, Path]]:
+    """Stream the blocks ``gather(add)`` delivers into the recording's staged folder, write
+    the other files, then publish the folder with the rows (:mod:`railldv.runs.publish`).
+
+    ``warnings()`` gives the warnings to keep in ``processing.json`` (called after the
+    blocks are in and before the figures: the list it returns may still grow).
+    """
+    final = recording_dir(out_dir, prep.recording_id)
+    staging = staging_dir(final)
+    try:
+        with SleeperStream(prep, options, staging) as stream:
+            gather(stream.add)
+            tally = stream.tally
+            done = summary(prep, config, options, tally)
+            result = StreamedResult(
+                recording_id=prep.recording_id, source_path=prep.path, config=config,
+                options=options, sleepers=pd.DataFrame(), trackside=trackside_frame(prep, tally),
+                sync=prep.sync, spectra=stream.strip.mean_amplitude(),
+                spectrum_freq_hz=np.linspace(0.0, spectrum_max_hz(
+                    config, prep.recording.ldv_velocity.fs_hz), options.spectrum_points),
+                summary=done, prepared=prep)
+            run = counted_run_info(prep.recording_id, prep.plan.n_sleepers, stream.n_ok,
+                                   source_path=prep.path,
+                                   config_toml=run_config_toml(config, options),
+                                   message=run_message(result, fingerprint), folder=final.name)
+            stream.finish(run)
+        table = staging / "sleepers.parquet"
+        result = dataclasses.replace(
+            result, sleepers=pd.read_parquet(table, columns=list(READ_BACK_COLUMNS)))
+        names = write_run_files(result, staging, fingerprint, extras, warnings())
+        write_run_json(staging, run)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    store = None if database is None else (
+        lambda before_commit: store_table(database, table, run, before_commit))
+    publish(staging, final, store)
+    return result, {"folder": final, **{k: final / v for k, v in names.items()},
+                    "sleepers": final / "sleepers.parquet"}
