@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from types import SimpleNamespace
 
 import numpy as np
@@ -83,6 +84,32 @@ def test_a_long_strip_is_averaged_to_the_figure_columns():
     short = strip_levels(spectra[:4], max_columns=4)
     with np.errstate(divide="ignore"):
         np.testing.assert_array_equal(short[:2], 20 * np.log10(spectra[:2].astype(float) * 1e3))
+
+
+def test_a_long_recording_draws_a_point_per_column_not_per_sleeper():
+    # 5000 sleepers > 2048 columns: per column (edges of linspace(0, 5000, 2049)) the mean
+    # speed, its range, the median dominant frequency, at the column's middle sleeper.
+    n = 5000
+    rng = np.random.default_rng(5)
+    frame = pd.DataFrame({"sleeper": np.arange(n), "speed_kmh": 10 + 10 * rng.random(n),
+                          "dominant_frequency_hz": 100 + 100 * rng.random(n)})
+    frame.loc[:1, "dominant_frequency_hz"] = np.nan  # the first column (0, 1) has none
+    frame.loc[3, "dominant_frequency_hz"] = np.nan  # one of the second (2, 3): left out
+    fig = plot_speed_spectrum(frame, np.full((2048, 5), 1e-3), np.linspace(0, 500, 5),
+                              100.0, 300.0)
+    top, bottom, _ = fig.axes
+    x, speed = xy(top.get_lines()[0])
+    edges = np.linspace(0, n, 2049).astype(int)
+    columns = [slice(a, b) for a, b in itertools.pairwise(edges)]
+    values = frame["speed_kmh"].to_numpy()
+    np.testing.assert_allclose(x, [(c.start + c.stop - 1) / 2 for c in columns])
+    np.testing.assert_allclose(speed, [values[c].mean() for c in columns], rtol=1e-12)
+    band = top.collections[0].get_paths()[0].vertices[:, 1]
+    assert band.min() == pytest.approx(values.min()) and band.max() == pytest.approx(values.max())
+    dots = line(bottom, "dominant frequency in [f_L, f_H] (median per column)")
+    dominant = frame["dominant_frequency_hz"].to_numpy()
+    assert np.isnan(xy(dots)[1][0])
+    np.testing.assert_allclose(xy(dots)[1][1:], [np.nanmedian(dominant[c]) for c in columns[1:]])
 
 
 def test_boxplots_leave_out_flagged_sleepers_and_show_mm_per_s(sleepers):

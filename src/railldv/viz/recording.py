@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
+from railldv.processing.combine import MAX_STRIP_COLUMNS, strip_edges
 from railldv.results import QualityFlag
 from railldv.viz._axes import panels
 
@@ -30,10 +31,9 @@ if TYPE_CHECKING:
 #: Resolution of the PNGs of a processed recording and of ``railldv synth-recording``.
 DPI = 120
 
-
-#: Columns of the spectrum strip image at most: more than the 11 in x 120 dpi figure has
-#: pixels, so a longer recording's strip is averaged to this many columns before drawing.
-MAX_STRIP_COLUMNS = 2048
+# MAX_STRIP_COLUMNS: columns of the spectrum strip image at most, more than the 11 in x
+# 120 dpi figure has pixels, so a longer recording's strip is averaged to this many
+# columns before drawing (by the run as its blocks arrive, or by strip_levels).
 
 
 def _level_db(amplitude_m_s: np.ndarray) -> np.ndarray:
@@ -50,7 +50,7 @@ def strip_levels(spectra: np.ndarray, max_columns: int = MAX_STRIP_COLUMNS) -> n
     n = spectra.shape[0]
     if n <= max_columns:
         return _level_db(spectra)
-    edges = np.linspace(0, n, max_columns + 1).astype(np.int64)
+    edges = strip_edges(n, max_columns)
     out = np.empty((max_columns, spectra.shape[1]))
     for i in range(max_columns):
         amp = np.asarray(spectra[edges[i]:edges[i + 1]], float)
@@ -60,6 +60,28 @@ def strip_levels(spectra: np.ndarray, max_columns: int = MAX_STRIP_COLUMNS) -> n
                          where=count > 0)
         out[i] = _level_db(mean)
     return out
+
+
+def _column_lines(number: np.ndarray, speed_kmh: np.ndarray,
+                  dominant_hz: np.ndarray) -> dict[str, np.ndarray]:
+    """What the speed line and the dominant-frequency dots draw: every sleeper, or for more
+    than :data:`MAX_STRIP_COLUMNS` sleepers, per strip column the mean speed with its range
+    and the median dominant frequency (a point per pixel column, not per sleeper)."""
+    n = len(number)
+    if n <= MAX_STRIP_COLUMNS:
+        return {"number": number, "speed": speed_kmh, "dominant": dominant_hz}
+    edges = strip_edges(n)
+    starts = edges[:-1]
+    counts = np.diff(edges)
+    dominant = np.full(len(starts), np.nan)
+    for i, (a, b) in enumerate(zip(starts, edges[1:], strict=True)):
+        part = dominant_hz[a:b]
+        if np.isfinite(part).any():
+            dominant[i] = np.nanmedian(part)
+    return {"number": (number[starts] + number[edges[1:] - 1]) / 2,
+            "speed": np.add.reduceat(speed_kmh, starts) / counts,
+            "speed_low": np.minimum.reduceat(speed_kmh, starts),
+            "speed_high": np.maximum.reduceat(speed_kmh, starts), "dominant": dominant}
 
 
 def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np.ndarray,
@@ -76,7 +98,13 @@ def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np
                   gridspec_kw={"height_ratios": [1, 2.2]})
     top, bottom = grid.axes[:, 0]
     number = sleepers["sleeper"].to_numpy()
-    top.plot(number, sleepers["speed_kmh"], color="#2b6cb0", lw=1.2)
+    lines = _column_lines(number, sleepers["speed_kmh"].to_numpy(),
+                          sleepers["dominant_frequency_hz"].to_numpy())
+    if "speed_low" in lines:  # more sleepers than columns: the range of each column
+        top.fill_between(lines["number"], lines["speed_low"], lines["speed_high"],
+                         color="#2b6cb0", alpha=0.3, lw=0, label="range per column")
+        top.legend(loc="upper right", fontsize=8)
+    top.plot(lines["number"], lines["speed"], color="#2b6cb0", lw=1.2)
     top.set_ylabel("speed [km/h]")
     top.grid(alpha=0.3)
     level = strip_levels(spectra)
@@ -88,8 +116,9 @@ def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np
     for f in (f_low_hz, f_high_hz):
         if f > 0:
             bottom.axhline(f, color="w", lw=0.8, ls="--")
-    bottom.plot(number, sleepers["dominant_frequency_hz"], ".", color="#fc8181", ms=3,
-                label="dominant frequency in [f_L, f_H]")
+    bottom.plot(lines["number"], lines["dominant"], ".", color="#fc8181", ms=3,
+                label="dominant frequency in [f_L, f_H]"
+                + (" (median per column)" if "speed_low" in lines else ""))
     bottom.set_ylabel("frequency [Hz]")
     bottom.set_xlabel("sleeper number")
     bottom.legend(loc="upper right", fontsize=8)
