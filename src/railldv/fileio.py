@@ -235,6 +235,9 @@ class TableWriter:
                         from exc_os
             if self._writer is not None:
                 self._writer.close()
+                import pyarrow as pa
+
+                pa.default_memory_pool().release_unused()  # the row groups' buffers
         except BaseException as failure:
             self._stack.__exit__(type(failure), failure, failure.__traceback__)
             raise

@@ -7,12 +7,23 @@ sleeper is a fast ``NO_RESULT`` row, and what grows with the sleeper count is
 only what the driver keeps per sleeper. The peak RSS (VmHWM) of a fresh
 subprocess running the batch path with figures, report and database is measured.
 
-Measured with this file on the code before the change and after (MiB): 1e5
-sleepers 1722 before (the spectrum strip's image ~13 KB per sleeper while it was
-saved, the block results held beside their combined copies, one Parquet row
-group), 549 after; the sleeper counts of a 200 s and a 1 h run at 20 km/h (1850
-and 33 300): 356 -> 780 before (2.19x), 355 -> 420 after (1.18x). Per sleeper
-over the first: 14.6 kB before, 2.1 kB after.
+Measured with this file (MiB; the three versions on one machine, one after the other,
+except the first column, from the docs of that change):
+
+=====================  ===============  =====================  ==========================
+sleepers               before blocks    blocks combined as     rows streamed to the table
+                       were combined    they arrive (main)     per block (runs.stream)
+=====================  ===============  =====================  ==========================
+1850 (200 s, 20 km/h)  356              393                    410
+33 300 (1 h)           780 (2.19x)      456 (1.16x)            432 (1.04-1.08x)
+100 000                1722             564                    469
+per sleeper over 1850  14.6 kB          1.8 kB                 0.6 kB
+=====================  ===============  =====================  ==========================
+
+What still grows with the sleepers: the segment plan (the tasks' inputs, ~250 B per
+sleeper) and, while the figures are drawn, the table's numeric columns read back.
+Streaming costs ~17 MiB once (Arrow's Parquet writer and reader start before the
+figures instead of after them).
 """
 
 from __future__ import annotations
@@ -72,19 +83,32 @@ def _peak_mib(path: Path, out: Path) -> float:
     return got["hwm_kib"] / 1024
 
 
-def test_1e5_empty_sleepers_stay_under_a_fixed_peak(tmp_path):
-    # Before: 1722 MiB; after: 549 MiB.
-    peak = _peak_mib(_many_sleepers(tmp_path, 100_000), tmp_path / "out")
-    print(f"1e5 empty sleepers: driver peak RSS {peak:.0f} MiB")
-    assert peak < 1000
+@pytest.fixture(scope="module")
+def peaks(tmp_path_factory):
+    """Driver peak RSS [MiB] by sleeper count: 200 s and 1 h at 20 km/h on 0.6 m sleepers
+    (1850 and 33 300 sleepers) and 1e5."""
+    folder = tmp_path_factory.mktemp("many")
+    got = {n: _peak_mib(_many_sleepers(folder, n), folder / f"out-{n}")
+           for n in (1850, 33_300, 100_000)}
+    print("driver peak RSS [MiB] by sleepers: "
+          + ", ".join(f"{n}: {mib:.0f}" for n, mib in got.items()))
+    return got
 
 
-def test_an_hour_of_sleepers_peaks_within_1_2x_of_200_s(tmp_path):
-    # 20 km/h on 0.6 m sleepers: 200 s pass 1850 sleepers, 1 h 33 300.
-    short, long = (_peak_mib(_many_sleepers(tmp_path, n), tmp_path / f"out-{n}")
-                   for n in (1850, 33_300))
-    print(f"driver peak RSS {short:.0f} MiB (200 s of sleepers) -> {long:.0f} MiB (1 h), "
-          f"{long / short:.3f}x")
-    # Measured 1.18-1.19x (the issue's goal is 1.2x; the old code: 2.19x). The bound leaves
-    # room for allocator noise so the test does not flake; it still fails the old code.
-    assert long / short < 1.25
+def test_1e5_empty_sleepers_stay_under_a_fixed_peak(peaks):
+    # Before: 1722 MiB, then 564 (blocks combined as they arrive); streamed rows: 469.
+    assert peaks[100_000] < 520
+
+
+def test_each_sleeper_costs_the_driver_under_1_kb(peaks):
+    # Over the 200 s run's peak: 14.6 kB, then 1.8 kB per sleeper; streamed rows: 0.6 kB.
+    per_sleeper_kb = (peaks[100_000] - peaks[1850]) * 1024 * 1.024 / (100_000 - 1850)
+    print(f"{per_sleeper_kb:.2f} kB per sleeper")
+    assert per_sleeper_kb < 1.0
+
+
+def test_an_hour_of_sleepers_peaks_within_1_2x_of_200_s(peaks):
+    ratio = peaks[33_300] / peaks[1850]
+    print(f"1 h / 200 s driver peak: {ratio:.3f}x")
+    # Measured 1.04-1.08x (2.19x, then 1.16-1.19x before the rows streamed).
+    assert ratio < 1.2

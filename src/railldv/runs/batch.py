@@ -24,6 +24,10 @@ database's write lock (held until the batch ends), settles folders a killed run 
 than the run (:func:`railldv.fileio.clean_temporaries`). Warnings raised while a
 recording is processed go into its ``processing.json`` (``warnings``), not the terminal.
 
+Memory: unless the results are kept (``keep_results``), a recording's sleeper rows stream
+to its staged table as the blocks arrive (:mod:`railldv.runs.stream`); the driver holds
+no per-segment arrays or spectra.
+
 Execution: one back-end (process pool or Dask client,
 :func:`railldv.parallel.open_execution`) serves the whole batch. With a pool or
 a cluster the block tasks of the next recording are submitted before the
@@ -278,8 +282,9 @@ def process_recordings(paths: Sequence[str | os.PathLike],
     :class:`FileOutcome` (also passed to ``on_done`` as soon as it is known, in
     the order of ``paths``); failures are caught per file (the message is one
     line starting with the file name). One back-end serves the whole batch
-    (see the module docstring). ``keep_results`` keeps each
-    :class:`RecordingResult` in its outcome (memory grows with the batch). ``extras``
+    (see the module docstring). ``keep_results`` combines each recording in memory and
+    keeps its :class:`RecordingResult` in its outcome (memory grows with the sleepers and
+    the batch); without it the rows stream to the table (:mod:`railldv.runs.stream`). ``extras``
     writes more files per recording before its rows (the figures and report of
     :func:`railldv.workflows.process_recordings`); without it, tables, metadata and rows only.
     """

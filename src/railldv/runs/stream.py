@@ -127,6 +127,17 @@ class SleeperStream:
         self.table.metadata["railldv_run"] = json.dumps(dataclasses.asdict(run))
 
 
+def read_back(table: Path) -> pd.DataFrame:
+    """:data:`READ_BACK_COLUMNS` of the staged table, in sleeper order."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    frame = pq.read_table(table, columns=list(READ_BACK_COLUMNS), use_threads=False).to_pandas()
+    # Arrow's allocator keeps freed buffers for reuse; the figures drawn next need the room.
+    pa.default_memory_pool().release_unused()
+    return frame
+
+
 def write_streamed(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
                    out_dir: Path, gather: Callable[[Callable[[BlockResult], None]], None], *,
                    database: ResultsDatabase | None, fingerprint: str | None,
@@ -158,8 +169,7 @@ def write_streamed(prep: PreparedRecording, config: RailLdvConfig, options: Proc
                                    message=run_message(result, fingerprint), folder=final.name)
             stream.finish(run)
         table = staging / "sleepers.parquet"
-        result = dataclasses.replace(
-            result, sleepers=pd.read_parquet(table, columns=list(READ_BACK_COLUMNS)))
+        result = dataclasses.replace(result, sleepers=read_back(table))
         names = write_run_files(result, staging, fingerprint, extras, warnings())
         write_run_json(staging, run)
     except BaseException:
