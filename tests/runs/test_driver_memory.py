@@ -15,9 +15,9 @@ sleepers               before blocks    blocks combined as     rows streamed to 
                        were combined    they arrive (main)     per block (runs.stream)
 =====================  ===============  =====================  ==========================
 1850 (200 s, 20 km/h)  356              393                    410
-33 300 (1 h)           780 (2.19x)      456 (1.16x)            432 (1.04-1.08x)
-100 000                1722             564                    469
-per sleeper over 1850  14.6 kB          1.8 kB                 0.6 kB
+33 300 (1 h)           780 (2.19x)      456 (1.16x)            429-432 (1.04-1.05x)
+100 000                1722             564                    457-469
+per sleeper over 1850  14.6 kB          1.8 kB                 0.5-0.6 kB
 =====================  ===============  =====================  ==========================
 
 What still grows with the sleepers: the segment plan (the tasks' inputs, ~250 B per
@@ -96,12 +96,12 @@ def peaks(tmp_path_factory):
 
 
 def test_1e5_empty_sleepers_stay_under_a_fixed_peak(peaks):
-    # Before: 1722 MiB, then 564 (blocks combined as they arrive); streamed rows: 469.
+    # Before: 1722 MiB, then 564 (blocks combined as they arrive); streamed rows: 457-469.
     assert peaks[100_000] < 520
 
 
 def test_each_sleeper_costs_the_driver_under_1_kb(peaks):
-    # Over the 200 s run's peak: 14.6 kB, then 1.8 kB per sleeper; streamed rows: 0.6 kB.
+    # Over the 200 s run's peak: 14.6 kB, then 1.8 kB per sleeper; streamed rows: 0.5-0.6 kB.
     per_sleeper_kb = (peaks[100_000] - peaks[1850]) * 1024 * 1.024 / (100_000 - 1850)
     print(f"{per_sleeper_kb:.2f} kB per sleeper")
     assert per_sleeper_kb < 1.0
@@ -110,5 +110,5 @@ def test_each_sleeper_costs_the_driver_under_1_kb(peaks):
 def test_an_hour_of_sleepers_peaks_within_1_2x_of_200_s(peaks):
     ratio = peaks[33_300] / peaks[1850]
     print(f"1 h / 200 s driver peak: {ratio:.3f}x")
-    # Measured 1.04-1.08x (2.19x, then 1.16-1.19x before the rows streamed).
+    # Measured 1.04-1.05x (2.19x, then 1.16-1.19x before the rows streamed).
     assert ratio < 1.2

@@ -19,7 +19,7 @@ import railldv.results.database as database
 from railldv.errors import StoreError
 from railldv.parallel import Execution
 from railldv.results import read_sleepers
-from railldv.runs import batch, outputs, publish
+from railldv.runs import batch, outputs, publish, stream
 from railldv.runs.outputs import recording_dir
 from railldv.workflows import process_recordings
 
@@ -95,6 +95,7 @@ def test_os_errors_are_one_line_saying_how_to_fix(short, tmp_path, monkeypatch, 
         monkeypatch.setattr(fileio.tempfile, "mkstemp", fail)
     else:
         monkeypatch.setattr(outputs, "staging_dir", fail)
+        monkeypatch.setattr(stream, "staging_dir", fail)  # the batch streams its rows
     [outcome] = run([short], tmp_path / "out")
     assert outcome.status == "failed"
     assert outcome.message.startswith(str(short))
@@ -159,7 +160,8 @@ def _insert_fails(monkeypatch):
     def fail(*args):
         raise StoreError("injected: the rows could not be inserted")
 
-    monkeypatch.setattr(store, "_insert_rows", fail)
+    monkeypatch.setattr(store, "_insert_rows", fail)  # rows from a frame (in memory)
+    monkeypatch.setattr(store, "_insert_table", fail)  # rows from the staged table (stream)
 
 
 def _swap_then_fail(monkeypatch):
