@@ -96,5 +96,7 @@ def _print_summary(result, out: Path) -> None:
                       f"(score {rec.score:.3f})")
     if result.noise_linearity is not None:
         table.add_row("speckle RMS linear in speed", f"R² = {result.noise_linearity.r2:.3f}")
+    if result.warnings:  # kept in the log, not printed
+        table.add_row("warnings", f"{len(result.warnings)} distinct, in {out / 'study.json'}")
     table.add_row("report", str(out / "report.html"))
     console.print(table)
