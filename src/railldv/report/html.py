@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import html
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -83,9 +84,12 @@ class Report:
         return self
 
     def figure(self, path: str | Path, caption: str, *, relative_to: Path | None = None) -> Report:
+        """A figure; ``relative_to`` is the report's folder: ``path`` (absolute, or relative
+        to the working directory like the folder) is linked relative to it, so the page works
+        wherever the folder is moved (``--out results`` must not give ``results/...``)."""
         src = Path(path)
         if relative_to is not None:
-            src = src.relative_to(relative_to) if src.is_absolute() else src
+            src = Path(os.path.relpath(os.path.abspath(src), os.path.abspath(relative_to)))
         self.parts.append(
             f'<figure><img src="{html.escape(src.as_posix())}" alt="{html.escape(caption)}">'
             f"<figcaption>{html.escape(caption)}</figcaption></figure>"
