@@ -10,8 +10,26 @@ from __future__ import annotations
 import sys
 
 import typer
+from typer.core import TyperOption
 
 from railldv.errors import RailLdvError
+
+
+def _flags_show_no_type() -> None:
+    """``--help`` lists on/off options without a type: this typer prints ``--force <bool>``
+    (and ``--help <bool>``) as if they took a value. Flags still parse as before."""
+    display = TyperOption.display_type_rich
+    if getattr(display, "railldv_flags", False):
+        return
+
+    def display_type_rich(self: TyperOption, ctx: typer.Context) -> str | None:
+        return None if self.is_flag else display(self, ctx)
+
+    display_type_rich.railldv_flags = True  # type: ignore[attr-defined]
+    TyperOption.display_type_rich = display_type_rich  # type: ignore[method-assign]
+
+
+_flags_show_no_type()
 
 app = typer.Typer(
     name="railldv",
