@@ -70,7 +70,7 @@ def test_quick_study_end_to_end_and_report_renders(tmp_path):
     assert load_config(out / "config.toml") == load_config("vtrack")
     assert not [p for p in out.iterdir() if p.name.startswith(".study-")]
     dom = render(out / "report.html", tmp_path / "report.png")
-    assert "Highest median SNR" in dom and "paper" in dom
+    assert "Optimal speed:" in dom and "paper" in dom
     assert plt.imread(tmp_path / "report.png").std() > 0.01
 
 

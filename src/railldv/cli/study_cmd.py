@@ -59,7 +59,7 @@ def study(
         task_id = bar.tasks[0].id
         result = run_study(cfg, settings, out, execution,
                            progress=lambda done, total: bar.update(task_id, completed=done))
-    _print_summary(result, out)
+    _print_summary(result, settings, out)
 
 
 def _settings(quick, chosen, settings_cls, quick_fn):
@@ -74,27 +74,13 @@ def _settings(quick, chosen, settings_cls, quick_fn):
             from None
 
 
-def _print_summary(result, out: Path) -> None:
-    opt = result.optimum
+def _print_summary(result, settings, out: Path) -> None:
+    from railldv.studies.findings import study_findings
+
     table = Table(title="railldv study")
     table.add_column("result")
     table.add_column("value")
-    table.add_row("optimal speed", f"{opt.optimal_speed_kmh:g} km/h "
-                  f"(band {opt.band_low_kmh:g}–{opt.band_high_kmh:g} km/h, "
-                  f"median SNR {opt.median_snr_db:.1f} dB)")
-    from railldv.studies.analysis import recovery_peak
-
-    peak = recovery_peak(result.snr_summary)
-    if peak is not None:
-        table.add_row("SNR peak above the low-speed dip",
-                      f"{peak.peak_kmh:g} km/h ({peak.peak_db:.1f} dB; dip at "
-                      f"{peak.minimum_kmh:g} km/h)")
-    rec = result.recommendation
-    if rec is not None:
-        table.add_row("recommended separation",
-                      f"P = {rec.spike_percent:g} %, p_A = {rec.ar_order} "
-                      f"(score {rec.score:.3f})")
-    if result.noise_linearity is not None:
-        table.add_row("speckle RMS linear in speed", f"R² = {result.noise_linearity.r2:.3f}")
+    for finding in study_findings(result, settings):
+        table.add_row(finding.label, finding.text)
     table.add_row("report", str(out / "report.html"))
     console.print(table)

@@ -14,22 +14,11 @@ from railldv.errors import StoreError
 from railldv.fileio import write_table
 from railldv.provenance import package_version
 from railldv.report.html import Report
+from railldv.studies.findings import study_findings
 from railldv.studies.runner import StudyResult, paper_table1
 from railldv.studies.settings import StudySettings
 from railldv.viz import save_figure
 from railldv.viz import study as plots
-
-
-def _optimum_sentence(result) -> str:
-
-    opt = result.optimum
-    band = (f"{opt.band_low_kmh:g}–{opt.band_high_kmh:g} km/h"
-            if opt.band_low_kmh != opt.band_high_kmh else f"{opt.band_low_kmh:g} km/h")
-    return (
-        f"Highest median SNR at {opt.optimal_speed_kmh:g} km/h "
-        f"({opt.median_snr_db:.1f} dB); {round(100 * opt.band_level)} % bootstrap "
-        f"band over sleepers and seeds: {band}."
-    )
 
 
 def _recommendation_sentence(result, settings: StudySettings) -> str:
@@ -56,20 +45,21 @@ def _method_pivot(performance: pd.DataFrame, column: str) -> pd.DataFrame:
 def build_report(result, config: RailLdvConfig, settings: StudySettings) -> Report:
     """Assemble the study report (figures referenced relative to the report)."""
     report = Report(f"railldv speed study: {config.preset or 'custom'} configuration")
-    report.paragraph(_optimum_sentence(result), css_class="key")
+    findings = {f.label: f for f in study_findings(result, settings)}
+    # the answer first: the speed and the separation setting together
+    key = "; ".join(f"{f.label}: {f.text}" for f in (findings["optimal speed"],
+                                                      findings["separation setting"]))
+    report.paragraph(key[:1].upper() + key[1:] + ".", css_class="key")
     report.paragraph(_recommendation_sentence(result, settings))
     report.heading("Speed-dependent characteristics (Fig. 11a)")
     report.figure("snr_vs_speed.png", "RMS of full response, LDV fragment and speckle noise, "
                   "and SNR (true and estimated) against speed: mean ± std over sleepers.")
-    lin = result.noise_linearity
-    if lin is not None:
-        report.paragraph(
-            f"Speckle-noise RMS against speed: linear fit R² = {lin.r2:.3f}, slope "
-            f"{lin.slope * 1e3:.3f} mm/s per km/h. Median-SNR local minima at "
-            f"{list(result.snr_extrema.minima_kmh) or 'none'} km/h, maxima at "
-            f"{list(result.snr_extrema.maxima_kmh) or 'none'} km/h (the paper's simulation: "
-            "minimum near 4 km/h, maximum at 10–15 km/h)."
-        )
+    shape = findings["SNR against speed"]
+    report.paragraph(f"{shape.text[0].upper()}{shape.text[1:]} (the paper's simulation: "
+                     "minimum near 4 km/h, maximum at 10–15 km/h).")
+    if "speckle RMS against speed" in findings:
+        report.paragraph(f"Speckle RMS against speed: "
+                         f"{findings['speckle RMS against speed'].text}.")
     report.table(result.snr_summary[["speed_kmh", "rms_vibration_full_mean",
                                      "rms_vibration_ldv_mean", "rms_noise_mean",
                                      "snr_db_median", "snr_db_estimated_median"]],
