@@ -23,7 +23,8 @@ def test_flags_follow_the_plan_and_the_pipeline_observations():
     flags = sleeper_flags(plan, snr_db=np.array([3.0, np.nan, 1.0, -2.0, 4.0]),
                           speed_jump=np.array([False, False, True, False, False]),
                           failed_segments=failed,
-                          near_reference=np.array([True, False, False, False, False]))
+                          near_reference=np.array([True, False, False, False, False]),
+                          low_snr_db=0.0)
     f = QualityFlag
     assert flags[0] == f.EDGE | f.NEAR_REFERENCE
     assert flags[1] == f.SEPARATION_FAILED | f.NO_RESULT

@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from railldv.config import RailLdvConfig
 from railldv.errors import ConfigError, format_validation_error
+from railldv.results.schema import LOW_SNR_DB
 
 Weighting = Literal["gaussian", "centre"]
 
@@ -62,6 +63,12 @@ class ProcessOptions(BaseModel):
     )
     speed_bin_kmh: float = Field(
         2.0, gt=0, description="width of the speed bins of the box plots (Fig. 11b-c) [km/h]"
+    )
+    low_snr_db: float = Field(
+        LOW_SNR_DB, ge=-200, le=200,
+        description="LOW_SNR flag below this combined SNR [dB]; the default, -20 dB (speckle "
+        "RMS over ten times the vibration's), separates sleepers whose vibration RMS is "
+        "likely off on the default synthetic recording (docs/results-store.md)",
     )
     block_sleepers: int = Field(
         64, ge=1, le=100_000,

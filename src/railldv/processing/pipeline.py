@@ -285,7 +285,7 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
     metrics = combine_segment_results(plan.weights, blocks.rms_vibration, blocks.rms_noise)
     flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=prep.speed_jump,
                           sync=prep.sync, failed_segments=blocks.failed,
-                          near_reference=prep.near_reference)
+                          near_reference=prep.near_reference, low_snr_db=options.low_snr_db)
     n = plan.n_sleepers
     frame = sleeper_table(
         prep.recording_id, np.arange(n), time_s=prep.centre_times_s,

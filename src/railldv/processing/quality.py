@@ -9,7 +9,7 @@ import numpy as np
 
 from railldv.processing.segmentation import SegmentPlan
 from railldv.processing.sync import ClockSync
-from railldv.results.schema import QualityFlag
+from railldv.results.schema import LOW_SNR_DB, QualityFlag
 
 
 def near_reference_mask(centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
@@ -26,8 +26,11 @@ def near_reference_mask(centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
 def sleeper_flags(plan: SegmentPlan, *, snr_db: np.ndarray | None = None,
                   speed_jump: np.ndarray | None = None, sync: ClockSync | None = None,
                   failed_segments: np.ndarray | None = None,
-                  near_reference: np.ndarray | None = None) -> np.ndarray:
+                  near_reference: np.ndarray | None = None,
+                  low_snr_db: float = LOW_SNR_DB) -> np.ndarray:
     """Quality mask per sleeper from the segment plan and what the pipeline observed.
+
+    ``LOW_SNR`` is set where ``snr_db`` is below ``low_snr_db`` [dB].
 
     ``failed_segments`` is (n_sleepers, n_offsets) bool: separation raised or
     gave non-finite metrics on that segment.
@@ -48,7 +51,7 @@ def sleeper_flags(plan: SegmentPlan, *, snr_db: np.ndarray | None = None,
         flags |= QualityFlag.SYNC_RESIDUAL
     if snr_db is not None:
         snr = np.asarray(snr_db, float)
-        flags[np.isfinite(snr) & (snr < 0)] |= QualityFlag.LOW_SNR
+        flags[np.isfinite(snr) & (snr < low_snr_db)] |= QualityFlag.LOW_SNR
     if near_reference is not None:
         flags[np.asarray(near_reference, bool)] |= QualityFlag.NEAR_REFERENCE
     return flags

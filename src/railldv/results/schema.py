@@ -13,7 +13,9 @@ bit  flag                  set when
 8    ``SYNC_RESIDUAL``     the recording's clock synchronisation exceeded its tolerance
 16   ``SEPARATION_FAILED`` the separation failed on at least one segment (left out)
 32   ``NO_RESULT``         no usable segment: the metrics are NaN
-64   ``LOW_SNR``           combined SNR below 0 dB: noise dominates
+64   ``LOW_SNR``           combined SNR below ``process.low_snr_db`` (default
+                           :data:`LOW_SNR_DB`, -20 dB: speckle RMS over ten times the
+                           vibration's): the vibration RMS is likely off (docs/results-store.md)
 128  ``NEAR_REFERENCE``    within one sleeper spacing of a reference object (joint,
                            crossing); Section 5.2 leaves such sleepers out
 ==== ===================== ==========================================================
@@ -41,6 +43,13 @@ class QualityFlag(enum.IntFlag):
     NO_RESULT = 32
     LOW_SNR = 64
     NEAR_REFERENCE = 128
+
+
+#: Default ``LOW_SNR`` threshold [dB]: below it the speckle-noise RMS is more than ten times
+#: the separated vibration's. On the default synthetic recording (``railldv synth-recording``,
+#: ballasted, 5-30 km/h) a sleeper below it is about three times as likely as one above it to
+#: have its vibration RMS more than 3 dB off the truth (docs/results-store.md#quality-flags).
+LOW_SNR_DB = -20.0
 
 
 def flag_names(bits: int) -> str:
