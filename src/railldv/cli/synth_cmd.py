@@ -30,6 +30,21 @@ def _speed_range(text: str) -> tuple[float, float]:
     return out
 
 
+def true_snr_summary(truth) -> str:
+    """Both true SNRs of a synthetic recording, each named: the centre segment's (Section 4)
+    and the Gaussian-weighted one over the offset segments (Section 5.3, what ``railldv
+    process`` estimates by default and the guides compare against)."""
+    import numpy as np
+
+    def span(name: str) -> str:
+        values = np.asarray(truth[name], float)
+        return (f"{values.min():.1f} to {values.max():.1f} dB (median "
+                f"{np.median(values):.1f})")
+
+    return (f"true SNR, centre segment {span('snr_db')}; weighted over offset segments "
+            f"{span('snr_db_weighted')}")
+
+
 def synth_recording(
     out: Annotated[Path, typer.Option("--out", "-o", help="Output recording (.h5).")],
     sleepers: Annotated[int, typer.Option("--sleepers", help="Sleepers in the run.")] = 580,
@@ -73,6 +88,6 @@ def synth_recording(
     console.print(
         f"{out}: {sleepers} sleepers, {lo:g}-{hi:g} km/h, {rec.ldv_velocity.duration_s:.1f} s at "
         f"{rec.ldv_velocity.fs_hz / 1e3:g} kHz; simulated speeds "
-        f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; true SNR (centre segment) "
-        f"{min(truth['snr_db']):.1f} to {max(truth['snr_db']):.1f} dB; figure {figure}",
+        f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; {true_snr_summary(truth)}; "
+        f"figure {figure}",
         highlight=False, soft_wrap=True)

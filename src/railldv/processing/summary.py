@@ -6,6 +6,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from railldv.results.schema import QualityFlag
+
 
 @dataclass(frozen=True)
 class SyncSummary:
@@ -76,3 +78,51 @@ def _lists(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [_lists(v) for v in value]
     return value
+
+
+#: Flags that keep a sleeper out of a recording's statistics (median SNR, box plots): no
+#: result, or next to a reference object (Section 5.2 leaves those out).
+LEFT_OUT_OF_STATISTICS = int(QualityFlag.NO_RESULT | QualityFlag.NEAR_REFERENCE)
+
+
+def in_statistics(flags: Any) -> Any:
+    """True for the sleepers a recording's statistics use (see :data:`LEFT_OUT_OF_STATISTICS`)."""
+    import numpy as np
+
+    return (np.asarray(flags, np.int64) & LEFT_OUT_OF_STATISTICS) == 0
+
+
+@dataclass(frozen=True)
+class Headline:
+    """What the terminal line and the report's key box say about one processed recording."""
+
+    n_sleepers: int
+    n_with_result: int
+    n_in_statistics: int  # with a result and away from reference objects
+    speed_min_kmh: float
+    speed_max_kmh: float
+    median_snr_db: float  # over the sleepers in the statistics
+
+    def text(self) -> str:
+        left_out = self.n_sleepers - self.n_in_statistics
+        counted = (f"all {self.n_sleepers} sleepers with a result, none near a reference "
+                   "object" if left_out == 0 else
+                   f"{self.n_sleepers} sleepers, {self.n_with_result} with a result; "
+                   f"{self.n_in_statistics} in the statistics ({left_out} without a result "
+                   "or within a spacing of a reference object left out)")
+        return (f"{counted}; speed {self.speed_min_kmh:.1f}-{self.speed_max_kmh:.1f} km/h; "
+                f"median estimated SNR of the {self.n_in_statistics} "
+                f"{self.median_snr_db:.1f} dB")
+
+
+def headline(sleepers: Any) -> Headline:
+    """The :class:`Headline` of a results table (one computation for terminal and report)."""
+    import numpy as np
+
+    used = in_statistics(sleepers["flags"].to_numpy())
+    snr = sleepers["snr_db"].to_numpy(float)
+    median = float(np.median(snr[used & np.isfinite(snr)])) if np.any(used) else float("nan")
+    return Headline(
+        n_sleepers=len(sleepers), n_with_result=int(np.isfinite(snr).sum()),
+        n_in_statistics=int(used.sum()), speed_min_kmh=float(sleepers["speed_kmh"].min()),
+        speed_max_kmh=float(sleepers["speed_kmh"].max()), median_snr_db=median)

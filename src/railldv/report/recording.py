@@ -16,6 +16,7 @@ import pandas as pd
 
 from railldv.processing.blocks import separate_segment
 from railldv.processing.options import options_toml
+from railldv.processing.summary import headline
 from railldv.report.html import Report
 from railldv.results import QualityFlag
 from railldv.runs.outputs import clean_json, json_default
@@ -100,12 +101,10 @@ def write_report(result: Any, folder: Path, paths: dict[str, Path],
                  problems: list[str] = ()) -> Path:
     """``report.html``: summary, figures, per-bin table, flags, metadata, configuration."""
     summary, frame = result.summary, result.sleepers
-    ok = figures.usable_rows(frame)
     report = Report(f"railldv process: {result.recording_id}")
+    line = headline(frame).text()
     report.paragraph(
-        f"{len(frame)} sleepers ({len(ok)} with a result and away from reference objects), "
-        f"speed {frame['speed_kmh'].min():.1f}-{frame['speed_kmh'].max():.1f} km/h, median "
-        f"SNR {ok['snr_db'].median():.1f} dB. {summary.mode}; clocks: {result.sync.summary()}; "
+        f"{line[:1].upper()}{line[1:]}. {summary.mode}; clocks: {result.sync.summary()}; "
         f"LDV body-vibration correction: {'on' if summary.body_correction.used else 'off'}; "
         f"weighting: {summary.weighting} ({summary.n_offsets} segment(s) per sleeper).",
         css_class="key")

@@ -352,8 +352,6 @@ class _Batch:
 
 
 def _summary(result: RecordingResult, folder: Path) -> str:
-    frame = result.sleepers
-    ok = int(frame["snr_db"].notna().sum())
-    return (f"{len(frame)} sleepers ({ok} with a result), "
-            f"{frame['speed_kmh'].min():.1f}-{frame['speed_kmh'].max():.1f} km/h, median SNR "
-            f"{frame['snr_db'].median():.1f} dB -> {folder}")
+    from railldv.processing.summary import headline
+
+    return f"{headline(result.sleepers).text()} -> {folder}"

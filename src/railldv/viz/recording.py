@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from railldv.results import QualityFlag
+from railldv.processing.summary import in_statistics
 from railldv.viz._axes import panels
 
 if TYPE_CHECKING:
@@ -143,8 +143,7 @@ def plot_sleeper_details(details: list[dict[str, Any]], *, axes: Any = None) -> 
 
 def usable_rows(sleepers: pd.DataFrame) -> pd.DataFrame:
     """Sleepers for the statistics: a result, and not next to a reference object."""
-    bad = int(QualityFlag.NO_RESULT | QualityFlag.NEAR_REFERENCE)
-    return sleepers[(sleepers["flags"].to_numpy() & bad) == 0]
+    return sleepers[in_statistics(sleepers["flags"].to_numpy())]
 
 
 def speed_bins(speed_kmh: np.ndarray, width_kmh: float) -> np.ndarray:
