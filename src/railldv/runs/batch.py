@@ -65,6 +65,7 @@ from railldv.processing.pipeline import (
 from railldv.results import ResultsDatabase, check_database_path
 from railldv.runs.outputs import ExtraOutputs, legacy_recording_dir, recording_dir, write_outputs
 from railldv.runs.publish import recover
+from railldv.runs.replaced import replacement_note
 
 Status = Literal["processed", "skipped", "failed"]
 
@@ -151,6 +152,7 @@ class _Job:
     futures: list[Any]
     folder: Path
     caught: list[Any] = field(default_factory=list)
+    previous: dict[str, Any] | None = None  # the stored recordings row this run replaces
 
 
 def _submit(path: Path, config: RailLdvConfig, options: ProcessOptions, out_dir: Path,
@@ -329,6 +331,7 @@ class _Batch:
             job = _submit_quietly(path, self.cfg, self.opts, self.out, self.session)
         except Exception as exc:  # one bad file must not stop the batch
             return FileOutcome(path, "failed", rec_id, _one_line(path, exc))
+        job.previous = self.db.run_row(job.prep.recording_id)
         self.in_flight[job.prep.recording_id] = path
         return job
 
@@ -346,9 +349,12 @@ class _Batch:
         finally:
             self.in_flight.pop(rec_id, None)
         self.seen[rec_id] = item.path
+        message = _summary(result, paths["folder"])
+        if item.previous is not None:
+            message += "; " + replacement_note(item.previous, self.run_toml, item.fingerprint)
         return FileOutcome(item.path, "processed", rec_id,
                            result=result if self.keep_results else None,
-                           message=_summary(result, paths["folder"]), outputs=paths)
+                           message=message, outputs=paths)
 
 
 def _summary(result: RecordingResult, folder: Path) -> str:
