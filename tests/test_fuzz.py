@@ -385,7 +385,8 @@ def small_db(tmp_path_factory):
 
     db = tmp_path_factory.mktemp("db") / "r.duckdb"
     frame = sleeper_table("r1", np.arange(3), time_s=np.arange(3.0), speed_kmh=np.ones(3),
-                          rms_vibration=np.ones(3), rms_noise=np.ones(3), snr_db=np.zeros(3),
+                          rms_vibration_m_s=np.ones(3), rms_noise_m_s=np.ones(3),
+                          snr_db=np.zeros(3),
                           dominant_frequency_hz=np.ones(3), flags=np.zeros(3, int),
                           n_segments=np.ones(3, int), segment_duration_s=np.ones(3))
     store_results(db, frame, run_info(frame, source_path="x.h5", config_toml=""))

@@ -61,8 +61,8 @@ def test_recording_to_results_table(tmp_path, make_recording):
     flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=interval_outliers(centres),
                           sync=sync, near_reference=near)
     frame = sleeper_table(rec.recording_id, np.arange(plan.n_sleepers), time_s=centres,
-                          speed_kmh=speeds * 3.6, rms_vibration=metrics.rms_vibration,
-                          rms_noise=metrics.rms_noise, snr_db=metrics.snr_db,
+                          speed_kmh=speeds * 3.6, rms_vibration_m_s=metrics.rms_vibration,
+                          rms_noise_m_s=metrics.rms_noise, snr_db=metrics.snr_db,
                           dominant_frequency_hz=np.full(plan.n_sleepers, np.nan), flags=flags,
                           n_segments=metrics.n_segments,
                           segment_duration_s=plan.segment_duration_s)

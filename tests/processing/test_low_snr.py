@@ -38,7 +38,7 @@ def default_run(tmp_path_factory):
 def test_low_snr_flags_the_sleepers_whose_vibration_is_off(default_run):
     rows, truth = default_run
     flagged = (rows["flags"].to_numpy() & QualityFlag.LOW_SNR) != 0
-    error_db = 20 * np.log10(rows["rms_vibration"].to_numpy() / truth)
+    error_db = 20 * np.log10(rows["rms_vibration_m_s"].to_numpy() / truth)
     unusable = np.abs(error_db) > USABLE_WITHIN_DB
     # neither always on nor always off
     assert 0.1 < flagged.mean() < 0.6, flagged.mean()

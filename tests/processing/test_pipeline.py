@@ -63,9 +63,9 @@ def test_estimated_snr_ranks_like_the_true_snr(field, field_centre):
                            np.asarray(truth["snr_db"])).statistic
     assert rho_centre > 0.85
     # Noise is measured well either way; vibration is diluted by the ballast segments.
-    noise_ratio = result.sleepers["rms_noise"] / np.asarray(truth["rms_noise_weighted"])
+    noise_ratio = result.sleepers["rms_noise_m_s"] / np.asarray(truth["rms_noise_weighted"])
     assert 0.85 < np.median(noise_ratio) < 1.15
-    vib_ratio = field_centre.sleepers["rms_vibration"] / np.asarray(truth["rms_vibration"])
+    vib_ratio = field_centre.sleepers["rms_vibration_m_s"] / np.asarray(truth["rms_vibration"])
     assert 0.8 < np.median(vib_ratio) < 1.1
 
 

@@ -58,8 +58,8 @@ def test_pipeline_on_the_simulated_recording(synth):
     assert np.max(np.abs(result.sync.camera_to_ldv(cam) - true_map)) < 1e-3
     assert result.summary.body_correction.used is True
     # Vibration and noise levels follow the truth sleeper by sleeper.
-    assert spearmanr(frame["rms_noise"], truth["rms_noise_weighted"]).statistic > 0.9
-    assert spearmanr(frame["rms_vibration"], truth["rms_vibration_weighted"]).statistic > 0.8
+    assert spearmanr(frame["rms_noise_m_s"], truth["rms_noise_weighted"]).statistic > 0.9
+    assert spearmanr(frame["rms_vibration_m_s"], truth["rms_vibration_weighted"]).statistic > 0.8
     # The level of the SNR is right to within a few dB (it is about -18 dB here: the
     # simulated sleeper moves ~1 mm/s under 4-7 mm/s of speckle noise).
     assert abs(np.median(frame["snr_db"] - truth["snr_db_weighted"])) < 3.0

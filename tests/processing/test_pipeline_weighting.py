@@ -64,7 +64,7 @@ def test_off_centre_spike_burst_barely_moves_the_sleeper(clean_and_burst):
     # segments that see the burst lose more than 8 dB; the noise RMS (weighted linearly)
     # by the weight share times the segments' rise (measured +33 %).
     assert abs(after["snr_db"] - before["snr_db"]) < 1.5
-    noise_rise = after["rms_noise"] / before["rms_noise"] - 1
+    noise_rise = after["rms_noise_m_s"] / before["rms_noise_m_s"] - 1
     assert noise_rise < 0.5
     # An unweighted mean over the nine segments would move several times as much.
     plain_snr = np.mean(seg_snr(clean)) - np.mean(seg_snr(burst))
@@ -106,6 +106,6 @@ def test_body_vibration_is_removed_before_separation(tmp_path):
     off = process_recording(with_body, "ballasted", options={"body_correction": "off"})
     assert on.summary.body_correction.used is True
     assert off.summary.body_correction.used is False
-    assert not np.array_equal(on.sleepers["rms_vibration"], off.sleepers["rms_vibration"])
+    assert not np.array_equal(on.sleepers["rms_vibration_m_s"], off.sleepers["rms_vibration_m_s"])
     none = process_recording(without, "ballasted")
     assert none.summary.body_correction.used is False

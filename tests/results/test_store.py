@@ -33,7 +33,7 @@ def results(recording_id="rec-A", n=40, level=1e-3, no_result=()):
     flags[5] |= QualityFlag.LOW_SNR
     return sleeper_table(
         recording_id, sleepers, time_s=0.5 + 0.1 * sleepers, speed_kmh=18 + 0.1 * sleepers,
-        rms_vibration=level * (1 + 0.01 * sleepers), rms_noise=np.full(n, 2e-4),
+        rms_vibration_m_s=level * (1 + 0.01 * sleepers), rms_noise_m_s=np.full(n, 2e-4),
         snr_db=np.full(n, 13.0), dominant_frequency_hz=np.full(n, 120.0), flags=flags,
         n_segments=np.full(n, 9), segment_duration_s=np.full(n, 0.044))
 
@@ -71,7 +71,7 @@ def test_reprocessing_replaces_rows_once(tmp_path):
     assert counts.to_dict("list") == {"recording_id": ["rec-A", "rec-B"], "n": [35, 10],
                                       "u": [35, 10]}
     a = read_sleepers(db, "rec-A")
-    np.testing.assert_allclose(a["rms_vibration"], 3e-3 * (1 + 0.01 * np.arange(35)))
+    np.testing.assert_allclose(a["rms_vibration_m_s"], 3e-3 * (1 + 0.01 * np.arange(35)))
     recs = query(db, "SELECT * FROM recordings ORDER BY recording_id")
     assert recs["recording_id"].tolist() == ["rec-A", "rec-B"]
     assert recs.loc[0, "config_toml"] == "second = true\n"
@@ -107,7 +107,7 @@ def test_exception_between_delete_and_insert_keeps_previous_rows(tmp_path, monke
     pd.testing.assert_frame_equal(query(db, "SELECT * FROM recordings"), before_run)
     monkeypatch.undo()
     save(tmp_path, results(level=2e-3))  # the database is still usable
-    assert read_sleepers(db)["rms_vibration"].iloc[0] == pytest.approx(2e-3)
+    assert read_sleepers(db)["rms_vibration_m_s"].iloc[0] == pytest.approx(2e-3)
 
 
 def test_killed_process_mid_write_keeps_previous_rows(tmp_path):
@@ -146,8 +146,8 @@ def test_bad_tables_are_refused(tmp_path):
     with pytest.raises(StoreError, match=r"lacks columns \['snr_db'\]"):
         check_sleeper_table(frame.drop(columns="snr_db"))
     with pytest.raises(StoreError, match="different lengths"):
-        sleeper_table("r", [0, 1], time_s=[0.0], speed_kmh=[1, 2], rms_vibration=[1, 2],
-                      rms_noise=[1, 2], snr_db=[1, 2], dominant_frequency_hz=[1, 2],
+        sleeper_table("r", [0, 1], time_s=[0.0], speed_kmh=[1, 2], rms_vibration_m_s=[1, 2],
+                      rms_noise_m_s=[1, 2], snr_db=[1, 2], dominant_frequency_hz=[1, 2],
                       flags=[0, 0], n_segments=[1, 1], segment_duration_s=[1, 1])
 
 

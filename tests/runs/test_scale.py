@@ -84,7 +84,7 @@ def test_peak_memory_does_not_grow_with_recording_length(long_pair, tmp_path):
 
 
 def _max_diff(a, b) -> float:
-    cols = ["time_s", "speed_kmh", "rms_vibration", "rms_noise", "snr_db",
+    cols = ["time_s", "speed_kmh", "rms_vibration_m_s", "rms_noise_m_s", "snr_db",
             "dominant_frequency_hz"]
     assert (a.sleepers["flags"].to_numpy() == b.sleepers["flags"].to_numpy()).all()
     diffs = [np.nanmax(np.abs(a.sleepers[c].to_numpy() - b.sleepers[c].to_numpy()))

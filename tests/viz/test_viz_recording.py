@@ -39,11 +39,11 @@ def sleepers() -> pd.DataFrame:
     flags[2], flags[7] = QualityFlag.NO_RESULT, QualityFlag.NEAR_REFERENCE | QualityFlag.EDGE
     frame = pd.DataFrame({"sleeper": np.arange(N), "speed_kmh": np.linspace(11.0, 19.0, N),
                           "dominant_frequency_hz": 150 + 10 * rng.random(N),
-                          "rms_vibration": 1e-3 * (1 + rng.random(N)),
-                          "rms_noise": 2e-4 * (1 + rng.random(N)),
+                          "rms_vibration_m_s": 1e-3 * (1 + rng.random(N)),
+                          "rms_noise_m_s": 2e-4 * (1 + rng.random(N)),
                           "snr_db": 12 + rng.random(N), "flags": flags})
     # The left-out sleepers carry values far outside the others: drawn, they would show.
-    frame.loc[[2, 7], ["rms_vibration", "rms_noise", "snr_db"]] = 1.0
+    frame.loc[[2, 7], ["rms_vibration_m_s", "rms_noise_m_s", "snr_db"]] = 1.0
     return frame
 
 
@@ -90,7 +90,7 @@ def test_boxplots_leave_out_flagged_sleepers_and_show_mm_per_s(sleepers):
     is_own_figure(fig, (15, 4), 120)
     usable = sleepers.drop(index=[2, 7])
     centres = np.unique((np.floor(usable["speed_kmh"] / 4.0) + 0.5) * 4.0)
-    for ax, (column, scale) in zip(fig.axes, (("rms_vibration", 1e3), ("rms_noise", 1e3),
+    for ax, (column, scale) in zip(fig.axes, (("rms_vibration_m_s", 1e3), ("rms_noise_m_s", 1e3),
                                               ("snr_db", 1.0)), strict=True):
         drawn = np.concatenate([xy(ln)[1] for ln in ax.get_lines()])
         values = usable[column].to_numpy() * scale

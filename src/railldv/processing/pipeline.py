@@ -289,8 +289,8 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
     n = plan.n_sleepers
     frame = sleeper_table(
         prep.recording_id, np.arange(n), time_s=prep.centre_times_s,
-        speed_kmh=prep.speeds_m_s * KMH_PER_MS, rms_vibration=metrics.rms_vibration,
-        rms_noise=metrics.rms_noise, snr_db=metrics.snr_db,
+        speed_kmh=prep.speeds_m_s * KMH_PER_MS, rms_vibration_m_s=metrics.rms_vibration,
+        rms_noise_m_s=metrics.rms_noise, snr_db=metrics.snr_db,
         dominant_frequency_hz=blocks.dominant_hz, flags=flags,
         n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s)
     ldv = prep.recording.ldv_velocity

@@ -84,8 +84,8 @@ def _bin_summary(result: Any) -> pd.DataFrame:
     grouped = rows.assign(speed_bin_kmh=bins).groupby("speed_bin_kmh")
     return pd.DataFrame({
         "sleepers": grouped.size(),
-        "median RMS vibration [mm/s]": grouped["rms_vibration"].median() * 1e3,
-        "median RMS noise [mm/s]": grouped["rms_noise"].median() * 1e3,
+        "median RMS vibration [mm/s]": grouped["rms_vibration_m_s"].median() * 1e3,
+        "median RMS noise [mm/s]": grouped["rms_noise_m_s"].median() * 1e3,
         "median SNR [dB]": grouped["snr_db"].median(),
         "median dominant f [Hz]": grouped["dominant_frequency_hz"].median(),
     }).reset_index()

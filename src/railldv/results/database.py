@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from railldv.errors import StoreError
-from railldv.results.schema import SLEEPER_COLUMNS
+from railldv.results.schema import RESULTS_SCHEMA_VERSION, SLEEPER_COLUMNS, renames_since
 
 #: Seconds a writer waits for another process to release the database.
 LOCK_TIMEOUT_S = 10.0
@@ -36,6 +36,7 @@ _SLEEPERS_DDL = (
 )
 # Stores written before the per-recording folder was recorded lack the column.
 _MIGRATIONS = ("ALTER TABLE recordings ADD COLUMN IF NOT EXISTS folder VARCHAR",)
+_SCHEMA_DDL = "CREATE TABLE IF NOT EXISTS railldv_schema (version INTEGER NOT NULL)"
 
 _DUCKDB_MAGIC = b"DUCK"
 _HELD_BY = re.compile(r"Conflicting lock is held in (.+?) \(PID (\d+)\)")
@@ -108,12 +109,15 @@ class ResultsDatabase:
         self.con = _connect_for_write(
             self.path, LOCK_TIMEOUT_S if timeout_s is None else timeout_s)
         try:
+            self.migrated_from = migrate(self.con)
             for sql in (_RECORDINGS_DDL, _SLEEPERS_DDL, *_MIGRATIONS):
                 self.con.execute(sql)
         except duckdb.Error as exc:
             self.con.close()
             raise StoreError(f"{self.path}: not a railldv results database "
                              f"({' '.join(str(exc).split())})") from exc
+        if self.migrated_from is not None:
+            self.wrote = True  # a migrated store is kept even if nothing else is written
 
     def run_row(self, recording_id: str) -> dict[str, Any] | None:
         """The ``recordings`` row of ``recording_id`` as a dict, or None."""
@@ -137,6 +141,73 @@ class ResultsDatabase:
         self.close()
 
 
+def stored_version(con: Any) -> int | None:
+    """The results-schema version of the database on ``con``: its ``railldv_schema`` row;
+    1 for a store of railldv 0.1 (tables, no version); None for an empty database."""
+    tables = {row[0] for row in con.execute(
+        "SELECT table_name FROM information_schema.tables WHERE table_schema = 'main'"
+    ).fetchall()}
+    if "railldv_schema" in tables:
+        row = con.execute("SELECT max(version) FROM railldv_schema").fetchone()
+        return int(row[0]) if row and row[0] is not None else 1
+    return 1 if "sleepers" in tables else None
+
+
+def migrate(con: Any) -> int | None:
+    """Bring the database on ``con`` to :data:`RESULTS_SCHEMA_VERSION` in one transaction.
+
+    Columns are renamed by :data:`~railldv.results.schema.COLUMN_RENAMES` (the rows are kept);
+    returns the version migrated from, or None when nothing had to change. A store of a newer
+    railldv is refused: its columns are not known here.
+    """
+    version = stored_version(con)
+    if version is not None and version > RESULTS_SCHEMA_VERSION:
+        raise StoreError(f"the results database has schema version {version}, newer than this "
+                         f"railldv's {RESULTS_SCHEMA_VERSION}; upgrade railldv to open it")
+    if version == RESULTS_SCHEMA_VERSION:
+        return None
+    con.execute("BEGIN TRANSACTION")
+    try:
+        if version is not None:
+            present = {row[0] for row in con.execute(
+                "SELECT column_name FROM information_schema.columns "
+                "WHERE table_name = 'sleepers'").fetchall()}
+            for old, new in renames_since(version).items():
+                if old in present:
+                    con.execute(f'ALTER TABLE sleepers RENAME COLUMN "{old}" TO "{new}"')
+        con.execute(_SCHEMA_DDL)
+        con.execute("DELETE FROM railldv_schema")
+        con.execute("INSERT INTO railldv_schema VALUES (?)", [RESULTS_SCHEMA_VERSION])
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+    return version
+
+
+def _migrate_for_reading(path: Path) -> None:
+    """Migrate an older store before a read-only connection opens it (a query must see the
+    current columns); a store that cannot be opened for writing says how to fix it."""
+    import duckdb
+
+    try:
+        con = duckdb.connect(str(path), read_only=True)
+    except duckdb.Error:
+        return  # the read-only open below reports it
+    try:
+        version = stored_version(con)
+    finally:
+        con.close()
+    if version is None or version == RESULTS_SCHEMA_VERSION:
+        return
+    try:
+        ResultsDatabase(path).close()
+    except StoreError as exc:
+        raise StoreError(f"{path}: written by an older railldv (results schema {version}); "
+                         f"it is migrated to schema {RESULTS_SCHEMA_VERSION} when opened for "
+                         f"writing, which failed: {exc}") from exc
+
+
 # Statement kinds a query may run; everything else (COPY, EXPORT, ATTACH, INSTALL, LOAD,
 # PRAGMA, SET, CALL, CREATE, INSERT, ...) is refused before it runs.
 _QUERY_TYPES = ("SELECT", "EXPLAIN")
@@ -149,6 +220,7 @@ def read_only_connection(db_path: str | os.PathLike) -> Any:
     path = Path(db_path)
     if not path.is_file():
         raise StoreError(f"{path}: no such results database")
+    _migrate_for_reading(path)
     config = {"enable_external_access": False, "autoinstall_known_extensions": False,
               "autoload_known_extensions": False, "lock_configuration": True}
     try:

@@ -57,14 +57,26 @@ def flag_names(bits: int) -> str:
     return "|".join(f.name for f in QualityFlag if int(bits) & f.value and f.name)
 
 
+#: Version of the results schema: the columns below, in the database (table
+#: ``railldv_schema``) and in the metadata of every ``sleepers.parquet``. A store of an older
+#: version is migrated when opened (:data:`COLUMN_RENAMES`, :mod:`railldv.results.database`).
+RESULTS_SCHEMA_VERSION = 2
+
+#: The column renames of each schema version, as data: ``{version: {old name: new name}}``;
+#: a store at ``version - 1`` becomes ``version`` by these renames. Version 2 gave the
+#: velocities their unit (railldv 0.1 wrote ``rms_vibration``, ``rms_noise`` in m/s).
+COLUMN_RENAMES: dict[int, dict[str, str]] = {
+    2: {"rms_vibration": "rms_vibration_m_s", "rms_noise": "rms_noise_m_s"},
+}
+
 #: Result columns and their types (units in the names; velocities in m/s).
 SLEEPER_COLUMNS: dict[str, str] = {
     "recording_id": "VARCHAR",
     "sleeper": "INTEGER",  # sleeper number along the run (camera order)
     "time_s": "DOUBLE",  # sleeper-centre time, LDV clock [s]
     "speed_kmh": "DOUBLE",
-    "rms_vibration": "DOUBLE",  # RMS of the separated sleeper vibration [m/s]
-    "rms_noise": "DOUBLE",  # RMS of the separated speckle noise [m/s]
+    "rms_vibration_m_s": "DOUBLE",  # RMS of the separated sleeper vibration [m/s]
+    "rms_noise_m_s": "DOUBLE",  # RMS of the separated speckle noise [m/s]
     "snr_db": "DOUBLE",  # Eq. 13 [dB]
     "dominant_frequency_hz": "DOUBLE",
     "flags": "INTEGER",  # QualityFlag bit mask
@@ -73,13 +85,24 @@ SLEEPER_COLUMNS: dict[str, str] = {
     "segment_duration_s": "DOUBLE",  # d / v
 }
 
+def renames_since(version: int) -> dict[str, str]:
+    """Old column name -> current name for a store written at schema ``version``."""
+    out: dict[str, str] = {}
+    for step in range(version + 1, RESULTS_SCHEMA_VERSION + 1):
+        for old, new in COLUMN_RENAMES.get(step, {}).items():
+            first = next((k for k, v in out.items() if v == old), old)
+            out[first] = new
+    return out
+
+
 def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: Any,
-                  rms_vibration: Any, rms_noise: Any, snr_db: Any,
+                  rms_vibration_m_s: Any, rms_noise_m_s: Any, snr_db: Any,
                   dominant_frequency_hz: Any, flags: Any, n_segments: Any,
                   segment_duration_s: Any) -> pd.DataFrame:
     """Build a validated results table for one recording from per-sleeper arrays."""
     columns = {"sleeper": sleeper, "time_s": time_s, "speed_kmh": speed_kmh,
-               "rms_vibration": rms_vibration, "rms_noise": rms_noise, "snr_db": snr_db,
+               "rms_vibration_m_s": rms_vibration_m_s, "rms_noise_m_s": rms_noise_m_s,
+               "snr_db": snr_db,
                "dominant_frequency_hz": dominant_frequency_hz, "flags": flags,
                "n_segments": n_segments, "segment_duration_s": segment_duration_s}
     arrays = {k: np.atleast_1d(np.asarray(v)) for k, v in columns.items()}

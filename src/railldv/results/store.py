@@ -36,6 +36,7 @@ from railldv.fileio import write_table, write_text_atomic
 from railldv.provenance import package_version
 from railldv.results.database import ResultsDatabase, check_query, read_only_connection
 from railldv.results.schema import (
+    RESULTS_SCHEMA_VERSION,
     SLEEPER_COLUMNS,
     QualityFlag,
     check_sleeper_table,
@@ -81,7 +82,9 @@ def write_sleeper_files(out_dir: str | os.PathLike, frame: pd.DataFrame,
     """Write ``sleepers.parquet``, ``sleepers.csv`` and ``run.json`` into ``out_dir``."""
     frame = check_sleeper_table(frame)
     out = Path(out_dir)
-    paths = write_table(frame, out, "sleepers", {"railldv_run": json.dumps(asdict(run))})
+    paths = write_table(frame, out, "sleepers", {
+        "railldv_run": json.dumps(asdict(run)),
+        "railldv_results_schema": str(RESULTS_SCHEMA_VERSION)})
     try:
         paths["run"] = write_text_atomic(out / "run.json", json.dumps(asdict(run), indent=2) + "\n")
     except OSError as exc:

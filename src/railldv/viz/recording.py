@@ -161,8 +161,8 @@ def plot_speed_boxplots(sleepers: pd.DataFrame, width_kmh: float, *,
     bins = speed_bins(rows["speed_kmh"].to_numpy(), width_kmh)
     centres = np.unique(bins)
     grid = panels(axes, 1, 3, figsize=(15, 4), dpi=DPI)
-    quantities = (("rms_vibration", "RMS sleeper vibration [mm/s]", 1e3),
-                  ("rms_noise", "RMS speckle noise [mm/s]", 1e3),
+    quantities = (("rms_vibration_m_s", "RMS sleeper vibration [mm/s]", 1e3),
+                  ("rms_noise_m_s", "RMS speckle noise [mm/s]", 1e3),
                   ("snr_db", "SNR [dB] (Eq. 13)", 1.0))
     for ax, (column, label, scale) in zip(grid.axes[0], quantities, strict=True):
         values = rows[column].to_numpy() * scale
