@@ -87,12 +87,13 @@ def test_a_long_strip_is_averaged_to_the_figure_columns():
 
 def test_boxplots_leave_out_flagged_sleepers_and_show_mm_per_s(sleepers):
     fig = plot_speed_boxplots(sleepers, 4.0)
-    is_own_figure(fig, (15, 4), 120)
+    is_own_figure(fig, (12.5, 4), 120)
     usable = sleepers.drop(index=[2, 7])
     centres = np.unique((np.floor(usable["speed_kmh"] / 4.0) + 0.5) * 4.0)
     for ax, (column, scale) in zip(fig.axes, (("rms_vibration_m_s", 1e3), ("rms_noise_m_s", 1e3),
                                               ("snr_db", 1.0)), strict=True):
-        drawn = np.concatenate([xy(ln)[1] for ln in ax.get_lines()])
+        # the key's proxy artists carry no data
+        drawn = np.concatenate([xy(ln)[1] for ln in ax.get_lines() if len(ln.get_ydata())])
         values = usable[column].to_numpy() * scale
         # whiskers and fliers reach the extreme values of the sleepers shown
         np.testing.assert_allclose([drawn.min(), drawn.max()], [values.min(), values.max()])
@@ -102,8 +103,26 @@ def test_boxplots_leave_out_flagged_sleepers_and_show_mm_per_s(sleepers):
         assert positions == set(centres)
         assert ax.get_xlabel() == "speed [km/h]"
     assert [ax.get_title() for ax in fig.axes] == [
-        "RMS sleeper vibration [mm/s]", "RMS speckle noise [mm/s]", "SNR [dB] (Eq. 13)"]
-    assert f"{len(usable)} sleepers, 4 km/h bins" in fig.get_suptitle()
+        "RMS sleeper vibration", "RMS speckle noise", "SNR (Eq. 13)"]
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "RMS velocity [mm/s]", "RMS velocity [mm/s]", "SNR [dB]"]
+
+
+def test_boxplots_key_their_marks_and_count_every_sleeper(sleepers):
+    fig = plot_speed_boxplots(sleepers, 4.0)
+    labels = legend_labels(fig.axes[0])
+    assert labels[:2] == ["median", "mean"] and "box: quartiles; whiskers: 1.5 IQR" in labels
+    # the key's marks are the drawn ones: median line colour, mean marker
+    ax = fig.axes[0]
+    key = {h.get_label(): h for h in ax.get_legend().legend_handles}
+    medians = [ln for ln in ax.get_lines() if ln.get_color() == key["median"].get_color()
+               and len(ln.get_xdata()) == 2]
+    means = [ln for ln in ax.get_lines() if ln.get_marker() == key["mean"].get_marker()
+             and len(ln.get_xdata()) == 1]
+    assert medians and means
+    usable = len(sleepers) - 2
+    assert (f"{usable} of {len(sleepers)} sleepers (2 without a result or near a reference "
+            "object left out), 4 km/h bins") in fig.get_suptitle()
 
 
 def _trackside() -> pd.DataFrame:
@@ -144,22 +163,30 @@ def details():
 def test_sleeper_details_in_mm_per_s_over_ms(details):
     fig = plot_sleeper_details(details)
     is_own_figure(fig, (12, 6.8), 120)
-    grid = np.array(fig.axes).reshape(2, 2)
-    for (ax_t, ax_f), item in zip(grid, details, strict=True):
+    grid = np.array(fig.axes).reshape(2, 3)
+    for (ax_t, ax_v, ax_f), item in zip(grid, details, strict=True):
         sep, t = item["separation"], item["time_s"]
-        for name, label in (("raw", "raw x0"), ("vibration", "vibration x2"),
-                            ("noise", "noise xi")):
-            x, y = xy(line(ax_t, label))
+        for ax, name, label in ((ax_t, "raw", "raw x0"), (ax_t, "noise", "noise xi"),
+                                (ax_v, "imputed", "imputed x1"),
+                                (ax_v, "vibration", "vibration x2")):
+            x, y = xy(line(ax, label))
             np.testing.assert_allclose(x, (t - t[0]) * 1e3)
             np.testing.assert_allclose(y, getattr(sep, name) * 1e3)
-        assert legend_labels(ax_t) == ["raw x0", "imputed x1", "vibration x2", "noise xi"]
+        # the vibration has a panel of its own, not under the noise; every signal its colour
+        assert legend_labels(ax_t) == ["raw x0", "noise xi"]
+        assert legend_labels(ax_v) == ["imputed x1", "vibration x2"]
+        colours = {ln.get_label(): ln.get_color() for ln in ax_f.get_lines()
+                   if not ln.get_label().startswith("_")}
+        assert len(set(colours.values())) == 4, colours
+        assert ax_v.get_ylabel() == "velocity [mm/s]"
         f, a = xy(line(ax_f, "vibration x2"))
         assert f.max() <= 2.5 * sep.params.f_high_hz
         # the 1 mm/s sine: its frequency and amplitude, in mm/s
         assert abs(f[np.argmax(a)] - SINE_HZ[item["sleeper"]]) < 5
         assert 0.7 < a.max() < 1.1
         assert ax_t.get_ylabel() == "velocity [mm/s]" and ax_f.get_ylabel() == "amplitude [mm/s]"
-        assert ax_t.get_title() == f"sleeper {item['sleeper']} at {item['speed_kmh']:.1f} km/h"
+        assert ax_t.get_title().startswith(
+            f"sleeper {item['sleeper']} at {item['speed_kmh']:.1f} km/h")
 
 
 def _synthetic():
@@ -201,5 +228,5 @@ def test_draw_into_given_axes(sleepers, details):
     assert fig.axes[-1].get_ylabel() == "amplitude of x1 [dB re 1 mm/s]"  # the colour bar
     draws_into_given_axes(lambda **kw: plot_speed_boxplots(sleepers, 4.0, **kw), 1, 3)
     draws_into_given_axes(lambda **kw: plot_trackside(_trackside(), **kw), 1, 2)
-    draws_into_given_axes(lambda **kw: plot_sleeper_details(details, **kw), 2, 2)
+    draws_into_given_axes(lambda **kw: plot_sleeper_details(details, **kw), 2, 3)
     draws_into_given_axes(lambda **kw: plot_synthetic_truth(_synthetic(), **kw), 4, 1)

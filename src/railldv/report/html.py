@@ -24,9 +24,11 @@ body { font-family: system-ui, -apple-system, Segoe UI, Roboto, sans-serif; marg
        max-width: 72rem; color: #1d2733; line-height: 1.45; padding: 0 1rem; }
 h1 { border-bottom: 3px solid #2b6cb0; padding-bottom: .3rem; }
 h2 { margin-top: 2.2rem; color: #2b4c7e; }
-table { border-collapse: collapse; margin: .8rem 0; font-size: .9rem; }
+.table-scroll { max-width: 100%; overflow-x: auto; margin: .8rem 0; }
+table { border-collapse: collapse; font-size: .9rem; }
 th, td { border: 1px solid #c9d3df; padding: .25rem .6rem; text-align: right; }
-th { background: #edf2f7; }
+th { background: #edf2f7; vertical-align: bottom; max-width: 9rem; white-space: normal; }
+td { white-space: nowrap; }
 td.text, th.text { text-align: left; }
 figure { margin: 1rem 0; }
 figure img { max-width: 100%; border: 1px solid #e2e8f0; }
@@ -41,6 +43,8 @@ footer { margin-top: 3rem; font-size: .8rem; color: #718096; }
 
 
 def _table_html(frame: pd.DataFrame, float_format: str) -> str:
+    """The table inside a horizontally scrolling box: a table wider than the page scrolls
+    within it instead of running off the page."""
     head = "".join(
         f'<th class="{"text" if not pd.api.types.is_numeric_dtype(frame[c]) else ""}">'
         f"{html.escape(str(c))}</th>"
@@ -58,7 +62,8 @@ def _table_html(frame: pd.DataFrame, float_format: str) -> str:
             else:
                 cells.append(f'<td class="text">{html.escape(str(value))}</td>')
         rows.append("<tr>" + "".join(cells) + "</tr>")
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+    return (f'<div class="table-scroll"><table><thead><tr>{head}</tr></thead>'
+            f"<tbody>{''.join(rows)}</tbody></table></div>")
 
 
 @dataclass
@@ -77,7 +82,11 @@ class Report:
         self.parts.append(f"<p{cls}>{html.escape(text)}</p>")
         return self
 
-    def table(self, frame: pd.DataFrame, *, caption: str = "", float_format: str = ".3f") -> Report:
+    def table(self, frame: pd.DataFrame, *, caption: str = "", float_format: str = ".3f",
+              headers: dict[str, str] | None = None) -> Report:
+        """A table; ``headers`` maps column names to what the reader sees (with units)."""
+        if headers:
+            frame = frame.rename(columns=headers)
         if caption:
             self.parts.append(f"<p><strong>{html.escape(caption)}</strong></p>")
         self.parts.append(_table_html(frame, float_format))

@@ -83,12 +83,12 @@ def _bin_summary(result: Any) -> pd.DataFrame:
     bins = figures.speed_bins(rows["speed_kmh"].to_numpy(), result.options.speed_bin_kmh)
     grouped = rows.assign(speed_bin_kmh=bins).groupby("speed_bin_kmh")
     return pd.DataFrame({
-        "sleepers": grouped.size(),
+        "sleepers in the statistics": grouped.size(),
         "median RMS vibration [mm/s]": grouped["rms_vibration_m_s"].median() * 1e3,
         "median RMS noise [mm/s]": grouped["rms_noise_m_s"].median() * 1e3,
         "median SNR [dB]": grouped["snr_db"].median(),
         "median dominant f [Hz]": grouped["dominant_frequency_hz"].median(),
-    }).reset_index()
+    }).reset_index().rename(columns={"speed_bin_kmh": "speed bin centre [km/h]"})
 
 
 def _flag_counts(sleepers: pd.DataFrame) -> pd.DataFrame:

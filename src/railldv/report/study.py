@@ -42,6 +42,39 @@ def _method_pivot(performance: pd.DataFrame, column: str) -> pd.DataFrame:
     return pivot[order].reset_index()
 
 
+#: Method names as the figures' legends give them.
+METHOD_HEADERS = {"speed_kmh": "speed [km/h]", "separation": "railldv (Steps 1-3)",
+                  "raw": "raw", "direct": "direct (Step 3 only)", "median": "median filter",
+                  "wavelet": "wavelet denoising", "hampel": "Hampel filter"}
+
+#: Per-speed summary: column, header (with unit), scale from the stored SI value.
+SUMMARY_COLUMNS = (
+    ("speed_kmh", "speed [km/h]", 1.0),
+    ("rms_vibration_full_mean", "RMS sleeper response, mean [mm/s]", 1e3),
+    ("rms_vibration_ldv_mean", "RMS LDV fragment, mean [mm/s]", 1e3),
+    ("rms_noise_mean", "RMS speckle noise, mean [mm/s]", 1e3),
+    ("snr_db_median", "true SNR, median [dB]", 1.0),
+    ("snr_db_estimated_median", "estimated SNR, median [dB]", 1.0),
+)
+
+#: railldv beside the paper's Table 1, grouped by quantity (r: Pearson correlation).
+COMPARISON_HEADERS = {"speed_kmh": "speed [km/h]"} | {
+    f"{q}_corr_{part}": f"{q} r, {label}" for q in ("vibration", "noise")
+    for part, label in (("mean", "railldv mean"), ("std", "railldv std"),
+                        ("mean_paper", "paper mean"), ("std_paper", "paper std"),
+                        ("delta", "railldv − paper"))}
+
+TUNING_HEADERS = {"sweep": "sweep", "spike_percent": "P [%]", "ar_order": "p_A",
+                  "vibration_corr_mean": "vibration r, mean", "noise_corr_mean": "noise r, mean",
+                  "score": "score", "cpu_time_ms": "CPU per segment [ms]"}
+
+
+def per_speed_table(summary: pd.DataFrame) -> pd.DataFrame:
+    """The per-speed summary in the figures' units (mm/s, dB), headers with units."""
+    return pd.DataFrame({header: summary[column] * scale
+                         for column, header, scale in SUMMARY_COLUMNS})
+
+
 def build_report(result, config: RailLdvConfig, settings: StudySettings) -> Report:
     """Assemble the study report (figures referenced relative to the report)."""
     report = Report(f"railldv speed study: {config.preset or 'custom'} configuration")
@@ -60,26 +93,28 @@ def build_report(result, config: RailLdvConfig, settings: StudySettings) -> Repo
     if "speckle RMS against speed" in findings:
         report.paragraph(f"Speckle RMS against speed: "
                          f"{findings['speckle RMS against speed'].text}.")
-    report.table(result.snr_summary[["speed_kmh", "rms_vibration_full_mean",
-                                     "rms_vibration_ldv_mean", "rms_noise_mean",
-                                     "snr_db_median", "snr_db_estimated_median"]],
-                 caption="Per-speed summary (RMS in m/s, SNR in dB)", float_format=".4g")
+    report.table(per_speed_table(result.snr_summary), caption="Per-speed summary",
+                 float_format=".3g")
     report.heading("Separation performance (Table 1)")
     report.figure("table1.png", "Correlation of separated vibration and noise with the truth; "
                   "the paper's Table 1 dashed.")
     if not result.paper_comparison.empty:
-        report.table(result.paper_comparison, caption="railldv beside the paper's Table 1")
+        report.table(result.paper_comparison[list(COMPARISON_HEADERS)],
+                     caption="railldv beside the paper's Table 1 (r: Pearson correlation with "
+                             "the truth, mean and std over sleepers)",
+                     headers=COMPARISON_HEADERS)
     report.table(_method_pivot(result.performance, "vibration_corr_mean"),
-                 caption="Vibration correlation by method (mean over sleepers)")
+                 caption="Vibration correlation by method (mean over sleepers)",
+                 headers=METHOD_HEADERS)
     report.table(_method_pivot(result.performance, "noise_corr_mean"),
-                 caption="Noise correlation by method (mean over sleepers)")
+                 caption="Noise correlation by method (mean over sleepers)",
+                 headers=METHOD_HEADERS)
     if not result.tuning.empty:
         report.heading("Parameter tuning (Fig. 7)")
         report.figure("tuning.png", "Correlations, RMS errors and CPU time against P% and p_A.")
-        report.table(result.tuning[["sweep", "spike_percent", "ar_order",
-                                    "vibration_corr_mean", "noise_corr_mean", "score",
-                                    "cpu_time_s_mean"]], caption="Tuning sweeps",
-                     float_format=".4g")
+        tuning = result.tuning.assign(cpu_time_ms=result.tuning["cpu_time_s_mean"] * 1e3)
+        report.table(tuning[list(TUNING_HEADERS)], caption="Tuning sweeps",
+                     float_format=".4g", headers=TUNING_HEADERS)
     report.heading("Study settings")
     report.code(settings.model_dump_json(indent=2))
     return report

@@ -100,43 +100,64 @@ def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np
                        "(cf. Fig. 9c-d)")
 
 
-def plot_sleeper_details(details: list[dict[str, Any]], *, axes: Any = None) -> Figure:
-    """Fig. 10: per chosen sleeper, raw/imputed/vibration/noise in time and frequency.
+def _spectrum(x: np.ndarray, fs_hz: float, f_max_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Amplitude spectrum [same unit as x], zero-padded 8x: a smooth curve through the DFT."""
+    finite = np.where(np.isfinite(x), x, 0.0)
+    n_fft = 8 * len(x)
+    spec = np.abs(np.fft.rfft(finite - finite.mean(), n_fft)) * 2 / max(len(x), 1)
+    freq = np.fft.rfftfreq(n_fft, 1 / fs_hz)
+    keep = (freq > 0) & (freq <= f_max_hz)
+    return freq[keep], spec[keep]
 
-    Each entry of ``details`` has ``sleeper``, ``speed_kmh``, ``time_s`` and a
-    ``separation`` (:class:`railldv.separation.Separation`). ``axes``: len(details) x 2
-    axes (time, spectrum per sleeper) instead of a new 12 in wide figure.
+
+#: Signals of Fig. 10: attribute of the Separation, legend label, colour, time panel.
+DETAIL_PARTS = (("raw", "raw x0", "#a0aec0", 0), ("noise", "noise xi", "#dd6b20", 0),
+                ("imputed", "imputed x1", "#2b6cb0", 1), ("vibration", "vibration x2",
+                                                         "#c53030", 1))
+
+
+def plot_sleeper_details(details: list[dict[str, Any]], *, axes: Any = None) -> Figure:
+    """Fig. 10: per chosen sleeper, raw and noise, imputed and vibration, and their spectra.
+
+    The vibration is often ten times smaller than the speckle noise, so it has its own
+    time panel (with the imputed signal it is separated from) instead of lying hidden under
+    the noise. Each entry of ``details`` has ``sleeper``, ``speed_kmh``, ``time_s`` and a
+    ``separation`` (:class:`railldv.separation.Separation`). ``axes``: len(details) x 3
+    axes (raw and noise, imputed and vibration, spectra per sleeper) instead of a new
+    12 in wide figure.
     """
-    grid = panels(axes, len(details), 2, figsize=(12, 3.4 * len(details)), dpi=DPI)
-    parts = (("raw", "raw x0", "#a0aec0"), ("imputed", "imputed x1", "#2b6cb0"),
-             ("vibration", "vibration x2", "#c53030"), ("noise", "noise xi", "#718096"))
+    grid = panels(axes, len(details), 3, figsize=(12, 3.4 * len(details)), dpi=DPI)
     for row, item in zip(grid.axes, details, strict=True):
         sep, t = item["separation"], item["time_s"]
         peak = 0.0
-        for name, label, colour in parts:
+        for name, label, colour, panel in DETAIL_PARTS:
             x = np.asarray(getattr(sep, name), float)
-            row[0].plot((t - t[0]) * 1e3, x * 1e3, lw=0.7, color=colour, label=label,
-                        alpha=0.8 if name in ("raw", "noise") else 1.0)
-            finite = np.where(np.isfinite(x), x, 0.0)
-            n_fft = 8 * len(x)  # zero padding: a smooth curve through the DFT points
-            spec = np.abs(np.fft.rfft(finite - finite.mean(), n_fft)) * 2 / max(len(x), 1)
-            freq = np.fft.rfftfreq(n_fft, 1 / sep.fs_hz)
-            keep = (freq > 0) & (freq <= 2.5 * sep.params.f_high_hz)
-            row[1].semilogy(freq[keep], spec[keep] * 1e3, lw=0.8, color=colour, label=label)
-            peak = max(peak, float(spec[keep].max()) * 1e3 if keep.any() else 0.0)
+            # raw wide underneath, noise thin on top: where they differ the grey shows
+            width = {"raw": 1.8, "noise": 0.6, "imputed": 0.7, "vibration": 1.2}[name]
+            row[panel].plot((t - t[0]) * 1e3, x * 1e3, lw=width, color=colour, label=label,
+                            zorder=3 if name in ("vibration", "noise") else 2)
+            freq, spec = _spectrum(x, sep.fs_hz, 2.5 * sep.params.f_high_hz)
+            row[2].semilogy(freq, spec * 1e3, lw=1.1 if name == "vibration" else 0.8,
+                            color=colour, label=label, zorder=3 if name == "vibration" else 2)
+            peak = max(peak, float(spec.max()) * 1e3 if spec.size else 0.0)
         for f in (sep.params.f_low_hz, sep.params.f_high_hz):
             if f > 0:
-                row[1].axvline(f, color="k", lw=0.6, ls="--")
+                row[2].axvline(f, color="k", lw=0.6, ls="--")
         if peak > 0:
-            row[1].set_ylim(peak * 1e-4, peak * 2)
-        row[0].set_title(f"sleeper {item['sleeper']} at {item['speed_kmh']:.1f} km/h", fontsize=10)
-        row[0].set_xlabel("time in segment [ms]")
-        row[0].set_ylabel("velocity [mm/s]")
-        row[1].set_xlabel("frequency [Hz]")
-        row[1].set_ylabel("amplitude [mm/s]")
+            row[2].set_ylim(peak * 1e-4, peak * 2)
+        title = f"sleeper {item['sleeper']} at {item['speed_kmh']:.1f} km/h"
+        row[0].set_title(f"{title}: raw signal and noise", fontsize=10)
+        row[1].set_title("imputed signal and separated vibration", fontsize=10)
+        row[2].set_title("amplitude spectra (dashed: f_L, f_H)", fontsize=10)
+        for ax in row[:2]:
+            ax.set_xlabel("time in segment [ms]")
+            ax.set_ylabel("velocity [mm/s]")
+            ax.legend(fontsize=7, loc="upper right")
+        row[2].set_xlabel("frequency [Hz]")
+        row[2].set_ylabel("amplitude [mm/s]")
+        row[2].legend(fontsize=7, loc="upper right", ncol=2)
         for ax in row:
             ax.grid(alpha=0.3)
-        row[0].legend(fontsize=7, loc="upper right")
     return grid.finish("Separation of two sleepers: lowest and highest speed (cf. Fig. 10)",
                        tight_layout=True)
 
@@ -155,26 +176,43 @@ def plot_speed_boxplots(sleepers: pd.DataFrame, width_kmh: float, *,
                         axes: Any = None) -> Figure:
     """Fig. 11b-c: RMS vibration, RMS noise and SNR per speed bin (box plots).
 
-    ``axes``: three axes instead of a new 15 x 4 in figure.
+    Sleepers without a result or next to a reference object are left out; the title counts
+    both. Boxes span the quartiles, whiskers 1.5 IQR; the key names the median line and the
+    mean marker. ``axes``: three axes instead of a new 12.5 x 4 in figure.
     """
+    from matplotlib.lines import Line2D
+
     rows = usable_rows(sleepers)
     bins = speed_bins(rows["speed_kmh"].to_numpy(), width_kmh)
     centres = np.unique(bins)
-    grid = panels(axes, 1, 3, figsize=(15, 4), dpi=DPI)
-    quantities = (("rms_vibration_m_s", "RMS sleeper vibration [mm/s]", 1e3),
-                  ("rms_noise_m_s", "RMS speckle noise [mm/s]", 1e3),
-                  ("snr_db", "SNR [dB] (Eq. 13)", 1.0))
-    for ax, (column, label, scale) in zip(grid.axes[0], quantities, strict=True):
+    grid = panels(axes, 1, 3, figsize=(12.5, 4), dpi=DPI)
+    quantities = (("rms_vibration_m_s", "RMS sleeper vibration", "RMS velocity [mm/s]", 1e3),
+                  ("rms_noise_m_s", "RMS speckle noise", "RMS velocity [mm/s]", 1e3),
+                  ("snr_db", "SNR (Eq. 13)", "SNR [dB]", 1.0))
+    median_style = {"color": "#dd6b20", "linewidth": 1.5}
+    mean_style = {"marker": "^", "markerfacecolor": "#2f855a", "markeredgecolor": "#2f855a",
+                  "markersize": 6}
+    for ax, (column, title, ylabel, scale) in zip(grid.axes[0], quantities, strict=True):
         values = rows[column].to_numpy() * scale
         data = [values[(bins == c) & np.isfinite(values)] for c in centres]
         if centres.size:
             ax.boxplot(data, positions=centres, widths=0.7 * width_kmh, showmeans=True,
-                       manage_ticks=False, flierprops={"markersize": 3})
+                       manage_ticks=False, flierprops={"markersize": 3},
+                       medianprops=median_style, meanprops=mean_style)
         ax.set_xlabel("speed [km/h]")
-        ax.set_title(label, fontsize=10)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
-    return grid.finish(f"Speed-dependent characteristics, {len(rows)} sleepers, "
-                       f"{width_kmh:g} km/h bins (cf. Fig. 11b-c)", tight_layout=True)
+    key = [Line2D([], [], **median_style, label="median"),
+           Line2D([], [], linestyle="none", **mean_style, label="mean"),
+           Line2D([], [], color="k", lw=1, label="box: quartiles; whiskers: 1.5 IQR"),
+           Line2D([], [], color="k", marker="o", linestyle="none", markersize=3,
+                  markerfacecolor="none", label="beyond the whiskers")]
+    grid.axes[0, 0].legend(handles=key, fontsize=7, loc="upper left")
+    left_out = len(sleepers) - len(rows)
+    return grid.finish(f"Speed-dependent characteristics, {len(rows)} of {len(sleepers)} "
+                       f"sleepers ({left_out} without a result or near a reference object left "
+                       f"out), {width_kmh:g} km/h bins (cf. Fig. 11b-c)", tight_layout=True)
 
 
 def plot_trackside(trackside: pd.DataFrame, *, axes: Any = None) -> Figure:
