@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+import os
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, TypeVar
@@ -90,6 +91,58 @@ def progress_bar(description: str, total: float | None) -> Iterator[Progress]:
     with progress:
         progress.add_task(description, total=total)
         yield progress
+
+
+#: railldv's numba kernels (``cache=True``): compiled on a first run, then loaded from disk.
+KERNEL_MODULES = ("railldv.dynamics.kernels", "railldv.dynamics.modal",
+                  "railldv.speckle.kernels", "railldv.separation.filters",
+                  "railldv.separation.spikes", "railldv.separation._lagged",
+                  "railldv.separation._kalman", "railldv.separation._estimate")
+
+#: What a progress bar says while the kernels compile.
+COMPILING = "compiling kernels (first run only)"
+
+
+def kernels_uncompiled(modules: Iterable[str] = KERNEL_MODULES) -> list[str]:
+    """The cached numba kernels of ``modules`` with no compiled copy on disk yet (numba's
+    cache index missing) and none in this process: a run calling them compiles them first,
+    which takes minutes on a small machine. Empty once compiled."""
+    import importlib
+
+    missing = []
+    for name in modules:
+        module = importlib.import_module(name)
+        for attr, obj in vars(module).items():
+            cache = getattr(obj, "_cache", None)
+            index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+            if index is None or getattr(obj, "signatures", None):
+                continue  # not a disk-cached kernel, or already compiled in this process
+            if not os.path.exists(index):
+                missing.append(f"{name}.{attr}")
+    return missing
+
+
+@contextmanager
+def work_bar(description: str, total: float | None,
+             modules: Iterable[str] = KERNEL_MODULES) -> Iterator[Callable[..., None]]:
+    """A progress bar for work that calls numba kernels; yields ``update(completed, total)``.
+
+    While nothing is done and a kernel still has to be compiled, the bar says
+    :data:`COMPILING` instead of sitting silently at 0 (a first run compiles for minutes)."""
+    compiling = bool(kernels_uncompiled(modules))
+    with progress_bar(f"{description}: {COMPILING}" if compiling else description,
+                      total) as bar:
+        task = bar.tasks[0].id
+        state = {"compiling": compiling}
+
+        def update(completed: float, total: float | None = None) -> None:
+            if state["compiling"] and completed > 0:
+                state["compiling"] = False
+                bar.update(task, description=description)
+            bar.update(task, completed=completed,
+                       **({"total": total} if total is not None else {}))
+
+        yield update
 
 
 def track(items: Iterable[T], description: str, total: int | None = None) -> Iterator[T]:

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from railldv.cli._common import (
+    COMPILING,
     ConfigOption,
     DaskLocalOption,
     SchedulerOption,
@@ -17,10 +18,16 @@ from railldv.cli._common import (
     console,
     err_console,
     execution_from,
+    kernels_uncompiled,
     progress_bar,
     styled,
 )
 from railldv.config import PROCESS_PRESET
+
+#: The kernels ``railldv process`` calls (the separation's).
+SEPARATION = ("railldv.separation.filters", "railldv.separation.spikes",
+              "railldv.separation._lagged", "railldv.separation._kalman",
+              "railldv.separation._estimate")
 
 
 def process(
@@ -72,14 +79,23 @@ def process(
     failed = 0
     # A bar only on a terminal: piped stderr keeps exactly one line per failed file.
     bar_context = progress_bar("starting", None) if err_console.is_terminal else nullcontext()
+    # the separation kernels compile on a first run: the bar says so instead of sitting at 0
+    compiling = {"now": err_console.is_terminal and bool(kernels_uncompiled(SEPARATION))}
     with bar_context as bar:
+        current = {"name": ""}
 
         def on_start(path: Path) -> None:
+            current["name"] = path.name
             if bar is not None:
-                bar.reset(bar.tasks[0].id, description=path.name, total=None, completed=0)
+                note = f": {COMPILING}" if compiling["now"] else ""
+                bar.reset(bar.tasks[0].id, description=path.name + note, total=None,
+                          completed=0)
 
         def on_progress(done: int, total: int) -> None:
             if bar is not None:
+                if compiling["now"] and done > 0:
+                    compiling["now"] = False
+                    bar.update(bar.tasks[0].id, description=current["name"])
                 bar.update(bar.tasks[0].id, completed=done, total=total)
 
         def on_done(outcome) -> None:

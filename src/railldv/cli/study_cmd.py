@@ -16,8 +16,8 @@ from railldv.cli._common import (
     WorkersOption,
     console,
     execution_from,
-    progress_bar,
     resolve_config,
+    work_bar,
 )
 from railldv.config import SIMULATION_PRESET
 
@@ -34,7 +34,9 @@ def study(
     seeds: Annotated[int, typer.Option(help="Track and noise realisations per speed.")] = 1,
     seed: Annotated[int, typer.Option(help="Base seed of every random draw.")] = 0,
     quick: Annotated[
-        bool, typer.Option("--quick", help="A few speeds and fewer sweep points (about a minute).")
+        bool, typer.Option("--quick", help="4 speeds and shorter sweeps: about 7 s of CPU once "
+                           "the kernels are compiled; a first run compiles them first (~1 min "
+                           "of CPU; 1-3 min on 2 busy cores).")
     ] = False,
     workers: WorkersOption = 1,
     scheduler: SchedulerOption = None,
@@ -55,10 +57,9 @@ def study(
     n_tasks = len(settings.speeds_kmh) * settings.n_seeds
     console.print(f"study: {len(settings.speeds_kmh)} speeds × {settings.n_seeds} seed(s) × "
                   f"{settings.n_sleepers} sleepers on {execution.describe()}")
-    with progress_bar("simulating and separating", n_tasks) as bar:
-        task_id = bar.tasks[0].id
+    with work_bar("simulating and separating", n_tasks) as update:
         result = run_study(cfg, settings, out, execution,
-                           progress=lambda done, total: bar.update(task_id, completed=done))
+                           progress=lambda done, total: update(done))
     _print_summary(result, settings, out)
 
 

@@ -13,8 +13,8 @@ from railldv.cli._common import (
     WorkersOption,
     console,
     execution_from,
-    progress_bar,
     resolve_config,
+    work_bar,
 )
 from railldv.config import PROCESS_PRESET
 
@@ -76,11 +76,8 @@ def synth_recording(
                      n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id)
     spec.check()
     execution = execution_from(workers)
-    with progress_bar("simulating track and speckle", None) as bar:
-        task = bar.tasks[0].id
-        rec = synthetic_recording(
-            cfg, spec, execution=execution,
-            progress=lambda done, total: bar.update(task, completed=done, total=total))
+    with work_bar("simulating track and speckle", None) as update:
+        rec = synthetic_recording(cfg, spec, execution=execution, progress=update)
     write_recording(out, rec, overwrite=force)
     # cropped tight, as this figure always was
     figure = save_figure(plot_synthetic_truth(rec), out.with_suffix(".png"), tight=True)
