@@ -38,7 +38,7 @@ def kernel_module(tmp_path, monkeypatch):
 
 def test_an_uncompiled_kernel_is_found_and_a_compiled_one_is_not(kernel_module, tmp_path):
     name = "railldv_test_kernel_mod"
-    assert common.kernels_uncompiled([name]) == [f"{name}.twice"]
+    assert common.kernels_uncompiled([name]) == [name]
     assert kernel_module.twice(2.0) == 4.0  # compiles, writes the disk cache
     assert common.kernels_uncompiled([name]) == []
     # a new process finds it on disk: no compiling on the second run
@@ -47,6 +47,19 @@ def test_an_uncompiled_kernel_is_found_and_a_compiled_one_is_not(kernel_module, 
     out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True,
                          text=True, timeout=300, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_a_warm_cache_says_nothing_to_compile():
+    # the test session has run railldv's kernels at least once in its cache folder
+    code = ("import numpy as np; from railldv.separation import separate; "
+            "from railldv.config import load_config; "
+            "separate(np.sin(np.arange(2000) / 7.0), 20e3, load_config('ballasted').separation)"
+            "; from railldv.cli._common import kernels_uncompiled; "
+            "print(kernels_uncompiled(['railldv.separation._kalman', "
+            "'railldv.separation.filters']))")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           timeout=600, check=True).stdout.strip() for _ in range(2)]
+    assert runs[1] == "[]"
 
 
 def test_railldvs_kernels_are_all_seen():

@@ -104,21 +104,21 @@ COMPILING = "compiling kernels (first run only)"
 
 
 def kernels_uncompiled(modules: Iterable[str] = KERNEL_MODULES) -> list[str]:
-    """The cached numba kernels of ``modules`` with no compiled copy on disk yet (numba's
-    cache index missing) and none in this process: a run calling them compiles them first,
-    which takes minutes on a small machine. Empty once compiled."""
+    """The ``modules`` none of whose disk-cached numba kernels is compiled yet, on disk
+    (numba's cache index) or in this process: a run calling them compiles first, which
+    takes minutes on a small machine. Empty once a run has compiled them. (Per module: a
+    kernel only ever called from other kernels is compiled into them and gets no index.)"""
     import importlib
 
     missing = []
     for name in modules:
-        module = importlib.import_module(name)
-        for attr, obj in vars(module).items():
-            cache = getattr(obj, "_cache", None)
-            index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-            if index is None or getattr(obj, "signatures", None):
-                continue  # not a disk-cached kernel, or already compiled in this process
-            if not os.path.exists(index):
-                missing.append(f"{name}.{attr}")
+        kernels = [obj for obj in vars(importlib.import_module(name)).values()
+                   if getattr(getattr(getattr(obj, "_cache", None), "_cache_file", None),
+                              "_index_path", None) is not None]
+        if kernels and not any(getattr(k, "signatures", None)
+                               or os.path.exists(k._cache._cache_file._index_path)
+                               for k in kernels):
+            missing.append(name)
     return missing
 
 
