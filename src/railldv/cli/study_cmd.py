@@ -16,8 +16,8 @@ from railldv.cli._common import (
     WorkersOption,
     console,
     execution_from,
-    progress_bar,
     resolve_config,
+    work_bar,
 )
 from railldv.config import SIMULATION_PRESET
 
@@ -34,7 +34,9 @@ def study(
     seeds: Annotated[int, typer.Option(help="Track and noise realisations per speed.")] = 1,
     seed: Annotated[int, typer.Option(help="Base seed of every random draw.")] = 0,
     quick: Annotated[
-        bool, typer.Option("--quick", help="A few speeds and fewer sweep points (about a minute).")
+        bool, typer.Option("--quick", help="4 speeds and shorter sweeps: about 7 s of CPU once "
+                           "the kernels are compiled; a first run compiles them first (~1 min "
+                           "of CPU; 1-3 min on 2 busy cores).")
     ] = False,
     workers: WorkersOption = 1,
     scheduler: SchedulerOption = None,
@@ -55,11 +57,10 @@ def study(
     n_tasks = len(settings.speeds_kmh) * settings.n_seeds
     console.print(f"study: {len(settings.speeds_kmh)} speeds × {settings.n_seeds} seed(s) × "
                   f"{settings.n_sleepers} sleepers on {execution.describe()}")
-    with progress_bar("simulating and separating", n_tasks) as bar:
-        task_id = bar.tasks[0].id
+    with work_bar("simulating and separating", n_tasks) as update:
         result = run_study(cfg, settings, out, execution,
-                           progress=lambda done, total: bar.update(task_id, completed=done))
-    _print_summary(result, out)
+                           progress=lambda done, total: update(done))
+    _print_summary(result, settings, out)
 
 
 def _settings(quick, chosen, settings_cls, quick_fn):
@@ -74,28 +75,14 @@ def _settings(quick, chosen, settings_cls, quick_fn):
             from None
 
 
-def _print_summary(result, out: Path) -> None:
-    opt = result.optimum
+def _print_summary(result, settings, out: Path) -> None:
+    from railldv.studies.findings import study_findings
+
     table = Table(title="railldv study")
     table.add_column("result")
     table.add_column("value")
-    table.add_row("optimal speed", f"{opt.optimal_speed_kmh:g} km/h "
-                  f"(band {opt.band_low_kmh:g}–{opt.band_high_kmh:g} km/h, "
-                  f"median SNR {opt.median_snr_db:.1f} dB)")
-    from railldv.studies.analysis import recovery_peak
-
-    peak = recovery_peak(result.snr_summary)
-    if peak is not None:
-        table.add_row("SNR peak above the low-speed dip",
-                      f"{peak.peak_kmh:g} km/h ({peak.peak_db:.1f} dB; dip at "
-                      f"{peak.minimum_kmh:g} km/h)")
-    rec = result.recommendation
-    if rec is not None:
-        table.add_row("recommended separation",
-                      f"P = {rec.spike_percent:g} %, p_A = {rec.ar_order} "
-                      f"(score {rec.score:.3f})")
-    if result.noise_linearity is not None:
-        table.add_row("speckle RMS linear in speed", f"R² = {result.noise_linearity.r2:.3f}")
+    for finding in study_findings(result, settings):
+        table.add_row(finding.label, finding.text)
     if result.warnings:  # kept in the log, not printed
         table.add_row("warnings", f"{len(result.warnings)} distinct, in {out / 'study.json'}")
     table.add_row("report", str(out / "report.html"))

@@ -13,8 +13,8 @@ from railldv.cli._common import (
     WorkersOption,
     console,
     execution_from,
-    progress_bar,
     resolve_config,
+    work_bar,
 )
 from railldv.config import PROCESS_PRESET
 
@@ -28,6 +28,21 @@ def _speed_range(text: str) -> tuple[float, float]:
     except ValueError:
         raise InvalidParameterError(f"--speeds must look like 5:30 (km/h), got {text!r}") from None
     return out
+
+
+def true_snr_summary(truth) -> str:
+    """Both true SNRs of a synthetic recording, each named: the centre segment's (Section 4)
+    and the Gaussian-weighted one over the offset segments (Section 5.3, what ``railldv
+    process`` estimates by default and the guides compare against)."""
+    import numpy as np
+
+    def span(name: str) -> str:
+        values = np.asarray(truth[name], float)
+        return (f"{values.min():.1f} to {values.max():.1f} dB (median "
+                f"{np.median(values):.1f})")
+
+    return (f"true SNR, centre segment {span('snr_db')}; weighted over offset segments "
+            f"{span('snr_db_weighted')}")
 
 
 def synth_recording(
@@ -61,11 +76,8 @@ def synth_recording(
                      n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id)
     spec.check()
     execution = execution_from(workers)
-    with progress_bar("simulating track and speckle", None) as bar:
-        task = bar.tasks[0].id
-        rec = synthetic_recording(
-            cfg, spec, execution=execution,
-            progress=lambda done, total: bar.update(task, completed=done, total=total))
+    with work_bar("simulating track and speckle", None) as update:
+        rec = synthetic_recording(cfg, spec, execution=execution, progress=update)
     write_recording(out, rec, overwrite=force)
     # cropped tight, as this figure always was
     figure = save_figure(plot_synthetic_truth(rec), out.with_suffix(".png"), tight=True)
@@ -73,6 +85,6 @@ def synth_recording(
     console.print(
         f"{out}: {sleepers} sleepers, {lo:g}-{hi:g} km/h, {rec.ldv_velocity.duration_s:.1f} s at "
         f"{rec.ldv_velocity.fs_hz / 1e3:g} kHz; simulated speeds "
-        f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; true SNR (centre segment) "
-        f"{min(truth['snr_db']):.1f} to {max(truth['snr_db']):.1f} dB; figure {figure}",
+        f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; {true_snr_summary(truth)}; "
+        f"figure {figure}",
         highlight=False, soft_wrap=True)

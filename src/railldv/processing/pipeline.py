@@ -89,6 +89,7 @@ class PreparedRecording:
     body_highpass_hz: float
     trackside_highpass_hz: float
     trackside: dict[int, tuple[int, ...]]  # sleeper -> accelerometer columns
+    low_snr_db: float  # the LOW_SNR flag's threshold (ProcessOptions.low_snr_db)
 
     @property
     def recording_id(self) -> str:
@@ -198,7 +199,7 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
         speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
-        trackside=_trackside_map(rec))
+        trackside=_trackside_map(rec), low_snr_db=options.low_snr_db)
 
 
 def _trackside_map(rec: Recording) -> dict[int, tuple[int, ...]]:

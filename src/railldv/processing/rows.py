@@ -34,10 +34,11 @@ def sleeper_rows(prep: PreparedRecording, first_sleeper: int, rms_vibration: np.
     metrics = combine_segment_results(plan.weights, rms_vibration, rms_noise)
     flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=prep.speed_jump[rows],
                           sync=prep.sync, failed_segments=failed,
-                          near_reference=prep.near_reference[rows])
+                          near_reference=prep.near_reference[rows],
+                          low_snr_db=prep.low_snr_db)
     return sleeper_table(
         prep.recording_id, np.arange(rows.start, rows.stop), time_s=prep.centre_times_s[rows],
-        speed_kmh=prep.speeds_m_s[rows] * KMH_PER_MS, rms_vibration=metrics.rms_vibration,
-        rms_noise=metrics.rms_noise, snr_db=metrics.snr_db, dominant_frequency_hz=dominant_hz,
+        speed_kmh=prep.speeds_m_s[rows] * KMH_PER_MS, rms_vibration_m_s=metrics.rms_vibration,
+        rms_noise_m_s=metrics.rms_noise, snr_db=metrics.snr_db, dominant_frequency_hz=dominant_hz,
         flags=flags, n_segments=metrics.n_segments,
         segment_duration_s=plan.segment_duration_s)

@@ -18,22 +18,11 @@ from railldv.fileio import write_table
 from railldv.provenance import package_version
 from railldv.report.html import Report
 from railldv.runs.warning_log import warning_lines
+from railldv.studies.findings import study_findings
 from railldv.studies.runner import StudyResult, paper_table1
 from railldv.studies.settings import StudySettings
 from railldv.viz import save_figure
 from railldv.viz import study as plots
-
-
-def _optimum_sentence(result) -> str:
-
-    opt = result.optimum
-    band = (f"{opt.band_low_kmh:g}–{opt.band_high_kmh:g} km/h"
-            if opt.band_low_kmh != opt.band_high_kmh else f"{opt.band_low_kmh:g} km/h")
-    return (
-        f"Highest median SNR at {opt.optimal_speed_kmh:g} km/h "
-        f"({opt.median_snr_db:.1f} dB); {round(100 * opt.band_level)} % bootstrap "
-        f"band over sleepers and seeds: {band}."
-    )
 
 
 def _recommendation_sentence(result, settings: StudySettings) -> str:
@@ -57,43 +46,79 @@ def _method_pivot(performance: pd.DataFrame, column: str) -> pd.DataFrame:
     return pivot[order].reset_index()
 
 
+#: Method names as the figures' legends give them.
+METHOD_HEADERS = {"speed_kmh": "speed [km/h]", "separation": "railldv (Steps 1-3)",
+                  "raw": "raw", "direct": "direct (Step 3 only)", "median": "median filter",
+                  "wavelet": "wavelet denoising", "hampel": "Hampel filter"}
+
+#: Per-speed summary: column, header (with unit), scale from the stored SI value.
+SUMMARY_COLUMNS = (
+    ("speed_kmh", "speed [km/h]", 1.0),
+    ("rms_vibration_full_mean", "RMS sleeper response, mean [mm/s]", 1e3),
+    ("rms_vibration_ldv_mean", "RMS LDV fragment, mean [mm/s]", 1e3),
+    ("rms_noise_mean", "RMS speckle noise, mean [mm/s]", 1e3),
+    ("snr_db_median", "true SNR, median [dB]", 1.0),
+    ("snr_db_estimated_median", "estimated SNR, median [dB]", 1.0),
+)
+
+#: railldv beside the paper's Table 1, grouped by quantity (r: Pearson correlation).
+COMPARISON_HEADERS = {"speed_kmh": "speed [km/h]"} | {
+    f"{q}_corr_{part}": f"{q} r, {label}" for q in ("vibration", "noise")
+    for part, label in (("mean", "railldv mean"), ("std", "railldv std"),
+                        ("mean_paper", "paper mean"), ("std_paper", "paper std"),
+                        ("delta", "railldv − paper"))}
+
+TUNING_HEADERS = {"sweep": "sweep", "spike_percent": "P [%]", "ar_order": "p_A",
+                  "vibration_corr_mean": "vibration r, mean", "noise_corr_mean": "noise r, mean",
+                  "score": "score", "cpu_time_ms": "CPU per segment [ms]"}
+
+
+def per_speed_table(summary: pd.DataFrame) -> pd.DataFrame:
+    """The per-speed summary in the figures' units (mm/s, dB), headers with units."""
+    return pd.DataFrame({header: summary[column] * scale
+                         for column, header, scale in SUMMARY_COLUMNS})
+
+
 def build_report(result, config: RailLdvConfig, settings: StudySettings) -> Report:
     """Assemble the study report (figures referenced relative to the report)."""
     report = Report(f"railldv speed study: {config.preset or 'custom'} configuration")
-    report.paragraph(_optimum_sentence(result), css_class="key")
+    findings = {f.label: f for f in study_findings(result, settings)}
+    # the answer first: the speed and the separation setting together
+    key = "; ".join(f"{f.label}: {f.text}" for f in (findings["optimal speed"],
+                                                      findings["separation setting"]))
+    report.paragraph(key[:1].upper() + key[1:] + ".", css_class="key")
     report.paragraph(_recommendation_sentence(result, settings))
     report.heading("Speed-dependent characteristics (Fig. 11a)")
     report.figure("snr_vs_speed.png", "RMS of full response, LDV fragment and speckle noise, "
                   "and SNR (true and estimated) against speed: mean ± std over sleepers.")
-    lin = result.noise_linearity
-    if lin is not None:
-        report.paragraph(
-            f"Speckle-noise RMS against speed: linear fit R² = {lin.r2:.3f}, slope "
-            f"{lin.slope * 1e3:.3f} mm/s per km/h. Median-SNR local minima at "
-            f"{list(result.snr_extrema.minima_kmh) or 'none'} km/h, maxima at "
-            f"{list(result.snr_extrema.maxima_kmh) or 'none'} km/h (the paper's simulation: "
-            "minimum near 4 km/h, maximum at 10–15 km/h)."
-        )
-    report.table(result.snr_summary[["speed_kmh", "rms_vibration_full_mean",
-                                     "rms_vibration_ldv_mean", "rms_noise_mean",
-                                     "snr_db_median", "snr_db_estimated_median"]],
-                 caption="Per-speed summary (RMS in m/s, SNR in dB)", float_format=".4g")
+    shape = findings["SNR against speed"]
+    report.paragraph(f"{shape.text[0].upper()}{shape.text[1:]} (the paper's simulation: "
+                     "minimum near 4 km/h, maximum at 10–15 km/h).")
+    if "speckle RMS against speed" in findings:
+        report.paragraph(f"Speckle RMS against speed: "
+                         f"{findings['speckle RMS against speed'].text}.")
+    report.table(per_speed_table(result.snr_summary), caption="Per-speed summary",
+                 float_format=".3g")
     report.heading("Separation performance (Table 1)")
     report.figure("table1.png", "Correlation of separated vibration and noise with the truth; "
                   "the paper's Table 1 dashed.")
     if not result.paper_comparison.empty:
-        report.table(result.paper_comparison, caption="railldv beside the paper's Table 1")
+        report.table(result.paper_comparison[list(COMPARISON_HEADERS)],
+                     caption="railldv beside the paper's Table 1 (r: Pearson correlation with "
+                             "the truth, mean and std over sleepers)",
+                     headers=COMPARISON_HEADERS)
     report.table(_method_pivot(result.performance, "vibration_corr_mean"),
-                 caption="Vibration correlation by method (mean over sleepers)")
+                 caption="Vibration correlation by method (mean over sleepers)",
+                 headers=METHOD_HEADERS)
     report.table(_method_pivot(result.performance, "noise_corr_mean"),
-                 caption="Noise correlation by method (mean over sleepers)")
+                 caption="Noise correlation by method (mean over sleepers)",
+                 headers=METHOD_HEADERS)
     if not result.tuning.empty:
         report.heading("Parameter tuning (Fig. 7)")
         report.figure("tuning.png", "Correlations, RMS errors and CPU time against P% and p_A.")
-        report.table(result.tuning[["sweep", "spike_percent", "ar_order",
-                                    "vibration_corr_mean", "noise_corr_mean", "score",
-                                    "cpu_time_s_mean"]], caption="Tuning sweeps",
-                     float_format=".4g")
+        tuning = result.tuning.assign(cpu_time_ms=result.tuning["cpu_time_s_mean"] * 1e3)
+        report.table(tuning[list(TUNING_HEADERS)], caption="Tuning sweeps",
+                     float_format=".4g", headers=TUNING_HEADERS)
     report.heading("Study settings")
     report.code(settings.model_dump_json(indent=2))
     return report

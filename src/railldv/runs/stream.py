@@ -48,6 +48,7 @@ from railldv.processing.rows import sleeper_rows
 from railldv.processing.summary import ProcessingSummary
 from railldv.processing.sync import ClockSync
 from railldv.results import SLEEPER_COLUMNS, QualityFlag, ResultsDatabase, RunInfo
+from railldv.results.schema import RESULTS_SCHEMA_VERSION
 from railldv.results.store import counted_run_info, store_table, write_run_json
 from railldv.runs.outputs import ExtraOutputs, recording_dir, run_message, write_run_files
 from railldv.runs.publish import publish, staging_dir
@@ -125,6 +126,7 @@ class SleeperStream:
         """Check every sleeper's block arrived; ``run`` goes into the table's metadata."""
         self.tally.check_complete()
         self.table.metadata["railldv_run"] = json.dumps(dataclasses.asdict(run))
+        self.table.metadata["railldv_results_schema"] = str(RESULTS_SCHEMA_VERSION)
 
 
 def read_back(table: Path) -> pd.DataFrame:
