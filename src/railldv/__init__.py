@@ -32,6 +32,8 @@ _LAZY: dict[str, str] = {
     "TrackRun": "railldv.dynamics",
     "read_track_run": "railldv.synthetic.trackrun",
     "write_track_run": "railldv.synthetic.trackrun",
+    "track_receptance": "railldv.dynamics",
+    "TrackReceptance": "railldv.dynamics",
     "simulate_ldv_signal": "railldv.ldv",
     "sleeper_ldv_signal": "railldv.ldv",
     "simulate_speckle": "railldv.speckle",

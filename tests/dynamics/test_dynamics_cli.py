@@ -60,3 +60,23 @@ def test_bad_speed_is_one_line_and_exit_code_two(tmp_path):
     assert "speed_kmh" in proc.stderr and "Traceback" not in proc.stderr
     assert proc.stderr.strip().count("\n") == 0
     assert not (tmp_path / "run.h5").exists()
+
+
+def test_receptance_command_writes_the_table_and_figure(tmp_path):
+    import pandas as pd
+
+    from railldv.config import load_config
+    from railldv.dynamics.receptance import track_receptance
+
+    out = tmp_path / "rec"
+    result = CliRunner().invoke(app, ["receptance", "-o", str(out), "--x", "1.5096",
+                                      "--f-min", "50", "--f-max", "3000", "--n-freq", "20"])
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(out / "receptance.csv")
+    expected = track_receptance(load_config("vtrack"), table["frequency_hz"].to_numpy(), 1.5096)
+    np.testing.assert_allclose(table["db_re_1m_per_n_x1.5096"], expected.magnitude_db[:, 0])
+    assert (out / "receptance.png").read_bytes().startswith(PNG_MAGIC)
+    bad = subprocess.run([sys.executable, "-m", "railldv", "receptance", "-o", str(out),
+                          "--x", "99"], env=_env(), capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "inside the rail" in bad.stderr
+    assert "Traceback" not in bad.stderr

@@ -30,6 +30,7 @@ def _register() -> None:
         import_cmd,
         process_cmd,
         query_cmd,
+        receptance_cmd,
         separate_cmd,
         simulate_cmd,
         speckle_cmd,
@@ -41,6 +42,7 @@ def _register() -> None:
     app.command("study")(study_cmd.study)
     app.command("simulate")(simulate_cmd.simulate)
     app.command("speckle")(speckle_cmd.speckle)
+    app.command("receptance")(receptance_cmd.receptance)
     app.command("separate")(separate_cmd.separate)
     app.command("import")(import_cmd.import_recording)
     app.command("query")(query_cmd.query)

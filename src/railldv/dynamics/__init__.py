@@ -10,11 +10,17 @@ Modules: :mod:`~.model` (matrices, supports, static state),
 :mod:`~.irregularity` (rail profile), :mod:`~.newmark` (the step as an affine
 map, its diagonalisation), :mod:`~.kernels` (numba), :mod:`~.solver` (the fast
 exact integrator), :mod:`~.baseline` (NumPy-per-step reference),
-:mod:`~.simulate` (:func:`simulate_track`), :mod:`~.run` (:class:`TrackRun`),
+:mod:`~.simulate` (:func:`simulate_track`), :mod:`~.receptance`
+(:func:`track_receptance`), :mod:`~.convergence` (rail modes needed),
+:mod:`~.run` (:class:`TrackRun`),
 :mod:`~.plot` (figure).
 """
 
+from railldv.dynamics.receptance import TrackReceptance, track_receptance
 from railldv.dynamics.run import SleeperSignal, TrackRun
 from railldv.dynamics.simulate import METHODS, simulate_track
 
-__all__ = ["METHODS", "SleeperSignal", "TrackRun", "simulate_track"]
+__all__ = [
+    "METHODS", "SleeperSignal", "TrackReceptance", "TrackRun", "simulate_track",
+    "track_receptance",
+]

@@ -7,6 +7,7 @@ figure. :func:`save_figure` writes any of them as a PNG atomically: it is how ev
 PNG of railldv is written.
 
 - :mod:`railldv.viz.dynamics`: :func:`~railldv.viz.dynamics.plot_run`
+- :mod:`railldv.viz.receptance`: :func:`~railldv.viz.receptance.plot_receptance`
 - :mod:`railldv.viz.speckle`: :func:`~railldv.viz.speckle.plot_speckle_noise`
 - :mod:`railldv.viz.separation`: :func:`~railldv.viz.separation.plot_separation`
 - :mod:`railldv.viz.recording`: the figures of a processed or synthetic recording

@@ -1,0 +1,195 @@
+"""Track receptance against independent references written here.
+
+- the continuous two-layer Euler-Bernoulli track (textbook closed form: a beam on
+  a pad layer, a distributed sleeper mass and a ballast layer, all smeared over d_s);
+- an infinite discretely supported Euler-Bernoulli rail, approximated by a long
+  rail of exact beam elements (the dynamic stiffness of a beam segment, no modal
+  expansion) with the supports' exact dynamic stiffness at every sleeper. Its
+  ends are hundreds of bays away, so their reflections are damped out.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_banded
+
+from railldv.config import load_config
+from railldv.dynamics.receptance import pinned_pinned_frequency_hz, track_receptance
+from railldv.errors import InvalidParameterError
+
+
+def continuous_receptance(config, f_hz):
+    """Point receptance 1 / (8 EI beta^3) of an infinite beam on a two-layer foundation.
+
+    EI w'''' - m_r omega^2 w + k_f w = F delta(x), with the foundation per length
+    k_f = k_p (k_b - omega^2 m_s) / (k_p + k_b - omega^2 m_s), k_p = (k_r + i omega c_r)/d_s,
+    k_b = (k_s + i omega c_s)/d_s, m_s -> m_s/d_s; beta^4 = (k_f - m_r omega^2) / (4 EI),
+    the principal root (|arg beta| < pi/4: the waves decay away from the load).
+    """
+    r, t = config.rail, config.track
+    ei, m = r.bending_stiffness_n_m2, r.mass_per_length_kg_per_m
+    w = 2 * np.pi * np.asarray(f_hz)
+    ds = t.sleeper_spacing_m
+    kp = (t.rail_pad_stiffness_n_per_m + 1j * w * t.rail_pad_damping_n_s_per_m) / ds
+    kb = (t.sleeper_pad_stiffness_n_per_m + 1j * w * t.sleeper_pad_damping_n_s_per_m) / ds
+    ms = t.sleeper_mass_kg / ds
+    kf = kp * (kb - w**2 * ms) / (kp + kb - w**2 * ms)
+    beta = ((kf - m * w**2) / (4 * ei)) ** 0.25
+    return 1.0 / (8 * ei * beta**3)
+
+
+def beam_element(ei, m, length, omega):
+    """Exact dynamic stiffness of an Euler-Bernoulli segment on (w1, theta1, w2, theta2)."""
+    k = (m * omega**2 / ei) ** 0.25
+
+    def at(x):
+        c, s, ch, sh = math.cos(k * x), math.sin(k * x), math.cosh(k * x), math.sinh(k * x)
+        return (np.array([c, s, ch, sh]), k * np.array([-s, c, sh, ch]),
+                k**2 * np.array([-c, -s, ch, sh]), k**3 * np.array([s, -c, sh, ch]))
+
+    a, b = at(0.0), at(length)
+    disp = np.array([a[0], a[1], b[0], b[1]])
+    force = ei * np.array([a[3], -a[2], -b[3], b[2]])
+    return force @ np.linalg.inv(disp)
+
+
+def discrete_rail_receptance(config, f_hz, n_bays, load_half_bays, response_half_bays):
+    """Receptance of a pinned rail over ``n_bays`` (odd) sleepers, nodes every d_s / 2.
+
+    Positions are in half bays from the middle sleeper (0: on it, 1: the next mid-bay).
+    """
+    r, t = config.rail, config.track
+    ei, m, ds = r.bending_stiffness_n_m2, r.mass_per_length_kg_per_m, t.sleeper_spacing_m
+    n_nodes = 2 * n_bays + 1  # node j at x = j d_s / 2: sleepers at odd j
+    n_dof = 2 * n_nodes
+    centre = n_bays
+    out = np.empty((len(f_hz), len(response_half_bays)), complex)
+    for i, f in enumerate(f_hz):
+        omega = 2 * np.pi * f
+        ke = beam_element(ei, m, ds / 2, omega)
+        kr = t.rail_pad_stiffness_n_per_m + 1j * omega * t.rail_pad_damping_n_s_per_m
+        below = (t.sleeper_pad_stiffness_n_per_m + 1j * omega * t.sleeper_pad_damping_n_s_per_m
+                 - omega**2 * t.sleeper_mass_kg)
+        k_support = kr * below / (kr + below)
+        band = np.zeros((7, n_dof), complex)  # banded storage, 3 diagonals each side
+        for e in range(n_nodes - 1):
+            for a in range(4):
+                for b in range(4):
+                    band[3 + (2 * e + a) - (2 * e + b), 2 * e + b] += ke[a, b]
+        band[3, 2 * np.arange(1, n_nodes, 2)] += k_support
+        for j in (0, n_nodes - 1):  # pinned ends: w = 0
+            d = 2 * j
+            for c in range(max(0, d - 3), min(n_dof, d + 4)):
+                band[3 + d - c, c] = 0.0
+                band[3 + c - d, d] = 0.0
+            band[3, d] = 1.0
+        rhs = np.zeros(n_dof, complex)
+        rhs[2 * (centre + load_half_bays)] = 1.0
+        u = solve_banded((3, 3), band, rhs)
+        out[i] = u[2 * (centre + np.asarray(response_half_bays))]
+    return out
+
+
+def long_track(preset, n_sleepers):
+    return load_config(preset, {"track.support_scatter": 0.0, "track.n_sleepers": n_sleepers,
+                                "rail.n_modes": 3 * n_sleepers})
+
+
+def test_reference_beam_element_is_the_static_element_at_low_frequency():
+    ei, m, el = 1e4, 3.5, 0.06
+    static = ei / el**3 * np.array([
+        [12, 6 * el, -12, 6 * el], [6 * el, 4 * el**2, -6 * el, 2 * el**2],
+        [-12, -6 * el, 12, -6 * el], [6 * el, 2 * el**2, -6 * el, 4 * el**2]])
+    np.testing.assert_allclose(beam_element(ei, m, el, 2 * np.pi * 0.5), static, rtol=1e-5,
+                               atol=1e-6 * np.abs(static).max())
+
+
+def test_pinned_pinned_frequency_is_the_free_span_mode():
+    cfg = load_config("vtrack")
+    ds = cfg.track.sleeper_spacing_m
+    expected = math.pi / (2 * ds**2) * math.sqrt(
+        cfg.rail.bending_stiffness_n_m2 / cfg.rail.mass_per_length_kg_per_m)
+    assert pinned_pinned_frequency_hz(cfg.rail, cfg.track) == pytest.approx(expected, rel=1e-12)
+    assert expected == pytest.approx(5408, rel=1e-3)
+
+
+# The discretely supported rail departs from the smeared (continuous) one once the
+# bending wavelength nears a few sleeper bays: on vtrack (stiff pads over light
+# sleepers) by 2 % at 0.17 f_pp, on ballasted not within 0.35 f_pp.
+@pytest.mark.parametrize(("preset", "band_fraction"), [("vtrack", 0.15), ("ballasted", 0.3)])
+def test_point_receptance_matches_continuous_two_layer_track(preset, band_fraction):
+    cfg = long_track(preset, 101)  # the reflections of its far ends stay below 0.5 %
+    f_pp = pinned_pinned_frequency_hz(cfg.rail, cfg.track)
+    f = np.linspace(20.0, band_fraction * f_pp, 40)
+    ds = cfg.track.sleeper_spacing_m
+    on_sleeper = (50 + 0.5) * ds
+    model = track_receptance(cfg, f, on_sleeper).receptance_m_per_n[:, 0]
+    closed = continuous_receptance(cfg, f)
+    np.testing.assert_array_less(np.abs(np.abs(model) / np.abs(closed) - 1), 0.02)
+    # the phase too (the resonance sets the phase lag through 90 degrees)
+    np.testing.assert_array_less(np.abs(np.angle(model / closed)), 0.03)
+
+
+@pytest.mark.parametrize(("preset", "n_sleepers"), [("vtrack", 51), ("ballasted", 101)])
+def test_receptance_matches_infinite_discrete_rail(preset, n_sleepers):
+    cfg = long_track(preset, n_sleepers)
+    f_pp = pinned_pinned_frequency_hz(cfg.rail, cfg.track)
+    f = np.geomspace(50.0, 0.9 * f_pp, 50)
+    ds = cfg.track.sleeper_spacing_m
+    mid = n_sleepers // 2
+    sleeper, mid_bay = (mid + 0.5) * ds, mid * ds
+    reference = discrete_rail_receptance(cfg, f, 301, 0, [0, -1])
+    on = track_receptance(cfg, f, sleeper, response_x_m=[sleeper, mid_bay]).receptance_m_per_n
+    np.testing.assert_array_less(np.abs(20 * np.log10(np.abs(on / reference))), 0.5)
+    point_mid = track_receptance(cfg, f, mid_bay).receptance_m_per_n[:, 0]
+    ref_mid = discrete_rail_receptance(cfg, f, 301, -1, [-1])[:, 0]
+    np.testing.assert_array_less(np.abs(20 * np.log10(np.abs(point_mid / ref_mid))), 0.5)
+
+
+def test_pinned_pinned_peak_of_the_mid_bay_receptance():
+    cfg = long_track("vtrack", 51)
+    f_pp = pinned_pinned_frequency_hz(cfg.rail, cfg.track)
+    f = f_pp * np.linspace(0.9, 1.1, 201)
+    mid_bay = 25 * cfg.track.sleeper_spacing_m
+    h = np.abs(track_receptance(cfg, f, mid_bay).receptance_m_per_n[:, 0])
+    peak = f[np.argmax(h)]
+    assert peak == pytest.approx(f_pp, rel=0.01)
+    ref = np.abs(discrete_rail_receptance(cfg, f, 301, -1, [-1])[:, 0])
+    assert peak == pytest.approx(f[np.argmax(ref)], rel=0.01)
+
+
+def test_transfer_receptance_is_reciprocal_and_seeded_supports_change_it():
+    cfg = load_config("vtrack")
+    f = np.array([100.0, 700.0, 2500.0])
+    a, b = 3.5 * 0.1258, 7.0 * 0.1258
+    h_ab = track_receptance(cfg, f, a, response_x_m=[b], seed=3).receptance_m_per_n
+    h_ba = track_receptance(cfg, f, b, response_x_m=[a], seed=3).receptance_m_per_n
+    np.testing.assert_allclose(h_ab, h_ba, rtol=1e-9)
+    nominal = track_receptance(cfg, f, a, response_x_m=[b]).receptance_m_per_n
+    assert np.abs(nominal / h_ab - 1).max() > 1e-3
+
+
+def test_static_limit_is_the_model_static_deflection():
+    from railldv.dynamics.model import Supports, assemble_track
+
+    cfg = load_config("vtrack", {"track.support_scatter": 0.0})
+    x0 = 10.3 * cfg.track.sleeper_spacing_m
+    track = assemble_track(cfg.rail, cfg.track, Supports.nominal(cfg.track))
+    static = track.shapes(np.array([x0]))[0] @ track.static_deflection(1.0, x0)[: track.n_modes]
+    h0 = track_receptance(cfg, [0.0], x0).receptance_m_per_n[0, 0]
+    assert h0.real == pytest.approx(static, rel=1e-10)
+    assert h0.imag == 0.0
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (([100.0], -0.1), "inside the rail"),
+    (([100.0], [0.5, 0.6]), "one rail position"),
+    (([-1.0], 0.5), "frequencies >= 0"),
+    (([float("nan")], 0.5), "frequencies >= 0"),
+])
+def test_bad_input_is_refused(args, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        track_receptance(load_config("vtrack"), *args)
