@@ -18,7 +18,7 @@ import math
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -68,7 +68,9 @@ class RailParams(_Section):
         50803e-12, gt=0, description="I, second moment of area [m^4]"
     )
     elastic_modulus_pa: float = Field(205.1e9, gt=0, description="E, elastic modulus [Pa]")
-    n_modes: int = Field(25, ge=1, le=400, description="n_m, number of Ritz sine modes [-]")
+    n_modes: Annotated[int, Field(ge=1, le=400)] | Literal["auto"] = Field(
+        25, description='n_m, number of Ritz sine modes, or "auto": the modes that resolve '
+        "the band up to the separation's f_H and the pinned-pinned frequency [-]")
 
     @property
     def bending_stiffness_n_m2(self) -> float:

@@ -17,7 +17,8 @@ import pytest
 from scipy.linalg import solve_banded
 
 from railldv.config import load_config
-from railldv.dynamics.receptance import pinned_pinned_frequency_hz, track_receptance
+from railldv.dynamics.convergence import pinned_pinned_frequency_hz
+from railldv.dynamics.receptance import track_receptance
 from railldv.errors import InvalidParameterError
 
 

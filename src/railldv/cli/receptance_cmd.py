@@ -33,7 +33,8 @@ def receptance(
     import numpy as np
     import pandas as pd
 
-    from railldv.dynamics.receptance import pinned_pinned_frequency_hz, track_receptance
+    from railldv.dynamics.convergence import pinned_pinned_frequency_hz
+    from railldv.dynamics.receptance import track_receptance
     from railldv.errors import InvalidParameterError
     from railldv.fileio import write_table
     from railldv.provenance import package_version

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 from typing import Annotated
 
@@ -32,6 +33,7 @@ def simulate(
 ) -> None:
     """Simulate the train-track-LDV system at one speed (Section 2.1 of the paper)."""
     from railldv.dynamics import simulate_track
+    from railldv.dynamics.convergence import ConvergenceWarning
     from railldv.synthetic.trackrun import write_track_run
     from railldv.units import check_speed_kmh
     from railldv.viz import save_figure
@@ -47,10 +49,19 @@ def simulate(
         def report(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        run = simulate_track(cfg, speed, seed=seed, progress=report)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ConvergenceWarning)
+            run = simulate_track(cfg, speed, seed=seed, progress=report)
+    for warning in caught:  # one line each, not Python's file:line form
+        if issubclass(warning.category, ConvergenceWarning):
+            console.print(f"warning: {warning.message}", style="yellow", highlight=False)
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)
     elapsed = time.perf_counter() - start
     write_track_run(run, h5)
     save_figure(plot_run(run), png)
     console.print(
-        f"{run.t.size - 1:,} steps in {elapsed:.2f} s; wrote {h5} and {png}", highlight=False
+        f"{run.t.size - 1:,} steps ({run.n_modes} rail modes) in {elapsed:.2f} s; wrote {h5} "
+        f"and {png}", highlight=False
     )

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from railldv.config import GRAVITY_M_S2, RailLdvConfig, RailParams, TrackParams, VehicleParams
+from railldv.dynamics.convergence import auto_n_modes, resolve_n_modes
+from railldv.errors import InvalidParameterError
 from railldv.rng import generator
 
 #: Scattered support parameters are clipped at this fraction of their nominal value,
@@ -83,9 +85,17 @@ def mode_shapes(x_m: np.ndarray, n_modes: int, length_m: float, mass_per_length:
     return np.sqrt(2.0 / (mass_per_length * length_m)) * np.sin(h * np.pi * x / length_m)
 
 
-def rail_modal_frequencies_rad_s(rail: RailParams, length_m: float) -> np.ndarray:
-    """Free (unsupported) rail mode frequencies (h pi / l)^2 sqrt(EI / m_r) [rad/s]."""
-    h = np.arange(1, rail.n_modes + 1)
+def rail_modal_frequencies_rad_s(rail: RailParams, length_m: float,
+                                 n_modes: int | None = None) -> np.ndarray:
+    """Free (unsupported) rail mode frequencies (h pi / l)^2 sqrt(EI / m_r) [rad/s].
+
+    ``n_modes`` (needed when ``rail.n_modes = "auto"``) overrides ``rail.n_modes``.
+    """
+    if n_modes is None and rail.n_modes == "auto":
+        raise InvalidParameterError(
+            'rail.n_modes = "auto" depends on the track; pass n_modes '
+            "(railldv.dynamics.convergence.resolve_n_modes(config))")
+    h = np.arange(1, (rail.n_modes if n_modes is None else int(n_modes)) + 1)
     return (h * np.pi / length_m) ** 2 * np.sqrt(
         rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
     )
@@ -144,10 +154,17 @@ def assemble_track(
 ) -> TrackModel:
     """Assemble M, C, K of the rail modes plus sleepers (Eq. A.3 and Eq. 3).
 
-    ``n_modes`` overrides ``rail.n_modes`` (for convergence studies). Support
-    arrays may be zero (an unsupported rail) for checks of the rail modes.
+    ``n_modes`` overrides ``rail.n_modes`` (for convergence studies; :func:`build_models`
+    passes the count resolved with the separation band). ``rail.n_modes = "auto"``
+    without it resolves on the pinned-pinned frequency alone. Support arrays may be
+    zero (an unsupported rail) for checks of the rail modes.
     """
-    nm = rail.n_modes if n_modes is None else int(n_modes)
+    if n_modes is not None:
+        nm = int(n_modes)
+    elif rail.n_modes == "auto":
+        nm = auto_n_modes(rail, track)
+    else:
+        nm = int(rail.n_modes)
     ns = track.n_sleepers
     length = track.rail_length_m
     xs = sleeper_positions(track)
@@ -245,7 +262,7 @@ def build_models(config: RailLdvConfig, seed: int) -> tuple[TrackModel, VehicleM
     """Track (with this seed's support scatter) and vehicle models for ``config``."""
     supports = draw_supports(config.track, seed)
     return (
-        assemble_track(config.rail, config.track, supports),
+        assemble_track(config.rail, config.track, supports, n_modes=resolve_n_modes(config)),
         assemble_vehicle(config.vehicle),
         supports,
     )

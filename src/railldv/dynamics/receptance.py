@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from railldv.config import RailLdvConfig, RailParams, TrackParams
+from railldv.config import RailLdvConfig
+from railldv.dynamics.convergence import pinned_pinned_frequency_hz, resolve_n_modes
 from railldv.dynamics.model import Supports, TrackModel, assemble_track, draw_supports
 from railldv.errors import InvalidParameterError
 
@@ -48,13 +49,6 @@ class TrackReceptance:
     def phase_rad(self) -> np.ndarray:
         """arg H [rad] (0: in phase with the downward force)."""
         return np.angle(self.receptance_m_per_n)
-
-
-def pinned_pinned_frequency_hz(rail: RailParams, track: TrackParams) -> float:
-    """f_pp = (pi / d_s)^2 sqrt(EI / m_r) / (2 pi) of an Euler-Bernoulli rail [Hz]."""
-    wavenumber = math.pi / track.sleeper_spacing_m
-    return wavenumber**2 * math.sqrt(
-        rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m) / (2.0 * math.pi)
 
 
 def dynamic_receptance(track: TrackModel, f_hz: np.ndarray, load_x_m: float,
@@ -111,7 +105,8 @@ def track_receptance(
     Parameters
     ----------
     config
-        The track (``rail``, ``track``); ``rail.n_modes`` modes, as in a simulation.
+        The track (``rail``, ``track``); ``rail.n_modes`` modes (``"auto"`` resolved),
+        as in a simulation.
     f_hz
         Frequencies [Hz], >= 0.
     x_m
@@ -123,8 +118,6 @@ def track_receptance(
         None: the nominal supports; an integer: the scattered supports of that
         seed's track (the same draw as :func:`railldv.simulate_track`).
     """
-    from railldv.dynamics.convergence import resolve_n_modes
-
     length = config.track.rail_length_m
     x0 = float(_as_positions(x_m, length, "x_m")[0]) if np.ndim(x_m) == 0 else None
     if x0 is None:

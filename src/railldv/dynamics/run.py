@@ -61,6 +61,13 @@ class TrackRun:
         return kmh_to_ms(self.speed_kmh)
 
     @property
+    def n_modes(self) -> int:
+        """Rail modes the model used (``rail.n_modes``, "auto" resolved)."""
+        from railldv.dynamics.convergence import resolve_n_modes
+
+        return resolve_n_modes(self.config)
+
+    @property
     def time_step_s(self) -> float:
         return self.config.simulation.time_step_s
 
