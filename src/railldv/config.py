@@ -193,7 +193,9 @@ class SimulationParams(_Section):
     time_step_s: float = Field(1e-5, gt=0, le=1e-3, description="Delta t, time step [s]")
     newmark_gamma: float = Field(0.5, ge=0.5, le=1.0, description="gamma [-]")
     newmark_beta: float = Field(0.25, ge=0.25, le=0.5, description="beta [-]")
-    x_start_m: float = Field(0.0, ge=0, description="x_0, initial contact position [m]")
+    x_start_m: Annotated[float, Field(ge=0)] | Literal["auto"] = Field(
+        0.0, description='x_0, initial contact position [m]; "auto": the end-effect decay '
+        "length ln(100)/beta from the rail end, so the pass starts clean (no entry transient)")
     x_end_m: float | None = Field(
         None, gt=0, description="final contact position [m]; default the rail length"
     )
@@ -281,16 +283,38 @@ class RailLdvConfig(_Section):
         length = self.track.rail_length_m
         sim = self.simulation
         x_end = length if sim.x_end_m is None else sim.x_end_m
-        if sim.x_start_m >= length:
+        x_start = self.x_start_m
+        shown = (f"{x_start:.6g}" if sim.x_start_m == "auto" else f"{x_start}") + (
+            " (auto)" if sim.x_start_m == "auto" else "")
+        if x_start >= length:
             raise ValueError(
-                f"simulation.x_start_m ({sim.x_start_m}) must lie on the rail (length {length} m)"
+                f"simulation.x_start_m ({shown}) must lie on the rail (length {length} m)"
             )
-        if not sim.x_start_m < x_end <= length:
+        if not x_start < x_end <= length:
             raise ValueError(
                 f"simulation.x_end_m ({x_end}) must be above simulation.x_start_m "
-                f"({sim.x_start_m}) and at most the rail length {length} m"
+                f"({shown}) and at most the rail length {length} m"
             )
         return self
+
+    @property
+    def end_decay_length_m(self) -> float:
+        """ln(100) / beta: where a rail end's influence on the static deflection is 1 % [m].
+
+        beta = (k_eq / (4 EI d_s))^(1/4) is the decay wavenumber of the rail on the smeared
+        support, k_eq = k_r k_s / (k_r + k_s) the nominal pad and sleeper pad in series.
+        """
+        t = self.track
+        k_eq = (t.rail_pad_stiffness_n_per_m * t.sleeper_pad_stiffness_n_per_m
+                / (t.rail_pad_stiffness_n_per_m + t.sleeper_pad_stiffness_n_per_m))
+        beta = (k_eq / (4.0 * self.rail.bending_stiffness_n_m2 * t.sleeper_spacing_m)) ** 0.25
+        return math.log(100.0) / beta
+
+    @property
+    def x_start_m(self) -> float:
+        """Resolved initial contact position x_0 [m] ("auto": :attr:`end_decay_length_m`)."""
+        sim = self.simulation
+        return self.end_decay_length_m if sim.x_start_m == "auto" else float(sim.x_start_m)
 
     @property
     def x_end_m(self) -> float:

@@ -77,8 +77,22 @@ _register()
 
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: railldv errors become one line and exit code 2."""
-    from railldv.cli._common import err_console, styled
+    import warnings
 
+    from railldv.cli._common import err_console, styled
+    from railldv.dynamics.convergence import ConvergenceWarning
+
+    plain = warnings.showwarning
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        # the model's own advice is one line, not Python's file:line form
+        if issubclass(category, ConvergenceWarning):
+            err_console.print(styled("warning:", "bold yellow", message), highlight=False,
+                              soft_wrap=True)
+        else:
+            plain(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = one_line
     try:
         app(args=argv)
     except RailLdvError as exc:

@@ -61,6 +61,12 @@ def simulate(
     elapsed = time.perf_counter() - start
     write_track_run(run, h5)
     save_figure(plot_run(run), png)
+    clean = run.clean_sleepers
+    console.print(
+        f"sleepers free of end effects: {clean[0]}-{clean[-1]}" if clean.size else
+        "no sleeper is free of end effects (start at the rail end: the entry transient "
+        'lasts the pass); set simulation.x_start_m = "auto" for a clean start',
+        highlight=False)
     console.print(
         f"{run.t.size - 1:,} steps ({run.n_modes} rail modes) in {elapsed:.2f} s; wrote {h5} "
         f"and {png}", highlight=False

@@ -68,6 +68,14 @@ class TrackRun:
         return resolve_n_modes(self.config)
 
     @property
+    def clean_sleepers(self) -> np.ndarray:
+        """Sleepers whose response window is free of rail-end and entry effects
+        (:mod:`railldv.dynamics.entry`); empty for the paper's start at the rail end."""
+        from railldv.dynamics.entry import clean_sleepers
+
+        return clean_sleepers(self.config, self.speed_kmh)
+
+    @property
     def time_step_s(self) -> float:
         return self.config.simulation.time_step_s
 

@@ -60,7 +60,7 @@ class PassSetup:
 
 def step_count(config: RailLdvConfig, speed_m_s: float) -> int:
     """N, the number of steps until the contact point reaches ``config.x_end_m``."""
-    x0 = config.simulation.x_start_m
+    x0 = config.x_start_m
     dx = speed_m_s * config.simulation.time_step_s
     n_steps = math.floor((config.x_end_m - x0) / dx * (1.0 + 1e-12))
     if n_steps < 1:
@@ -74,7 +74,7 @@ def step_count(config: RailLdvConfig, speed_m_s: float) -> int:
 def contact_positions(config: RailLdvConfig, speed_m_s: float) -> np.ndarray:
     """x_n = x_0 + n v dt for n = 0..N, the last step not beyond ``config.x_end_m``."""
     n_steps = step_count(config, speed_m_s)
-    x = config.simulation.x_start_m + speed_m_s * config.simulation.time_step_s * np.arange(
+    x = config.x_start_m + speed_m_s * config.simulation.time_step_s * np.arange(
         n_steps + 1
     )
     # clip round-off (the step count allows 1e-12 relative slack) so x_N <= x_end

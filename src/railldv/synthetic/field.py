@@ -130,7 +130,7 @@ def interior_sleepers(config: RailLdvConfig) -> np.ndarray:
     """Simulated sleepers usable as templates: whole pitch seen by the spot, 2 from the ends."""
     track = config.track
     positions = (np.arange(track.n_sleepers) + 0.5) * track.sleeper_spacing_m
-    spot_lo = config.simulation.x_start_m + config.ldv.laser_wheel_offset_m
+    spot_lo = config.x_start_m + config.ldv.laser_wheel_offset_m
     spot_hi = config.x_end_m + config.ldv.laser_wheel_offset_m
     half = track.sleeper_spacing_m / 2
     ok = (positions - half >= spot_lo) & (positions + half <= spot_hi)
