@@ -105,6 +105,22 @@ class TrackParams(_Section):
         "(Section 5.1 uses 0.05; 0 gives the nominal track) [-]",
     )
 
+    absorbing_end_sleepers: int = Field(
+        0, ge=0, description="N_a, sleepers at each rail end whose pad damping (c_r, c_s) "
+        "rises quadratically towards the end, absorbing the waves the pinned ends would "
+        "reflect (0: the paper's finite rail) [-]")
+    absorbing_damping_factor: float = Field(
+        10.0, ge=0, description="extra damping of the outermost absorbing sleeper, in "
+        "multiples of its own c_r and c_s [-]")
+
+    @model_validator(mode="after")
+    def _absorbing_fits(self) -> TrackParams:
+        if 2 * self.absorbing_end_sleepers >= self.n_sleepers:
+            raise ValueError(
+                f"track.absorbing_end_sleepers ({self.absorbing_end_sleepers}) at each end "
+                f"must leave sleepers between them (n_sleepers = {self.n_sleepers})")
+        return self
+
     @model_validator(mode="after")
     def _width_fits(self) -> TrackParams:
         if self.sleeper_width_m >= self.sleeper_spacing_m:

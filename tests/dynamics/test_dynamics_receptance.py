@@ -1,4 +1,4 @@
-"""Track receptance against independent references written here.
+"""Track receptance against independent references (tests/dynamics/_track_references.py).
 
 - the continuous two-layer Euler-Bernoulli track (textbook closed form: a beam on
   a pad layer, a distributed sleeper mass and a ballast layer, all smeared over d_s);
@@ -14,84 +14,12 @@ import math
 
 import numpy as np
 import pytest
-from scipy.linalg import solve_banded
+from _track_references import beam_element, continuous_receptance, discrete_rail_receptance
 
 from railldv.config import load_config
 from railldv.dynamics.convergence import pinned_pinned_frequency_hz
 from railldv.dynamics.receptance import track_receptance
 from railldv.errors import InvalidParameterError
-
-
-def continuous_receptance(config, f_hz):
-    """Point receptance 1 / (8 EI beta^3) of an infinite beam on a two-layer foundation.
-
-    EI w'''' - m_r omega^2 w + k_f w = F delta(x), with the foundation per length
-    k_f = k_p (k_b - omega^2 m_s) / (k_p + k_b - omega^2 m_s), k_p = (k_r + i omega c_r)/d_s,
-    k_b = (k_s + i omega c_s)/d_s, m_s -> m_s/d_s; beta^4 = (k_f - m_r omega^2) / (4 EI),
-    the principal root (|arg beta| < pi/4: the waves decay away from the load).
-    """
-    r, t = config.rail, config.track
-    ei, m = r.bending_stiffness_n_m2, r.mass_per_length_kg_per_m
-    w = 2 * np.pi * np.asarray(f_hz)
-    ds = t.sleeper_spacing_m
-    kp = (t.rail_pad_stiffness_n_per_m + 1j * w * t.rail_pad_damping_n_s_per_m) / ds
-    kb = (t.sleeper_pad_stiffness_n_per_m + 1j * w * t.sleeper_pad_damping_n_s_per_m) / ds
-    ms = t.sleeper_mass_kg / ds
-    kf = kp * (kb - w**2 * ms) / (kp + kb - w**2 * ms)
-    beta = ((kf - m * w**2) / (4 * ei)) ** 0.25
-    return 1.0 / (8 * ei * beta**3)
-
-
-def beam_element(ei, m, length, omega):
-    """Exact dynamic stiffness of an Euler-Bernoulli segment on (w1, theta1, w2, theta2)."""
-    k = (m * omega**2 / ei) ** 0.25
-
-    def at(x):
-        c, s, ch, sh = math.cos(k * x), math.sin(k * x), math.cosh(k * x), math.sinh(k * x)
-        return (np.array([c, s, ch, sh]), k * np.array([-s, c, sh, ch]),
-                k**2 * np.array([-c, -s, ch, sh]), k**3 * np.array([s, -c, sh, ch]))
-
-    a, b = at(0.0), at(length)
-    disp = np.array([a[0], a[1], b[0], b[1]])
-    force = ei * np.array([a[3], -a[2], -b[3], b[2]])
-    return force @ np.linalg.inv(disp)
-
-
-def discrete_rail_receptance(config, f_hz, n_bays, load_half_bays, response_half_bays):
-    """Receptance of a pinned rail over ``n_bays`` (odd) sleepers, nodes every d_s / 2.
-
-    Positions are in half bays from the middle sleeper (0: on it, 1: the next mid-bay).
-    """
-    r, t = config.rail, config.track
-    ei, m, ds = r.bending_stiffness_n_m2, r.mass_per_length_kg_per_m, t.sleeper_spacing_m
-    n_nodes = 2 * n_bays + 1  # node j at x = j d_s / 2: sleepers at odd j
-    n_dof = 2 * n_nodes
-    centre = n_bays
-    out = np.empty((len(f_hz), len(response_half_bays)), complex)
-    for i, f in enumerate(f_hz):
-        omega = 2 * np.pi * f
-        ke = beam_element(ei, m, ds / 2, omega)
-        kr = t.rail_pad_stiffness_n_per_m + 1j * omega * t.rail_pad_damping_n_s_per_m
-        below = (t.sleeper_pad_stiffness_n_per_m + 1j * omega * t.sleeper_pad_damping_n_s_per_m
-                 - omega**2 * t.sleeper_mass_kg)
-        k_support = kr * below / (kr + below)
-        band = np.zeros((7, n_dof), complex)  # banded storage, 3 diagonals each side
-        for e in range(n_nodes - 1):
-            for a in range(4):
-                for b in range(4):
-                    band[3 + (2 * e + a) - (2 * e + b), 2 * e + b] += ke[a, b]
-        band[3, 2 * np.arange(1, n_nodes, 2)] += k_support
-        for j in (0, n_nodes - 1):  # pinned ends: w = 0
-            d = 2 * j
-            for c in range(max(0, d - 3), min(n_dof, d + 4)):
-                band[3 + d - c, c] = 0.0
-                band[3 + c - d, d] = 0.0
-            band[3, d] = 1.0
-        rhs = np.zeros(n_dof, complex)
-        rhs[2 * (centre + load_half_bays)] = 1.0
-        u = solve_banded((3, 3), band, rhs)
-        out[i] = u[2 * (centre + np.asarray(response_half_bays))]
-    return out
 
 
 def long_track(preset, n_sleepers):

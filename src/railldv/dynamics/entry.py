@@ -13,7 +13,8 @@ Two effects spoil a sleeper's response near the start of a pass:
   the static state there is the interior's.
 
 A sleeper is *clean* if, while the wheel is within the response window (1.5 sleeper
-spacings) of it, the wheel is at least a decay length from both ends and past the
+spacings) of it, the wheel is at least a decay length from both ends, off the
+absorbing end sleepers (``track.absorbing_end_sleepers``), and past the
 entry transient (x_0 for a clean start; otherwise x_0 plus three time constants of the
 car body at the pass's speed, 5 % of its initial amplitude).
 """
@@ -49,6 +50,8 @@ def clean_sleepers(config: RailLdvConfig, speed_kmh: float) -> np.ndarray:
     track = config.track
     positions = (np.arange(track.n_sleepers) + 0.5) * track.sleeper_spacing_m
     half = WINDOW_SPACINGS * track.sleeper_spacing_m
-    start = entry_clear_m(config, speed_kmh)
-    stop = min(config.x_end_m, track.rail_length_m - config.end_decay_length_m)
+    absorbing = track.absorbing_end_sleepers * track.sleeper_spacing_m
+    start = max(entry_clear_m(config, speed_kmh), absorbing)
+    stop = min(config.x_end_m, track.rail_length_m - config.end_decay_length_m,
+               track.rail_length_m - absorbing)
     return np.flatnonzero((positions - half >= start) & (positions + half <= stop))

@@ -73,6 +73,34 @@ def draw_supports(track: TrackParams, seed: int) -> Supports:
     return Supports(*values)
 
 
+def absorbing_profile(track: TrackParams) -> np.ndarray:
+    """Extra damping multiple of each sleeper: F ((N_a - j) / N_a)^2 for the j-th from an end.
+
+    j = 0 is the outermost sleeper; sleepers beyond N_a from both ends get 0 (Section
+    "Ends" of docs/models.md: a graded absorbing layer under the rail).
+    """
+    n, n_a = track.n_sleepers, track.absorbing_end_sleepers
+    profile = np.zeros(n)
+    if n_a:
+        ramp = track.absorbing_damping_factor * (np.arange(n_a, 0, -1) / n_a) ** 2
+        profile[:n_a] = ramp
+        profile[n - n_a:] = ramp[::-1]
+    return profile
+
+
+def with_absorbing_ends(supports: Supports, track: TrackParams) -> Supports:
+    """``supports`` with the absorbing end sleepers' pad damping raised: c (1 + profile)."""
+    if track.absorbing_end_sleepers == 0:
+        return supports
+    gain = 1.0 + absorbing_profile(track)
+    return Supports(
+        supports.rail_pad_stiffness_n_per_m,
+        supports.rail_pad_damping_n_s_per_m * gain,
+        supports.sleeper_pad_stiffness_n_per_m,
+        supports.sleeper_pad_damping_n_s_per_m * gain,
+    )
+
+
 def sleeper_positions(track: TrackParams) -> np.ndarray:
     """Sleeper centres x_si = (i + 1/2) d_s for 0-based i [m]."""
     return (np.arange(track.n_sleepers) + 0.5) * track.sleeper_spacing_m
@@ -260,7 +288,7 @@ def static_equilibrium(
 
 def build_models(config: RailLdvConfig, seed: int) -> tuple[TrackModel, VehicleModel, Supports]:
     """Track (with this seed's support scatter) and vehicle models for ``config``."""
-    supports = draw_supports(config.track, seed)
+    supports = with_absorbing_ends(draw_supports(config.track, seed), config.track)
     return (
         assemble_track(config.rail, config.track, supports, n_modes=resolve_n_modes(config)),
         assemble_vehicle(config.vehicle),

@@ -25,7 +25,13 @@ import numpy as np
 
 from railldv.config import RailLdvConfig
 from railldv.dynamics.convergence import pinned_pinned_frequency_hz, resolve_n_modes
-from railldv.dynamics.model import Supports, TrackModel, assemble_track, draw_supports
+from railldv.dynamics.model import (
+    Supports,
+    TrackModel,
+    assemble_track,
+    draw_supports,
+    with_absorbing_ends,
+)
 from railldv.errors import InvalidParameterError
 
 
@@ -116,7 +122,8 @@ def track_receptance(
         Rail positions of the response [m]; default ``x_m`` (the point receptance).
     seed
         None: the nominal supports; an integer: the scattered supports of that
-        seed's track (the same draw as :func:`railldv.simulate_track`).
+        seed's track (the same draw as :func:`railldv.simulate_track`). Absorbing end
+        sleepers (``track.absorbing_end_sleepers``) are applied either way.
     """
     length = config.track.rail_length_m
     x0 = float(_as_positions(x_m, length, "x_m")[0]) if np.ndim(x_m) == 0 else None
@@ -125,8 +132,8 @@ def track_receptance(
     resp = np.array([x0]) if response_x_m is None else _as_positions(
         response_x_m, length, "response_x_m")
     freqs = _as_frequencies(f_hz)
-    supports = Supports.nominal(config.track) if seed is None else draw_supports(
-        config.track, int(seed))
+    supports = with_absorbing_ends(Supports.nominal(config.track) if seed is None else
+                                   draw_supports(config.track, int(seed)), config.track)
     n_modes = resolve_n_modes(config)
     track = assemble_track(config.rail, config.track, supports, n_modes=n_modes)
     from threadpoolctl import threadpool_limits
