@@ -59,7 +59,7 @@ class VehicleParams(_Section):
 
 
 class RailParams(_Section):
-    """Simply supported Euler-Bernoulli rail (Eq. 4, Appendix A)."""
+    """Simply supported rail (Eq. 4, Appendix A): Euler-Bernoulli, or Timoshenko."""
 
     mass_per_length_kg_per_m: float = Field(
         3.51, gt=0, description="m_r, rail mass per unit length [kg/m]"
@@ -68,14 +68,37 @@ class RailParams(_Section):
         50803e-12, gt=0, description="I, second moment of area [m^4]"
     )
     elastic_modulus_pa: float = Field(205.1e9, gt=0, description="E, elastic modulus [Pa]")
-    n_modes: Annotated[int, Field(ge=1, le=400)] | Literal["auto"] = Field(
+    n_modes: Annotated[int, Field(ge=1, le=2000)] | Literal["auto"] = Field(
         25, description='n_m, number of Ritz sine modes, or "auto": the modes that resolve '
         "the band up to the separation's f_H and the pinned-pinned frequency [-]")
+
+    beam_theory: Literal["euler-bernoulli", "timoshenko"] = Field(
+        "euler-bernoulli", description="euler-bernoulli: the paper's rail (Eq. 4); "
+        "timoshenko: with shear deformation and rotary inertia (operational rails)")
+    shear_modulus_pa: float = Field(
+        81e9, gt=0, description="G, shear modulus of the rail steel (timoshenko only) [Pa]")
+    shear_coefficient: float = Field(
+        0.4, gt=0, le=1, description="kappa, shear coefficient of the rail section for "
+        "vertical bending (timoshenko only; ~0.4 for Vignole rails) [-]")
+    density_kg_per_m3: float = Field(
+        7850.0, gt=0, description="rho, rail steel density; with m_r it gives the section "
+        "area A = m_r / rho and the rotary inertia rho I (timoshenko only) [kg/m^3]")
 
     @property
     def bending_stiffness_n_m2(self) -> float:
         """EI [N m^2]."""
         return self.elastic_modulus_pa * self.second_moment_of_area_m4
+
+    @property
+    def shear_stiffness_n(self) -> float:
+        """kappa G A with A = m_r / rho [N]."""
+        area = self.mass_per_length_kg_per_m / self.density_kg_per_m3
+        return self.shear_coefficient * self.shear_modulus_pa * area
+
+    @property
+    def rotary_inertia_kg_m(self) -> float:
+        """rho I, rotary inertia per unit length [kg m]."""
+        return self.density_kg_per_m3 * self.second_moment_of_area_m4
 
 
 class TrackParams(_Section):

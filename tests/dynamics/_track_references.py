@@ -86,3 +86,55 @@ def discrete_rail_receptance(config, f_hz, n_bays, load_half_bays, response_half
         u = solve_banded((3, 3), band, rhs)
         out[i] = u[2 * (centre + np.asarray(response_half_bays))]
     return out
+
+
+def continuous_timoshenko_receptance(config, f_hz):
+    """Point receptance of an infinite Timoshenko beam on the two-layer foundation.
+
+    kGA (w'' - psi') + m_r omega^2 w - k_f w = -F delta(x), EI psi'' + kGA (w' - psi)
+    + rho I omega^2 psi = 0. In wavenumber, w~ = F N(k^2) / P(k^2) with
+    N(s) = EI s + kGA - rho I omega^2 and P(s) = a s^2 + b s + c,
+    a = kGA EI, b = (k_f - m_r omega^2) EI - kGA rho I omega^2,
+    c = (k_f - m_r omega^2)(kGA - rho I omega^2). By partial fractions over the roots
+    s_1, s_2 of P and the integral of 1 / (k^2 - s) over the real line, i pi / sqrt(s)
+    (Im sqrt(s) > 0): w(0) = (i F / 2) sum_j N(s_j) / (P'(s_j) sqrt(s_j)).
+    """
+    r, t = config.rail, config.track
+    ei, m = r.bending_stiffness_n_m2, r.mass_per_length_kg_per_m
+    kga = r.shear_coefficient * r.shear_modulus_pa * m / r.density_kg_per_m3
+    ri = r.density_kg_per_m3 * r.second_moment_of_area_m4
+    out = []
+    for f in np.atleast_1d(f_hz):
+        w = 2 * np.pi * f
+        ds = t.sleeper_spacing_m
+        kp = (t.rail_pad_stiffness_n_per_m + 1j * w * t.rail_pad_damping_n_s_per_m) / ds
+        kb = (t.sleeper_pad_stiffness_n_per_m + 1j * w * t.sleeper_pad_damping_n_s_per_m) / ds
+        ms = t.sleeper_mass_kg / ds
+        kf = kp * (kb - w**2 * ms) / (kp + kb - w**2 * ms)
+        q = kf - m * w**2
+        a, b, c = kga * ei, q * ei - kga * ri * w**2, q * (kga - ri * w**2)
+        total = 0.0
+        for s in np.roots([a, b, c]):
+            root = np.sqrt(s + 0j)
+            root = root if root.imag > 0 else -root
+            total += (ei * s + kga - ri * w**2) / ((2 * a * s + b) * root)
+        out.append(0.5j * total)
+    return np.array(out)
+
+
+def timoshenko_frequency_hz(rail, wavenumber):
+    """Lower root of the Timoshenko frequency equation at wavenumber k (textbook form).
+
+    With r^2 = I / A (radius of gyration) and e = E / (kappa G):
+    omega^4 (r^2 rho / (kappa G)) - omega^2 (1 + k^2 r^2 (1 + e)) + (E I / (rho A)) k^4 = 0
+    (divided by rho A), written independently of railldv's 2 x 2 form.
+    """
+    area = rail.mass_per_length_kg_per_m / rail.density_kg_per_m3
+    r2 = rail.second_moment_of_area_m4 / area
+    rho, e_mod = rail.density_kg_per_m3, rail.elastic_modulus_pa
+    kg = rail.shear_coefficient * rail.shear_modulus_pa
+    qa = r2 * rho / kg
+    qb = -(1 + wavenumber**2 * r2 * (1 + e_mod / kg))
+    qc = e_mod * r2 / rho * wavenumber**4
+    omega2 = (-qb - math.sqrt(qb * qb - 4 * qa * qc)) / (2 * qa)
+    return math.sqrt(omega2) / (2 * math.pi)

@@ -34,7 +34,15 @@ class ConvergenceWarning(UserWarning):
 
 
 def pinned_pinned_frequency_hz(rail: RailParams, track: TrackParams) -> float:
-    """f_pp = (pi / d_s)^2 sqrt(EI / m_r) / (2 pi) of an Euler-Bernoulli rail [Hz]."""
+    """f_pp = (pi / d_s)^2 sqrt(EI / m_r) / (2 pi) of an Euler-Bernoulli rail [Hz].
+
+    For ``rail.beam_theory = "timoshenko"`` the bending-branch frequency at the
+    wavenumber pi / d_s (:mod:`railldv.dynamics.timoshenko`).
+    """
+    if rail.beam_theory == "timoshenko":
+        from railldv.dynamics.timoshenko import timoshenko_pinned_pinned_hz
+
+        return timoshenko_pinned_pinned_hz(rail, track.sleeper_spacing_m)
     wavenumber = math.pi / track.sleeper_spacing_m
     return wavenumber**2 * math.sqrt(
         rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m) / (2.0 * math.pi)
@@ -48,8 +56,11 @@ def modes_up_to(rail: RailParams, track: TrackParams, f_hz: float) -> int:
 
 
 def auto_n_modes(rail: RailParams, track: TrackParams, f_high_hz: float = 0.0) -> int:
-    """Modes up to AUTO_FREQUENCY_MARGIN x max(f_H, f_pp)."""
-    band = max(float(f_high_hz), pinned_pinned_frequency_hz(rail, track))
+    """Modes up to AUTO_FREQUENCY_MARGIN x max(f_H, f_pp) (counted on the Euler-Bernoulli
+    dispersion, which for a Timoshenko rail keeps a few modes more than needed)."""
+    # the pinned-pinned wavenumber pi / d_s sets the count, whatever the beam theory
+    f_pp = modes_frequency(rail, track.sleeper_spacing_m, 1)
+    band = max(float(f_high_hz), f_pp)
     return modes_up_to(rail, track, AUTO_FREQUENCY_MARGIN * band)
 
 
@@ -87,5 +98,11 @@ def check_resolution(config: RailLdvConfig) -> int:
 
 
 def modal_frequency_hz(rail: RailParams, track: TrackParams, h: int) -> float:
-    """Free-rail frequency of sine mode ``h`` [Hz]."""
-    return pinned_pinned_frequency_hz(rail, track) * (h / track.n_sleepers) ** 2
+    """Euler-Bernoulli free-rail frequency of sine mode ``h`` [Hz] (the mode count's scale)."""
+    return modes_frequency(rail, track.rail_length_m, h)
+
+
+def modes_frequency(rail: RailParams, length_m: float, h: int) -> float:
+    """(h pi / l)^2 sqrt(EI / m_r) / (2 pi) [Hz]."""
+    return (h * math.pi / length_m) ** 2 * math.sqrt(
+        rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m) / (2.0 * math.pi)

@@ -115,7 +115,8 @@ def newmark_block(
     ``top`` maps (u~_q, w) to a_q at zero contact force and ``zs`` is Zs (both with
     rows only up to a multiple of 4; the remaining entries of ``aq_free`` and
     ``pa_free`` stay zero); ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D;
-    ``coef`` = (dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt).
+    ``coef`` = (dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt, s_res), s_res
+    the rail's residual flexibility under the wheel (in series with the contact).
     Per local step k (n -> n+1): z_next[k] = Z(x_{n+1}); gz[k] = (T^-1 Z(x_{n+1}),
     Zs T^-1 Z(x_{n+1})), the track's response to a unit contact force; z_e[k] the
     irregularity at x_{n+1}; ldv_idx[k] the sleeper under the LDV spot (-1: none).
@@ -123,7 +124,7 @@ def newmark_block(
     """
     sp = supports.shape[1]
     mp = state.shape[1] - sp
-    dt, c1, c2, cb, cg = coef[0], coef[1], coef[2], coef[3], coef[4]
+    dt, c1, c2, cb, cg, s_res = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5]
     u_q, v_q, a_q = state[0, :mp], state[1, :mp], state[2, :mp]
     u_z, v_z, a_z = state[0, mp:], state[1, mp:], state[2, mp:]
     p_u, p_v, p_a = proj[0], proj[1], proj[2]
@@ -156,7 +157,7 @@ def newmark_block(
         for h in range(mp):
             zr_free += z_next[k, h] * (u_q[h] + cb * aq_free[h])
             s_track += z_next[k, h] * gz[k, h]
-        s_track *= cb
+        s_track = cb * s_track + s_res
         vehicle_predict(veh_a, veh_b0, veh_b1, veh_grav, veh_y, f_prev, pred)
         f_new, iters = solve_contact(pred[1] - zr_free - z_e[k], s_wheel + s_track, g)
         if iters < 0:

@@ -155,7 +155,7 @@ def integrate_modal(
         np.dot(zb[:nb], op.q_matrix, out=qz[:nb])
         np.dot(zb[1:], op.r_matrix, out=rz[:nb])
         np.dot(zb[1:], op.b1_qq, out=tmp[:nb])
-        s_track = np.einsum("ij,ij->i", tmp[:nb], zb[1:])
+        s_track = np.einsum("ij,ij->i", tmp[:nb], zb[1:]) + track.contact_residual_m_per_n
         sl = slice(start + 1, stop + 1)
         f_prev, w = modal_block(
             lam_re, lam_im, eta_re, eta_im, qz[:nb], rz[:nb], s_track, irregularity[sl], zb[1:],

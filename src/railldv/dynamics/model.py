@@ -18,6 +18,7 @@ import numpy as np
 
 from railldv.config import GRAVITY_M_S2, RailLdvConfig, RailParams, TrackParams, VehicleParams
 from railldv.dynamics.convergence import auto_n_modes, resolve_n_modes
+from railldv.dynamics.timoshenko import contact_residual_flexibility, timoshenko_modal
 from railldv.errors import InvalidParameterError
 from railldv.rng import generator
 
@@ -140,9 +141,15 @@ class TrackModel:
     length_m: float
     mass_per_length: float
     sleeper_positions_m: np.ndarray
-    modal_stiffness: np.ndarray  #: EI/m_r (h pi / l)^4 of each free rail mode [1/s^2]
+    #: stiffness of each rail coordinate: EI/m_r (h pi / l)^4 (Euler-Bernoulli) [1/s^2]
+    modal_stiffness: np.ndarray
     sleeper_mass_kg: float
     supports: Supports
+    #: mass of each rail coordinate q_h (1: Euler-Bernoulli; Timoshenko: rotary inertia) [-]
+    modal_mass: np.ndarray | None = None
+    #: static flexibility of the truncated modes under the wheel, in series with the
+    #: contact (Timoshenko only: its shear part converges as 1/n_m; 0 for the paper's rail)
+    contact_residual_m_per_n: float = 0.0
 
     @property
     def n_dof(self) -> int:
@@ -197,9 +204,15 @@ def assemble_track(
     length = track.rail_length_m
     xs = sleeper_positions(track)
     zs = mode_shapes(xs, nm, length, rail.mass_per_length_kg_per_m)  # (ns, nm)
-    omega2 = (np.arange(1, nm + 1) * np.pi / length) ** 4 * (
-        rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
-    )
+    residual = 0.0
+    if rail.beam_theory == "timoshenko":
+        modal_mass, omega2 = timoshenko_modal(rail, length, nm)
+        residual = contact_residual_flexibility(rail, length, nm)
+    else:
+        modal_mass = np.ones(nm)
+        omega2 = (np.arange(1, nm + 1) * np.pi / length) ** 4 * (
+            rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
+        )
 
     def coupled(pad: np.ndarray, below: np.ndarray, modal_diag: np.ndarray) -> np.ndarray:
         out = np.zeros((nm + ns, nm + ns))
@@ -216,9 +229,9 @@ def assemble_track(
         supports.rail_pad_damping_n_s_per_m, supports.sleeper_pad_damping_n_s_per_m,
         np.zeros(nm),
     )
-    mass = np.diag(np.concatenate([np.ones(nm), np.full(ns, track.sleeper_mass_kg)]))
+    mass = np.diag(np.concatenate([modal_mass, np.full(ns, track.sleeper_mass_kg)]))
     return TrackModel(mass, damping, stiffness, nm, length, rail.mass_per_length_kg_per_m, xs,
-                      omega2, track.sleeper_mass_kg, supports)
+                      omega2, track.sleeper_mass_kg, supports, modal_mass, residual)
 
 
 @dataclass(frozen=True)
@@ -279,7 +292,8 @@ def static_equilibrium(
     load = vehicle_model.static_load_n
     u_track = track_model.static_deflection(load, x0_m)
     shape_at_contact = track_model.shapes(np.array([x0_m]))[0]
-    rail_at_contact = float(shape_at_contact @ u_track[: track_model.n_modes])
+    rail_at_contact = float(shape_at_contact @ u_track[: track_model.n_modes]
+                            + track_model.contact_residual_m_per_n * load)
     compression = vehicle_model.hertz_coefficient * load ** (2.0 / 3.0)
     z_w = rail_at_contact + irregularity_m + compression
     suspension = vehicle_model.gravity_force[0] / vehicle_model.stiffness[0, 0]

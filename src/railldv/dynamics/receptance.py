@@ -25,6 +25,7 @@ import numpy as np
 
 from railldv.config import RailLdvConfig
 from railldv.dynamics.convergence import pinned_pinned_frequency_hz, resolve_n_modes
+from railldv.dynamics.timoshenko import residual_flexibility
 from railldv.dynamics.model import (
     Supports,
     TrackModel,
@@ -142,6 +143,10 @@ def track_receptance(
     # slower on the shared machine)
     with threadpool_limits(limits=1, user_api="blas"):
         values = dynamic_receptance(track, freqs, x0, resp)
+    if config.rail.beam_theory == "timoshenko":
+        # static correction for the truncated modes (their shear part converges as 1/n_m)
+        values = values + residual_flexibility(config.rail, track.length_m, n_modes, resp,
+                                               x0)[None, :]
     return TrackReceptance(
         frequency_hz=freqs,
         load_x_m=x0,

@@ -96,7 +96,8 @@ def record_initial(out: Integration, track: TrackModel, static: StaticState, x0:
     u = static.track_displacement
     out.contact_force[0] = static.contact_force_n
     out.vehicle_displacement[0], out.wheel_displacement[0] = static.vehicle_displacement
-    out.rail_displacement_contact[0] = track.shapes(np.array([x0]))[0] @ u[:nm]
+    out.rail_displacement_contact[0] = (track.shapes(np.array([x0]))[0] @ u[:nm]
+                                        + track.contact_residual_m_per_n * static.contact_force_n)
     out.sleeper_displacement[0] = u[nm + recorded]
     out.sleeper_velocity[0] = 0.0
     out.rail_displacement[0] = (track.sleeper_shapes @ u[:nm])[recorded]
@@ -117,7 +118,7 @@ class TrackStepOperator:
     contact_response: np.ndarray  # (mp, mp + sp): Z -> (T^-1 Z, Zs T^-1 Z), as rows
     sleeper_shapes: np.ndarray  # Zs (sp, mp)
     supports: np.ndarray  # (6, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D
-    coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt
+    coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt, s_res
     n_modes: int
     n_sleepers: int
 
@@ -145,7 +146,8 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     d = track.sleeper_mass_kg + cg * (c_r + c_s) + cb * (k_r + k_s)
     zs = track.sleeper_shapes
     omega2 = track.modal_stiffness
-    t = np.diag(1.0 + cb * omega2) + zs.T @ ((sigma - sigma * sigma / d)[:, None] * zs)
+    modal_mass = np.ones(nm) if track.modal_mass is None else track.modal_mass
+    t = np.diag(modal_mass + cb * omega2) + zs.T @ ((sigma - sigma * sigma / d)[:, None] * zs)
     t_inv = np.linalg.inv(t)
     t_inv = 0.5 * (t_inv + t_inv.T)  # T is symmetric: remove round-off asymmetry
     # product rows only up to a multiple of 4 (the kernel sums four rows at a time)
@@ -163,7 +165,8 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
         contact_response=np.ascontiguousarray(np.hstack([t_pad, t_pad @ zs_pad.T])),
         sleeper_shapes=zs_pad,
         supports=supports,
-        coef=np.array([dt, dt * dt * (0.5 - beta), dt * (1.0 - gamma), cb, cg]),
+        coef=np.array([dt, dt * dt * (0.5 - beta), dt * (1.0 - gamma), cb, cg,
+                       track.contact_residual_m_per_n]),
         n_modes=nm,
         n_sleepers=ns,
     )

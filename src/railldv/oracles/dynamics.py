@@ -73,6 +73,7 @@ def integrate_baseline(
     a4, a5 = gamma / beta - 1.0, dt / 2.0 * (gamma / beta - 2.0)
     k_eff_inv = np.linalg.inv(k + a0 * m + a1 * c)
     g = vehicle.hertz_coefficient
+    residual = track.contact_residual_m_per_n  # quasi-static, in series with the contact
     sleepers = 2 + nm + np.asarray(recorded)
     rail_rows = track.sleeper_shapes[recorded]
 
@@ -94,14 +95,14 @@ def integrate_baseline(
         du_free = k_eff_inv @ rhs
         unit = k_eff_inv @ b
         compression_free = -(b @ (u + du_free)) - irregularity[i]
-        f = _contact_force(compression_free, float(b @ unit), g)
+        f = _contact_force(compression_free, float(b @ unit) + residual, g)
         du = du_free + unit * f
         acc_new = a0 * du - a2 * v - a3 * acc
         v = v + dt * ((1.0 - gamma) * acc + gamma * acc_new)
         u, acc = u + du, acc_new
         out.contact_force[i] = f
         out.vehicle_displacement[i], out.wheel_displacement[i] = u[0], u[1]
-        out.rail_displacement_contact[i] = b[2 : 2 + nm] @ u[2 : 2 + nm]
+        out.rail_displacement_contact[i] = b[2 : 2 + nm] @ u[2 : 2 + nm] + residual * f
         out.sleeper_displacement[i] = u[sleepers]
         out.sleeper_velocity[i] = v[sleepers]
         out.rail_displacement[i] = rail_rows @ u[2 : 2 + nm]
