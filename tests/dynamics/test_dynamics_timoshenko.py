@@ -1,4 +1,4 @@
-"""Timoshenko rail: its pinned-pinned frequency, the continuous Timoshenko track, the integrators."""
+"""Timoshenko rail: its pinned-pinned frequency, the continuous Timoshenko track, integrators."""
 
 from __future__ import annotations
 

@@ -25,7 +25,6 @@ import numpy as np
 
 from railldv.config import RailLdvConfig
 from railldv.dynamics.convergence import pinned_pinned_frequency_hz, resolve_n_modes
-from railldv.dynamics.timoshenko import residual_flexibility
 from railldv.dynamics.model import (
     Supports,
     TrackModel,
@@ -33,6 +32,7 @@ from railldv.dynamics.model import (
     draw_supports,
     with_absorbing_ends,
 )
+from railldv.dynamics.timoshenko import residual_flexibility
 from railldv.errors import InvalidParameterError
 
 
