@@ -1,37 +1,46 @@
 """Bench suite ``dynamics``: Newmark steps per second of the train-track simulator.
 
 Each row times :func:`railldv.simulate_track` end to end (models, irregularity,
-integration, TrackRun) on the Table A1 model (vtrack: 52 DOF) and compares it
-per step with the NumPy-per-step baseline (:mod:`railldv.oracles.dynamics`,
-timed in the same run on the first 1,500 (quick) or 6,000 steps of the same
-pass). The modal (diagonalised) integrator is shown too, as the measured
-alternative. Times are the best of several repeats after a warm-up run.
+integration, TrackRun) and compares it per step with the straightforward numba
+implementation of the same equations (:mod:`railldv.oracles.dynamics_numba`: the whole
+system in dense matrices, K_eff^-1 once, fastmath like the production kernels), timed
+in the same run on the first steps of the same pass: on ``vtrack`` (Table A1, 52 DOF)
+at 2 and 20 km/h and on ``ballasted`` (93 DOF) at 20 and 160 km/h. The modal
+(diagonalised) integrator and the NumPy-per-step reference are shown too. Times are
+the best of several repeats after a warm-up run.
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 
 from railldv.bench import BenchRow, best_time
 from railldv.config import load_config
 from railldv.dynamics.simulate import prepare_pass, simulate_track
 from railldv.oracles.dynamics import integrate_baseline_pass
+from railldv.oracles.dynamics_numba import integrate_numba_baseline_pass
 
 SUITE = "dynamics"
 
 
-def _baseline_steps_per_s(speed_kmh: float, n_steps: int) -> float:
-    cfg = load_config("vtrack")
-    length = n_steps * speed_kmh / 3.6 * cfg.simulation.time_step_s
+def _config(preset: str, x_end_m: float | None = None):
+    cfg = load_config(preset)
+    return cfg if x_end_m is None else cfg.with_overrides({"simulation.x_end_m": x_end_m})
+
+
+def _baseline_steps_per_s(preset: str, speed_kmh: float, n_steps: int, numpy: bool = False):
+    cfg = load_config(preset)
+    length = min(n_steps * speed_kmh / 3.6 * cfg.simulation.time_step_s, cfg.x_end_m)
     setup = prepare_pass(cfg.with_overrides({"simulation.x_end_m": length}), speed_kmh)
-    seconds = best_time(lambda: integrate_baseline_pass(setup), repeat=3, min_total_s=0.0)
+    integrate = integrate_baseline_pass if numpy else integrate_numba_baseline_pass
+    integrate(setup)  # warm-up (numba cache load)
+    seconds = best_time(lambda: integrate(setup), repeat=3, min_total_s=0.0)
     return (setup.x_contact.size - 1) / seconds
 
 
-def _pass(speed_kmh: float, x_end_m: float | None, method: str = "structured"):
-    cfg = load_config("vtrack")
-    if x_end_m is not None:
-        cfg = cfg.with_overrides({"simulation.x_end_m": x_end_m})
+def _pass(preset: str, speed_kmh: float, x_end_m: float | None, method: str = "structured"):
+    cfg = _config(preset, x_end_m)
     n_steps = prepare_pass(cfg, speed_kmh).x_contact.size - 1
     simulate_track(cfg, speed_kmh, method=method)  # warm-up: numba cache load, first touch
     seconds = best_time(lambda: simulate_track(cfg, speed_kmh, method=method), repeat=5,
@@ -40,32 +49,29 @@ def _pass(speed_kmh: float, x_end_m: float | None, method: str = "structured"):
 
 
 def run(quick: bool = False) -> list[BenchRow]:
-    """Rows: steps/s at 2 and 20 km/h (structured, modal) vs the baseline; a 20 km/h pass."""
+    """Rows: end-to-end steps/s against the dense numba baseline of the same pass."""
     start = time.perf_counter()
-    base_steps = 1500 if quick else 6000
-    baseline = {v: _baseline_steps_per_s(v, base_steps) for v in (2.0, 20.0)}
+    base_steps = 5000 if quick else 40000
+    cases = [("vtrack", 20.0, None, "structured"), ("vtrack", 20.0, None, "modal"),
+             ("vtrack", 2.0, 0.6 if quick else None, "structured"),
+             ("ballasted", 20.0, 3.0 if quick else None, "structured"),
+             ("ballasted", 160.0, None, "structured")]
     rows = []
-    cases = [(20.0, None, "structured"), (20.0, None, "modal"),
-             (2.0, 0.6 if quick else None, "structured")]
-    if not quick:
-        cases.append((2.0, None, "modal"))
-    for speed, x_end, method in cases:
-        n_steps, seconds = _pass(speed, x_end, method)
-        extent = "full pass" if x_end is None else f"first {x_end} m"
-        rows.append(BenchRow(
-            suite=SUITE, name=f"{method} {speed:g} km/h", throughput=n_steps / seconds,
-            unit="steps/s", baseline=baseline[speed], baseline_name="numpy",
-            seconds=seconds,
-            notes=f"vtrack, {extent}: {n_steps:,} steps, {seconds:.3f} s",
-            extra={"steps": float(n_steps)},
-        ))
-        if method == "structured" and speed == 20.0:
-            baseline_pass_s = n_steps / baseline[speed]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the paper's 25 modes warn once: not news here
+        baseline = {(p, v): _baseline_steps_per_s(p, v, base_steps)
+                    for p, v in {(c[0], c[1]) for c in cases}}
+        numpy_rate = _baseline_steps_per_s("vtrack", 20.0, base_steps // 8, numpy=True)
+        for preset, speed, x_end, method in cases:
+            n_steps, seconds = _pass(preset, speed, x_end, method)
+            extent = "full pass" if x_end is None else f"first {x_end} m"
             rows.append(BenchRow(
-                suite=SUITE, name="20 km/h pass", throughput=1.0 / seconds, unit="passes/s",
-                baseline=1.0 / baseline_pass_s, baseline_name="numpy, per step",
+                suite=SUITE, name=f"{preset} {method} {speed:g} km/h",
+                throughput=n_steps / seconds, unit="steps/s",
+                baseline=baseline[preset, speed], baseline_name="numba dense",
                 seconds=seconds,
-                notes=f"{seconds:.3f} s per pass (baseline {baseline_pass_s:.1f} s)",
+                notes=f"{preset}, {extent}: {n_steps:,} steps, {seconds:.3f} s",
+                extra={"steps": float(n_steps), "numpy_steps_per_s": numpy_rate},
             ))
     rows[-1].extra["suite_seconds"] = time.perf_counter() - start
     return rows
