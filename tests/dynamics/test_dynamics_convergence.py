@@ -102,3 +102,19 @@ def test_auto_in_a_toml_file_and_bad_values(tmp_path):
         load_config("vtrack", {"rail.n_modes": "many"})
     with pytest.raises(ConfigError, match=r"rail\.n_modes"):
         load_config("vtrack", {"rail.n_modes": 0})
+
+
+def test_too_coarse_a_time_step_for_the_speed_warns_once(monkeypatch):
+    from railldv.dynamics.convergence import check_time_step
+
+    monkeypatch.setattr(convergence, "_WARNED", set())
+    cfg = load_config("ballasted")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_time_step(cfg, 160 / 3.6)  # 11 steps per lambda_stop = 5 mm
+        check_time_step(cfg.with_overrides({"irregularity.enabled": False}), 900 / 3.6)
+    with pytest.warns(ConvergenceWarning, match=r"in 3\.6 time steps.*time_step_s <= 9e-06"):
+        check_time_step(cfg, 500 / 3.6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_time_step(cfg, 500 / 3.6)  # once

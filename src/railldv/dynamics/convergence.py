@@ -106,3 +106,31 @@ def modes_frequency(rail: RailParams, length_m: float, h: int) -> float:
     """(h pi / l)^2 sqrt(EI / m_r) / (2 pi) [Hz]."""
     return (h * math.pi / length_m) ** 2 * math.sqrt(
         rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m) / (2.0 * math.pi)
+
+
+#: Fewest time steps per shortest irregularity wavelength lambda_stop before a run warns.
+MIN_STEPS_PER_WAVELENGTH = 4.0
+
+
+def check_time_step(config: RailLdvConfig, speed_m_s: float) -> None:
+    """Warn once if the wheel crosses lambda_stop in fewer than MIN_STEPS_PER_WAVELENGTH steps.
+
+    The irregularity excites the contact up to v / lambda_stop; with fewer than four steps
+    per period the Newmark step (period error ~ (omega dt)^2 / 12) and the sampling of the
+    profile no longer follow it (ballasted, dt = 10 us: up to 450 km/h; vtrack: 36 km/h).
+    """
+    irr = config.irregularity
+    if not irr.enabled:
+        return
+    travel = speed_m_s * config.simulation.time_step_s
+    steps = irr.stopband_wavelength_m / travel
+    if steps < MIN_STEPS_PER_WAVELENGTH:
+        key = ("dt", config.simulation.time_step_s, irr.stopband_wavelength_m, speed_m_s)
+        if key not in _WARNED:
+            _WARNED.add(key)
+            fine = irr.stopband_wavelength_m / (MIN_STEPS_PER_WAVELENGTH * speed_m_s)
+            warnings.warn(
+                f"at {speed_m_s * 3.6:g} km/h the wheel crosses the shortest irregularity "
+                f"wavelength ({irr.stopband_wavelength_m:g} m) in {steps:.1f} time steps; set "
+                f"simulation.time_step_s <= {fine:.3g} s (and ldv.sampling_rate_hz to match) "
+                "to resolve the excitation", ConvergenceWarning, stacklevel=3)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from railldv.config import RailLdvConfig, load_config
-from railldv.dynamics.convergence import check_resolution
+from railldv.dynamics.convergence import check_resolution, check_time_step
 from railldv.dynamics.irregularity import IrregularityProfile, generate_profile
 from railldv.dynamics.model import (
     StaticState,
@@ -124,6 +124,7 @@ def prepare_pass(
         config = load_config(config)
     recorded = _recorded(config, sleepers)
     check_resolution(config)  # one ConvergenceWarning per process if n_modes is too few
+    check_time_step(config, kmh_to_ms(speed_kmh))
     n_t = step_count(config, kmh_to_ms(speed_kmh)) + 1
     n_bytes = n_t * 8 * (10 + 3 * recorded.size)  # per-step series + per-sleeper arrays
     if n_bytes > MAX_OUTPUT_BYTES:
