@@ -18,7 +18,7 @@ import math
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -59,7 +59,7 @@ class VehicleParams(_Section):
 
 
 class RailParams(_Section):
-    """Simply supported Euler-Bernoulli rail (Eq. 4, Appendix A)."""
+    """Simply supported rail (Eq. 4, Appendix A): Euler-Bernoulli, or Timoshenko."""
 
     mass_per_length_kg_per_m: float = Field(
         3.51, gt=0, description="m_r, rail mass per unit length [kg/m]"
@@ -68,12 +68,37 @@ class RailParams(_Section):
         50803e-12, gt=0, description="I, second moment of area [m^4]"
     )
     elastic_modulus_pa: float = Field(205.1e9, gt=0, description="E, elastic modulus [Pa]")
-    n_modes: int = Field(25, ge=1, le=400, description="n_m, number of Ritz sine modes [-]")
+    n_modes: Annotated[int, Field(ge=1, le=2000)] | Literal["auto"] = Field(
+        25, description='n_m, number of Ritz sine modes, or "auto": the modes that resolve '
+        "the band up to the separation's f_H and the pinned-pinned frequency [-]")
+
+    beam_theory: Literal["euler-bernoulli", "timoshenko"] = Field(
+        "euler-bernoulli", description="euler-bernoulli: the paper's rail (Eq. 4); "
+        "timoshenko: with shear deformation and rotary inertia (operational rails)")
+    shear_modulus_pa: float = Field(
+        81e9, gt=0, description="G, shear modulus of the rail steel (timoshenko only) [Pa]")
+    shear_coefficient: float = Field(
+        0.4, gt=0, le=1, description="kappa, shear coefficient of the rail section for "
+        "vertical bending (timoshenko only; ~0.4 for Vignole rails) [-]")
+    density_kg_per_m3: float = Field(
+        7850.0, gt=0, description="rho, rail steel density; with m_r it gives the section "
+        "area A = m_r / rho and the rotary inertia rho I (timoshenko only) [kg/m^3]")
 
     @property
     def bending_stiffness_n_m2(self) -> float:
         """EI [N m^2]."""
         return self.elastic_modulus_pa * self.second_moment_of_area_m4
+
+    @property
+    def shear_stiffness_n(self) -> float:
+        """kappa G A with A = m_r / rho [N]."""
+        area = self.mass_per_length_kg_per_m / self.density_kg_per_m3
+        return self.shear_coefficient * self.shear_modulus_pa * area
+
+    @property
+    def rotary_inertia_kg_m(self) -> float:
+        """rho I, rotary inertia per unit length [kg m]."""
+        return self.density_kg_per_m3 * self.second_moment_of_area_m4
 
 
 class TrackParams(_Section):
@@ -102,6 +127,22 @@ class TrackParams(_Section):
         description="relative standard deviation of k_r, c_r, k_s, c_s per sleeper "
         "(Section 5.1 uses 0.05; 0 gives the nominal track) [-]",
     )
+
+    absorbing_end_sleepers: int = Field(
+        0, ge=0, description="N_a, sleepers at each rail end whose pad damping (c_r, c_s) "
+        "rises quadratically towards the end, absorbing the waves the pinned ends would "
+        "reflect (0: the paper's finite rail) [-]")
+    absorbing_damping_factor: float = Field(
+        10.0, ge=0, description="extra damping of the outermost absorbing sleeper, in "
+        "multiples of its own c_r and c_s [-]")
+
+    @model_validator(mode="after")
+    def _absorbing_fits(self) -> TrackParams:
+        if 2 * self.absorbing_end_sleepers >= self.n_sleepers:
+            raise ValueError(
+                f"track.absorbing_end_sleepers ({self.absorbing_end_sleepers}) at each end "
+                f"must leave sleepers between them (n_sleepers = {self.n_sleepers})")
+        return self
 
     @model_validator(mode="after")
     def _width_fits(self) -> TrackParams:
@@ -191,7 +232,9 @@ class SimulationParams(_Section):
     time_step_s: float = Field(1e-5, gt=0, le=1e-3, description="Delta t, time step [s]")
     newmark_gamma: float = Field(0.5, ge=0.5, le=1.0, description="gamma [-]")
     newmark_beta: float = Field(0.25, ge=0.25, le=0.5, description="beta [-]")
-    x_start_m: float = Field(0.0, ge=0, description="x_0, initial contact position [m]")
+    x_start_m: Annotated[float, Field(ge=0)] | Literal["auto"] = Field(
+        0.0, description='x_0, initial contact position [m]; "auto": the end-effect decay '
+        "length ln(100)/beta from the rail end, so the pass starts clean (no entry transient)")
     x_end_m: float | None = Field(
         None, gt=0, description="final contact position [m]; default the rail length"
     )
@@ -279,16 +322,38 @@ class RailLdvConfig(_Section):
         length = self.track.rail_length_m
         sim = self.simulation
         x_end = length if sim.x_end_m is None else sim.x_end_m
-        if sim.x_start_m >= length:
+        x_start = self.x_start_m
+        shown = (f"{x_start:.6g}" if sim.x_start_m == "auto" else f"{x_start}") + (
+            " (auto)" if sim.x_start_m == "auto" else "")
+        if x_start >= length:
             raise ValueError(
-                f"simulation.x_start_m ({sim.x_start_m}) must lie on the rail (length {length} m)"
+                f"simulation.x_start_m ({shown}) must lie on the rail (length {length} m)"
             )
-        if not sim.x_start_m < x_end <= length:
+        if not x_start < x_end <= length:
             raise ValueError(
                 f"simulation.x_end_m ({x_end}) must be above simulation.x_start_m "
-                f"({sim.x_start_m}) and at most the rail length {length} m"
+                f"({shown}) and at most the rail length {length} m"
             )
         return self
+
+    @property
+    def end_decay_length_m(self) -> float:
+        """ln(100) / beta: where a rail end's influence on the static deflection is 1 % [m].
+
+        beta = (k_eq / (4 EI d_s))^(1/4) is the decay wavenumber of the rail on the smeared
+        support, k_eq = k_r k_s / (k_r + k_s) the nominal pad and sleeper pad in series.
+        """
+        t = self.track
+        k_eq = (t.rail_pad_stiffness_n_per_m * t.sleeper_pad_stiffness_n_per_m
+                / (t.rail_pad_stiffness_n_per_m + t.sleeper_pad_stiffness_n_per_m))
+        beta = (k_eq / (4.0 * self.rail.bending_stiffness_n_m2 * t.sleeper_spacing_m)) ** 0.25
+        return math.log(100.0) / beta
+
+    @property
+    def x_start_m(self) -> float:
+        """Resolved initial contact position x_0 [m] ("auto": :attr:`end_decay_length_m`)."""
+        sim = self.simulation
+        return self.end_decay_length_m if sim.x_start_m == "auto" else float(sim.x_start_m)
 
     @property
     def x_end_m(self) -> float:

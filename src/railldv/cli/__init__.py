@@ -48,6 +48,7 @@ def _register() -> None:
         import_cmd,
         process_cmd,
         query_cmd,
+        receptance_cmd,
         separate_cmd,
         simulate_cmd,
         speckle_cmd,
@@ -59,6 +60,7 @@ def _register() -> None:
     app.command("study")(study_cmd.study)
     app.command("simulate")(simulate_cmd.simulate)
     app.command("speckle")(speckle_cmd.speckle)
+    app.command("receptance")(receptance_cmd.receptance)
     app.command("separate")(separate_cmd.separate)
     app.command("import")(import_cmd.import_recording)
     app.command("query")(query_cmd.query)
@@ -93,8 +95,22 @@ _register()
 
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point: railldv errors become one line and exit code 2."""
-    from railldv.cli._common import err_console, styled
+    import warnings
 
+    from railldv.cli._common import err_console, styled
+    from railldv.dynamics.convergence import ConvergenceWarning
+
+    plain = warnings.showwarning
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        # the model's own advice is one line, not Python's file:line form
+        if issubclass(category, ConvergenceWarning):
+            err_console.print(styled("warning:", "bold yellow", message), highlight=False,
+                              soft_wrap=True)
+        else:
+            plain(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = one_line
     try:
         app(args=argv)
     except RailLdvError as exc:

@@ -17,6 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from railldv.config import GRAVITY_M_S2, RailLdvConfig, RailParams, TrackParams, VehicleParams
+from railldv.dynamics.convergence import auto_n_modes, resolve_n_modes
+from railldv.dynamics.timoshenko import contact_residual_flexibility, timoshenko_modal
+from railldv.errors import InvalidParameterError
 from railldv.rng import generator
 
 #: Scattered support parameters are clipped at this fraction of their nominal value,
@@ -71,6 +74,34 @@ def draw_supports(track: TrackParams, seed: int) -> Supports:
     return Supports(*values)
 
 
+def absorbing_profile(track: TrackParams) -> np.ndarray:
+    """Extra damping multiple of each sleeper: F ((N_a - j) / N_a)^2 for the j-th from an end.
+
+    j = 0 is the outermost sleeper; sleepers beyond N_a from both ends get 0 (Section
+    "Ends" of docs/models.md: a graded absorbing layer under the rail).
+    """
+    n, n_a = track.n_sleepers, track.absorbing_end_sleepers
+    profile = np.zeros(n)
+    if n_a:
+        ramp = track.absorbing_damping_factor * (np.arange(n_a, 0, -1) / n_a) ** 2
+        profile[:n_a] = ramp
+        profile[n - n_a:] = ramp[::-1]
+    return profile
+
+
+def with_absorbing_ends(supports: Supports, track: TrackParams) -> Supports:
+    """``supports`` with the absorbing end sleepers' pad damping raised: c (1 + profile)."""
+    if track.absorbing_end_sleepers == 0:
+        return supports
+    gain = 1.0 + absorbing_profile(track)
+    return Supports(
+        supports.rail_pad_stiffness_n_per_m,
+        supports.rail_pad_damping_n_s_per_m * gain,
+        supports.sleeper_pad_stiffness_n_per_m,
+        supports.sleeper_pad_damping_n_s_per_m * gain,
+    )
+
+
 def sleeper_positions(track: TrackParams) -> np.ndarray:
     """Sleeper centres x_si = (i + 1/2) d_s for 0-based i [m]."""
     return (np.arange(track.n_sleepers) + 0.5) * track.sleeper_spacing_m
@@ -83,9 +114,17 @@ def mode_shapes(x_m: np.ndarray, n_modes: int, length_m: float, mass_per_length:
     return np.sqrt(2.0 / (mass_per_length * length_m)) * np.sin(h * np.pi * x / length_m)
 
 
-def rail_modal_frequencies_rad_s(rail: RailParams, length_m: float) -> np.ndarray:
-    """Free (unsupported) rail mode frequencies (h pi / l)^2 sqrt(EI / m_r) [rad/s]."""
-    h = np.arange(1, rail.n_modes + 1)
+def rail_modal_frequencies_rad_s(rail: RailParams, length_m: float,
+                                 n_modes: int | None = None) -> np.ndarray:
+    """Free (unsupported) rail mode frequencies (h pi / l)^2 sqrt(EI / m_r) [rad/s].
+
+    ``n_modes`` (needed when ``rail.n_modes = "auto"``) overrides ``rail.n_modes``.
+    """
+    if n_modes is None and rail.n_modes == "auto":
+        raise InvalidParameterError(
+            'rail.n_modes = "auto" depends on the track; pass n_modes '
+            "(railldv.dynamics.convergence.resolve_n_modes(config))")
+    h = np.arange(1, (rail.n_modes if n_modes is None else int(n_modes)) + 1)
     return (h * np.pi / length_m) ** 2 * np.sqrt(
         rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
     )
@@ -102,9 +141,15 @@ class TrackModel:
     length_m: float
     mass_per_length: float
     sleeper_positions_m: np.ndarray
-    modal_stiffness: np.ndarray  #: EI/m_r (h pi / l)^4 of each free rail mode [1/s^2]
+    #: stiffness of each rail coordinate: EI/m_r (h pi / l)^4 (Euler-Bernoulli) [1/s^2]
+    modal_stiffness: np.ndarray
     sleeper_mass_kg: float
     supports: Supports
+    #: mass of each rail coordinate q_h (1: Euler-Bernoulli; Timoshenko: rotary inertia) [-]
+    modal_mass: np.ndarray | None = None
+    #: static flexibility of the truncated modes under the wheel, in series with the
+    #: contact (Timoshenko only: its shear part converges as 1/n_m; 0 for the paper's rail)
+    contact_residual_m_per_n: float = 0.0
 
     @property
     def n_dof(self) -> int:
@@ -144,17 +189,30 @@ def assemble_track(
 ) -> TrackModel:
     """Assemble M, C, K of the rail modes plus sleepers (Eq. A.3 and Eq. 3).
 
-    ``n_modes`` overrides ``rail.n_modes`` (for convergence studies). Support
-    arrays may be zero (an unsupported rail) for checks of the rail modes.
+    ``n_modes`` overrides ``rail.n_modes`` (for convergence studies; :func:`build_models`
+    passes the count resolved with the separation band). ``rail.n_modes = "auto"``
+    without it resolves on the pinned-pinned frequency alone. Support arrays may be
+    zero (an unsupported rail) for checks of the rail modes.
     """
-    nm = rail.n_modes if n_modes is None else int(n_modes)
+    if n_modes is not None:
+        nm = int(n_modes)
+    elif rail.n_modes == "auto":
+        nm = auto_n_modes(rail, track)
+    else:
+        nm = int(rail.n_modes)
     ns = track.n_sleepers
     length = track.rail_length_m
     xs = sleeper_positions(track)
     zs = mode_shapes(xs, nm, length, rail.mass_per_length_kg_per_m)  # (ns, nm)
-    omega2 = (np.arange(1, nm + 1) * np.pi / length) ** 4 * (
-        rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
-    )
+    residual = 0.0
+    if rail.beam_theory == "timoshenko":
+        modal_mass, omega2 = timoshenko_modal(rail, length, nm)
+        residual = contact_residual_flexibility(rail, length, nm)
+    else:
+        modal_mass = np.ones(nm)
+        omega2 = (np.arange(1, nm + 1) * np.pi / length) ** 4 * (
+            rail.bending_stiffness_n_m2 / rail.mass_per_length_kg_per_m
+        )
 
     def coupled(pad: np.ndarray, below: np.ndarray, modal_diag: np.ndarray) -> np.ndarray:
         out = np.zeros((nm + ns, nm + ns))
@@ -171,9 +229,9 @@ def assemble_track(
         supports.rail_pad_damping_n_s_per_m, supports.sleeper_pad_damping_n_s_per_m,
         np.zeros(nm),
     )
-    mass = np.diag(np.concatenate([np.ones(nm), np.full(ns, track.sleeper_mass_kg)]))
+    mass = np.diag(np.concatenate([modal_mass, np.full(ns, track.sleeper_mass_kg)]))
     return TrackModel(mass, damping, stiffness, nm, length, rail.mass_per_length_kg_per_m, xs,
-                      omega2, track.sleeper_mass_kg, supports)
+                      omega2, track.sleeper_mass_kg, supports, modal_mass, residual)
 
 
 @dataclass(frozen=True)
@@ -234,7 +292,8 @@ def static_equilibrium(
     load = vehicle_model.static_load_n
     u_track = track_model.static_deflection(load, x0_m)
     shape_at_contact = track_model.shapes(np.array([x0_m]))[0]
-    rail_at_contact = float(shape_at_contact @ u_track[: track_model.n_modes])
+    rail_at_contact = float(shape_at_contact @ u_track[: track_model.n_modes]
+                            + track_model.contact_residual_m_per_n * load)
     compression = vehicle_model.hertz_coefficient * load ** (2.0 / 3.0)
     z_w = rail_at_contact + irregularity_m + compression
     suspension = vehicle_model.gravity_force[0] / vehicle_model.stiffness[0, 0]
@@ -243,9 +302,9 @@ def static_equilibrium(
 
 def build_models(config: RailLdvConfig, seed: int) -> tuple[TrackModel, VehicleModel, Supports]:
     """Track (with this seed's support scatter) and vehicle models for ``config``."""
-    supports = draw_supports(config.track, seed)
+    supports = with_absorbing_ends(draw_supports(config.track, seed), config.track)
     return (
-        assemble_track(config.rail, config.track, supports),
+        assemble_track(config.rail, config.track, supports, n_modes=resolve_n_modes(config)),
         assemble_vehicle(config.vehicle),
         supports,
     )

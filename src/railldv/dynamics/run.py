@@ -61,6 +61,21 @@ class TrackRun:
         return kmh_to_ms(self.speed_kmh)
 
     @property
+    def n_modes(self) -> int:
+        """Rail modes the model used (``rail.n_modes``, "auto" resolved)."""
+        from railldv.dynamics.convergence import resolve_n_modes
+
+        return resolve_n_modes(self.config)
+
+    @property
+    def clean_sleepers(self) -> np.ndarray:
+        """Sleepers whose response window is free of rail-end and entry effects
+        (:mod:`railldv.dynamics.entry`); empty for the paper's start at the rail end."""
+        from railldv.dynamics.entry import clean_sleepers
+
+        return clean_sleepers(self.config, self.speed_kmh)
+
+    @property
     def time_step_s(self) -> float:
         return self.config.simulation.time_step_s
 

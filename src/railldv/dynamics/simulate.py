@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from railldv.config import RailLdvConfig, load_config
+from railldv.dynamics.convergence import check_resolution, check_time_step
 from railldv.dynamics.irregularity import IrregularityProfile, generate_profile
 from railldv.dynamics.model import (
     StaticState,
@@ -59,7 +60,7 @@ class PassSetup:
 
 def step_count(config: RailLdvConfig, speed_m_s: float) -> int:
     """N, the number of steps until the contact point reaches ``config.x_end_m``."""
-    x0 = config.simulation.x_start_m
+    x0 = config.x_start_m
     dx = speed_m_s * config.simulation.time_step_s
     n_steps = math.floor((config.x_end_m - x0) / dx * (1.0 + 1e-12))
     if n_steps < 1:
@@ -73,7 +74,7 @@ def step_count(config: RailLdvConfig, speed_m_s: float) -> int:
 def contact_positions(config: RailLdvConfig, speed_m_s: float) -> np.ndarray:
     """x_n = x_0 + n v dt for n = 0..N, the last step not beyond ``config.x_end_m``."""
     n_steps = step_count(config, speed_m_s)
-    x = config.simulation.x_start_m + speed_m_s * config.simulation.time_step_s * np.arange(
+    x = config.x_start_m + speed_m_s * config.simulation.time_step_s * np.arange(
         n_steps + 1
     )
     # clip round-off (the step count allows 1e-12 relative slack) so x_N <= x_end
@@ -122,6 +123,8 @@ def prepare_pass(
     if not isinstance(config, RailLdvConfig):
         config = load_config(config)
     recorded = _recorded(config, sleepers)
+    check_resolution(config)  # one ConvergenceWarning per process if n_modes is too few
+    check_time_step(config, kmh_to_ms(speed_kmh))
     n_t = step_count(config, kmh_to_ms(speed_kmh)) + 1
     n_bytes = n_t * 8 * (10 + 3 * recorded.size)  # per-step series + per-sleeper arrays
     if n_bytes > MAX_OUTPUT_BYTES:
