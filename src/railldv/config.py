@@ -76,6 +76,71 @@ class RailParams(_Section):
         return self.elastic_modulus_pa * self.second_moment_of_area_m4
 
 
+#: Defect kinds of :class:`TrackDefect` and the factors each applies by default:
+#: (rail-pad stiffness, rail-pad damping, ballast stiffness, ballast damping).
+DEFECT_KINDS = ("void", "soft_pad", "missing_pad", "stiff_pad", "degraded_ballast")
+DEFECT_DEFAULT_FACTORS: dict[str, tuple[float, float]] = {
+    # a soft (crushed, aged) rail pad: a quarter of the stiffness, the damping kept
+    "soft_pad": (0.25, 1.0),
+    # no pad: the rail only touches the sleeper through the loose fastening
+    "missing_pad": (0.02, 0.05),
+    # a worn, hardened pad: stiffer and less damped
+    "stiff_pad": (4.0, 0.5),
+    # fouled or loosened ballast: lower k_s, higher c_s
+    "degraded_ballast": (0.3, 2.0),
+}
+
+
+class TrackDefect(_Section):
+    """One sleeper's support defect (``[[track.defects]]``), overriding its k_r, c_r, k_s, c_s.
+
+    ``void``: a hanging sleeper, a unilateral ballast support that carries load only once
+    the sleeper has moved down by ``gap_m`` (the void), then with k_s, c_s.
+    ``soft_pad``, ``missing_pad``, ``stiff_pad``: the rail pad's k_r and c_r multiplied
+    by ``stiffness_factor`` and ``damping_factor``; ``degraded_ballast``: k_s and c_s
+    multiplied. The factors default per kind (:data:`DEFECT_DEFAULT_FACTORS`).
+    """
+
+    sleeper: int = Field(ge=0, description="0-based index of the sleeper [-]")
+    kind: Literal["void", "soft_pad", "missing_pad", "stiff_pad", "degraded_ballast"] = Field(
+        description="the defect: void, soft_pad, missing_pad, stiff_pad, degraded_ballast")
+    gap_m: float | None = Field(
+        None, ge=0, le=0.05, description="void only: gap under the sleeper before the ballast "
+        "carries it [m]")
+    stiffness_factor: float | None = Field(
+        None, gt=0, le=100, description="pad or ballast kinds: stiffness multiplier [-]")
+    damping_factor: float | None = Field(
+        None, ge=0, le=100, description="pad or ballast kinds: damping multiplier [-]")
+
+    @model_validator(mode="after")
+    def _fields_of_kind(self) -> TrackDefect:
+        if self.kind == "void":
+            if self.gap_m is None:
+                raise ValueError(f"a void at sleeper {self.sleeper} needs gap_m, the gap "
+                                 "under the sleeper in m (e.g. gap_m = 0.5e-3)")
+            if self.stiffness_factor is not None or self.damping_factor is not None:
+                raise ValueError(f"a void at sleeper {self.sleeper} takes gap_m only, not "
+                                 "stiffness_factor or damping_factor")
+        elif self.gap_m is not None:
+            raise ValueError(f"gap_m is for kind = \"void\" only; sleeper {self.sleeper} has "
+                             f"kind = {self.kind!r} (use stiffness_factor, damping_factor)")
+        return self
+
+    @property
+    def factors(self) -> tuple[float, float]:
+        """(stiffness, damping) multipliers applied (1, 1 for a void) [-]."""
+        if self.kind == "void":
+            return 1.0, 1.0
+        k, c = DEFECT_DEFAULT_FACTORS[self.kind]
+        return (k if self.stiffness_factor is None else self.stiffness_factor,
+                c if self.damping_factor is None else self.damping_factor)
+
+    @property
+    def on_pad(self) -> bool:
+        """True if the defect changes the rail pad, False if the ballast."""
+        return self.kind in ("soft_pad", "missing_pad", "stiff_pad")
+
+
 class TrackParams(_Section):
     """Discrete supports: rail pads, rigid sleepers, sleeper pads (Eq. 3)."""
 
@@ -102,6 +167,9 @@ class TrackParams(_Section):
         description="relative standard deviation of k_r, c_r, k_s, c_s per sleeper "
         "(Section 5.1 uses 0.05; 0 gives the nominal track) [-]",
     )
+    defects: tuple[TrackDefect, ...] = Field(
+        (), description="per-sleeper support defects ([[track.defects]]), applied after the "
+        "scatter")
 
     @model_validator(mode="after")
     def _width_fits(self) -> TrackParams:
@@ -110,6 +178,16 @@ class TrackParams(_Section):
                 f"track.sleeper_width_m ({self.sleeper_width_m}) must be smaller than "
                 f"track.sleeper_spacing_m ({self.sleeper_spacing_m})"
             )
+        seen: set[int] = set()
+        for defect in self.defects:
+            if defect.sleeper >= self.n_sleepers:
+                raise ValueError(
+                    f"track.defects: sleeper {defect.sleeper} is outside 0..{self.n_sleepers - 1}"
+                    f" (track.n_sleepers = {self.n_sleepers})")
+            if defect.sleeper in seen:
+                raise ValueError(f"track.defects: sleeper {defect.sleeper} has two defects; "
+                                 "give one entry per sleeper")
+            seen.add(defect.sleeper)
         return self
 
     @property
@@ -300,7 +378,10 @@ class RailLdvConfig(_Section):
         """The resolved configuration as TOML (loadable by :func:`load_config`)."""
         from railldv.tomlio import dumps
 
-        return dumps(self.model_dump(exclude_none=True))
+        data = self.model_dump(exclude_none=True)
+        if not data["track"]["defects"]:
+            del data["track"]["defects"]  # a sound track reads as before defects existed
+        return dumps(data)
 
     def with_overrides(self, overrides: dict[str, Any]) -> RailLdvConfig:
         """A copy with dotted-key overrides applied, e.g. ``{"track.support_scatter": 0}``."""

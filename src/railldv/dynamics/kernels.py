@@ -114,7 +114,8 @@ def newmark_block(
     Zs a_q (the rail at the sleepers, carried by the same linear updates).
     ``top`` maps (u~_q, w) to a_q at zero contact force and ``zs`` is Zs (both with
     rows only up to a multiple of 4; the remaining entries of ``aq_free`` and
-    ``pa_free`` stay zero); ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D;
+    ``pa_free`` stay zero); ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D and, of unilateral supports
+(zero elsewhere), k_s, c_s, gap;
     ``coef`` = (dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt).
     Per local step k (n -> n+1): z_next[k] = Z(x_{n+1}); gz[k] = (T^-1 Z(x_{n+1}),
     Zs T^-1 Z(x_{n+1})), the track's response to a unit contact force; z_e[k] the
@@ -129,6 +130,7 @@ def newmark_block(
     p_u, p_v, p_a = proj[0], proj[1], proj[2]
     k_r, c_r, k_s, c_s = supports[0], supports[1], supports[2], supports[3]
     sigma, d_inv = supports[4], supports[5]
+    k_u, c_u, gap = supports[6], supports[7], supports[8]
     r_z = np.empty(sp)
     pred = np.empty(4)
     s_wheel = veh_b1[1, 1]
@@ -147,6 +149,11 @@ def newmark_block(
             p_v[i] += c2 * p_a[i]
             pad = k_r[i] * (p_u[i] - u_z[i]) + c_r[i] * (p_v[i] - v_z[i])
             rz = pad - k_s[i] * u_z[i] - c_s[i] * v_z[i]
+            # unilateral (voided) support, explicit at the predictor: pushes only once
+            # the sleeper has closed its gap, never pulls (zero rows elsewhere)
+            closing = u_z[i] - gap[i]
+            if closing > 0.0:
+                rz -= max(k_u[i] * closing + c_u[i] * v_z[i], 0.0)
             r_z[i] = rz
             xbuf[mp + i] = sigma[i] * rz * d_inv[i] - pad
         matvec_rows4(top, xbuf, aq_free)

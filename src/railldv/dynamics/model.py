@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from railldv.config import GRAVITY_M_S2, RailLdvConfig, RailParams, TrackParams, VehicleParams
+from railldv.errors import SimulationError
 from railldv.rng import generator
 
 #: Scattered support parameters are clipped at this fraction of their nominal value,
@@ -33,21 +34,68 @@ SUPPORT_FIELDS = (
 
 @dataclass(frozen=True)
 class Supports:
-    """Per-sleeper support parameters k_ri, c_ri, k_si, c_si (Eq. 3), arrays of length n_s."""
+    """Per-sleeper support parameters k_ri, c_ri, k_si, c_si (Eq. 3), arrays of length n_s.
+
+    ``support_gap_m`` (None: every support bilateral) holds, per sleeper, the void under a
+    hanging sleeper: NaN where the ballast support is the linear spring-damper of Eq. 3,
+    g >= 0 where it is unilateral, pushing up with k_s (z_s - g) + c_s dz_s/dt only while
+    z_s > g (z positive downward).
+    """
 
     rail_pad_stiffness_n_per_m: np.ndarray
     rail_pad_damping_n_s_per_m: np.ndarray
     sleeper_pad_stiffness_n_per_m: np.ndarray
     sleeper_pad_damping_n_s_per_m: np.ndarray
+    support_gap_m: np.ndarray | None = None
 
     @classmethod
     def nominal(cls, track: TrackParams) -> Supports:
-        """Every sleeper with the nominal values of ``track``."""
+        """Every sleeper with the nominal values of ``track`` (and its defects)."""
         n = track.n_sleepers
-        return cls(*(np.full(n, float(getattr(track, name))) for name in SUPPORT_FIELDS))
+        return apply_defects(
+            cls(*(np.full(n, float(getattr(track, name))) for name in SUPPORT_FIELDS)), track)
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in SUPPORT_FIELDS}
+        out = {name: getattr(self, name) for name in SUPPORT_FIELDS}
+        if self.support_gap_m is not None:
+            out["support_gap_m"] = self.support_gap_m
+        return out
+
+    @property
+    def unilateral(self) -> np.ndarray:
+        """Boolean mask of the sleepers with a unilateral (voided) ballast support."""
+        if self.support_gap_m is None:
+            return np.zeros(self.rail_pad_stiffness_n_per_m.size, bool)
+        return np.isfinite(self.support_gap_m)
+
+    def open_supports(self) -> Supports:
+        """These supports with the unilateral ones removed (k_s = c_s = 0 there)."""
+        open_ = self.unilateral
+        k_s = np.where(open_, 0.0, self.sleeper_pad_stiffness_n_per_m)
+        c_s = np.where(open_, 0.0, self.sleeper_pad_damping_n_s_per_m)
+        return Supports(self.rail_pad_stiffness_n_per_m, self.rail_pad_damping_n_s_per_m,
+                        k_s, c_s, None)
+
+
+def apply_defects(supports: Supports, track: TrackParams) -> Supports:
+    """``supports`` with the ``track.defects`` applied (factors on pads or ballast, voids)."""
+    if not track.defects:
+        return supports
+    k_r, c_r, k_s, c_s = (np.array(getattr(supports, n), float) for n in SUPPORT_FIELDS)
+    gap = np.full(k_r.size, np.nan) if supports.support_gap_m is None else np.array(
+        supports.support_gap_m, float)
+    for defect in track.defects:
+        i = defect.sleeper
+        k_factor, c_factor = defect.factors
+        if defect.kind == "void":
+            gap[i] = defect.gap_m
+        elif defect.on_pad:
+            k_r[i] *= k_factor
+            c_r[i] *= c_factor
+        else:
+            k_s[i] *= k_factor
+            c_s[i] *= c_factor
+    return Supports(k_r, c_r, k_s, c_s, gap if np.isfinite(gap).any() else None)
 
 
 def draw_supports(track: TrackParams, seed: int) -> Supports:
@@ -59,16 +107,19 @@ def draw_supports(track: TrackParams, seed: int) -> Supports:
     ``SUPPORT_FLOOR_FRACTION`` x nominal. ``support_scatter = 0`` gives the
     nominal values exactly.
     """
-    nominal = Supports.nominal(track)
+    n = track.n_sleepers
+    nominal = Supports(*(np.full(n, float(getattr(track, name))) for name in SUPPORT_FIELDS))
     if track.support_scatter == 0:
-        return nominal
+        return apply_defects(nominal, track)
     draws = generator(seed, "support").standard_normal((4, track.n_sleepers))
     values = []
     for row, name in enumerate(SUPPORT_FIELDS):
         base = getattr(nominal, name)
         scattered = base * (1.0 + track.support_scatter * draws[row])
         values.append(np.maximum(scattered, SUPPORT_FLOOR_FRACTION * base))
-    return Supports(*values)
+    # defects after the scatter: a defective sleeper keeps its own draw (same seed, same
+    # track) with the defect on top
+    return apply_defects(Supports(*values), track)
 
 
 def sleeper_positions(track: TrackParams) -> np.ndarray:
@@ -131,8 +182,32 @@ class TrackModel:
         return f
 
     def static_deflection(self, load_n: float, x_m: float) -> np.ndarray:
-        """Static track state K^-1 f under a point load ``load_n`` at ``x_m``."""
-        return np.linalg.solve(self.stiffness, self.load_vector(x_m) * load_n)
+        """Static track state under a point load ``load_n`` at ``x_m``.
+
+        K^-1 f for a linear track. With voided sleepers, the active set: each unilateral
+        support adds k_s to its sleeper's diagonal and k_s g to the load while closed;
+        start all open, close those with z_s > g, open those pushing down, repeat until
+        no support changes (the exact solution of the piecewise-linear problem).
+        """
+        force = self.load_vector(x_m) * load_n
+        uni = np.flatnonzero(self.supports.unilateral)
+        if uni.size == 0:
+            return np.linalg.solve(self.stiffness, force)
+        k_s = self.supports.sleeper_pad_stiffness_n_per_m[uni]
+        gap = self.supports.support_gap_m[uni]
+        rows = self.n_modes + uni
+        closed = np.zeros(uni.size, bool)
+        for _ in range(4 * uni.size + 4):
+            k = self.stiffness.copy()
+            f = force.copy()
+            k[rows[closed], rows[closed]] += k_s[closed]
+            f[rows[closed]] += k_s[closed] * gap[closed]
+            u = np.linalg.solve(k, f)
+            now = u[rows] > gap
+            if np.array_equal(now, closed):
+                return u
+            closed = now
+        raise SimulationError("the static contact of the voided sleepers did not settle")
 
 
 def assemble_track(
@@ -164,11 +239,12 @@ def assemble_track(
         out[nm:, nm:] = np.diag(pad + below)
         return out
 
+    linear = supports.open_supports()
     stiffness = coupled(
-        supports.rail_pad_stiffness_n_per_m, supports.sleeper_pad_stiffness_n_per_m, omega2
+        linear.rail_pad_stiffness_n_per_m, linear.sleeper_pad_stiffness_n_per_m, omega2
     )
     damping = coupled(
-        supports.rail_pad_damping_n_s_per_m, supports.sleeper_pad_damping_n_s_per_m,
+        linear.rail_pad_damping_n_s_per_m, linear.sleeper_pad_damping_n_s_per_m,
         np.zeros(nm),
     )
     mass = np.diag(np.concatenate([np.ones(nm), np.full(ns, track.sleeper_mass_kg)]))

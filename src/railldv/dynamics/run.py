@@ -57,6 +57,11 @@ class TrackRun:
     supports: Supports  #: per-sleeper k_r, c_r, k_s, c_s actually used
 
     @property
+    def defects(self) -> tuple:
+        """The track's support defects (ground truth): ``config.track.defects``."""
+        return self.config.track.defects
+
+    @property
     def speed_m_s(self) -> float:
         return kmh_to_ms(self.speed_kmh)
 

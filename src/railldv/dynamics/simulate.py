@@ -184,6 +184,10 @@ def _integrate(setup: PassSetup, method: str, progress: ProgressCallback | None)
         step = build_track_step(setup.track, dt, gamma, beta)
         vehicle_op = build_vehicle_operator(setup.vehicle, dt, gamma, beta)
         return integrate(setup.track, step, vehicle_op, *args, progress=progress)
+    if setup.supports.unilateral.any():
+        raise InvalidParameterError(
+            f"method {method!r} cannot simulate voided sleepers (a unilateral support); "
+            "use method='structured'")
     if method == "modal":
         from railldv.dynamics.modal import build_modal_operator, integrate_modal
 

@@ -116,7 +116,7 @@ class TrackStepOperator:
     top: np.ndarray  # (n_m rounded up to 4, mp + sp): (u~_q, w) -> T^-1 (-Omega u~_q + Zs^T w)
     contact_response: np.ndarray  # (mp, mp + sp): Z -> (T^-1 Z, Zs T^-1 Z), as rows
     sleeper_shapes: np.ndarray  # Zs (sp, mp)
-    supports: np.ndarray  # (6, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D
+    supports: np.ndarray  # (9, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D, unilateral k_s, c_s, gap
     coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt
     n_modes: int
     n_sleepers: int
@@ -137,7 +137,10 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     """Form T^-1 and the step's matrix for this track and time step."""
     nm, ns = track.n_modes, track.sleeper_positions_m.size
     mp, sp = padded(nm), padded(ns)
-    sup = track.supports
+    # Unilateral (voided) supports stay out of the implicit operator: the kernel adds their
+    # force at the predictor, explicit, which is stable while dt sqrt(k_s / m_s) << 2.
+    uni = track.supports.unilateral
+    sup = track.supports.open_supports()
     k_r, c_r = sup.rail_pad_stiffness_n_per_m, sup.rail_pad_damping_n_s_per_m
     k_s, c_s = sup.sleeper_pad_stiffness_n_per_m, sup.sleeper_pad_damping_n_s_per_m
     cb, cg = beta * dt * dt, gamma * dt
@@ -156,8 +159,13 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     t_pad[:nm, :nm] = t_inv
     zs_pad = np.zeros((sp, mp))
     zs_pad[:ns, :nm] = zs
-    supports = np.zeros((6, sp))
-    supports[:, :ns] = np.vstack([k_r, c_r, k_s, c_s, sigma, 1.0 / d])
+    closed = track.supports
+    supports = np.zeros((9, sp))
+    supports[:6, :ns] = np.vstack([k_r, c_r, k_s, c_s, sigma, 1.0 / d])
+    supports[6, :ns] = np.where(uni, closed.sleeper_pad_stiffness_n_per_m, 0.0)
+    supports[7, :ns] = np.where(uni, closed.sleeper_pad_damping_n_s_per_m, 0.0)
+    if uni.any():
+        supports[8, :ns] = np.where(uni, closed.support_gap_m, 0.0)
     return TrackStepOperator(
         top=top,
         contact_response=np.ascontiguousarray(np.hstack([t_pad, t_pad @ zs_pad.T])),
@@ -196,10 +204,15 @@ def integrate(
     zs_rows = zs[: -(-step.n_sleepers // 4) * 4]  # rows of Zs the kernel's product needs
     f0 = track.load_vector(float(x_contact[0])) * static.contact_force_n
     u0 = static.track_displacement
+    residual = f0 - track.stiffness @ u0
+    if track.supports.unilateral.any():  # closed voided supports push up on their sleepers
+        gap = step.supports[8, : step.n_sleepers]
+        closing = u0[nm:] - gap
+        residual[nm:] -= np.where(closing > 0, step.supports[6, : step.n_sleepers] * closing, 0)
     state = np.vstack([
         step.pad_state(u0),
         np.zeros(step.top.shape[1]),
-        step.pad_state(np.linalg.solve(track.mass, f0 - track.stiffness @ u0)),
+        step.pad_state(np.linalg.solve(track.mass, residual)),
     ])
     proj = np.empty((3, zs.shape[0]))
     xbuf = np.zeros(step.top.shape[1])

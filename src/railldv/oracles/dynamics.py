@@ -155,3 +155,45 @@ def flexibility_static(config: RailLdvConfig, load_n: float, x_load_m: float):
     rhs = beam_influence(xs, x_load_m, length, ei) * load_n
     forces = np.linalg.solve(np.eye(xs.size) / k_eq + flex, rhs)
     return forces, forces / k_s
+
+
+def flexibility_static_supports(config: RailLdvConfig, supports: Any, load_n: float,
+                                x_load_m: float):
+    """Exact static support forces and sleeper displacements, per-sleeper and voided supports.
+
+    As :func:`flexibility_static` with each sleeper's own k_r, k_s in series
+    (k_eq,i). A voided sleeper (gap g_i) transmits no force until the rail above it has
+    come down by g_i: R_i = k_eq,i (w_i - g_i) if w_i > g_i, else 0 (rail pad and the
+    closing ballast in series; the hanging sleeper itself carries nothing). Solved by
+    enumeration-free active set on the flexibility equations: iterate
+    R_A / k_eq + F_AA R_A = w_load,A - g_A over the closed set A until it is consistent.
+    Returns (support forces R [N], sleeper displacements [m]): a closed sleeper sits at
+    g + R / k_s, an open one hangs from the rail (pad unloaded: it moves with it).
+    """
+    track, ei = config.track, config.rail.bending_stiffness_n_m2
+    length = track.rail_length_m
+    xs = (np.arange(track.n_sleepers) + 0.5) * track.sleeper_spacing_m
+    k_r = np.asarray(supports.rail_pad_stiffness_n_per_m, float)
+    k_s = np.asarray(supports.sleeper_pad_stiffness_n_per_m, float)
+    gap = (np.full(xs.size, np.nan) if supports.support_gap_m is None
+           else np.asarray(supports.support_gap_m, float))
+    uni = np.isfinite(gap)
+    g = np.where(uni, gap, 0.0)
+    k_eq = k_r * k_s / (k_r + k_s)
+    flex = beam_influence(xs[:, None], xs[None, :], length, ei)
+    w_load = beam_influence(xs, x_load_m, length, ei) * load_n
+    active = ~uni
+    for _ in range(4 * xs.size):
+        a = np.flatnonzero(active)
+        forces = np.zeros(xs.size)
+        forces[a] = np.linalg.solve(np.diag(1.0 / k_eq[a]) + flex[np.ix_(a, a)],
+                                    w_load[a] - g[a])
+        rail = w_load - flex @ forces
+        now = ~uni | (rail > g)
+        if np.array_equal(now, active):
+            break
+        active = now
+    else:
+        raise RuntimeError("the active set did not settle")
+    sleeper = np.where(active, g + forces / k_s, rail)
+    return forces, sleeper

@@ -47,8 +47,7 @@ def write_track_run(run: TrackRun, path: str | os.PathLike) -> Path:
         "speed_kmh": float(run.speed_kmh),
     }
     datasets = {name: getattr(run, name) for name in _ARRAYS}
-    datasets.update({f"supports/{name}": getattr(run.supports, name)
-                     for name in SUPPORT_FIELDS})
+    datasets.update({f"supports/{name}": value for name, value in run.supports.as_dict().items()})
     return write_datasets(path, datasets, attrs=attrs)
 
 
@@ -63,6 +62,9 @@ def read_track_run(path: str | os.PathLike) -> TrackRun:
         config = _parse_config(path, attrs["config_toml"])
         arrays = {name: f.array(name) for name in _ARRAYS}
         supports = Supports(*(f.array(f"supports/{name}") for name in SUPPORT_FIELDS))
+        if config.track.defects and any(d.kind == "void" for d in config.track.defects):
+            supports = Supports(*(getattr(supports, n) for n in SUPPORT_FIELDS),
+                                f.array("supports/support_gap_m"))
     run = TrackRun(config=config, seed=int(attrs["seed"]), speed_kmh=float(attrs["speed_kmh"]),
                    supports=supports, **arrays)
     _check_shapes(run, path)
