@@ -55,7 +55,7 @@ def test_defects_round_trip_through_toml(tmp_path):
 def test_static_voided_sleeper_is_the_flexibility_solution_with_the_gap(gap_m):
     """Ritz + active set against beam influence functions with R_i = k_eq (w_i - g)^+."""
     cfg = _cfg(void(12, gap_m))
-    track, _, supports = build_models(cfg, 0)
+    _, _, supports = build_models(cfg, 0)
     load = cfg.vehicle.static_load_n
     x12 = sleeper_positions(cfg.track)[12]
     fine = assemble_track(cfg.rail, cfg.track, supports, n_modes=100)

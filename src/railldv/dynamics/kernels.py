@@ -114,8 +114,8 @@ def newmark_block(
     Zs a_q (the rail at the sleepers, carried by the same linear updates).
     ``top`` maps (u~_q, w) to a_q at zero contact force and ``zs`` is Zs (both with
     rows only up to a multiple of 4; the remaining entries of ``aq_free`` and
-    ``pa_free`` stay zero); ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D and, of unilateral supports
-(zero elsewhere), k_s, c_s, gap;
+    ``pa_free`` stay zero); ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D and, of
+    unilateral supports (zero elsewhere), k_s, c_s, gap;
     ``coef`` = (dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt).
     Per local step k (n -> n+1): z_next[k] = Z(x_{n+1}); gz[k] = (T^-1 Z(x_{n+1}),
     Zs T^-1 Z(x_{n+1})), the track's response to a unit contact force; z_e[k] the
