@@ -24,6 +24,7 @@ app = typer.Typer(
 
 def _register() -> None:
     from railldv.cli import (
+        assess_cmd,
         bench_cmd,
         calibrate_cmd,
         config_cmd,
@@ -50,6 +51,7 @@ def _register() -> None:
     app.command("synth-recording")(synth_cmd.synth_recording)
     app.command("validate")(validate_cmd.validate)
     app.command("calibrate")(calibrate_cmd.calibrate)
+    app.command("assess")(assess_cmd.assess)
 
 
 def _print_version(value: bool) -> None:

@@ -25,6 +25,7 @@ modes closer than that are one peak.
 
 from __future__ import annotations
 
+import itertools
 import math
 from functools import lru_cache
 
@@ -104,3 +105,39 @@ def dominant_frequency(freq_hz: np.ndarray, amplitude: np.ndarray, f_low_hz: flo
     shift = 0.5 * (y0 - y2) / curvature if np.isfinite(curvature) and curvature < 0 else 0.0
     step = f[1] - f[0]
     return float(np.clip(f[i] + np.clip(shift, -0.5, 0.5) * step, f_low_hz, f_high_hz))
+
+
+#: The spectral features of each sleeper: this many log-spaced bands over [f_L, f_H].
+FEATURE_BANDS = 4
+
+
+def feature_band_edges_hz(f_low_hz: float, f_high_hz: float,
+                          n_bands: int = FEATURE_BANDS) -> np.ndarray:
+    """``n_bands + 1`` log-spaced edges over [f_L, f_H] (from f_H / 16 for a low-pass) [Hz]."""
+    lo = f_low_hz if f_low_hz > 0 else f_high_hz / 16.0
+    return np.geomspace(lo, f_high_hz, n_bands + 1)
+
+
+def spectral_features(freq_hz: np.ndarray, amplitude: np.ndarray,
+                      edges_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Band levels and spectral centroid of each row of ``amplitude`` (on ``freq_hz``).
+
+    Returns (band level [dB re 1 (m/s)^2, of the mean power in each band], shape
+    (n, n_bands); centroid sum f P / sum P over [edges[0], edges[-1]] [Hz], shape (n,)).
+    NaN where a row has no finite power in the band.
+    """
+    f = np.asarray(freq_hz, float)
+    power = np.asarray(amplitude, float) ** 2
+    power = np.atleast_2d(power)
+    levels = np.full((power.shape[0], len(edges_hz) - 1), np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for b, (lo, hi) in enumerate(itertools.pairwise(edges_hz)):
+            inside = (f >= lo) & (f < hi) if b < len(edges_hz) - 2 else (f >= lo) & (f <= hi)
+            if inside.any():
+                mean = power[:, inside].mean(axis=1)
+                levels[:, b] = np.where(mean > 0, 10.0 * np.log10(mean), np.nan)
+        band = (f >= edges_hz[0]) & (f <= edges_hz[-1])
+        total = power[:, band].sum(axis=1)
+        centroid = (power[:, band] * f[band]).sum(axis=1) / total
+    centroid = np.where(total > 0, centroid, np.nan)
+    return levels, centroid

@@ -98,3 +98,25 @@ def check_sleeper_table(frame: pd.DataFrame) -> pd.DataFrame:
     for col in ("sleeper", "flags", "n_segments"):
         out[col] = out[col].astype(np.int64)
     return out
+
+
+def band_column(lo_hz: float, hi_hz: float) -> str:
+    """Column name of one spectral band level: ``band_80_127hz_db``."""
+    return f"band_{lo_hz:.0f}_{hi_hz:.0f}hz_db"
+
+
+def spectral_feature_table(recording_id: str, sleeper: Any, edges_hz: Any, band_db: Any,
+                           centroid_hz: Any) -> pd.DataFrame:
+    """Per-sleeper spectral features of the separated band: ``spectral_features.parquet``.
+
+    Columns: ``recording_id``, ``sleeper``, ``centroid_hz`` and one ``band_<lo>_<hi>hz_db``
+    per band (mean power of x1 in the band, dB re 1 (m/s)^2).
+    """
+    edges = np.asarray(edges_hz, float)
+    levels = np.atleast_2d(np.asarray(band_db, float))
+    frame = pd.DataFrame({"recording_id": recording_id,
+                          "sleeper": np.asarray(sleeper, np.int64),
+                          "centroid_hz": np.asarray(centroid_hz, float)})
+    for b in range(edges.size - 1):
+        frame[band_column(edges[b], edges[b + 1])] = levels[:, b]
+    return frame

@@ -202,3 +202,31 @@ def read_sleepers(db_path: str | os.PathLike, recording_id: str | None = None) -
     if recording_id is not None:
         sql += " WHERE recording_id = " + "'" + recording_id.replace("'", "''") + "'"
     return query(db_path, sql + " ORDER BY recording_id, sleeper")
+
+
+def store_condition(db_path: str | os.PathLike, frame: pd.DataFrame) -> None:
+    """Replace the ``condition`` table of the database by ``frame`` (one transaction).
+
+    The table of the last ``railldv assess`` that used this database: one row per sleeper
+    position of the assessed line.
+    """
+    import duckdb
+
+    with ResultsDatabase(db_path) as db:
+        con = db.con
+        try:
+            con.execute("BEGIN TRANSACTION")
+            con.register("_railldv_condition", frame)
+            try:
+                con.execute("CREATE OR REPLACE TABLE condition AS "
+                            "SELECT * FROM _railldv_condition")
+            finally:
+                con.unregister("_railldv_condition")
+            con.execute("COMMIT")
+            db.wrote = True
+        except duckdb.Error as exc:
+            with contextlib.suppress(duckdb.Error):
+                con.execute("ROLLBACK")
+            raise StoreError(f"{db.path}: cannot store the condition table "
+                             f"({' '.join(str(exc).split())}); the previous one is kept") \
+                from exc

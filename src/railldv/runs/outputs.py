@@ -6,6 +6,7 @@ the ``folder`` column of the ``recordings`` table.
 
 ========================== ===========================================================
 ``sleepers.parquet/.csv``  the per-sleeper table (:mod:`railldv.results.store`), ``run.json``
+``spectral_features.*``     per sleeper: band levels and centroid over [f_L, f_H]
 ``trackside.parquet/.csv`` per instrumented sleeper: LDV-vs-trackside correlation (if any)
 ``speed_spectrum.png``     Fig. 9c-d: speed and spectrum strip of x1 per sleeper
 ``sleeper_details.png``    Fig. 10: lowest- and highest-speed sleepers in detail
@@ -41,8 +42,10 @@ import numpy as np
 
 from railldv.fileio import write_table, write_text_atomic
 from railldv.processing.options import options_toml, run_config_toml
+from railldv.processing.spectrum import feature_band_edges_hz, spectral_features
 from railldv.provenance import package_version
 from railldv.results import ResultsDatabase, run_info, store_rows, write_sleeper_files
+from railldv.results.schema import spectral_feature_table
 from railldv.runs.publish import publish, staging_dir
 
 ExtraOutputs = Callable[[Any, Path], dict[str, Path]]
@@ -156,6 +159,16 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
             "sleepers": final / "sleepers.parquet"}
 
 
+def spectral_table(result: Any) -> Any:
+    """Band levels and centroid of each sleeper's spectrum over [f_L, f_H] (the condition
+    features of ``railldv assess``)."""
+    sep = result.config.separation
+    edges = feature_band_edges_hz(sep.f_low_hz, sep.f_high_hz)
+    levels, centroid = spectral_features(result.spectrum_freq_hz, result.spectra, edges)
+    return spectral_feature_table(result.recording_id, result.sleepers["sleeper"].to_numpy(),
+                                  edges, levels, centroid)
+
+
 def _write_files(result: Any, folder: Path, fingerprint: str | None,
                  extras: ExtraOutputs | None,
                  warnings: Sequence[_warnings.WarningMessage | str]) -> dict[str, str]:
@@ -164,6 +177,8 @@ def _write_files(result: Any, folder: Path, fingerprint: str | None,
     write_text_atomic(folder / "config.toml", result.config.to_toml())
     write_text_atomic(folder / "process.toml", options_toml(result.options))
     write_text_atomic(folder / "VERSION", package_version() + "\n")
+    write_table(spectral_table(result), folder, "spectral_features")
+    names["spectral_features"] = "spectral_features.parquet"
     if result.trackside is not None:
         write_table(result.trackside, folder, "trackside")
         names["trackside"] = "trackside.parquet"

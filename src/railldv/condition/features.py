@@ -1,0 +1,108 @@
+"""Per-sleeper condition features of one run, normalised for speed.
+
+Features (each a number per sleeper where lower or higher may both mean trouble):
+
+``vibration_db``
+    20 log10 of the RMS of the separated sleeper vibration [dB re 1 m/s];
+``dominant_frequency``, ``centroid_frequency``
+    natural logarithm of the dominant frequency and of the spectral centroid over
+    [f_L, f_H] (differences are relative changes: 0.1 = 10 %);
+``shape_<band>``
+    level of each band minus the mean level of the bands [dB]: the spectrum's shape,
+    independent of its level (needs the ``spectral_features`` of ``railldv process``).
+
+Speed: the vibration grows with speed and the spectrum shifts (Section 5.1). Each
+feature's speed dependence is learnt from the run itself, a robust straight line in
+log10(speed) (iteratively reweighted least squares, Tukey's biweight), and removed,
+so every sleeper reads as at the run's median speed. A run at one speed (less than
+5 % spread) is left as it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from railldv.condition.inputs import RunResults
+
+#: Tukey biweight tuning constant (95 % efficiency at the normal distribution).
+BIWEIGHT_C = 4.685
+#: log10 spread of the speeds below which no speed dependence is fitted (~5 %).
+MIN_LOG_SPEED_SPREAD = 0.02
+
+#: Feature name -> how a difference reads: "dB" (level difference) or "ratio" (log ratio).
+FEATURE_UNITS = {"vibration_db": "dB", "dominant_frequency": "ratio",
+                 "centroid_frequency": "ratio"}
+
+
+@dataclass(frozen=True, eq=False)
+class RunFeatures:
+    """Speed-normalised features (n, F) of one run, with the columns they came from."""
+
+    run: RunResults
+    names: tuple[str, ...]
+    values: np.ndarray
+    speed_slopes: np.ndarray  # d feature / d log10(speed), 0 where not fitted
+
+
+def _robust_line(x: np.ndarray, y: np.ndarray, iterations: int = 8) -> tuple[float, float]:
+    """Intercept and slope of y on x, Tukey-biweight IRLS from least squares."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if x.size < 5:
+        return (float(np.median(y)) if y.size else 0.0), 0.0
+    w = np.ones_like(x)
+    a, b = float(np.median(y)), 0.0
+    for _ in range(iterations):
+        sw = w.sum()
+        if not sw > 0:
+            break
+        xm, ym = (w * x).sum() / sw, (w * y).sum() / sw
+        sxx = (w * (x - xm) ** 2).sum()
+        b = float((w * (x - xm) * (y - ym)).sum() / sxx) if sxx > 0 else 0.0
+        a = float(ym - b * xm)
+        r = y - a - b * x
+        scale = 1.4826 * np.median(np.abs(r - np.median(r)))
+        if not scale > 0:
+            break
+        u = r / (BIWEIGHT_C * scale)
+        w = np.where(np.abs(u) < 1, (1 - u * u) ** 2, 0.0)
+    return a, b
+
+
+def raw_features(run: RunResults) -> tuple[tuple[str, ...], np.ndarray]:
+    """The features before speed normalisation (see the module docstring)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cols = {"vibration_db": 20.0 * np.log10(run.rms_vibration_m_s),
+                "dominant_frequency": np.log(run.dominant_frequency_hz)}
+        if np.isfinite(run.centroid_hz).any():
+            cols["centroid_frequency"] = np.log(run.centroid_hz)
+        if run.band_db.shape[1] >= 2:
+            shape = run.band_db - np.nanmean(run.band_db, axis=1, keepdims=True)
+            for k, name in enumerate(run.band_names):
+                cols["shape_" + name.removeprefix("band_").removesuffix("_db")] = shape[:, k]
+    names = tuple(cols)
+    values = np.column_stack([np.where(np.isfinite(v), v, np.nan) for v in cols.values()])
+    return names, values
+
+
+def run_features(run: RunResults) -> RunFeatures:
+    """Features of ``run`` with their speed dependence removed (at the median speed)."""
+    names, values = raw_features(run)
+    log_v = np.log10(run.speed_kmh)
+    ok = np.isfinite(log_v)
+    slopes = np.zeros(len(names))
+    if ok.sum() >= 5:
+        spread = np.subtract(*np.nanpercentile(log_v, [95, 5]))
+        if spread >= MIN_LOG_SPEED_SPREAD:
+            ref = float(np.nanmedian(log_v))
+            for f in range(len(names)):
+                _, slopes[f] = _robust_line(log_v, values[:, f])
+                values[:, f] = values[:, f] - slopes[f] * (log_v - ref)
+    return RunFeatures(run, names, values, slopes)
+
+
+def feature_unit(name: str) -> str:
+    """"dB" or "ratio": how a difference of feature ``name`` reads."""
+    return FEATURE_UNITS.get(name, "dB")

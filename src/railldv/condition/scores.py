@@ -1,0 +1,225 @@
+"""Robust anomaly scores per sleeper position: neighbourhood, population, runs combined.
+
+For each run and feature (:mod:`railldv.condition.features`), a sleeper's *neighbourhood
+residual* is its value minus the median of its neighbours on the line (``neighbours`` on
+each side, the ``skip_adjacent`` nearest left out: a void pushes its load onto them), and
+its *population residual* its value minus the run's median. Medians make both robust to
+the defects themselves.
+
+Uncertainty. How much a residual scatters on sound track depends on how well the sleeper
+was measured. It is learnt from the run: the residuals are binned by SNR and each bin's
+robust scale (1.4826 x MAD) is taken as the residual's standard deviation at that SNR
+(made non-increasing with SNR, interpolated between bins). A sleeper measured at low SNR
+thus gets a wide uncertainty instead of a false alarm.
+
+Runs. Recordings of one line are matched by chainage (sleepers within
+``position_tolerance_spacings`` of one position are one sleeper). At each position the
+runs' residuals are averaged with weights 1 / sigma_run^2; the average's own scale is
+again estimated robustly, in bins of its nominal uncertainty (Sum 1 / sigma^2)^-1/2,
+which separates positions seen once from those seen twice and keeps the support scatter
+(the same in every run) from counting as noise that averages away. z = residual / scale.
+
+Score and flag. The anomaly score is the largest |z| over the features (two-sided: too
+much or too little vibration, frequency up or down); under the null of a sound sleeper each
+|z| is half-normal, and with Sidak's correction over the F features the score's p-value is
+1 - (1 - 2 Phi(-score))^F (conservative when features correlate). A sleeper is flagged
+when p < ``false_flag_rate``: on sound track about that share of sleepers is flagged.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtr
+
+from railldv.condition.features import RunFeatures
+from railldv.condition.settings import ConditionSettings
+
+MAD_TO_SIGMA = 1.4826
+
+
+@dataclass(frozen=True, eq=False)
+class Scores:
+    """Per position (sorted): residuals, z, score, p-value, flags; runs as columns."""
+
+    position: np.ndarray  # integer position: round(chainage / spacing)
+    feature_names: tuple[str, ...]
+    residual: np.ndarray  # (P, F) combined neighbourhood residual (feature units)
+    z: np.ndarray  # (P, F)
+    z_population: np.ndarray  # (P, F)
+    scale: np.ndarray  # (P, F) 1-sigma of the combined residual
+    run_z: np.ndarray  # (R, P, F), NaN where a run has no value
+    n_recordings: np.ndarray  # (P,)
+    snr_db: np.ndarray  # (P,) mean over the runs
+    score: np.ndarray  # (P,)
+    p_value: np.ndarray  # (P,)
+    flagged: np.ndarray  # (P,)
+    deciding: np.ndarray  # (P,) index of the feature with the largest |z| (-1: none)
+    seen: np.ndarray  # (P,) runs whose own z of the deciding feature agrees
+
+
+def _grid(runs: list[RunFeatures], spacing_m: float):
+    """Positions of every run's sleepers and the union of positions."""
+    pos = [np.rint(r.run.chainage_m / spacing_m).astype(np.int64) for r in runs]
+    union = np.unique(np.concatenate(pos)) if pos else np.empty(0, np.int64)
+    return pos, union
+
+
+def neighbour_median(values: np.ndarray, positions: np.ndarray, settings: ConditionSettings,
+                     min_count: int = 3) -> np.ndarray:
+    """Median of each sleeper's neighbours by position (NaN where fewer than ``min_count``)."""
+    lo, hi = int(positions.min()), int(positions.max())
+    k = settings.neighbours
+    grid = np.full((hi - lo + 1 + 2 * k, values.shape[1]), np.nan)
+    grid[positions - lo + k] = values
+    offsets = [o for o in range(-k, k + 1) if abs(o) > settings.skip_adjacent]
+    rows = positions - lo + k
+    stack = np.stack([grid[rows + o] for o in offsets], axis=1)  # (n, 2K', F)
+    count = np.isfinite(stack).sum(axis=1)
+    with warnings.catch_warnings():  # all-NaN windows give NaN, as wanted
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(stack, axis=1)
+    return np.where(count >= min_count, med, np.nan)
+
+
+def robust_scale(x: np.ndarray) -> float:
+    """1.4826 x MAD of the finite values (NaN if fewer than 3)."""
+    x = x[np.isfinite(x)]
+    if x.size < 3:
+        return float("nan")
+    s = MAD_TO_SIGMA * float(np.median(np.abs(x - np.median(x))))
+    return s if s > 0 else float(np.std(x)) or float("nan")
+
+
+def binned_scale(residual: np.ndarray, by: np.ndarray, settings: ConditionSettings,
+                 increasing: bool) -> np.ndarray:
+    """Per-sample scale of ``residual`` as a function of ``by`` (bins of equal counts).
+
+    ``increasing``: the scale may only grow with ``by`` (True for an uncertainty, False
+    for an SNR). Interpolated linearly between bin medians of ``by``.
+    """
+    ok = np.isfinite(residual) & np.isfinite(by)
+    out = np.full(residual.shape, np.nan)
+    n = int(ok.sum())
+    if n < 3:
+        return out
+    n_bins = max(1, min(settings.calibration_bins, n // settings.min_per_bin))
+    order = np.argsort(by[ok], kind="stable")
+    chunks = np.array_split(order, n_bins)
+    centres = np.array([np.median(by[ok][c]) for c in chunks])
+    scales = np.array([robust_scale(residual[ok][c]) for c in chunks])
+    scales = np.where(np.isfinite(scales), scales, np.nanmax(scales))
+    scales = np.maximum.accumulate(scales) if increasing else \
+        np.maximum.accumulate(scales[::-1])[::-1]
+    if n_bins == 1:
+        out[np.isfinite(by)] = scales[0]
+    else:
+        out[np.isfinite(by)] = np.interp(by[np.isfinite(by)], centres, scales)
+    return out
+
+
+def _combine(res: list[np.ndarray], sig: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse-variance mean over runs (R, P) and its nominal uncertainty."""
+    r = np.stack(res)
+    s = np.stack(sig)
+    w = np.where(np.isfinite(r) & np.isfinite(s) & (s > 0), 1.0 / np.where(s > 0, s, 1) ** 2,
+                 0.0)
+    total = w.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(total > 0, (w * np.nan_to_num(r)).sum(axis=0) / total, np.nan)
+        nominal = np.where(total > 0, 1.0 / np.sqrt(total), np.nan)
+    return mean, nominal
+
+
+def score_runs(runs: list[RunFeatures], settings: ConditionSettings,
+               spacing_m: float) -> Scores:
+    """Scores of every position seen by ``runs`` (one line; see the module docstring)."""
+    names = tuple(dict.fromkeys(n for r in runs for n in r.names))
+    pos, union = _grid(runs, spacing_m)
+    n_p, n_f = union.size, len(names)
+    per_run: dict[str, list[np.ndarray]] = {"nbr": [], "pop": [], "sig_n": [], "sig_p": [],
+                                            "z": [], "snr": []}
+    for run, p in zip(runs, pos, strict=True):
+        x = np.full((run.run.n, n_f), np.nan)
+        for f, name in enumerate(names):
+            if name in run.names:
+                x[:, f] = run.values[:, run.names.index(name)]
+        nbr = x - neighbour_median(x, p, settings)
+        popr = x - np.nanmedian(x, axis=0, keepdims=True) if x.size else x
+        snr = run.run.snr_db
+        sig_n = np.column_stack([binned_scale(nbr[:, f], snr, settings, increasing=False)
+                                 for f in range(n_f)])
+        sig_p = np.column_stack([binned_scale(popr[:, f], snr, settings, increasing=False)
+                                 for f in range(n_f)])
+        idx = np.searchsorted(union, p)
+        for key, value in (("nbr", nbr), ("pop", popr), ("sig_n", sig_n), ("sig_p", sig_p)):
+            full = np.full((n_p, n_f), np.nan)
+            full[idx] = value
+            per_run[key].append(full)
+        zr = np.full((n_p, n_f), np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            zr[idx] = nbr / sig_n
+        per_run["z"].append(zr)
+        snr_full = np.full(n_p, np.nan)
+        snr_full[idx] = snr
+        per_run["snr"].append(snr_full)
+    residual, nominal = _combine(per_run["nbr"], per_run["sig_n"])
+    pop, pop_nominal = _combine(per_run["pop"], per_run["sig_p"])
+    scale = np.column_stack([binned_scale(residual[:, f], nominal[:, f], settings, True)
+                             for f in range(n_f)])
+    pop_scale = np.column_stack([binned_scale(pop[:, f], pop_nominal[:, f], settings, True)
+                                 for f in range(n_f)])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = residual / scale
+        z_pop = pop / pop_scale
+    run_z = np.stack(per_run["z"]) if runs else np.empty((0, n_p, n_f))
+    return finish_scores(union, names, residual, z, z_pop, scale, run_z,
+                         np.stack(per_run["snr"]) if runs else np.empty((0, n_p)), settings)
+
+
+def finish_scores(position, names, residual, z, z_pop, scale, run_z, run_snr,
+                  settings: ConditionSettings) -> Scores:
+    """Score, Sidak p-value, flag, deciding feature and agreement of the runs."""
+    scored = np.array([name not in settings.unscored for name in names], bool)
+    absz = np.where(scored[None, :], np.abs(z), np.nan)
+    finite = np.isfinite(absz)
+    n_feat = finite.sum(axis=1)
+    score = np.where(n_feat > 0, np.nanmax(np.where(finite, absz, -np.inf), axis=1), np.nan)
+    score = np.where(np.isfinite(score), score, np.nan)
+    tail = 2.0 * ndtr(-np.nan_to_num(score, nan=0.0))
+    p_value = np.where(n_feat > 0, -np.expm1(n_feat * np.log1p(-np.minimum(tail, 1 - 1e-16))),
+                       np.nan)
+    p_value = np.where(np.isfinite(score), p_value, np.nan)
+    flagged = np.nan_to_num(p_value, nan=1.0) < settings.false_flag_rate
+    deciding = np.where(n_feat > 0, np.argmax(np.where(finite, absz, -1.0), axis=1), -1)
+    rows = np.arange(position.size)
+    pick = np.clip(deciding, 0, None)
+    sign = np.sign(z[rows, pick])
+    runs_z = run_z[:, rows, pick] if run_z.size else np.empty((0, rows.size))
+    seen = ((np.abs(runs_z) > settings.seen_z) & (np.sign(runs_z) == sign)).sum(axis=0)
+    n_rec = np.isfinite(run_snr).sum(axis=0) if run_snr.size else np.zeros(rows.size, int)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        snr = np.nanmean(run_snr, axis=0) if run_snr.size else np.full(rows.size, np.nan)
+    return Scores(position, names, residual, z, z_pop, scale, run_z, n_rec.astype(np.int64),
+                  snr, score, p_value, flagged, deciding.astype(np.int64),
+                  np.where(deciding >= 0, seen, 0).astype(np.int64))
+
+
+def naive_rms_zscore(runs: list[RunFeatures], spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The naive baseline: |z| of the band RMS against the run's mean and standard deviation,
+    averaged over runs per position. Returns (positions, score)."""
+    pos, union = _grid(runs, spacing_m)
+    zs = []
+    for run, p in zip(runs, pos, strict=True):
+        rms = run.run.rms_vibration_m_s
+        full = np.full(union.size, np.nan)
+        sd = np.nanstd(rms)
+        full[np.searchsorted(union, p)] = (rms - np.nanmean(rms)) / (sd if sd > 0 else 1.0)
+        zs.append(full)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(np.stack(zs), axis=0) if zs else np.empty(0)
+    return union, np.abs(mean)
