@@ -23,9 +23,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import theilslopes
 
 from railldv.condition.inputs import RunResults
 
+MAD_TO_SIGMA = 1.4826
 #: Tukey biweight tuning constant (95 % efficiency at the normal distribution).
 BIWEIGHT_C = 4.685
 #: log10 spread of the speeds below which no speed dependence is fitted (~5 %).
@@ -47,28 +49,31 @@ class RunFeatures:
 
 
 def _robust_line(x: np.ndarray, y: np.ndarray, iterations: int = 8) -> tuple[float, float]:
-    """Intercept and slope of y on x, Tukey-biweight IRLS from least squares."""
+    """Intercept and slope of y on x: Theil-Sen start (on at most 400 points), then
+    Tukey-biweight IRLS (efficient at the normal, blind to outliers)."""
     ok = np.isfinite(x) & np.isfinite(y)
     x, y = x[ok], y[ok]
-    if x.size < 5:
+    if x.size < 5 or np.ptp(x) == 0:
         return (float(np.median(y)) if y.size else 0.0), 0.0
-    w = np.ones_like(x)
-    a, b = float(np.median(y)), 0.0
+    step = max(1, x.size // 400)
+    b, a = theilslopes(y[::step], x[::step])[:2]
     for _ in range(iterations):
+        r = y - a - b * x
+        scale = MAD_TO_SIGMA * np.median(np.abs(r))
+        if not scale > 0:
+            break
+        u = r / (BIWEIGHT_C * scale)
+        w = np.where(np.abs(u) < 1, (1 - u * u) ** 2, 0.0)
         sw = w.sum()
         if not sw > 0:
             break
         xm, ym = (w * x).sum() / sw, (w * y).sum() / sw
         sxx = (w * (x - xm) ** 2).sum()
-        b = float((w * (x - xm) * (y - ym)).sum() / sxx) if sxx > 0 else 0.0
-        a = float(ym - b * xm)
-        r = y - a - b * x
-        scale = 1.4826 * np.median(np.abs(r - np.median(r)))
-        if not scale > 0:
+        if not sxx > 0:
             break
-        u = r / (BIWEIGHT_C * scale)
-        w = np.where(np.abs(u) < 1, (1 - u * u) ** 2, 0.0)
-    return a, b
+        b = float((w * (x - xm) * (y - ym)).sum() / sxx)
+        a = float(ym - b * xm)
+    return float(a), float(b)
 
 
 def raw_features(run: RunResults) -> tuple[tuple[str, ...], np.ndarray]:

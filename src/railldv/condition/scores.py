@@ -32,7 +32,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import ndtr
+from scipy.special import ndtr, ndtri
+from scipy.stats import chi2
 
 from railldv.condition.features import RunFeatures
 from railldv.condition.settings import ConditionSettings
@@ -93,30 +94,51 @@ def robust_scale(x: np.ndarray) -> float:
     return s if s > 0 else float(np.std(x)) or float("nan")
 
 
+def pool_adjacent_violators(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The non-decreasing sequence closest to ``values`` in weighted least squares."""
+    blocks: list[list[float]] = []  # [mean, weight, count]
+    for v, w in zip(values, weights, strict=True):
+        blocks.append([float(v), float(w), 1])
+        while len(blocks) > 1 and blocks[-2][0] > blocks[-1][0]:
+            v2, w2, c2 = blocks.pop()
+            v1, w1, c1 = blocks.pop()
+            blocks.append([(v1 * w1 + v2 * w2) / (w1 + w2), w1 + w2, c1 + c2])
+    return np.concatenate([np.full(c, v) for v, _, c in blocks])
+
+
 def binned_scale(residual: np.ndarray, by: np.ndarray, settings: ConditionSettings,
                  increasing: bool) -> np.ndarray:
     """Per-sample scale of ``residual`` as a function of ``by`` (bins of equal counts).
 
-    ``increasing``: the scale may only grow with ``by`` (True for an uncertainty, False
-    for an SNR). Interpolated linearly between bin medians of ``by``.
+    Bins hold at least ``min_per_bin`` samples and never split equal values of ``by``;
+    each bin's robust variance, made monotone in ``by`` by pool-adjacent-violators
+    (``increasing``: the scale only grows with ``by``, True for an uncertainty, False for
+    an SNR), is interpolated linearly between the bins' medians of ``by``.
     """
     ok = np.isfinite(residual) & np.isfinite(by)
     out = np.full(residual.shape, np.nan)
     n = int(ok.sum())
     if n < 3:
         return out
+    b, r = by[ok], residual[ok]
+    order = np.argsort(b, kind="stable")
+    b, r = b[order], r[order]
     n_bins = max(1, min(settings.calibration_bins, n // settings.min_per_bin))
-    order = np.argsort(by[ok], kind="stable")
-    chunks = np.array_split(order, n_bins)
-    centres = np.array([np.median(by[ok][c]) for c in chunks])
-    scales = np.array([robust_scale(residual[ok][c]) for c in chunks])
-    scales = np.where(np.isfinite(scales), scales, np.nanmax(scales))
-    scales = np.maximum.accumulate(scales) if increasing else \
-        np.maximum.accumulate(scales[::-1])[::-1]
-    if n_bins == 1:
-        out[np.isfinite(by)] = scales[0]
+    cuts = np.unique(np.searchsorted(b, b[(np.arange(1, n_bins) * n) // n_bins], "left"))
+    cuts = cuts[(cuts > 0) & (cuts < n)]
+    chunks = np.split(np.arange(n), cuts)
+    chunks = [c for c in chunks if c.size]
+    centres = np.array([np.median(b[c]) for c in chunks])
+    var = np.array([robust_scale(r[c]) ** 2 for c in chunks])
+    var = np.where(np.isfinite(var), var, np.nanmax(var) if np.isfinite(var).any() else 1.0)
+    counts = np.array([c.size for c in chunks], float)
+    if increasing:
+        var = pool_adjacent_violators(var, counts)
     else:
-        out[np.isfinite(by)] = np.interp(by[np.isfinite(by)], centres, scales)
+        var = pool_adjacent_violators(var[::-1], counts[::-1])[::-1]
+    scales = np.sqrt(var)
+    have = np.isfinite(by)
+    out[have] = scales[0] if len(chunks) == 1 else np.interp(by[have], centres, scales)
     return out
 
 
@@ -179,19 +201,62 @@ def score_runs(runs: list[RunFeatures], settings: ConditionSettings,
                          np.stack(per_run["snr"]) if runs else np.empty((0, n_p)), settings)
 
 
+#: |z| beyond this is clipped before the features' correlation is estimated.
+WINSOR_Z = 3.0
+
+
+def robust_correlation(z: np.ndarray) -> np.ndarray:
+    """Correlation of the columns of ``z`` (rows with every value), each clipped at
+    +/- WINSOR_Z so that the anomalies do not make it; identity if too few rows."""
+    full = np.isfinite(z).all(axis=1)
+    n_f = z.shape[1]
+    if full.sum() < max(10, 3 * n_f):
+        return np.eye(n_f)
+    clipped = np.clip(z[full], -WINSOR_Z, WINSOR_Z)
+    corr = np.corrcoef(clipped, rowvar=False)
+    corr = np.where(np.isfinite(corr), corr, 0.0)
+    np.fill_diagonal(corr, 1.0)
+    return corr + 1e-3 * np.eye(n_f)  # keeps it invertible when two features coincide
+
+
+def mahalanobis_p(z: np.ndarray, corr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Chi-square p-value of d^2 = z' R^-1 z per row (over its finite features) and d^2."""
+    finite = np.isfinite(z)
+    d2 = np.full(z.shape[0], np.nan)
+    dof = finite.sum(axis=1)
+    patterns, inverse = np.unique(finite, axis=0, return_inverse=True)
+    for k, pattern in enumerate(patterns):
+        rows = np.flatnonzero(inverse.ravel() == k)
+        if not pattern.any():
+            continue
+        sub = np.linalg.inv(corr[np.ix_(pattern, pattern)])
+        zk = z[np.ix_(rows, pattern)]
+        d2[rows] = np.einsum("ij,jk,ik->i", zk, sub, zk)
+    p = np.where(dof > 0, chi2.sf(np.nan_to_num(d2), np.maximum(dof, 1)), np.nan)
+    return p, d2
+
+
 def finish_scores(position, names, residual, z, z_pop, scale, run_z, run_snr,
                   settings: ConditionSettings) -> Scores:
-    """Score, Sidak p-value, flag, deciding feature and agreement of the runs."""
+    """Score, p-value, flag, deciding feature and agreement of the runs.
+
+    The score is in sigma: the |z| of a single normal feature with the same two-sided
+    p-value, so ``max`` and ``mahalanobis`` read alike.
+    """
     scored = np.array([name not in settings.unscored for name in names], bool)
-    absz = np.where(scored[None, :], np.abs(z), np.nan)
+    zs = np.where(scored[None, :], z, np.nan)
+    absz = np.abs(zs)
     finite = np.isfinite(absz)
     n_feat = finite.sum(axis=1)
-    score = np.where(n_feat > 0, np.nanmax(np.where(finite, absz, -np.inf), axis=1), np.nan)
-    score = np.where(np.isfinite(score), score, np.nan)
-    tail = 2.0 * ndtr(-np.nan_to_num(score, nan=0.0))
-    p_value = np.where(n_feat > 0, -np.expm1(n_feat * np.log1p(-np.minimum(tail, 1 - 1e-16))),
-                       np.nan)
-    p_value = np.where(np.isfinite(score), p_value, np.nan)
+    if settings.combine == "mahalanobis":
+        p_value, _ = mahalanobis_p(zs, robust_correlation(zs))
+    else:
+        top = np.where(n_feat > 0, np.nanmax(np.where(finite, absz, -np.inf), axis=1), 0.0)
+        tail = 2.0 * ndtr(-top)
+        p_value = -np.expm1(n_feat * np.log1p(-np.minimum(tail, 1 - 1e-16)))
+    p_value = np.where(n_feat > 0, p_value, np.nan)
+    score = np.where(n_feat > 0, -ndtri(np.clip(np.nan_to_num(p_value, nan=1.0), 1e-300, 1.0)
+                                        / 2.0), np.nan)
     flagged = np.nan_to_num(p_value, nan=1.0) < settings.false_flag_rate
     deciding = np.where(n_feat > 0, np.argmax(np.where(finite, absz, -1.0), axis=1), -1)
     rows = np.arange(position.size)

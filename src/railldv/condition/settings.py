@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 
@@ -29,9 +31,11 @@ class ConditionSettings(BaseModel):
         "the scale of each feature is estimated [-]")
     min_per_bin: int = Field(25, ge=5, description="fewest sleepers in a calibration bin [-]")
     unscored: tuple[str, ...] = Field(
-        ("dominant_frequency",), description="features reported but left out of the score: "
-        "the dominant frequency jumps between peaks at low SNR (a heavy-tailed feature would "
-        "break the false-flag rate the threshold promises)")
+        (), description="features reported but left out of the score")
+    combine: Literal["mahalanobis", "max"] = Field(
+        "max", description="how the features' z combine: mahalanobis (z' R^-1 z "
+        "with R their robust correlation, chi-square p-value: defects move several features "
+        "at once; its chi-square p-values proved too optimistic on the heavy tails of real features) or max (largest |z|, Sidak p-value; the default)")
 
 
 class CampaignSettings(BaseModel):
