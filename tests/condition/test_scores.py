@@ -52,7 +52,7 @@ def test_a_lower_level_is_as_anomalous_as_a_higher_one():
     truth = line_truth(300, seed=5)
     truth["level_db"][100] += 9.0
     truth["level_db"][200] -= 9.0
-    table = assess_runs([run_results(run_table(truth, seed=1))]).table
+    table = assess_runs([run_results(run_table(truth, seed=1, noise_db=0.3))]).table
     assert table.loc[100, "flagged"] and table.loc[200, "flagged"]
     assert "below neighbours" in table.loc[200, "reason"]
     assert table.loc[100, "z_vibration_db"] > 0 > table.loc[200, "z_vibration_db"]

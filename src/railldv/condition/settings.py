@@ -35,7 +35,8 @@ class ConditionSettings(BaseModel):
     combine: Literal["mahalanobis", "max"] = Field(
         "max", description="how the features' z combine: mahalanobis (z' R^-1 z "
         "with R their robust correlation, chi-square p-value: defects move several features "
-        "at once; its chi-square p-values proved too optimistic on the heavy tails of real features) or max (largest |z|, Sidak p-value; the default)")
+        "at once; its chi-square p-values proved too optimistic on the heavy tails of "
+        "real features) or max (largest |z|, Sidak p-value; the default)")
 
 
 class CampaignSettings(BaseModel):
