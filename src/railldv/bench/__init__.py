@@ -21,6 +21,7 @@ SUITES: dict[str, str] = {
     "separation": "railldv.bench.separation",
     "study": "railldv.bench.study",
     "scale": "railldv.bench.scale",
+    "condition": "railldv.bench.condition",
 }
 
 

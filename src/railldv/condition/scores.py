@@ -19,11 +19,14 @@ again estimated robustly, in bins of its nominal uncertainty (Sum 1 / sigma^2)^-
 which separates positions seen once from those seen twice and keeps the support scatter
 (the same in every run) from counting as noise that averages away. z = residual / scale.
 
-Score and flag. The anomaly score is the largest |z| over the features (two-sided: too
-much or too little vibration, frequency up or down); under the null of a sound sleeper each
-|z| is half-normal, and with Sidak's correction over the F features the score's p-value is
-1 - (1 - 2 Phi(-score))^F (conservative when features correlate). A sleeper is flagged
-when p < ``false_flag_rate``: on sound track about that share of sleepers is flagged.
+Score and flag. Under the null of a sound sleeper each z is standard normal; with
+Sidak's correction over the F features the p-value of the largest |z| is
+1 - (1 - 2 Phi(-max|z|))^F (conservative when features correlate). The anomaly score is
+that p-value written in sigma, Phi^-1(1 - p / 2), the |z| of one normal variable as
+unlikely: higher = more anomalous, comparable between sleepers with different numbers of
+features. A sleeper is flagged when p < ``false_flag_rate``: on sound track whose
+features are normal about that share of sleepers is flagged (heavier tails flag more; see
+the campaign study for the rate measured on simulated lines).
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ def write_condition(condition: Condition, out_dir: str | os.PathLike,
             "settings": condition.settings.model_dump_json(),
             "recordings": ",".join(condition.recording_ids)}
     paths = dict(write_table(condition.table, out, "condition", meta))
-    threshold = score_threshold(condition.settings.false_flag_rate, n_scored(condition))
+    threshold = score_threshold(condition.settings.false_flag_rate)
     line_png = save_figure(plot_condition_line(condition.table, threshold),
                            out / "condition_line.png")
     shown = tuple(n for n in condition.scores.feature_names
@@ -74,9 +74,10 @@ def build_report(condition: Condition, threshold: float) -> Report:
                              "reason in the units of the track)", float_format=".3g")
     report.heading("How sure")
     report.paragraph(
-        f"A sleeper is flagged when the p-value of its score is below "
-        f"{condition.settings.false_flag_rate:g} (score above {threshold:.2f} sigma with "
-        f"{n_scored(condition)} scored features, Sidak-corrected). Each feature is compared "
+        f"A sleeper is flagged when its p-value is below "
+        f"{condition.settings.false_flag_rate:g} (score above {threshold:.2f} sigma; the "
+        f"largest |z| of {n_scored(condition)} features, Sidak-corrected, written as the |z| "
+        "of one normal variable with the same p-value). Each feature is compared "
         f"with the median of the {condition.settings.neighbours} sleepers on each side "
         f"(the {condition.settings.skip_adjacent} nearest left out) and scaled by the "
         "scatter of sleepers measured as well (SNR, number of runs): a sleeper measured at "

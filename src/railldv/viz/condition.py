@@ -21,10 +21,10 @@ if TYPE_CHECKING:
 DPI = 130
 
 
-def score_threshold(false_flag_rate: float, n_features: int) -> float:
-    """The score above which a sleeper with ``n_features`` scored features is flagged."""
-    per_feature = -np.expm1(np.log1p(-false_flag_rate) / n_features)
-    return float(ndtri(1.0 - per_feature / 2.0))
+def score_threshold(false_flag_rate: float) -> float:
+    """The score above which a sleeper is flagged: the score is its p-value written as the
+    |z| of one normal variable, so the threshold is Phi^-1(1 - alpha / 2) [sigma]."""
+    return float(ndtri(1.0 - false_flag_rate / 2.0))
 
 
 def plot_condition_line(table: pd.DataFrame, threshold: float, *, ax: Any = None,
@@ -34,7 +34,7 @@ def plot_condition_line(table: pd.DataFrame, threshold: float, *, ax: Any = None
     a = grid.axes[0, 0]
     x = table["chainage_m"].to_numpy()
     a.plot(x, table["anomaly_score"], color="#2b6cb0", lw=0.8, marker=".", ms=3,
-           label="anomaly score (max |z| over the features)")
+           label="anomaly score (p-value as sigma)")
     if naive and "naive_rms_score" in table:
         a.plot(x, table["naive_rms_score"], color="#a0aec0", lw=0.7,
                label="naive band-RMS |z| (for comparison)")
@@ -50,47 +50,74 @@ def plot_condition_line(table: pd.DataFrame, threshold: float, *, ax: Any = None
     a.set_ylabel("anomaly score [sigma]")
     a.set_ylim(bottom=0)
     a.grid(alpha=0.3)
-    a.legend(fontsize=8, loc="upper right")
-    return grid.finish("Sleeper condition along the line", tight_layout=True)
+    a.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    if grid.own:
+        grid.fig.subplots_adjust(left=0.07, right=0.74, bottom=0.14, top=0.9)
+    return grid.finish("Sleeper condition along the line")
 
 
 def plot_flagged_features(table: pd.DataFrame, features: tuple[str, ...], *,
                           max_sleepers: int = 6, neighbours: int = 6,
                           axes: Any = None) -> Figure:
-    """For each of the most anomalous flagged sleepers (rows), each feature's difference to
-    the neighbourhood median (columns; dB or log-ratio) over its +/- ``neighbours``."""
+    """The most anomalous flagged sleepers (rows) beside their +/- ``neighbours``.
+
+    Columns: the difference to the neighbourhood median of the vibration [dB], of the
+    spectral centroid and the dominant frequency [%] (the sleeper red, neighbours grey,
+    against the distance along the line), and the band shares of the sleeper minus the
+    neighbourhood median against band [dB] (``shape_*`` features).
+    """
     flagged = table[table["flagged"]].nlargest(max_sleepers, "anomaly_score")
+    bars = [f for f in ("vibration_db", "centroid_frequency", "dominant_frequency")
+            if f in features]
+    shapes = [f for f in features if f.startswith("shape_")]
+    n_cols = len(bars) + (1 if shapes else 0)
     n_rows = max(len(flagged), 1)
-    grid = panels(axes, n_rows, len(features), figsize=(2.6 * len(features), 2.0 * n_rows + 0.6),
-                  dpi=DPI, sharex="row")
+    grid = panels(axes, n_rows, n_cols, figsize=(3.2 * n_cols, 1.9 * n_rows + 0.9), dpi=DPI)
     chain = table["chainage_m"].to_numpy()
     spacing = float(np.median(np.diff(chain))) if chain.size > 1 else 1.0
     for r, row in enumerate(flagged.itertuples()):
         near = np.abs(chain - row.chainage_m) <= (neighbours + 0.5) * spacing
         part = table[near]
-        for c, name in enumerate(features):
+        offset = part["chainage_m"].to_numpy() - row.chainage_m
+        colors = np.where(np.isclose(offset, 0.0), "#c53030", "#a0aec0")
+        for c, name in enumerate(bars):
             a = grid.axes[r, c]
-            col = f"diff_{name}"
-            values = part[col].to_numpy()
-            if not name.endswith("_db") and not name.startswith("shape_"):
+            values = part[f"diff_{name}"].to_numpy()
+            if name != "vibration_db":
                 values = 100.0 * np.expm1(values)  # log ratio -> percent
-            centre = part["chainage_m"].to_numpy() == row.chainage_m
-            colors = np.where(centre, "#c53030", "#718096")
-            a.bar(part["chainage_m"] - row.chainage_m, values, width=0.7 * spacing,
-                  color=colors)
+            a.bar(offset, values, width=0.7 * spacing, color=colors)
             a.axhline(0, color="k", lw=0.6)
+            a.set_ylabel(f"{row.chainage_m:.1f} m\n{_unit(name)}" if c == 0 else _unit(name),
+                         fontsize=8)
             if r == 0:
                 a.set_title(_label(name), fontsize=9)
-            a.set_ylabel(f"{row.chainage_m:.1f} m: {_unit(name)}" if c == 0 else _unit(name),
-                         fontsize=8)
+            if r == n_rows - 1:
+                a.set_xlabel("distance along the line [m]", fontsize=8)
+        if shapes:
+            a = grid.axes[r, n_cols - 1]
+            centres = [np.sqrt(np.prod([float(v) for v in
+                                        s.removeprefix("shape_").removesuffix("hz").split("_")]))
+                       for s in shapes]
+            a.plot(centres, [getattr(row, f"diff_{s}") for s in shapes], "o-", color="#c53030",
+                   label="this sleeper")
+            a.axhline(0, color="#a0aec0", lw=1.2, label="neighbourhood median")
+            a.set_xscale("log")
+            a.set_ylabel("dB", fontsize=8)
+            if r == 0:
+                a.set_title("band shares vs neighbours", fontsize=9)
+                a.legend(fontsize=7)
+            if r == n_rows - 1:
+                a.set_xlabel("band centre [Hz]", fontsize=8)
+        for a in grid.axes[r]:
             a.tick_params(labelsize=7)
-    for c in range(len(features)):
-        grid.axes[n_rows - 1, c].set_xlabel("distance from the sleeper [m]", fontsize=8)
     if flagged.empty:
         grid.axes[0, 0].text(0.5, 0.5, "no sleeper flagged", ha="center", va="center",
                              transform=grid.axes[0, 0].transAxes)
+    if grid.own:
+        grid.fig.subplots_adjust(left=0.08, right=0.98, bottom=0.6 / (1.9 * n_rows + 0.9),
+                                 top=1 - 0.6 / (1.9 * n_rows + 0.9), wspace=0.35, hspace=0.45)
     return grid.finish("Flagged sleepers (red) beside their neighbours: difference to the "
-                       "neighbourhood median", tight_layout=True, fontsize=10)
+                       "neighbourhood median", fontsize=10)
 
 
 def _label(name: str) -> str:
