@@ -16,7 +16,7 @@ from railldv.results import run_info, store_results, write_sleeper_files
 from railldv.results.schema import check_sleeper_table
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _runs import BANDS, line_truth, run_table  # noqa: E402
+from _runs import BANDS, line_truth, run_table
 
 
 def write_store(folder: Path, frame: pd.DataFrame, spacing_m: float = 0.6) -> None:
