@@ -27,6 +27,7 @@ def _register() -> None:
         assess_cmd,
         bench_cmd,
         calibrate_cmd,
+        campaign_cmd,
         config_cmd,
         import_cmd,
         process_cmd,
@@ -52,6 +53,7 @@ def _register() -> None:
     app.command("validate")(validate_cmd.validate)
     app.command("calibrate")(calibrate_cmd.calibrate)
     app.command("assess")(assess_cmd.assess)
+    app.command("campaign")(campaign_cmd.campaign)
 
 
 def _print_version(value: bool) -> None:

@@ -128,3 +128,37 @@ def _label(name: str) -> str:
 
 def _unit(name: str) -> str:
     return "dB" if name.endswith("_db") or name.startswith("shape_") else "%"
+
+
+def plot_campaign(detection: pd.DataFrame, *, axes: Any = None) -> Figure:
+    """ROC AUC and top-k recall (columns) against speed, one line per defect kind and
+    number of runs (dashed: the naive band-RMS z-score, with the most runs)."""
+    grid = panels(axes, 1, 2, figsize=(11, 4.2), dpi=DPI)
+    kinds = [k for k in detection["kind"].unique() if k != "all"]
+    colors = dict(zip(kinds, ["#2b6cb0", "#c53030", "#38a169", "#d69e2e", "#805ad5",
+                              "#718096"], strict=False))
+    most = detection["n_runs"].max()
+    for c, (col, label) in enumerate((("auc", "ROC AUC"), ("top_k_recall", "top-k recall"))):
+        a = grid.axes[0, c]
+        for kind in kinds:
+            mine = detection[detection["kind"] == kind]
+            for n_runs, style in ((1, ":"), (most, "-")):
+                part = mine[(mine["method"] == "condition") & (mine["n_runs"] == n_runs)]
+                if part.empty or (n_runs == 1 and most == 1 and style == ":"):
+                    continue
+                a.plot(part["speed_kmh"], part[col], style, marker="o", ms=4,
+                       color=colors[kind],
+                       label=f"{kind}, {n_runs} run{'s' if n_runs > 1 else ''}")
+            naive = mine[(mine["method"] == "naive_rms") & (mine["n_runs"] == most)]
+            a.plot(naive["speed_kmh"], naive[col], "--", color=colors[kind], alpha=0.45,
+                   lw=1)
+        a.set_xlabel("speed [km/h]")
+        a.set_ylabel(label)
+        a.set_ylim(0, 1.02)
+        a.grid(alpha=0.3)
+    grid.axes[0, 1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                           title="solid: most runs, dotted: 1 run,\ndashed: naive RMS z",
+                           title_fontsize=7)
+    if grid.own:
+        grid.fig.subplots_adjust(left=0.07, right=0.78, bottom=0.13, top=0.88, wspace=0.25)
+    return grid.finish("Detection of injected defects against speed")
