@@ -66,12 +66,14 @@ nav:
       - Plan a campaign: guides/study.md
       - Configuration: guides/configuration.md
       - Process a field recording: guides/field-recording.md
+      - Find the sleepers to inspect: guides/find-sleepers-to-inspect.md
       - The lab (V-Track) workflow: guides/lab.md
       - Scaling out on Dask: guides/dask.md
   - Models and methods: models.md
   - Vibration–noise separation: separation.md
   - Processing recordings: processing.md
   - Validating and calibrating: validation.md
+  - Sleeper condition: condition.md
   - Reference:
       - Recording format: recording-format.md
       - Results store: results-store.md
@@ -83,6 +85,7 @@ nav:
           - railldv.ldv: api/ldv.md
           - railldv.separation, metrics: api/separation.md
           - railldv.studies: api/studies.md
+          - railldv.condition: api/condition.md
           - railldv.recording, railldv.io: api/io.md
           - processing, runs, synthetic: api/processing.md
           - railldv.validation: api/validation.md
