@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from railldv.condition.campaign import place_defects
@@ -43,7 +45,7 @@ def test_campaign_defects_are_spaced_and_every_kind_appears():
     defects = place_defects(settings)
     positions = [p for p, _ in defects]
     assert len(defects) == 25 and min(positions) >= 8 and max(positions) < 232
-    assert min(b - a for a, b in zip(positions, positions[1:], strict=False)) >= 6
+    assert min(b - a for a, b in itertools.pairwise(positions)) >= 6
     assert sorted({k for _, k in defects}) == sorted(settings.kinds)
     assert place_defects(settings) == defects  # deterministic per line seed
     with pytest.raises(InvalidParameterError, match="need about"):
