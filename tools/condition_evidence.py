@@ -16,7 +16,11 @@ import argparse
 import time
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 from railldv.condition.campaign import run_campaign
+from railldv.condition.evaluation import detection_table
 from railldv.condition.settings import CampaignSettings
 from railldv.config import load_config
 
@@ -34,10 +38,13 @@ def main() -> None:
     else:
         lines = {
             "defects": CampaignSettings(n_sleepers=240, defects_per_kind=5, line_seed=100),
+            "defects-b": CampaignSettings(n_sleepers=240, defects_per_kind=5, line_seed=300,
+                                          speeds_kmh=(20.0,)),
             "sound": CampaignSettings(n_sleepers=240, speeds_kmh=(20.0,), defects_per_kind=1,
                                       kinds=("void",), line_seed=200),
         }
     args.out.mkdir(parents=True, exist_ok=True)
+    pooled = []
     for name, settings in lines.items():
         t0 = time.process_time()
         result = run_campaign(config, settings, args.work,
@@ -51,6 +58,43 @@ def main() -> None:
         text = wide.to_string() + "\n\n" + ff.to_string(index=False) + "\n"
         (args.out / f"{name}.md").write_text(text)
         print(text)
+        if name.startswith("defects"):
+            pooled.append(result.scores)
+    if len(pooled) > 1:
+        _pool(pd.concat(pooled, ignore_index=True), args.out)
+
+
+def _pool(scores: pd.DataFrame, out: Path) -> None:
+    """Detection at the speeds every defect line has, the lines' positions pooled."""
+    common = set.intersection(*(set(g["speed_kmh"]) for _, g in scores.groupby("line_seed")))
+    rows = []
+    for (speed, n_runs), part in scores[scores["speed_kmh"].isin(common)].groupby(
+            ["speed_kmh", "n_runs"]):
+        for method in ("anomaly_score", "naive_rms_score"):
+            # positions beside a defect are left out within each line
+            kinds = np.concatenate([
+                _mask_adjacent(g["kind"].to_numpy()) for _, g in part.groupby("line_seed")])
+            score = np.concatenate([g[method].to_numpy() for _, g in part.groupby("line_seed")])
+            for row in detection_table(score, kinds, exclude_adjacent=False):
+                rows.append({"speed_kmh": speed, "n_runs": n_runs,
+                                 "method": method.removesuffix("_score"), **row})
+    table = pd.DataFrame(rows)
+    table.to_csv(out / "pooled-detection.csv", index=False)
+    wide = table.pivot_table(index=["kind", "speed_kmh", "n_runs"], columns="method",
+                             values=["n_defects", "auc", "top_k_recall"]).round(3)
+    (out / "pooled.md").write_text(wide.to_string() + "\n")
+    print("pooled over the defect lines\n" + wide.to_string())
+
+
+def _mask_adjacent(kinds: np.ndarray) -> np.ndarray:
+    """Kinds with the sound sleepers beside a defect marked "adjacent" (not negatives)."""
+    kinds = kinds.astype(object).copy()
+    defect = kinds != ""
+    near = np.zeros(kinds.size, bool)
+    near[1:] |= defect[:-1]
+    near[:-1] |= defect[1:]
+    kinds[near & ~defect] = "adjacent"
+    return kinds.astype(str)
 
 
 if __name__ == "__main__":

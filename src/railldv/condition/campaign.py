@@ -35,10 +35,12 @@ from railldv.rng import generator
 
 @dataclass(frozen=True, eq=False)
 class CampaignResult:
-    """Detection per (speed, runs, method, kind), false flags per (speed, runs)."""
+    """Detection per (speed, runs, method, kind), false flags per (speed, runs), and the
+    scores of every position (to pool lines)."""
 
     detection: pd.DataFrame
     false_flags: pd.DataFrame
+    scores: pd.DataFrame
     defects: tuple[tuple[int, str], ...]
     settings: CampaignSettings
 
@@ -117,7 +119,7 @@ def run_campaign(config: RailLdvConfig, settings: CampaignSettings, work_dir: st
     kinds = np.array([""] * settings.n_sleepers, dtype=object)
     for s, k in defects:
         kinds[s] = k
-    det_rows, ff_rows = [], []
+    det_rows, ff_rows, score_frames = [], [], []
     for speed, dirs in folders.items():
         runs = [load_store(d)[0] for d in dirs]
         for n in range(1, len(runs) + 1):
@@ -132,10 +134,17 @@ def run_campaign(config: RailLdvConfig, settings: CampaignSettings, work_dir: st
                     det_rows.append({"speed_kmh": speed, "n_runs": n, "method": method, **row})
             sound = kind_here == ""
             flagged = result.table["flagged"].to_numpy()
+            score_frames.append(pd.DataFrame({
+                "line_seed": settings.line_seed, "speed_kmh": speed, "n_runs": n,
+                "position": pos, "kind": kind_here,
+                "anomaly_score": result.table["anomaly_score"].to_numpy(),
+                "naive_rms_score": result.table["naive_rms_score"].to_numpy(),
+                "flagged": flagged}))
             ff_rows.append({"speed_kmh": speed, "n_runs": n, "n_sound": int(sound.sum()),
                             "false_flags": int((flagged & sound).sum()),
                             "false_flag_rate": float((flagged & sound).sum() / sound.sum()),
                             "promised_rate": condition.false_flag_rate,
                             "flagged_defects": int((flagged & ~sound).sum()),
                             "n_defects": int((~sound).sum())})
-    return CampaignResult(pd.DataFrame(det_rows), pd.DataFrame(ff_rows), defects, settings)
+    return CampaignResult(pd.DataFrame(det_rows), pd.DataFrame(ff_rows),
+                          pd.concat(score_frames, ignore_index=True), defects, settings)

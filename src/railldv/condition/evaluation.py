@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import rankdata
 
+#: A position label that is neither a defect nor a negative (e.g. beside a defect).
+IGNORED = "adjacent"
+
 
 def roc_auc(score: np.ndarray, positive: np.ndarray) -> float:
     """Area under the ROC curve = P(score of a positive > score of a negative) (ties 1/2).
@@ -34,14 +37,16 @@ def top_k_recall(score: np.ndarray, positive: np.ndarray, k: int) -> float:
 def detection_table(score: np.ndarray, kinds: np.ndarray, *, exclude_adjacent: bool = True):
     """Per defect kind: n, AUC against the sound sleepers, top-k recall (k = all defects).
 
-    ``kinds`` holds each position's defect kind ("" sound). With ``exclude_adjacent`` the
+    ``kinds`` holds each position's defect kind ("" sound, :data:`IGNORED` neither
+    positive nor negative). With ``exclude_adjacent`` the
     sound sleepers right beside a defect are not counted as negatives (a void's neighbours
     carry its load and do differ; an inspector sent there finds the void next to them).
     Returns a list of dicts (kind, n_defects, auc, top_k_recall).
     """
     kinds = np.asarray(kinds).astype(str)
-    defect = kinds != ""
-    near = np.zeros(kinds.size, bool)
+    ignored = kinds == IGNORED
+    defect = (kinds != "") & ~ignored
+    near = ignored.copy()
     if exclude_adjacent:
         near[1:] |= defect[:-1]
         near[:-1] |= defect[1:]
