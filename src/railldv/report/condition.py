@@ -51,6 +51,13 @@ def write_condition(condition: Condition, out_dir: str | os.PathLike,
     return paths
 
 
+def _located(frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows with the chainage written to the centimetre (not to 3 significant digits)."""
+    out = frame.reset_index(drop=True).copy()
+    out["chainage_m"] = [f"{x:.2f}" for x in out["chainage_m"]]
+    return out
+
+
 def build_report(condition: Condition, threshold: float) -> Report:
     """The report: the sleepers to inspect first, then how sure, then the evidence."""
     table = condition.table
@@ -69,7 +76,7 @@ def build_report(condition: Condition, threshold: float) -> Report:
             f"anomalous first. On sound track about {condition.settings.false_flag_rate:g} "
             f"of the positions, {condition.settings.false_flag_rate * len(table):.1f} here, "
             "would be flagged by chance.", css_class="key")
-        report.table(flagged[list(INSPECT_COLUMNS)].reset_index(drop=True),
+        report.table(_located(flagged[list(INSPECT_COLUMNS)]),
                      caption="Sleepers to inspect (chainage in m; score in sigma; the "
                              "reason in the units of the track)", float_format=".3g")
     report.heading("How sure")
@@ -96,7 +103,6 @@ def build_report(condition: Condition, threshold: float) -> Report:
                  caption=f"Chainage: {condition.chainage_source}")
     top = table.nlargest(min(20, len(table)), "anomaly_score")
     report.heading("Highest scores")
-    report.table(top[[*list(INSPECT_COLUMNS), "naive_rms_score", "snr_db"]]
-                 .reset_index(drop=True), caption="The 20 highest anomaly scores, flagged "
-                 "or not", float_format=".3g")
+    report.table(_located(top[[*list(INSPECT_COLUMNS), "naive_rms_score", "snr_db"]]),
+                 caption="The 20 highest anomaly scores, flagged or not", float_format=".3g")
     return report
