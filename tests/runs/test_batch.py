@@ -67,7 +67,8 @@ def test_batch_reports_bad_files_and_processes_the_others(short, bad_files, tmp_
     folder = recording_dir(tmp_path, SHORT.recording_id)
     for name in ("sleepers.parquet", "sleepers.csv", "run.json", "report.html", "config.toml",
                  "process.toml", "processing.json", "VERSION", "speed_spectrum.png",
-                 "sleeper_details.png", "speed_boxplots.png"):
+                 "sleeper_details.png", "speed_boxplots.png", "spectral_features.parquet",
+                 "spectral_features.csv"):
         assert (folder / name).is_file(), name
 
 
