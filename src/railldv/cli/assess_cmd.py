@@ -16,7 +16,7 @@ def assess(
              "of one line.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")],
     false_flag_rate: Annotated[float, typer.Option(
-        "--false-flag-rate", help="Share of sound sleepers flagged by chance (alpha).")] = 1e-3,
+        "--false-flag-rate", help="Share of sound sleepers flagged by chance (alpha).")] = 0.01,
     neighbours: Annotated[int, typer.Option(
         "--neighbours", help="Sleepers on each side forming the neighbourhood.")] = 6,
     store: Annotated[bool, typer.Option(

@@ -239,6 +239,37 @@ def mahalanobis_p(z: np.ndarray, corr: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return p, d2
 
 
+#: Degrees of freedom of the Student-t null are kept within these bounds.
+T_DOF_RANGE = (2.5, 200.0)
+
+
+def feature_tails(z: np.ndarray, settings: ConditionSettings) -> np.ndarray:
+    """Two-sided tail probability of each |z| under the null of a sound sleeper.
+
+    ``normal``: 2 Phi(-|z|). ``student``: Student t with ``null_dof`` degrees of freedom
+    (z is already scaled). ``student-fit``: a Student t (location 0) fitted by maximum
+    likelihood to each feature's z over the line (at least 30 values; what the defects
+    pull makes the null heavier, so the fit errs on the side of fewer flags).
+    """
+    from scipy.stats import t as student
+
+    out = np.full(z.shape, np.nan)
+    for f in range(z.shape[1]):
+        col = z[:, f]
+        ok = np.isfinite(col)
+        if settings.null == "normal":
+            out[ok, f] = 2.0 * ndtr(-np.abs(col[ok]))
+            continue
+        dof, scale = settings.null_dof, 1.0
+        if settings.null == "student-fit" and ok.sum() >= 30:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                dof, _, scale = student.fit(col[ok], floc=0.0)
+        dof = float(np.clip(dof, *T_DOF_RANGE))
+        out[ok, f] = 2.0 * student.sf(np.abs(col[ok]) / scale, dof)
+    return out
+
+
 def finish_scores(position, names, residual, z, z_pop, scale, run_z, run_snr,
                   settings: ConditionSettings) -> Scores:
     """Score, p-value, flag, deciding feature and agreement of the runs.
@@ -254,9 +285,9 @@ def finish_scores(position, names, residual, z, z_pop, scale, run_z, run_snr,
     if settings.combine == "mahalanobis":
         p_value, _ = mahalanobis_p(zs, robust_correlation(zs))
     else:
-        top = np.where(n_feat > 0, np.nanmax(np.where(finite, absz, -np.inf), axis=1), 0.0)
-        tail = 2.0 * ndtr(-top)
-        p_value = -np.expm1(n_feat * np.log1p(-np.minimum(tail, 1 - 1e-16)))
+        tails = feature_tails(zs, settings)
+        least = np.where(n_feat > 0, np.nanmin(np.where(finite, tails, np.inf), axis=1), 1.0)
+        p_value = -np.expm1(n_feat * np.log1p(-np.minimum(least, 1 - 1e-16)))
     p_value = np.where(n_feat > 0, p_value, np.nan)
     score = np.where(n_feat > 0, -ndtri(np.clip(np.nan_to_num(p_value, nan=1.0), 1e-300, 1.0)
                                         / 2.0), np.nan)

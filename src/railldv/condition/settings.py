@@ -18,7 +18,7 @@ class ConditionSettings(BaseModel):
         1, ge=0, le=5, description="nearest sleepers on each side left out of the neighbourhood "
         "(a void shares its load with them, so they differ too) [-]")
     false_flag_rate: float = Field(
-        1e-3, gt=0, lt=0.5, description="alpha: share of sound sleepers flagged by chance; a "
+        0.01, gt=0, lt=0.5, description="alpha: share of sound sleepers flagged by chance; a "
         "sleeper is flagged when its p-value is below it [-]")
     seen_z: float = Field(
         2.0, gt=0, description="a run 'sees' an anomaly when its own |z| of the deciding "
@@ -32,6 +32,16 @@ class ConditionSettings(BaseModel):
     min_per_bin: int = Field(25, ge=5, description="fewest sleepers in a calibration bin [-]")
     unscored: tuple[str, ...] = Field(
         (), description="features reported but left out of the score")
+    null: Literal["student", "student-fit", "normal"] = Field(
+        "student", description="distribution of a sound sleeper's z: student (Student t "
+        "with null_dof degrees of freedom: heavier tails than the normal, as rail-"
+        "irregularity hot spots make them), student-fit (the degrees of freedom fitted per "
+        "feature to the line's own z: for long lines with few defects; the defects make the "
+        "fit heavier) or normal")
+    null_dof: float = Field(
+        8.0, ge=2.5, le=1000, description="degrees of freedom of the student null; 8 was "
+        "measured on a simulated sound line of the ballasted preset (maximum-likelihood fits "
+        "per feature 6 to 36, the vibration level 7.9), not on the evaluation lines [-]")
     combine: Literal["mahalanobis", "max"] = Field(
         "max", description="how the features' z combine: mahalanobis (z' R^-1 z "
         "with R their robust correlation, chi-square p-value: defects move several features "
