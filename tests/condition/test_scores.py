@@ -14,16 +14,17 @@ from railldv.condition.features import _robust_line, run_features
 from railldv.condition.scores import binned_scale
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _runs import line_truth, run_results, run_table
+from _runs import BANDS, line_truth, run_results, run_table
 
 
-@pytest.mark.parametrize("n_runs", [1, 2])
-def test_sound_line_is_flagged_at_the_promised_rate(n_runs):
+@pytest.mark.parametrize(("null", "n_runs"), [("normal", 1), ("normal", 2),
+                                             ("student-fit", 2)])
+def test_sound_line_is_flagged_at_the_promised_rate(null, n_runs):
     """20 000 sound sleepers, alpha = 1 %: the flagged share is alpha or (Sidak) below it."""
     truth = line_truth(20_000, seed=3)
     runs = [run_results(run_table(truth, seed=10 + r)) for r in range(n_runs)]
     alpha = 0.01
-    result = assess_runs(runs, ConditionSettings(false_flag_rate=alpha))
+    result = assess_runs(runs, ConditionSettings(false_flag_rate=alpha, null=null))
     rate = result.table["flagged"].mean()
     sd = np.sqrt(alpha * (1 - alpha) / 20_000)
     assert rate < alpha + 4 * sd  # never more than promised
@@ -31,6 +32,23 @@ def test_sound_line_is_flagged_at_the_promised_rate(n_runs):
     # the p-values of sound sleepers are (super-)uniform
     p = result.table["p_value"].to_numpy()
     assert np.mean(p < 0.1) < 0.1 + 4 * np.sqrt(0.09 / 20_000)
+
+
+def test_heavy_tailed_sound_line_keeps_the_promise_only_with_the_student_null():
+    """Measurement noise from a t with 4 degrees of freedom: the normal null flags far
+    more than alpha, a Student null fitted to the line no more."""
+    truth = line_truth(20_000, seed=4, scatter_db=0.3)
+    frame = run_table(truth, seed=5, noise_db=0.0)
+    rng = np.random.default_rng(6)
+    heavy = stats.t.rvs(4, size=(len(frame), 1 + len(BANDS)), random_state=rng)
+    frame["rms_vibration"] *= 10 ** (heavy[:, 0] / 20)
+    for k, band in enumerate(BANDS):
+        frame[band] += heavy[:, 1 + k]
+    alpha = 0.01
+    normal = assess_runs([run_results(frame)], ConditionSettings(null="normal"))
+    student = assess_runs([run_results(frame)], ConditionSettings(null="student-fit"))
+    assert normal.table["flagged"].mean() > 1.5 * alpha
+    assert student.table["flagged"].mean() < alpha + 4 * np.sqrt(alpha / 20_000)
 
 
 def test_an_injected_anomaly_is_flagged_with_its_reason_and_its_runs():
