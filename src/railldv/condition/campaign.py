@@ -132,7 +132,12 @@ def run_campaign(config: RailLdvConfig, settings: CampaignSettings, work_dir: st
                                   ("naive_rms", result.table["naive_rms_score"].to_numpy())):
                 for row in detection_table(score, kind_here):
                     det_rows.append({"speed_kmh": speed, "n_runs": n, "method": method, **row})
-            sound = kind_here == ""
+            defect = kind_here != ""
+            beside = np.zeros(defect.size, bool)
+            beside[1:] |= defect[:-1]
+            beside[:-1] |= defect[1:]
+            beside &= ~defect
+            sound = ~defect & ~beside  # the sleepers beside a defect are not counted
             flagged = result.table["flagged"].to_numpy()
             score_frames.append(pd.DataFrame({
                 "line_seed": settings.line_seed, "speed_kmh": speed, "n_runs": n,
@@ -144,7 +149,8 @@ def run_campaign(config: RailLdvConfig, settings: CampaignSettings, work_dir: st
                             "false_flags": int((flagged & sound).sum()),
                             "false_flag_rate": float((flagged & sound).sum() / sound.sum()),
                             "promised_rate": condition.false_flag_rate,
-                            "flagged_defects": int((flagged & ~sound).sum()),
-                            "n_defects": int((~sound).sum())})
+                            "flagged_beside_defects": int((flagged & beside).sum()),
+                            "flagged_defects": int((flagged & defect).sum()),
+                            "n_defects": int(defect.sum())})
     return CampaignResult(pd.DataFrame(det_rows), pd.DataFrame(ff_rows),
                           pd.concat(score_frames, ignore_index=True), defects, settings)
