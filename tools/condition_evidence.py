@@ -54,7 +54,7 @@ def main() -> None:
         det.to_csv(args.out / f"{name}-detection.csv", index=False)
         ff.to_csv(args.out / f"{name}-false-flags.csv", index=False)
         wide = det.pivot_table(index=["kind", "speed_kmh", "n_runs"], columns="method",
-                               values=["auc", "top_k_recall"]).round(3)
+                               values=["auc", "top_k_recall", "kind_top_k_recall"]).round(3)
         text = wide.to_string() + "\n\n" + ff.to_string(index=False) + "\n"
         (args.out / f"{name}.md").write_text(text)
         print(text)
@@ -81,7 +81,8 @@ def _pool(scores: pd.DataFrame, out: Path) -> None:
     table = pd.DataFrame(rows)
     table.to_csv(out / "pooled-detection.csv", index=False)
     wide = table.pivot_table(index=["kind", "speed_kmh", "n_runs"], columns="method",
-                             values=["n_defects", "auc", "top_k_recall"]).round(3)
+                             values=["n_defects", "auc", "top_k_recall",
+                                     "kind_top_k_recall"]).round(3)
     (out / "pooled.md").write_text(wide.to_string() + "\n")
     print("pooled over the defect lines\n" + wide.to_string())
 

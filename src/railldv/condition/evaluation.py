@@ -41,7 +41,10 @@ def detection_table(score: np.ndarray, kinds: np.ndarray, *, exclude_adjacent: b
     positive nor negative). With ``exclude_adjacent`` the
     sound sleepers right beside a defect are not counted as negatives (a void's neighbours
     carry its load and do differ; an inspector sent there finds the void next to them).
-    Returns a list of dicts (kind, n_defects, auc, top_k_recall).
+    Returns a list of dicts (kind, n_defects, auc, top_k_recall: share of the kind's
+    defects among the k highest scores of all positions, k = all defects;
+    kind_top_k_recall: the same among the kind's defects and the sound sleepers only,
+    k = the kind's defects, i.e. as if it were the only kind on the line).
     """
     kinds = np.asarray(kinds).astype(str)
     ignored = kinds == IGNORED
@@ -58,9 +61,12 @@ def detection_table(score: np.ndarray, kinds: np.ndarray, *, exclude_adjacent: b
         keep = mine | negative
         rows.append({"kind": kind, "n_defects": int(mine.sum()),
                      "auc": roc_auc(score[keep], mine[keep]),
-                     "top_k_recall": top_k_recall(score, mine, k)})
+                     "top_k_recall": top_k_recall(score, mine, k),
+                     "kind_top_k_recall": top_k_recall(score[keep], mine[keep],
+                                                       int(mine.sum()))})
     if k:
         keep = defect | negative
         rows.append({"kind": "all", "n_defects": k, "auc": roc_auc(score[keep], defect[keep]),
-                     "top_k_recall": top_k_recall(score, defect, k)})
+                     "top_k_recall": top_k_recall(score, defect, k),
+                     "kind_top_k_recall": top_k_recall(score[keep], defect[keep], k)})
     return rows
