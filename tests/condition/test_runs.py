@@ -45,3 +45,22 @@ def test_a_run_with_no_usable_sleeper_and_unusable_rows_do_not_crash():
     result = assess_runs([run_results(good), run_results(bad)])
     assert len(result.table) == 60
     assert any("bad" in note for note in result.notes)
+
+
+def test_a_chainage_column_is_used_when_the_results_have_one():
+    """Results with chainage_m (field recordings): runs starting at different sleepers
+    line up by chainage, not by sleeper number."""
+    truth = line_truth(100, seed=14)
+    truth["level_db"][70] += 9
+    first = run_table(truth, seed=1)
+    first["chainage_m"] = 1000.0 + 0.6 * first["sleeper"]
+    second = run_table(truth, seed=2).iloc[20:].reset_index(drop=True)  # camera started late
+    second["chainage_m"] = 1000.0 + 0.6 * (second["sleeper"])
+    second["sleeper"] = np.arange(len(second))  # its own numbering from 0
+    result = assess_runs([run_results(first), run_results(second)])
+    table = result.table
+    assert result.chainage_source == "chainage_m"
+    assert not any("sleeper number" in note for note in result.notes)
+    assert table["chainage_m"].min() == 1000.0 and len(table) == 100
+    top = table.loc[table["anomaly_score"].idxmax()]
+    assert top["chainage_m"] == 1000.0 + 0.6 * 70 and top["n_recordings"] == 2

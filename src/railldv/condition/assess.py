@@ -14,7 +14,7 @@ import pandas as pd
 from railldv.condition.features import run_features
 from railldv.condition.inputs import RunResults
 from railldv.condition.reasons import reason
-from railldv.condition.scores import Scores, naive_rms_zscore, score_runs
+from railldv.condition.scores import Scores, mean_chainage, naive_rms_zscore, score_runs
 from railldv.condition.settings import ConditionSettings
 from railldv.errors import InvalidParameterError
 
@@ -77,12 +77,12 @@ def assess_runs(runs: list[RunResults], settings: ConditionSettings | None = Non
     features = [run_features(r) for r in kept]
     scores = score_runs(features, settings, spacing)
     naive_pos, naive = naive_rms_zscore(features, spacing)
-    table = condition_table(scores, spacing, naive_pos, naive)
+    table = condition_table(scores, mean_chainage(features, spacing), naive_pos, naive)
     return Condition(table, scores, settings, tuple(r.recording_id for r in kept), spacing,
                      ", ".join(sorted({r.chainage_source for r in kept})), tuple(notes))
 
 
-def condition_table(scores: Scores, spacing_m: float, naive_pos: np.ndarray,
+def condition_table(scores: Scores, chainage_m: np.ndarray, naive_pos: np.ndarray,
                     naive: np.ndarray) -> pd.DataFrame:
     """The table of :class:`Condition` (see :data:`CONDITION_COLUMNS`)."""
     names = scores.feature_names
@@ -94,7 +94,7 @@ def condition_table(scores: Scores, spacing_m: float, naive_pos: np.ndarray,
                       int(scores.deciding[i])) for i in range(n)]
     vib = names.index("vibration_db") if "vibration_db" in names else None
     frame = pd.DataFrame({
-        "chainage_m": scores.position * spacing_m,
+        "chainage_m": chainage_m,
         "n_recordings": scores.n_recordings,
         "anomaly_score": scores.score,
         "p_value": scores.p_value,

@@ -124,7 +124,9 @@ def run_campaign(config: RailLdvConfig, settings: CampaignSettings, work_dir: st
         runs = [load_store(d)[0] for d in dirs]
         for n in range(1, len(runs) + 1):
             result = assess_runs(runs[:n], condition)
-            pos = result.scores.position
+            # the simulated line's sleeper i sits at i x spacing
+            pos = np.rint(result.table["chainage_m"].to_numpy()
+                          / result.sleeper_spacing_m).astype(np.int64)
             inside = (pos >= 0) & (pos < settings.n_sleepers)
             kind_here = kinds[np.clip(pos, 0, settings.n_sleepers - 1)].astype(str)
             kind_here = np.where(inside, kind_here, "")

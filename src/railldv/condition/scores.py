@@ -65,10 +65,24 @@ class Scores:
 
 
 def _grid(runs: list[RunFeatures], spacing_m: float):
-    """Positions of every run's sleepers and the union of positions."""
-    pos = [np.rint(r.run.chainage_m / spacing_m).astype(np.int64) for r in runs]
+    """Positions of every run's sleepers (whole spacings from the first run's first
+    sleeper) and the union of positions."""
+    origin = float(runs[0].run.chainage_m.min()) if runs and runs[0].run.n else 0.0
+    pos = [np.rint((r.run.chainage_m - origin) / spacing_m).astype(np.int64) for r in runs]
     union = np.unique(np.concatenate(pos)) if pos else np.empty(0, np.int64)
     return pos, union
+
+
+def mean_chainage(runs: list[RunFeatures], spacing_m: float) -> np.ndarray:
+    """Each position's chainage: the mean of the runs' measured chainages there [m]."""
+    pos, union = _grid(runs, spacing_m)
+    total = np.zeros(union.size)
+    count = np.zeros(union.size)
+    for run, p in zip(runs, pos, strict=True):
+        idx = np.searchsorted(union, p)
+        np.add.at(total, idx, run.run.chainage_m)
+        np.add.at(count, idx, 1.0)
+    return total / np.maximum(count, 1.0)
 
 
 def neighbour_median(values: np.ndarray, positions: np.ndarray, settings: ConditionSettings,
