@@ -122,9 +122,9 @@ def spectral_features(freq_hz: np.ndarray, amplitude: np.ndarray,
                       edges_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Band levels and spectral centroid of each row of ``amplitude`` (on ``freq_hz``).
 
-    Returns (band level [dB re 1 (m/s)^2, of the mean power in each band], shape
-    (n, n_bands); centroid sum f P / sum P over [edges[0], edges[-1]] [Hz], shape (n,)).
-    NaN where a row has no finite power in the band.
+    Returns the band levels, in dB re 1 (m/s)^2 of the mean power in each band, shape
+    (n, n_bands), and the centroid sum f P / sum P from the first to the last edge, in Hz,
+    shape (n,). NaN where a row has no finite power in the band.
     """
     f = np.asarray(freq_hz, float)
     power = np.asarray(amplitude, float) ** 2
