@@ -26,6 +26,7 @@ from railldv.processing.pipeline import (
 )
 from railldv.results import read_sleepers
 from railldv.results.store import counted_run_info
+from railldv.runs.outputs import spectral_table
 from railldv.runs.stream import SleeperStream
 from railldv.viz.recording import strip_levels
 from railldv.workflows import process_recording, process_recordings
@@ -38,7 +39,7 @@ def test_blocks_streamed_in_any_order_give_the_monolithic_tables(tmp_path):
     prep = prepare_recording(path, cfg, opts)
     results = [process_block(t) for t in block_tasks(prep, cfg, opts)]
     assert len(results) > 3
-    with SleeperStream(prep, opts, tmp_path / "out") as stream:
+    with SleeperStream(prep, opts, tmp_path / "out", cfg) as stream:
         for r in results[::-1]:  # the last first: every block waits for the one before
             stream.add(r)
         stream.finish(counted_run_info(prep.recording_id, prep.plan.n_sleepers, stream.n_ok,
@@ -53,6 +54,9 @@ def test_blocks_streamed_in_any_order_give_the_monolithic_tables(tmp_path):
     assert trackside_frame(prep, stream.tally).equals(reference.trackside)
     levels = strip_levels(stream.strip.mean_amplitude())
     assert np.array_equal(levels, strip_levels(reference.spectra), equal_nan=True)
+    # the condition features, folded per block, equal those of the whole spectra array
+    pd.testing.assert_frame_equal(stream.features.table(), spectral_table(reference),
+                                  check_exact=True)
 
 
 @pytest.mark.parametrize("n", [37, 5000])

@@ -42,8 +42,10 @@ app = typer.Typer(
 
 def _register() -> None:
     from railldv.cli import (
+        assess_cmd,
         bench_cmd,
         calibrate_cmd,
+        campaign_cmd,
         config_cmd,
         import_cmd,
         process_cmd,
@@ -70,6 +72,8 @@ def _register() -> None:
     app.command("synth-recording")(synth_cmd.synth_recording)
     app.command("validate")(validate_cmd.validate)
     app.command("calibrate")(calibrate_cmd.calibrate)
+    app.command("assess")(assess_cmd.assess)
+    app.command("campaign")(campaign_cmd.campaign)
 
 
 def _print_version(value: bool) -> None:

@@ -45,10 +45,11 @@ from railldv.processing.pipeline import (
     trackside_frame,
 )
 from railldv.processing.rows import sleeper_rows
+from railldv.processing.spectrum import feature_band_edges_hz, spectral_features
 from railldv.processing.summary import ProcessingSummary
 from railldv.processing.sync import ClockSync
 from railldv.results import SLEEPER_COLUMNS, QualityFlag, ResultsDatabase, RunInfo
-from railldv.results.schema import RESULTS_SCHEMA_VERSION
+from railldv.results.schema import RESULTS_SCHEMA_VERSION, spectral_feature_table
 from railldv.results.store import counted_run_info, store_table, write_run_json
 from railldv.runs.outputs import ExtraOutputs, recording_dir, run_message, write_run_files
 from railldv.runs.publish import publish, staging_dir
@@ -79,6 +80,8 @@ class StreamedResult:
     spectrum_freq_hz: np.ndarray
     summary: ProcessingSummary
     prepared: PreparedRecording
+    #: per-sleeper band levels and centroid, folded per block (``spectra`` is a strip)
+    spectral_features: pd.DataFrame | None = None
 
     def sleeper_block(self, sleeper: int) -> SleeperBlock:
         """The one-sleeper task of ``sleeper`` (to re-read and re-separate it, e.g. Fig. 10)."""
@@ -90,8 +93,10 @@ class SleeperStream:
     """The fold of one recording's blocks (see the module docstring); a context manager
     whose table files appear in ``folder`` only when it is left without an exception."""
 
-    def __init__(self, prep: PreparedRecording, options: ProcessOptions, folder: Path) -> None:
+    def __init__(self, prep: PreparedRecording, options: ProcessOptions, folder: Path,
+                 config: RailLdvConfig | None = None) -> None:
         n = prep.plan.n_sleepers
+        self.features = None if config is None else FeatureFold(prep, config, options)
         self.prep = prep
         self.tally = BlockTally(n)
         self.strip = SpectrumStrip(n, options.spectrum_points)
@@ -111,6 +116,8 @@ class SleeperStream:
         """Fold one block (any order; each once)."""
         self.tally.add(block)
         self.strip.add(block.first_sleeper, block.spectra)
+        if self.features is not None:
+            self.features.add(block.first_sleeper, block.spectra)
         self._waiting[block.first_sleeper] = dataclasses.replace(
             block, spectra=np.empty((0, 0), np.float32), trackside_rows=[], messages=[])
         while self._next in self._waiting:
@@ -127,6 +134,33 @@ class SleeperStream:
         self.tally.check_complete()
         self.table.metadata["railldv_run"] = json.dumps(dataclasses.asdict(run))
         self.table.metadata["railldv_results_schema"] = str(RESULTS_SCHEMA_VERSION)
+
+
+class FeatureFold:
+    """The spectral features of ``spectral_features.parquet`` (band levels, centroid), one
+    row per sleeper, computed from each block's spectra before the stream drops them."""
+
+    def __init__(self, prep: PreparedRecording, config: RailLdvConfig,
+                 options: ProcessOptions) -> None:
+        n = prep.plan.n_sleepers
+        sep = config.separation
+        self.recording_id = prep.recording_id
+        self.edges_hz = feature_band_edges_hz(sep.f_low_hz, sep.f_high_hz)
+        self.freq_hz = np.linspace(0.0, spectrum_max_hz(
+            config, prep.recording.ldv_velocity.fs_hz), options.spectrum_points)
+        self.band_db = np.full((n, self.edges_hz.size - 1), np.nan)
+        self.centroid_hz = np.full(n, np.nan)
+
+    def add(self, first_sleeper: int, spectra: np.ndarray) -> None:
+        if spectra.size == 0:
+            return
+        rows = slice(first_sleeper, first_sleeper + spectra.shape[0])
+        self.band_db[rows], self.centroid_hz[rows] = spectral_features(
+            self.freq_hz, spectra, self.edges_hz)
+
+    def table(self) -> pd.DataFrame:
+        return spectral_feature_table(self.recording_id, np.arange(self.centroid_hz.size),
+                                      self.edges_hz, self.band_db, self.centroid_hz)
 
 
 def read_back(table: Path) -> pd.DataFrame:
@@ -154,7 +188,7 @@ def write_streamed(prep: PreparedRecording, config: RailLdvConfig, options: Proc
     final = recording_dir(out_dir, prep.recording_id)
     staging = staging_dir(final)
     try:
-        with SleeperStream(prep, options, staging) as stream:
+        with SleeperStream(prep, options, staging, config) as stream:
             gather(stream.add)
             tally = stream.tally
             done = summary(prep, config, options, tally)
@@ -164,7 +198,7 @@ def write_streamed(prep: PreparedRecording, config: RailLdvConfig, options: Proc
                 sync=prep.sync, spectra=stream.strip.mean_amplitude(),
                 spectrum_freq_hz=np.linspace(0.0, spectrum_max_hz(
                     config, prep.recording.ldv_velocity.fs_hz), options.spectrum_points),
-                summary=done, prepared=prep)
+                summary=done, prepared=prep, spectral_features=stream.features.table())
             run = counted_run_info(prep.recording_id, prep.plan.n_sleepers, stream.n_ok,
                                    source_path=prep.path,
                                    config_toml=run_config_toml(config, options),

@@ -1,0 +1,102 @@
+"""Detection evidence of ``railldv assess`` (issue 17): simulated lines with injected defects.
+
+Runs the campaign study (:func:`railldv.condition.campaign.run_campaign`) on the
+``ballasted`` preset: a line of 240 sleepers with 5 defects of each kind, recorded twice at
+10, 20 and 30 km/h, and a line of the same length without defects (false flags). The line
+seeds here (100 and 200) were not used while developing the method (that used seed 1).
+Simulations, recordings and processed results are cached in --work (default
+/tmp/railldv-condition-evidence); the tables go to --out as CSV and Markdown.
+
+    PYTHONPATH=src python tools/condition_evidence.py [--work DIR] [--out DIR] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from railldv.condition.campaign import run_campaign
+from railldv.condition.evaluation import detection_table
+from railldv.condition.settings import CampaignSettings
+from railldv.config import load_config
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--work", type=Path, default=Path("/tmp/railldv-condition-evidence"))
+    parser.add_argument("--out", type=Path, default=Path("condition-evidence"))
+    parser.add_argument("--quick", action="store_true", help="60 sleepers, one speed")
+    args = parser.parse_args()
+    config = load_config("ballasted")
+    if args.quick:
+        lines = {"defects": CampaignSettings(speeds_kmh=(20.0,), n_sleepers=60,
+                                             defects_per_kind=1, line_seed=100)}
+    else:
+        lines = {
+            "defects": CampaignSettings(n_sleepers=240, defects_per_kind=5, line_seed=100),
+            "defects-b": CampaignSettings(n_sleepers=240, defects_per_kind=5, line_seed=300,
+                                          speeds_kmh=(20.0,)),
+            "sound": CampaignSettings(n_sleepers=240, speeds_kmh=(20.0,), defects_per_kind=1,
+                                      kinds=("void",), line_seed=200),
+        }
+    args.out.mkdir(parents=True, exist_ok=True)
+    pooled = []
+    for name, settings in lines.items():
+        t0 = time.process_time()
+        result = run_campaign(config, settings, args.work,
+                              progress=lambda text, n=name: print(f"[{n}] {text}", flush=True))
+        print(f"[{name}] CPU {time.process_time() - t0:.0f} s")
+        det, ff = result.detection, result.false_flags
+        det.to_csv(args.out / f"{name}-detection.csv", index=False)
+        ff.to_csv(args.out / f"{name}-false-flags.csv", index=False)
+        wide = det.pivot_table(index=["kind", "speed_kmh", "n_runs"], columns="method",
+                               values=["auc", "top_k_recall", "kind_top_k_recall"]).round(3)
+        text = wide.to_string() + "\n\n" + ff.to_string(index=False) + "\n"
+        (args.out / f"{name}.md").write_text(text)
+        print(text)
+        if name.startswith("defects"):
+            pooled.append(result.scores)
+    if len(pooled) > 1:
+        _pool(pd.concat(pooled, ignore_index=True), args.out)
+
+
+def _pool(scores: pd.DataFrame, out: Path) -> None:
+    """Detection at the speeds every defect line has, the lines' positions pooled."""
+    common = set.intersection(*(set(g["speed_kmh"]) for _, g in scores.groupby("line_seed")))
+    rows = []
+    for (speed, n_runs), part in scores[scores["speed_kmh"].isin(common)].groupby(
+            ["speed_kmh", "n_runs"]):
+        for method in ("anomaly_score", "naive_rms_score"):
+            # positions beside a defect are left out within each line
+            kinds = np.concatenate([
+                _mask_adjacent(g["kind"].to_numpy()) for _, g in part.groupby("line_seed")])
+            score = np.concatenate([g[method].to_numpy() for _, g in part.groupby("line_seed")])
+            for row in detection_table(score, kinds, exclude_adjacent=False):
+                rows.append({"speed_kmh": speed, "n_runs": n_runs,
+                                 "method": method.removesuffix("_score"), **row})
+    table = pd.DataFrame(rows)
+    table.to_csv(out / "pooled-detection.csv", index=False)
+    wide = table.pivot_table(index=["kind", "speed_kmh", "n_runs"], columns="method",
+                             values=["n_defects", "auc", "top_k_recall",
+                                     "kind_top_k_recall"]).round(3)
+    (out / "pooled.md").write_text(wide.to_string() + "\n")
+    print("pooled over the defect lines\n" + wide.to_string())
+
+
+def _mask_adjacent(kinds: np.ndarray) -> np.ndarray:
+    """Kinds with the sound sleepers beside a defect marked "adjacent" (not negatives)."""
+    kinds = kinds.astype(object).copy()
+    defect = kinds != ""
+    near = np.zeros(kinds.size, bool)
+    near[1:] |= defect[:-1]
+    near[:-1] |= defect[1:]
+    kinds[near & ~defect] = "adjacent"
+    return kinds.astype(str)
+
+
+if __name__ == "__main__":
+    main()
