@@ -39,7 +39,7 @@ def run_table(truth: dict[str, np.ndarray], seed: int, *, noise_db: float = 1.0,
     frame = pd.DataFrame({
         "recording_id": recording_id or f"run{seed}", "sleeper": np.arange(n),
         "time_s": np.arange(n) * 0.1, "speed_kmh": speed,
-        "rms_vibration": 10 ** (level / 20), "rms_noise": 10 ** ((level - snr) / 20),
+        "rms_vibration_m_s": 10 ** (level / 20), "rms_noise_m_s": 10 ** ((level - snr) / 20),
         "snr_db": snr, "dominant_frequency_hz": np.exp(log_f), "flags": 0, "flag_names": "",
         "n_segments": 9, "segment_duration_s": 0.04,
         "centroid_hz": np.exp(log_f) * 1.05})

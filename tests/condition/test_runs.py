@@ -41,7 +41,7 @@ def test_a_run_with_no_usable_sleeper_and_unusable_rows_do_not_crash():
     good = run_table(truth, seed=1)
     bad = run_table(truth, seed=2, recording_id="bad")
     bad["flags"] = 32  # NO_RESULT everywhere
-    bad["rms_vibration"] = np.nan
+    bad["rms_vibration_m_s"] = np.nan
     result = assess_runs([run_results(good), run_results(bad)])
     assert len(result.table) == 60
     assert any("bad" in note for note in result.notes)

@@ -41,7 +41,7 @@ def test_heavy_tailed_sound_line_keeps_the_promise_only_with_the_student_null():
     frame = run_table(truth, seed=5, noise_db=0.0)
     rng = np.random.default_rng(6)
     heavy = stats.t.rvs(4, size=(len(frame), 1 + len(BANDS)), random_state=rng)
-    frame["rms_vibration"] *= 10 ** (heavy[:, 0] / 20)
+    frame["rms_vibration_m_s"] *= 10 ** (heavy[:, 0] / 20)
     for k, band in enumerate(BANDS):
         frame[band] += heavy[:, 1 + k]
     alpha = 0.01

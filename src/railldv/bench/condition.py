@@ -28,8 +28,8 @@ def _frame(n: int, seed: int) -> pd.DataFrame:
     level = -60 + rng.standard_normal(n)
     frame = pd.DataFrame({
         "recording_id": f"bench-{seed}", "sleeper": np.arange(n), "time_s": 0.03 * np.arange(n),
-        "speed_kmh": 20 + 2 * np.sin(np.arange(n) / 500), "rms_vibration": 10 ** (level / 20),
-        "rms_noise": 10 ** ((level + 18) / 20), "snr_db": -18 + rng.standard_normal(n),
+        "speed_kmh": 20 + 2 * np.sin(np.arange(n) / 500), "rms_vibration_m_s": 10 ** (level / 20),
+        "rms_noise_m_s": 10 ** ((level + 18) / 20), "snr_db": -18 + rng.standard_normal(n),
         "dominant_frequency_hz": 150 * np.exp(0.1 * rng.standard_normal(n)), "flags": 0,
         "flag_names": "", "n_segments": 9, "segment_duration_s": 0.04,
         "centroid_hz": 160 * np.exp(0.05 * rng.standard_normal(n))})
@@ -55,7 +55,7 @@ def _write_store(folder: Path, frame: pd.DataFrame) -> None:
 
 
 def _naive(frames: list[pd.DataFrame]) -> pd.Series:
-    z = [(f["rms_vibration"] - f["rms_vibration"].mean()) / f["rms_vibration"].std()
+    z = [(f["rms_vibration_m_s"] - f["rms_vibration_m_s"].mean()) / f["rms_vibration_m_s"].std()
          for f in frames]
     both = pd.concat([pd.DataFrame({"sleeper": f["sleeper"], "z": zi})
                       for f, zi in zip(frames, z, strict=True)])

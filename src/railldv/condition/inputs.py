@@ -58,7 +58,7 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
         keep = [c for c in spectral.columns if c not in ("recording_id",)]
         frame = frame.merge(spectral[keep], on="sleeper", how="left")
     flags = frame["flags"].to_numpy(np.int64)
-    rms = frame["rms_vibration"].to_numpy(float)
+    rms = frame["rms_vibration_m_s"].to_numpy(float)
     ok = ((flags & int(UNUSABLE)) == 0) & np.isfinite(rms) & (rms > 0)
     if "chainage_m" in frame.columns:
         chain = frame["chainage_m"].to_numpy(float)
@@ -79,7 +79,7 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
     return RunResults(
         recording_id=str(frame["recording_id"].iloc[0]),
         sleeper=sub["sleeper"].to_numpy(np.int64)[order], chainage_m=chain[ok][order],
-        speed_kmh=col("speed_kmh"), rms_vibration_m_s=col("rms_vibration"),
+        speed_kmh=col("speed_kmh"), rms_vibration_m_s=col("rms_vibration_m_s"),
         snr_db=col("snr_db"), dominant_frequency_hz=col("dominant_frequency_hz"),
         centroid_hz=col("centroid_hz"),
         band_db=np.column_stack([col(b) for b in bands]) if bands else np.empty((order.size, 0)),
