@@ -39,6 +39,16 @@ MAX_SAMPLES = 100_000_000_000
 
 MetadataValue = str | int | float | bool
 
+#: Name suffixes that fix a dataset's unit (``/camera/sleeper_times_s``): such a dataset
+#: may omit its ``units`` attribute (the format v1 minimum); a present one must agree.
+UNIT_SUFFIXES = {"_s": TIME_UNITS, "_m": "m", "_rad": ANGLE_UNITS}
+
+
+def name_implies_units(name: str, units: str) -> bool:
+    """True when the dataset name ``name`` ends in a suffix that fixes ``units``."""
+    return any(name.endswith(suffix) and unit == units
+               for suffix, unit in UNIT_SUFFIXES.items())
+
 
 @dataclass(eq=False)
 class Channel:

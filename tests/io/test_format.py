@@ -124,8 +124,10 @@ BAD_FILES = {
     "missing track": (lambda f: f.__delitem__("track"), "/track: group is missing"),
     "wrong units": (lambda f: f["ldv/velocity"].attrs.__setitem__("units", "mm/s"),
                     "/ldv/velocity: units attribute is 'mm/s'; must be 'm/s'"),
-    "no units": (lambda f: f["camera/reference_times_s"].attrs.__delitem__("units"),
-                 "/camera/reference_times_s: units attribute is missing"),
+    "no units": (lambda f: f["ldv/velocity"].attrs.__delitem__("units"),
+                 "/ldv/velocity: units attribute is missing; must be 'm/s'"),
+    "wrong time units": (lambda f: f["camera/reference_times_s"].attrs.__setitem__(
+        "units", "ms"), "/camera/reference_times_s: units attribute is 'ms'; must be 's'"),
     "fs missing": (lambda f: f["ldv/velocity"].attrs.__delitem__("fs_hz"),
                    "/ldv/velocity: attribute 'fs_hz' is missing"),
     "fs zero": (lambda f: f["ldv/velocity"].attrs.__setitem__("fs_hz", 0.0),

@@ -34,6 +34,7 @@ from railldv.recording import (
     TrackGeometry,
     Trackside,
     channel_problems,
+    name_implies_units,
     recording_problems,
     times_problems,
 )
@@ -95,6 +96,8 @@ class _Reader:
     def units(self, ds: h5py.Dataset, expected: str) -> None:
         known = len(self.problems)
         got = self.attr(ds.name, "units", required=False)
+        if got is None and name_implies_units(ds.name, expected):
+            return  # format v1 minimum: "*_s" / "*_m" / "*_rad" names fix the unit
         if got != expected and len(self.problems) == known:  # else: reported as not text
             shown = "missing" if got is None else repr(got)
             self.fail(f"{ds.name}: units attribute is {shown}; must be {expected!r}")
