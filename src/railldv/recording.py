@@ -100,10 +100,16 @@ class Channel:
 
 @dataclass(frozen=True)
 class TrackGeometry:
-    """Track seen by the laser: sleeper spacing d_s and width d [m]."""
+    """Track seen by the laser: sleeper spacing d_s and width d [m].
+
+    Optionally where the run lies on the line: the chainage of the first sleeper
+    ``chainage_start_m`` and ``direction`` (+1: chainage grows along the run, -1: falls).
+    """
 
     sleeper_spacing_m: float
     sleeper_width_m: float
+    chainage_start_m: float | None = None
+    direction: int = 1
 
 
 @dataclass(frozen=True)
@@ -156,6 +162,7 @@ class Recording:
     trackside: Trackside | None = None
     encoder: Encoder | None = None
     camera_source: str = "camera"
+    sleeper_chainage_m: np.ndarray | None = None  # /camera/sleeper_chainage_m, one per sleeper
     metadata: dict[str, MetadataValue] = field(default_factory=dict)
     truth: dict[str, Any] = field(default_factory=dict)
     truth_attrs: dict[str, MetadataValue] = field(default_factory=dict)
@@ -166,6 +173,20 @@ class Recording:
     def n_sleepers(self) -> int:
         """Number of sleepers the camera saw."""
         return len(self.camera_sleeper_times_s)
+
+    def chainage_m(self) -> np.ndarray:
+        """Position of each sleeper along the line [m] (NaN when the recording gives none).
+
+        ``/camera/sleeper_chainage_m`` (the track register's positions) when present, else
+        ``chainage_start_m + direction * i * sleeper_spacing_m`` from the ``/track`` attrs.
+        """
+        if self.sleeper_chainage_m is not None:
+            return np.asarray(self.sleeper_chainage_m, float)
+        track = self.track
+        if track.chainage_start_m is None:
+            return np.full(self.n_sleepers, np.nan)
+        return (track.chainage_start_m
+                + track.direction * np.arange(self.n_sleepers) * track.sleeper_spacing_m)
 
     def sampled_channels(self) -> dict[str, Channel]:
         """Every sampled channel by its HDF5 path."""
@@ -275,6 +296,7 @@ def recording_problems(rec: Recording) -> list[str]:
     for key, value in {**rec.metadata, **rec.truth_attrs}.items():
         if not isinstance(value, str | int | float | bool | np.generic):
             problems.append(f"metadata {key!r}: value must be a string, number or boolean")
+    problems += _chainage_problems(rec)
     if rec.camera_source not in ("camera", "encoder"):
         problems.append(f"/camera: source {rec.camera_source!r} must be 'camera' or 'encoder'")
     return problems
@@ -289,6 +311,28 @@ def _track_problems(track: TrackGeometry) -> list[str]:
     if not problems and track.sleeper_width_m >= track.sleeper_spacing_m:
         problems.append(f"/track: sleeper_width_m ({track.sleeper_width_m}) must be smaller "
                         f"than sleeper_spacing_m ({track.sleeper_spacing_m})")
+    return problems
+
+
+def _chainage_problems(rec: Recording) -> list[str]:
+    problems = []
+    track = rec.track
+    if track.chainage_start_m is not None and not _finite(track.chainage_start_m):
+        problems.append(f"/track: chainage_start_m must be finite, got "
+                        f"{track.chainage_start_m!r}")
+    if track.direction not in (1, -1):
+        problems.append(f"/track: direction must be +1 or -1, got {track.direction!r}")
+    if rec.sleeper_chainage_m is not None:
+        name = "/camera/sleeper_chainage_m"
+        ch = np.asarray(rec.sleeper_chainage_m)
+        if ch.ndim != 1 or len(ch) != rec.n_sleepers:
+            problems.append(f"{name}: shape {ch.shape} must be ({rec.n_sleepers},), one per "
+                            "sleeper of /camera/sleeper_times_s")
+        elif ch.dtype.kind != "f" or not np.all(np.isfinite(ch)):
+            problems.append(f"{name}: must be finite floating-point positions [m]")
+        elif len(ch) > 1 and not (np.all(np.diff(ch) > 0) or np.all(np.diff(ch) < 0)):
+            problems.append(f"{name}: positions must increase or decrease strictly along "
+                            "the run")
     return problems
 
 

@@ -315,3 +315,49 @@ def test_import_command(tmp_path):
     assert len(bad.stderr.strip().splitlines()) == 1
     assert "missing.csv: no such source file" in bad.stderr
     assert not (tmp_path / "new.h5").exists()
+
+
+@pytest.mark.parametrize("binary", [0, 1], ids=["uff58-text", "uff58b-binary"])
+def test_uff58_round_trip(tmp_path, raw, binary):
+    """Universal File Format 58 (written by pyuff, as vibrometer software exports it)."""
+    import pyuff
+
+    from railldv.io.uff import UffSource
+
+    if not binary:  # text UFF58 keeps 12 significant digits (%20.11e): send what it keeps
+        raw = {k: np.vectorize(lambda v: float(f"{v:.11e}"))(v) if k != "time_s" else v
+               for k, v in raw.items()}
+    records = [("LDV velocity", raw["volts"], "V"), ("acc1", raw["acc_g"][:, 0], "g"),
+               ("acc2", raw["acc_g"][:, 1], "g"), ("side1", raw["side"][:, 0], "m/s^2"),
+               ("side2", raw["side"][:, 1], "m/s^2"), ("angle", raw["angle_deg"], "deg")]
+    events = [("cam sleepers", raw["cam_sleepers_ms"]), ("cam refs", raw["cam_refs_ms"]),
+              ("ldv refs", raw["ldv_refs_ms"])]
+    src = tmp_path / "run.uff"
+    sets = []
+    for node, (label, data, units) in enumerate(records, start=1):
+        sets.append(pyuff.prepare_58(
+            binary=binary, id1=label, func_type=1, rsp_node=node, rsp_dir=3, ref_node=0,
+            ref_dir=0, ord_data_type=4, num_pts=len(data), abscissa_spacing=1,
+            orddenom_spec_data_type=0, z_axis_spec_data_type=0,
+            abscissa_min=T0_S, abscissa_inc=1.0 / FS_HZ, abscissa_axis_units_lab="s",
+            ordinate_axis_units_lab=units, data=np.asarray(data, float),
+            x=T0_S + np.arange(len(data)) / FS_HZ))
+    for node, (label, data) in enumerate(events, start=len(records) + 1):
+        sets.append(pyuff.prepare_58(
+            binary=binary, id1=label, func_type=1, rsp_node=node, rsp_dir=3, ref_node=0,
+            ref_dir=0, ord_data_type=4, num_pts=len(data), abscissa_spacing=1,
+            orddenom_spec_data_type=0, z_axis_spec_data_type=0,
+            abscissa_min=0.0, abscissa_inc=1.0, ordinate_axis_units_lab="ms",
+            data=np.asarray(data, float), x=np.arange(len(data), dtype=float)))
+    pyuff.UFF(str(src)).write_sets(sets, mode="add")
+    names = {"vel": "LDV velocity", "acc": '["acc1", "acc2"]', "side": '["4:3", "#4"]',
+             "angle": "angle", "cam_sleepers": "cam sleepers", "cam_refs": "cam refs",
+             "ldv_refs": "ldv refs"}
+    mapping = _mapping(tmp_path / "map.toml", "", names)  # rate and start from the records
+    _convert_and_check(tmp_path, src, mapping, raw, t0_s=T0_S, fmt="uff")
+    source = UffSource(src)
+    assert source.units_label("LDV velocity") == "V"
+    assert source.rate_hint("acc1") == (pytest.approx(FS_HZ), T0_S)
+    with pytest.raises(RecordingError, match=r"channel 'velocity' not found; the file has: "
+                                             r"'LDV velocity', '1:3', '#0'"):
+        source.channel("velocity", "ldv.velocity")

@@ -84,8 +84,9 @@ def test_the_registry_holds_exactly_the_builtin_readers():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
     assert done.stdout.strip() == (
-        "['csv', 'hdf5', 'mat', 'tdms'] [('csv', ('.csv', '.txt')), ('tdms', ('.tdms',)), "
-        "('mat 7.2', ('.mat',)), ('mat 7.3', ('.mat',)), ('hdf5', ('.h5', '.hdf5'))]"
+        "['csv', 'hdf5', 'mat', 'tdms', 'uff'] [('csv', ('.csv', '.txt')), ('tdms', "
+        "('.tdms',)), ('mat 7.2', ('.mat',)), ('mat 7.3', ('.mat',)), ('hdf5', ('.h5', "
+        "'.hdf5')), ('uff', ('.uff', '.unv'))]"
     )
 
 
@@ -113,7 +114,7 @@ def test_extension_picks_the_reader_and_sniffing_the_matlab_version(tmp_path, re
     assert reader_for(new, "mat") is Mat73Reader and reader_for(old, "hdf5") is Hdf5Reader
     assert format_of(tmp_path / "absent.mat") == "mat"
     with pytest.raises(RecordingError, match=r"x\.wav: unknown source format '\.wav'; use "
-                       r"one of \.csv, \.h5, \.hdf5, \.mat, \.tdms, \.txt or set format"):
+                       r"one of \.csv, \.h5, \.hdf5, \.mat, \.tdms, \.txt, \.uff, \.unv or set format"):
         format_of(tmp_path / "x.wav")
     with pytest.raises(RecordingError, match=r"absent\.csv: no such source file"):
         reader_for(tmp_path / "absent.csv")
@@ -135,7 +136,7 @@ def test_a_reader_defined_at_runtime_is_used_by_import_recording(tmp_path, regis
 
 def test_unknown_format_names_the_registered_ones(tmp_path, registry):
     with pytest.raises(ConfigError, match=r"format: unknown source format 'wav'; registered "
-                       r"formats: csv, hdf5, mat, tdms \(others come as railldv\.readers"):
+                       r"formats: csv, hdf5, mat, tdms, uff \(others come as railldv\.readers"):
         parse_mapping({**MINIMAL, "format": "wav"})
     (tmp_path / "a.csv").write_text("v\n1\n")
     with pytest.raises(ConfigError, match="unknown source format 'wav'; registered formats: "
@@ -259,7 +260,7 @@ def test_an_entry_point_reader_is_found_once_and_used(tmp_path, registry, monkey
                                                       plugin_module):
     calls = _entry_points(monkeypatch, f"{plugin_module}:ColumnsReader")
     assert plugin_module not in sys.modules  # nothing is imported before a lookup
-    assert formats() == ["columns", "csv", "hdf5", "mat", "tdms"]
+    assert formats() == ["columns", "csv", "hdf5", "mat", "tdms", "uff"]
     assert formats() and calls == [ENTRY_POINT_GROUP]  # loaded once
     src = tmp_path / "run.cols"
     src.write_text("\n".join(f"{k}: {' '.join(map(str, v))}" for k, v in ARRAYS.items()))

@@ -14,7 +14,7 @@ from railldv.results import QualityFlag
 @pytest.fixture(scope="module")
 def field(tmp_path_factory):
     path, rec = built(FIELD, tmp_path_factory.mktemp("field"))
-    return path, rec, process_recording(path, "ballasted")
+    return path, rec, process_recording(path, "ballasted", weighting="paper")
 
 
 @pytest.fixture(scope="module")

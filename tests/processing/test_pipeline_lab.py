@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from _pipeline_data import LAB, built
@@ -41,6 +43,7 @@ def test_trackside_integration_recovers_a_sine_velocity(tmp_path):
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory):
     path, rec = built(LAB, tmp_path_factory.mktemp("lab"))
+    rec = dataclasses.replace(rec, source=str(path))
     return rec, process_recording(path, "vtrack-lab")
 
 
@@ -66,6 +69,16 @@ def test_ldv_vibration_correlates_with_trackside_velocity(lab):
     assert (side["correlation"] > 0.85).all()
     ratio = side["rms_vibration_centre"] / side["rms_trackside_velocity"]
     assert ((ratio > 0.75) & (ratio < 1.25)).all()
-    # Averaged over all offset segments the outer ones look at the ballast: much lower.
+    # The encoder places the spot to a fraction of a millimetre: the adaptive weighting
+    # (default) keeps the centre segment alone, so its weighted correlation is the centre's.
+    assert (result.sleepers["weight_width_m"] < 1e-3).all()
+    assert (result.sleepers["n_segments"] == 1).all()
+    np.testing.assert_array_equal(side["correlation_weighted"], side["correlation"])
+
+
+def test_paper_weighting_dilutes_the_trackside_correlation(lab):
+    # Averaged over all nine offset segments the outer ones look at the ballast: lower.
+    rec, _ = lab
+    side = process_recording(rec.source, "vtrack-lab", weighting="paper").trackside
     assert (side["correlation_weighted"] < side["correlation"]).all()
     assert result.summary.trackside.highpass_hz == pytest.approx(50.0 / 4)

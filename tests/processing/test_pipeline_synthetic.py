@@ -21,7 +21,9 @@ def synth(tmp_path_factory):
     out = tmp_path_factory.mktemp("synth") / "synth.h5"
     proc = subprocess.run(
         [sys.executable, "-m", "railldv", "synth-recording", "--sleepers", str(N), "--speeds",
-         f"{LO:g}:{HI:g}", "--sim-speeds", "2", "--seed", str(SEED), "--out", str(out)],
+         f"{LO:g}:{HI:g}", "--sim-speeds", "2", "--seed", str(SEED), "--out", str(out),
+         "--jitter-ms", "0.4", "--reference-jitter-ms", "0.3", "--chainage-start-m", "1250",
+         "--direction", "-1"],
         capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert f"{out}: {N} sleepers" in proc.stdout
@@ -50,16 +52,22 @@ def test_pipeline_on_the_simulated_recording(synth):
     result = process_recording(path, "ballasted")
     frame = result.sleepers
     assert len(frame) == N
-    assert np.max(np.abs(frame["time_s"] - truth["ldv_sleeper_times_s"])) < 1e-3
+    # The knobs reach the file: clock jitter, and the run's place on the line.
+    assert rec.truth_attrs["camera_jitter_s"] == 4e-4
+    assert rec.truth_attrs["reference_jitter_s"] == 3e-4
+    np.testing.assert_allclose(frame["chainage_m"], 1250 - 0.6 * np.arange(N))
+    # 0.4 ms of detection jitter: every centre within 5 sigma (the clock fit adds less).
+    assert np.max(np.abs(frame["time_s"] - truth["ldv_sleeper_times_s"])) < 2e-3
     assert np.max(np.abs(frame["speed_kmh"] / truth["speed_kmh"] - 1)) < 0.02
     cam = np.asarray(rec.camera_sleeper_times_s)
     attrs = rec.truth_attrs
     true_map = attrs["clock_offset_s"] + (1 + attrs["clock_drift"]) * cam
     assert np.max(np.abs(result.sync.camera_to_ldv(cam) - true_map)) < 1e-3
     assert result.summary.body_correction.used is True
-    # Vibration and noise levels follow the truth sleeper by sleeper.
-    assert spearmanr(frame["rms_noise"], truth["rms_noise_weighted"]).statistic > 0.9
-    assert spearmanr(frame["rms_vibration"], truth["rms_vibration_weighted"]).statistic > 0.8
-    # The level of the SNR is right to within a few dB (it is about -18 dB here: the
+    # The default (adaptive) weighting measures the sleeper's surface: its levels follow
+    # the surface truth sleeper by sleeper.
+    assert spearmanr(frame["rms_noise"], truth["rms_noise_surface"]).statistic > 0.9
+    assert spearmanr(frame["rms_vibration"], truth["rms_vibration_surface"]).statistic > 0.8
+    # The level of the SNR is right to within a few dB (it is about -14 dB here: the
     # simulated sleeper moves ~1 mm/s under 4-7 mm/s of speckle noise).
-    assert abs(np.median(frame["snr_db"] - truth["snr_db_weighted"])) < 3.0
+    assert abs(np.median(frame["snr_db"] - truth["snr_db_surface"])) < 3.0

@@ -41,8 +41,8 @@ def clean_and_burst(tmp_path_factory):
 
 def test_off_centre_spike_burst_barely_moves_the_sleeper(clean_and_burst):
     clean_path, burst_path = clean_and_burst
-    clean = process_recording(clean_path, "ballasted")
-    burst = process_recording(burst_path, "ballasted")
+    clean = process_recording(clean_path, "ballasted", weighting="paper")
+    burst = process_recording(burst_path, "ballasted", weighting="paper")
     weights = clean.plan.weights[SLEEPER]
     hit = np.array([7, 8])  # offsets 0.36 and 0.48 m reach 0.42 m (segments are 0.22 m long)
     untouched = np.setdiff1d(np.arange(9), hit)

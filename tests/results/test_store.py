@@ -35,7 +35,9 @@ def results(recording_id="rec-A", n=40, level=1e-3, no_result=()):
         recording_id, sleepers, time_s=0.5 + 0.1 * sleepers, speed_kmh=18 + 0.1 * sleepers,
         rms_vibration=level * (1 + 0.01 * sleepers), rms_noise=np.full(n, 2e-4),
         snr_db=np.full(n, 13.0), dominant_frequency_hz=np.full(n, 120.0), flags=flags,
-        n_segments=np.full(n, 9), segment_duration_s=np.full(n, 0.044))
+        n_segments=np.full(n, 9), segment_duration_s=np.full(n, 0.044),
+        position_uncertainty_m=np.full(n, 0.004), weight_width_m=np.full(n, 0.0039),
+        chainage_m=1000.0 + 0.6 * sleepers)
 
 
 def save(tmp_path, frame, config="preset = 'ballasted'\n"):

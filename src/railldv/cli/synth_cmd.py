@@ -43,6 +43,16 @@ def synth_recording(
     ] = 6,
     recording_id: Annotated[str | None, typer.Option(
         "--id", help="Recording id (default synth-<seed>).")] = None,
+    jitter_ms: Annotated[float, typer.Option(
+        "--jitter-ms", help="Camera detection jitter of each sleeper time \\[ms].")] = 0.2,
+    reference_jitter_ms: Annotated[float, typer.Option(
+        "--reference-jitter-ms",
+        help="Jitter of the reference objects in each clock \\[ms].")] = 0.1,
+    chainage_start_m: Annotated[float | None, typer.Option(
+        "--chainage-start-m",
+        help="Chainage of the first sleeper \\[m] (/track attr; default: none).")] = None,
+    direction: Annotated[int, typer.Option(
+        "--direction", help="+1: chainage grows along the run, -1: falls.")] = 1,
     workers: WorkersOption = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
 ) -> None:
@@ -58,7 +68,10 @@ def synth_recording(
     cfg = resolve_config(config, overrides)
     lo, hi = _speed_range(speeds)
     spec = SynthSpec(n_sleepers=sleepers, speed_min_kmh=lo, speed_max_kmh=hi,
-                     n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id)
+                     n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id,
+                     camera_jitter_s=jitter_ms * 1e-3,
+                     reference_jitter_s=reference_jitter_ms * 1e-3,
+                     chainage_start_m=chainage_start_m, direction=direction)
     spec.check()
     execution = execution_from(workers)
     with progress_bar("simulating track and speckle", None) as bar:
@@ -73,6 +86,7 @@ def synth_recording(
     console.print(
         f"{out}: {sleepers} sleepers, {lo:g}-{hi:g} km/h, {rec.ldv_velocity.duration_s:.1f} s at "
         f"{rec.ldv_velocity.fs_hz / 1e3:g} kHz; simulated speeds "
-        f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; true SNR (centre segment) "
-        f"{min(truth['snr_db']):.1f} to {max(truth['snr_db']):.1f} dB; figure {figure}",
+        f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; true SNR (sleeper surface) "
+        f"{min(truth['snr_db_surface']):.1f} to {max(truth['snr_db_surface']):.1f} dB; "
+        f"figure {figure}",
         highlight=False, soft_wrap=True)

@@ -91,3 +91,16 @@ class Hdf5Reader(Reader):
         from railldv.io.hdf5_source import Hdf5Source
 
         return Hdf5Source(path)
+
+
+class UffReader(Reader):
+    name = "uff"
+    extensions = (".uff", ".unv")
+    description = ("Universal File Format dataset 58 time records (Polytec and most DAQ "
+                   "exports), by description, 'node:dir' or '#k' (pyuff, in memory)")
+
+    @classmethod
+    def open(cls, path: Path, mapping: ImportMapping | None = None) -> Source:
+        from railldv.io.uff import UffSource
+
+        return UffSource(path)

@@ -243,10 +243,17 @@ def write_recording(path: str | os.PathLike, recording: Recording, *, overwrite:
         track = f.create_group("track")
         track.attrs["sleeper_spacing_m"] = float(recording.track.sleeper_spacing_m)
         track.attrs["sleeper_width_m"] = float(recording.track.sleeper_width_m)
+        if recording.track.chainage_start_m is not None:
+            track.attrs["chainage_start_m"] = float(recording.track.chainage_start_m)
+            track.attrs["direction"] = int(recording.track.direction)
         camera = f.create_group("camera")
         camera.attrs["source"] = recording.camera_source
         _write_times(camera, "sleeper_times_s", recording.camera_sleeper_times_s)
         _write_times(camera, "reference_times_s", recording.camera_reference_times_s)
+        if recording.sleeper_chainage_m is not None:
+            ds = camera.create_dataset("sleeper_chainage_m",
+                                       data=np.asarray(recording.sleeper_chainage_m, np.float64))
+            ds.attrs["units"] = "m"
         if recording.trackside is not None:
             side = f.create_group("trackside")
             _write_channel(side, "acceleration", recording.trackside.acceleration, compression)

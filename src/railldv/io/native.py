@@ -220,6 +220,9 @@ def _parse(r: _Reader) -> Recording | None:
     sleepers = r.times("/camera/sleeper_times_s")
     cam_refs = r.times("/camera/reference_times_s")
     ldv_refs = r.times("/ldv/reference_times_s")
+    chainage_start = r.number("/track", "chainage_start_m", positive=False, required=False)
+    direction = r.attr("/track", "direction", required=False)
+    chainage = _parse_chainage(r)
     body = r.channel("/ldv/body_acceleration", ACCELERATION_UNITS, 2, required=False)
     trackside = _parse_trackside(r)
     encoder = _parse_encoder(r)
@@ -230,13 +233,34 @@ def _parse(r: _Reader) -> Recording | None:
     truth, truth_attrs = _parse_truth(r)
     return Recording(
         recording_id=str(rec_id), ldv_velocity=velocity,
-        track=TrackGeometry(spacing, width), camera_sleeper_times_s=sleepers,
+        track=TrackGeometry(spacing, width, chainage_start,
+                            1 if direction is None else _int_or_raw(direction)),
+        camera_sleeper_times_s=sleepers, sleeper_chainage_m=chainage,
         camera_reference_times_s=cam_refs, ldv_reference_times_s=ldv_refs,
         body_acceleration=body, trackside=trackside, encoder=encoder,
         camera_source=r.attr("/camera", "source", required=False) or "camera",
         metadata=_attrs(r, "/metadata"), truth=truth, truth_attrs=truth_attrs,
         history=history,
     )
+
+
+def _int_or_raw(value: Any) -> Any:
+    """An integral number as int (so +1/-1 compare), anything else unchanged (then reported)."""
+    try:
+        return int(value) if float(value) == int(value) else value
+    except (TypeError, ValueError, OverflowError):
+        return value
+
+
+def _parse_chainage(r: _Reader) -> np.ndarray | None:
+    ds = r.dataset("/camera/sleeper_chainage_m", required=False)
+    if ds is None:
+        return None
+    r.units(ds, "m")
+    if ds.ndim != 1 or ds.shape[0] > MAX_EVENTS:
+        r.fail(f"{ds.name}: shape {ds.shape} must be (n,) with n <= {MAX_EVENTS}")
+        return None
+    return r.read_all(ds)
 
 
 def _parse_trackside(r: _Reader) -> Trackside | None:

@@ -17,12 +17,14 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from railldv.config import RailLdvConfig
 from railldv.errors import ConfigError, format_validation_error
 
-Weighting = Literal["gaussian", "centre"]
+Weighting = Literal["adaptive", "paper", "centre"]
+#: Names of railldv 0.1 that still work.
+_WEIGHTING_ALIASES = {"gaussian": "paper"}
 
 
 class ProcessOptions(BaseModel):
@@ -31,16 +33,28 @@ class ProcessOptions(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     weighting: Weighting = Field(
-        "gaussian",
-        description="gaussian: overlapping offset segments with Gaussian weights (Section 5.3, "
-        "Fig. 12); centre: one segment of d / v at the estimated centre (Section 4)",
+        "adaptive",
+        description="adaptive: Gaussian offset weights whose width follows each sleeper "
+        "centre's measured position uncertainty (clock fit, camera jitter, speed); paper: the "
+        "fixed Gaussian of Section 5.3 (Fig. 12; 'gaussian' is an old name of it); centre: "
+        "one segment of d / v at the estimated centre (Section 4)",
     )
     n_offsets: int = Field(
-        9, ge=1, le=99, description="segments per sleeper with gaussian weighting (odd) [-]"
+        9, ge=1, le=99, description="offset segments per sleeper, at most (odd) [-]"
     )
     neighbour_ratio: float = Field(
         0.01, gt=0, lt=1,
-        description="Gaussian weight function at the neighbouring sleeper centres / its peak [-]",
+        description="paper weighting: Gaussian weight function at the neighbouring sleeper "
+        "centres / its peak; also sets the adaptive width's upper limit [-]",
+    )
+    uncertainty_factor: float = Field(
+        1.0, gt=0, le=10,
+        description="adaptive weighting: weight width / position uncertainty of the centre [-]",
+    )
+    min_relative_weight: float = Field(
+        0.01, ge=0, lt=1,
+        description="adaptive weighting: offset segments whose weight is below this fraction "
+        "of the centre's are not cut (fewer separations) [-]",
     )
     body_correction: Literal["auto", "on", "off"] = Field(
         "auto",
@@ -67,6 +81,11 @@ class ProcessOptions(BaseModel):
         64, ge=1, le=100_000,
         description="sleepers per parallel task (work split only; results do not depend on it)",
     )
+
+    @field_validator("weighting", mode="before")
+    @classmethod
+    def _alias(cls, value: Any) -> Any:
+        return _WEIGHTING_ALIASES.get(value, value) if isinstance(value, str) else value
 
     def integration_highpass_hz(self, f_low_hz: float, *, trackside: bool = False) -> float:
         """High-pass cut-off of an acceleration-to-velocity integration [Hz]."""
@@ -95,7 +114,7 @@ def resolve_options(options: ProcessOptions | dict[str, Any] | None = None,
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, "invalid processing options",
                                                   prefix="process.")) from None
-    if out.weighting == "gaussian" and out.n_offsets % 2 != 1:
+    if out.weighting != "centre" and out.n_offsets % 2 != 1:
         raise ConfigError(f"process.n_offsets must be odd, got {out.n_offsets}")
     return out
 

@@ -10,7 +10,10 @@
    (:func:`sleeper_times_from_encoder`), one clock;
 3. **speed** per sleeper from successive centres (uniform spacing d_s);
 4. **segment plan**: Gaussian-weighted offset segments of d / v per sleeper
-   (Section 5.3, Fig. 12), or the centre segment only (Section 4);
+   (Section 5.3, Fig. 12) whose width follows each centre's position uncertainty
+   (clock fit, camera jitter, speed: :mod:`railldv.processing.uncertainty`;
+   ``weighting = "adaptive"``, the default), with the paper's fixed width
+   (``"paper"``), or the centre segment only (``"centre"``, Section 4);
 5. **per sleeper**, in blocks of sleepers run as independent tasks
    (:mod:`railldv.processing.blocks`; serial, processes or Dask via
    :func:`railldv.parallel.run_tasks`): read only that sleeper's span, subtract
@@ -53,6 +56,7 @@ from railldv.processing.segmentation import (
     DEFAULT_MIN_SAMPLES,
     SegmentPlan,
     combine_segment_results,
+    gaussian_sigma_m,
     plan_segments,
 )
 from railldv.processing.speed import interval_outliers, sleeper_speeds_m_s
@@ -64,6 +68,12 @@ from railldv.processing.summary import (
     TracksideSummary,
 )
 from railldv.processing.sync import ClockSync, SyncWarning, synchronise
+from railldv.processing.uncertainty import (
+    adaptive_sigma_m,
+    camera_jitter_s,
+    centre_position_sigma_m,
+    sync_time_sigma_s,
+)
 from railldv.recording import Recording
 from railldv.results import sleeper_table
 from railldv.units import KMH_PER_MS
@@ -83,6 +93,8 @@ class PreparedRecording:
     centre_times_s: np.ndarray  # LDV clock
     speeds_m_s: np.ndarray
     plan: SegmentPlan
+    position_sigma_m: np.ndarray  # uncertainty of each centre along the track
+    camera_jitter_s: float  # estimated from the sleeper-time sequence
     speed_jump: np.ndarray
     near_reference: np.ndarray
     lab_mode: bool
@@ -180,11 +192,17 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     speeds = sleeper_speeds_m_s(centres, spacing)
     if not np.all(speeds > 0):
         raise RecordingError(f"{path}: non-positive speed estimate; check the sleeper times")
+    jitter, position_sigma = _centre_uncertainty(rec, sync, centres, speeds, lab)
+    adaptive = options.weighting == "adaptive"
     plan = plan_segments(
         centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
         sleeper_width_m=rec.track.sleeper_width_m, sleeper_spacing_m=spacing,
         n_offsets=options.offsets, neighbour_ratio=options.neighbour_ratio,
-        min_samples=max(DEFAULT_MIN_SAMPLES, minimum_length(config.separation)))
+        min_samples=max(DEFAULT_MIN_SAMPLES, minimum_length(config.separation)),
+        weight_sigma_m=adaptive_sigma_m(
+            position_sigma, gaussian_sigma_m(spacing, options.neighbour_ratio),
+            options.uncertainty_factor) if adaptive else None,
+        min_relative_weight=options.min_relative_weight if adaptive else 0.0)
     near = (np.zeros(len(centres), bool) if rec.camera_source == "encoder" else
             near_reference_mask(centres, speeds, rec.ldv_reference_times_s, spacing))
     body = {"auto": rec.body_acceleration is not None, "on": True, "off": False}[
@@ -196,10 +214,23 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     return PreparedRecording(
         path=path, recording=rec, sync=sync, sync_warning=sync_warning,
         centre_times_s=centres, speeds_m_s=speeds, plan=plan,
-        speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
+        position_sigma_m=position_sigma, camera_jitter_s=jitter, speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
         trackside=_trackside_map(rec))
+
+
+def _centre_uncertainty(rec: Recording, sync: ClockSync, centres: np.ndarray,
+                        speeds: np.ndarray, lab: bool) -> tuple[float, np.ndarray]:
+    """(camera jitter [s], position uncertainty of each centre [m]); one clock in the lab."""
+    if lab:
+        return camera_jitter_s(centres), centre_position_sigma_m(
+            speeds, np.zeros_like(centres), camera_jitter_s(centres))
+    jitter = camera_jitter_s(rec.camera_sleeper_times_s)
+    sync_sigma = sync_time_sigma_s(rec.camera_reference_times_s, sync.residuals_s,
+                                   rec.camera_sleeper_times_s,
+                                   drift_fitted=sync.method == "offset+drift")
+    return jitter, centre_position_sigma_m(speeds, sync_sigma, jitter)
 
 
 def _trackside_map(rec: Recording) -> dict[int, tuple[int, ...]]:
@@ -292,7 +323,9 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
         speed_kmh=prep.speeds_m_s * KMH_PER_MS, rms_vibration=metrics.rms_vibration,
         rms_noise=metrics.rms_noise, snr_db=metrics.snr_db,
         dominant_frequency_hz=blocks.dominant_hz, flags=flags,
-        n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s)
+        n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s,
+        position_uncertainty_m=prep.position_sigma_m, weight_width_m=plan.weight_sigma_m,
+        chainage_m=_chainage(prep.recording, n))
     ldv = prep.recording.ldv_velocity
     return RecordingResult(
         recording_id=prep.recording_id, source_path=prep.path, config=config,
@@ -303,6 +336,12 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
         spectrum_freq_hz=np.linspace(0.0, spectrum_max_hz(config, ldv.fs_hz),
                                      options.spectrum_points),
         summary=_summary(prep, config, options, blocks), prepared=prep)
+
+
+def _chainage(rec: Recording, n_sleepers: int) -> np.ndarray:
+    """Chainage of each result sleeper (NaN when the recording gives none)."""
+    chainage = rec.chainage_m()
+    return chainage if len(chainage) == n_sleepers else np.full(n_sleepers, np.nan)
 
 
 def _trackside_frame(prep: PreparedRecording, frame: pd.DataFrame,
@@ -340,6 +379,7 @@ def _summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpt
             sleepers=tuple(sorted(prep.trackside)),
             highpass_hz=prep.trackside_highpass_hz if prep.trackside else None),
         weighting=options.weighting, n_offsets=options.offsets,
+        camera_jitter_s=prep.camera_jitter_s,
         separation_failures=blocks.n_failures,
         failure_messages=messages,
         spectrum=SpectrumSummary(f_max_hz=spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
@@ -368,7 +408,8 @@ def process_recording(path: str | os.PathLike,
     execution
         Where the sleeper blocks run (default: serial in this process).
     weighting
-        ``"gaussian"`` (default, Section 5.3) or ``"centre"`` (Section 4); overrides
+        ``"adaptive"`` (default: width from the measured uncertainty), ``"paper"``
+        (Section 5.3's fixed Gaussian) or ``"centre"`` (Section 4); overrides
         ``options.weighting``.
     options
         :class:`ProcessOptions` (or a dict of its fields).

@@ -9,11 +9,14 @@ offset reaches the neighbouring sleepers.
 
 Here the offsets are positions along the track, ``k * d_s / (h + 1)`` for
 ``k = -h..h`` (``n_offsets = 2h + 1``, all strictly between the neighbouring
-sleeper centres), converted to time with the local speed. The Gaussian's
-width is set so the weight function at a neighbouring sleeper centre (offset
-+-d_s) is ``neighbour_ratio`` (default 1 %) of its peak:
-``sigma = d_s / sqrt(2 ln(1 / neighbour_ratio))``. Weights are normalised to sum
-to 1 over the segments that lie inside the record.
+sleeper centres), converted to time with the local speed. The paper's
+Gaussian width is set so the weight function at a neighbouring sleeper centre
+(offset +-d_s) is ``neighbour_ratio`` (default 1 %) of its peak:
+``sigma = d_s / sqrt(2 ln(1 / neighbour_ratio))``. A width per sleeper may be
+given instead (``weight_sigma_m``, the adaptive weighting of
+:mod:`railldv.processing.uncertainty`); segments whose weight function is below
+``min_relative_weight`` of its peak are then not cut at all. Weights are
+normalised to sum to 1 over the segments that lie inside the record.
 
 Everything is a pure function on arrays: the processing pipeline reads each
 sleeper's samples (:func:`iter_sleeper_segments`), runs the separation on each
@@ -64,6 +67,18 @@ def gaussian_weight_function(offsets_m: np.ndarray, sleeper_spacing_m: float,
     return np.exp(-0.5 * (np.asarray(offsets_m, float) / sigma) ** 2)
 
 
+def gaussian_shape(offsets_m: np.ndarray, sigma_m: np.ndarray) -> np.ndarray:
+    """``exp(-o^2 / (2 sigma^2))`` for offsets (n_offsets,) and widths (n,), (n, n_offsets).
+
+    A width of 0 puts the whole weight on the zero offset (the centre segment).
+    """
+    o = np.asarray(offsets_m, float)[None, :]
+    sigma = np.asarray(sigma_m, float)[:, None]
+    z = np.divide(o, sigma, out=np.where(o == 0, 0.0, np.inf) * np.ones_like(sigma),
+                  where=sigma > 0)
+    return np.exp(-0.5 * z * z)
+
+
 def gaussian_weights(offsets_m: np.ndarray, sleeper_spacing_m: float,
                      neighbour_ratio: float = 0.01) -> np.ndarray:
     """Gaussian weights over ``offsets_m`` that sum to 1 (Fig. 12)."""
@@ -90,6 +105,8 @@ class SegmentPlan:
     segment_duration_s: np.ndarray  # (n_sleepers,), d / v
     short: np.ndarray  # (n_sleepers,) segments below min_samples
     fs_hz: float
+    weight_sigma_m: np.ndarray  # (n_sleepers,) width of the Gaussian weights (0: centre)
+    wanted: np.ndarray  # segments with weight enough to be cut (inside the record or not)
 
     @property
     def n_sleepers(self) -> int:
@@ -102,8 +119,8 @@ class SegmentPlan:
 
     @property
     def truncated(self) -> np.ndarray:
-        """Sleepers with some, but not all, segments outside the record."""
-        return (self.n_valid < self.valid.shape[1]) & ~self.short
+        """Sleepers with some, but not all, wanted segments outside the record."""
+        return (self.n_valid < self.wanted.sum(axis=1)) & ~self.short
 
     def span(self, sleeper: int) -> tuple[int, int]:
         """Sample range covering every valid segment of ``sleeper`` ((0, 0) if none)."""
@@ -116,7 +133,9 @@ class SegmentPlan:
 def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: float,
                   n_samples: int, sleeper_width_m: float, sleeper_spacing_m: float,
                   t0_s: float = 0.0, n_offsets: int = 9, neighbour_ratio: float = 0.01,
-                  min_samples: int = DEFAULT_MIN_SAMPLES) -> SegmentPlan:
+                  min_samples: int = DEFAULT_MIN_SAMPLES,
+                  weight_sigma_m: np.ndarray | float | None = None,
+                  min_relative_weight: float = 0.0) -> SegmentPlan:
     """Overlapping segments at offsets around each sleeper centre, with Gaussian weights.
 
     Parameters
@@ -132,9 +151,15 @@ def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: 
     n_offsets
         Odd number of segments per sleeper; 1 gives the centre-only cut of Section 4.
     neighbour_ratio
-        Weight function at the neighbouring sleeper centres relative to its peak.
+        Weight function at the neighbouring sleeper centres relative to its peak (the
+        paper's fixed width; used when ``weight_sigma_m`` is None).
     min_samples
         Segments with fewer samples are not used.
+    weight_sigma_m
+        Width of the Gaussian weights per sleeper (or one for all) [m]; 0 puts all the
+        weight on the centre segment.
+    min_relative_weight
+        Segments whose weight function is below this fraction of its peak are not cut.
     """
     centres = np.asarray(centre_times_s, float)
     speeds = np.asarray(speeds_m_s, float)
@@ -153,13 +178,22 @@ def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: 
     start = np.rint((mid - t0_s) * fs - length[:, None] / 2.0).astype(np.int64)
     stop = start + length[:, None]
     short = length < min_samples
-    valid = (start >= 0) & (stop <= int(n_samples)) & ~short[:, None]
-    shape = gaussian_weight_function(offsets, sleeper_spacing_m, neighbour_ratio)
-    raw = np.where(valid, shape[None, :], 0.0)
+    if weight_sigma_m is None:
+        sigma = np.full(centres.shape, gaussian_sigma_m(sleeper_spacing_m, neighbour_ratio))
+    else:
+        sigma = np.broadcast_to(np.asarray(weight_sigma_m, float), centres.shape).copy()
+        if not np.all(np.isfinite(sigma) & (sigma >= 0)):
+            raise InputSignalError("weight_sigma_m must be finite and >= 0")
+    if n_offsets == 1:
+        sigma[:] = 0.0  # one segment: the width plays no part
+    shape = gaussian_shape(offsets, sigma)
+    wanted = shape >= min_relative_weight
+    valid = wanted & (start >= 0) & (stop <= int(n_samples)) & ~short[:, None]
+    raw = np.where(valid, shape, 0.0)
     total = raw.sum(axis=1, keepdims=True)
     weights = np.divide(raw, total, out=np.zeros_like(raw), where=total > 0)
     return SegmentPlan(centres, speeds, offsets, start, stop, valid, weights, duration,
-                       short, fs)
+                       short, fs, sigma, wanted)
 
 
 def plan_centre_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *,

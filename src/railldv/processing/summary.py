@@ -64,6 +64,7 @@ class ProcessingSummary:
     separation_failures: int
     failure_messages: tuple[str, ...]
     spectrum: SpectrumSummary
+    camera_jitter_s: float = float("nan")  # detection noise estimated from the sleeper times
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples as lists) for JSON."""

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from railldv.errors import StoreError
-from railldv.results.schema import SLEEPER_COLUMNS
+from railldv.results.schema import ADDED_COLUMNS, SLEEPER_COLUMNS
 
 #: Seconds a writer waits for another process to release the database.
 LOCK_TIMEOUT_S = 10.0
@@ -35,7 +35,9 @@ _SLEEPERS_DDL = (
     + ", PRIMARY KEY (recording_id, sleeper))"
 )
 # Stores written before the per-recording folder was recorded lack the column.
-_MIGRATIONS = ("ALTER TABLE recordings ADD COLUMN IF NOT EXISTS folder VARCHAR",)
+_MIGRATIONS = ("ALTER TABLE recordings ADD COLUMN IF NOT EXISTS folder VARCHAR",
+               *(f"ALTER TABLE sleepers ADD COLUMN IF NOT EXISTS {c} {SLEEPER_COLUMNS[c]}"
+                 for c in ADDED_COLUMNS))
 
 _DUCKDB_MAGIC = b"DUCK"
 _HELD_BY = re.compile(r"Conflicting lock is held in (.+?) \(PID (\d+)\)")

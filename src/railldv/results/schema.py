@@ -62,18 +62,32 @@ SLEEPER_COLUMNS: dict[str, str] = {
     "flag_names": "VARCHAR",  # the same, readable: "EDGE|LOW_SNR"
     "n_segments": "INTEGER",  # segments averaged (Section 5.3)
     "segment_duration_s": "DOUBLE",  # d / v
+    "position_uncertainty_m": "DOUBLE",  # sigma of the sleeper centre along the track [m]
+    "weight_width_m": "DOUBLE",  # sigma of the offset weights used (0: centre only) [m]
+    "chainage_m": "DOUBLE",  # position of the sleeper along the line (NaN: not given) [m]
 }
+#: Columns added after the first stores were written (a store lacking them gains them).
+ADDED_COLUMNS = ("position_uncertainty_m", "weight_width_m", "chainage_m")
 
 def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: Any,
                   rms_vibration: Any, rms_noise: Any, snr_db: Any,
                   dominant_frequency_hz: Any, flags: Any, n_segments: Any,
-                  segment_duration_s: Any) -> pd.DataFrame:
-    """Build a validated results table for one recording from per-sleeper arrays."""
+                  segment_duration_s: Any, position_uncertainty_m: Any = np.nan,
+                  weight_width_m: Any = np.nan, chainage_m: Any = np.nan) -> pd.DataFrame:
+    """Build a validated results table for one recording from per-sleeper arrays.
+
+    ``position_uncertainty_m``, ``weight_width_m`` and ``chainage_m`` may be scalars
+    (NaN: unknown), repeated over the sleepers.
+    """
     columns = {"sleeper": sleeper, "time_s": time_s, "speed_kmh": speed_kmh,
                "rms_vibration": rms_vibration, "rms_noise": rms_noise, "snr_db": snr_db,
                "dominant_frequency_hz": dominant_frequency_hz, "flags": flags,
                "n_segments": n_segments, "segment_duration_s": segment_duration_s}
     arrays = {k: np.atleast_1d(np.asarray(v)) for k, v in columns.items()}
+    n = len(arrays["sleeper"])
+    for key, value in (("position_uncertainty_m", position_uncertainty_m),
+                       ("weight_width_m", weight_width_m), ("chainage_m", chainage_m)):
+        arrays[key] = np.broadcast_to(np.asarray(value, float), (n,)).copy()
     lengths = {k: len(v) for k, v in arrays.items()}
     if len(set(lengths.values())) != 1:
         raise StoreError(f"result columns have different lengths: {lengths}")

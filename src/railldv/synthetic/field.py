@@ -39,7 +39,11 @@ Ingredients, each from railldv's own models:
 ``/truth`` holds the true sleeper-centre times (LDV clock), speeds [km/h], the
 simulated speed and template sleeper used, and per sleeper the RMS of the
 vibration and of the noise and their SNR over the centre segment (d / v), and
-the same combined over Section 5.3's nine offset segments (``*_weighted``).
+the same combined over Section 5.3's nine offset segments (``*_weighted``), and
+over the samples where the spot is on the sleeper's surface (``*_surface``: the
+truth of "how well was this sleeper measured"). ``camera_jitter_s`` and
+``reference_jitter_s`` set the clock jitter; ``chainage_start_m`` and
+``direction`` place the run on the line (``/track`` attrs).
 """
 
 from __future__ import annotations
@@ -63,6 +67,7 @@ from railldv.synthetic.parts import (
     reference_positions_m,
     sleeper_truth,
     speed_profile_m_s,
+    surface_truth,
 )
 from railldv.units import KMH_PER_MS
 
@@ -87,6 +92,8 @@ class SynthSpec:
     amplitude_scaling: bool = True
     body_vibration: bool = True
     recording_id: str | None = None
+    chainage_start_m: float | None = None
+    direction: int = 1
 
     def check(self) -> None:
         if self.n_sleepers < 8:
@@ -97,6 +104,10 @@ class SynthSpec:
                 f"{self.speed_max_kmh} km/h")
         if self.n_simulated_speeds < 1:
             raise InvalidParameterError("n_simulated_speeds must be >= 1")
+        if not (self.camera_jitter_s >= 0 and self.reference_jitter_s >= 0):
+            raise InvalidParameterError("clock jitter must be >= 0")
+        if self.direction not in (1, -1):
+            raise InvalidParameterError(f"direction must be +1 or -1, got {self.direction}")
         if not 2 <= self.n_references <= self.n_sleepers - 4:
             raise InvalidParameterError(
                 f"n_references must lie in 2..{self.n_sleepers - 4}, got {self.n_references}")
@@ -212,7 +223,7 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
         vib[a:b] = scale * _pitch_vibration(
             bank[nearest[p]][templates[p]], x[a:b] - pitches[p] * d_s,
             t[a:b] - run.time_at(pitches[p] * d_s), d, d_s, spec.ballast_factor)
-    return _assemble(spec, config, rng, run, t, vib, noise, sim, nearest, templates)
+    return _assemble(spec, config, rng, run, t, vib, noise, sim, nearest, templates, x)
 
 
 def _pitch_vibration(template: tuple[np.ndarray, ...], u_m: np.ndarray, elapsed_s: np.ndarray,
@@ -230,7 +241,7 @@ def _pitch_vibration(template: tuple[np.ndarray, ...], u_m: np.ndarray, elapsed_
 
 def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, run: Any,
               t: np.ndarray, vib: np.ndarray, noise: np.ndarray, sim: np.ndarray,
-              nearest: np.ndarray, templates: np.ndarray) -> Recording:
+              nearest: np.ndarray, templates: np.ndarray, x: np.ndarray) -> Recording:
     d_s, d = config.track.sleeper_spacing_m, config.track.sleeper_width_m
     fs = config.ldv.sampling_rate_hz
     real = slice(LEAD_PITCHES, LEAD_PITCHES + spec.n_sleepers)
@@ -243,11 +254,12 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
                          drift=spec.clock_drift, camera_jitter_s=spec.camera_jitter_s,
                          reference_jitter_s=spec.reference_jitter_s)
     truth = sleeper_truth(vib, noise, centre_t, centre_v, d_s, d, fs)
+    truth.update(surface_truth(vib, noise, x, spec.n_sleepers, d_s, d))
     ldv = vib + noise
     rec = Recording(
         recording_id=spec.recording_id or f"synth-{spec.seed}",
         ldv_velocity=Channel(np.zeros(1, np.float32), fs, "m/s"),
-        track=TrackGeometry(d_s, d),
+        track=TrackGeometry(d_s, d, spec.chainage_start_m, spec.direction),
         camera_sleeper_times_s=clock.sleeper_times_s,
         camera_reference_times_s=clock.camera_reference_times_s,
         ldv_reference_times_s=clock.ldv_reference_times_s,
@@ -257,7 +269,8 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
                "simulated_speed_kmh": sim[nearest[real]],
                "template_sleeper": templates[real].astype(np.int64), **truth},
         truth_attrs={"clock_offset_s": spec.clock_offset_s, "clock_drift": spec.clock_drift,
-                     "camera_jitter_s": spec.camera_jitter_s, "seed": spec.seed,
+                     "camera_jitter_s": spec.camera_jitter_s,
+                     "reference_jitter_s": spec.reference_jitter_s, "seed": spec.seed,
                      "simulated_speeds_kmh": ", ".join(f"{v:g}" for v in sim),
                      "ballast_factor": spec.ballast_factor,
                      "amplitude_scaling": spec.amplitude_scaling},

@@ -52,6 +52,10 @@ class LongFieldSpec:
     clock_offset_s: float = 0.35
     clock_drift: float = 150e-6
     n_references: int = 5
+    camera_jitter_s: float = 2e-4
+    reference_jitter_s: float = 1e-4
+    chainage_start_m: float | None = None
+    direction: int = 1
     recording_id: str = "long-field"
     seed: int = 0
 
@@ -60,6 +64,8 @@ class LongFieldSpec:
             raise InvalidParameterError(f"duration_s must be >= 5 s, got {self.duration_s}")
         if not 0 <= self.speed_swing_kmh < self.speed_mean_kmh:
             raise InvalidParameterError("need 0 <= speed_swing_kmh < speed_mean_kmh")
+        if not (self.camera_jitter_s >= 0 and self.reference_jitter_s >= 0):
+            raise InvalidParameterError("clock jitter must be >= 0")
 
 
 class _Motion:
@@ -167,9 +173,11 @@ def long_field_recording(spec: LongFieldSpec | None = None) -> Recording:
     return Recording(
         recording_id=spec.recording_id,
         ldv_velocity=Channel(signal, spec.fs_hz, "m/s"),
-        track=TrackGeometry(d_s, spec.sleeper_width_m),
-        camera_sleeper_times_s=to_camera(centres) + 2e-4 * rng.standard_normal(centres.size),
-        camera_reference_times_s=to_camera(refs) + 1e-4 * rng.standard_normal(refs.size),
+        track=TrackGeometry(d_s, spec.sleeper_width_m, spec.chainage_start_m, spec.direction),
+        camera_sleeper_times_s=to_camera(centres)
+        + spec.camera_jitter_s * rng.standard_normal(centres.size),
+        camera_reference_times_s=to_camera(refs)
+        + spec.reference_jitter_s * rng.standard_normal(refs.size),
         ldv_reference_times_s=refs,
         metadata={"synthetic": "railldv.synthetic.long", "seed": spec.seed},
         truth={"ldv_sleeper_times_s": centres},

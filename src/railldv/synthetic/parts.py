@@ -129,6 +129,23 @@ def sleeper_truth(vibration: np.ndarray, noise: np.ndarray, centre_t: np.ndarray
             "rms_noise_weighted": metrics.rms_noise, "snr_db_weighted": metrics.snr_db}
 
 
+def surface_truth(vibration: np.ndarray, noise: np.ndarray, position_m: np.ndarray,
+                  n_sleepers: int, sleeper_spacing_m: float,
+                  sleeper_width_m: float) -> dict[str, np.ndarray]:
+    """True RMS and SNR (Eq. 13) over the samples where the spot is on each sleeper's surface.
+
+    Sleeper ``i`` is centred at ``i * sleeper_spacing_m``; its surface holds the samples
+    with ``|position_m - i d_s| <= d / 2`` (``position_m`` increasing, one per sample).
+    """
+    centres = np.arange(n_sleepers) * sleeper_spacing_m
+    lo = np.searchsorted(position_m, centres - sleeper_width_m / 2, side="left")
+    hi = np.searchsorted(position_m, centres + sleeper_width_m / 2, side="right")
+    vib = np.array([nan_rms(vibration[a:b]) for a, b in zip(lo, hi, strict=True)])
+    noi = np.array([nan_rms(noise[a:b]) for a, b in zip(lo, hi, strict=True)])
+    return {"rms_vibration_surface": vib, "rms_noise_surface": noi,
+            "snr_db_surface": snr_db_from_rms(vib, noi)}
+
+
 def reference_positions_m(n_sleepers: int, sleeper_spacing_m: float,
                           n_references: int) -> np.ndarray:
     """Joints between sleepers, spread evenly over the run [m]."""

@@ -29,7 +29,8 @@ fast and every ingredient is known exactly:
 ``/truth`` holds the true sleeper centre times (LDV clock), speeds [km/h], and,
 over the centre segment (d / v at the true centre), the RMS of the vibration
 and of the noise and their SNR (Eq. 13) (``rms_vibration``, ``rms_noise``,
-``snr_db``); the same over the nine offset segments at the true centres,
+``snr_db``); the same over the samples where the spot is on the sleeper's surface
+(``*_surface``); the same over the nine offset segments at the true centres,
 combined with the Gaussian weights of Section 5.3 (``*_weighted``: what the
 default pipeline estimates, ballast in the outer segments included); the
 resonance frequency f_i; and the clock offset and drift as attributes.
@@ -69,6 +70,7 @@ from railldv.synthetic.parts import (
     reference_positions_m,
     sleeper_truth,
     speed_profile_m_s,
+    surface_truth,
 )
 from railldv.units import KMH_PER_MS
 
@@ -211,6 +213,8 @@ def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator,
                          reference_jitter_s=spec.reference_jitter_s)
     truth = sleeper_truth(parts.vib, parts.noise, centre_t, parts.centre_v,
                           spec.sleeper_spacing_m, spec.sleeper_width_m, fs)
+    truth.update(surface_truth(parts.vib, parts.noise, parts.x, spec.n_sleepers,
+                               spec.sleeper_spacing_m, spec.sleeper_width_m))
     return Recording(
         recording_id=spec.recording_id,
         ldv_velocity=Channel(np.zeros(t.size, np.float32), fs, "m/s"),

@@ -1,0 +1,154 @@
+"""SNR error against the sleeper-surface truth: adaptive, paper and centre-only weightings.
+
+For each source (``field``: :mod:`railldv.synthetic.field`, from the track-dynamics and
+speckle simulators; ``simple``: :mod:`railldv.synthetic.simple`, an independent generator)
+and seed, the signal is built once; for each camera jitter the clocks are drawn again
+(sleeper detection jitter J, reference objects jitter J in both clocks) and the
+recording is processed with each weighting. The error of a sleeper is the estimated SNR
+minus ``/truth/snr_db_surface`` (Eq. 13 over the samples where the spot is on it).
+
+Seeds 1-2 choose ``uncertainty_factor`` (``--tune``); seeds 11-13 are held out and are
+the only ones reported. Everything is cached under ``--cache`` (JSON per processed run).
+
+    PYTHONPATH=src python tools/eval_weighting.py --cache /tmp/i15-eval [--tune]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import spearmanr
+
+from railldv.config import load_config
+from railldv.io import read_recording, write_recording
+from railldv.processing.pipeline import process_recording
+from railldv.rng import generator
+from railldv.synthetic.parts import camera_clock, passage, reference_positions_m
+
+JITTERS_MS = (0.5, 1.0, 2.0, 4.0)
+TRAIN_SEEDS = (1, 2)
+HELD_OUT_SEEDS = (11, 12, 13)
+N_SLEEPERS = 120
+SPEEDS_KMH = (5.0, 30.0)
+WEIGHTINGS = ("adaptive", "paper", "centre")
+FACTORS = (0.5, 1.0, 2.0, 3.0)
+
+
+def _base(cache: Path, source: str, seed: int) -> Path:
+    path = cache / f"{source}-{seed}-base.h5"
+    if path.exists():
+        return path
+    cfg = load_config("ballasted")
+    if source == "field":
+        from railldv.synthetic.field import SynthSpec, synthetic_recording
+
+        rec = synthetic_recording(cfg, SynthSpec(
+            n_sleepers=N_SLEEPERS, speed_min_kmh=SPEEDS_KMH[0], speed_max_kmh=SPEEDS_KMH[1],
+            seed=seed, recording_id=f"{source}-{seed}"))
+    else:
+        from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
+
+        rec = simple_field_recording(SimpleFieldSpec(
+            n_sleepers=N_SLEEPERS, speed_min_kmh=SPEEDS_KMH[0], speed_max_kmh=SPEEDS_KMH[1],
+            seed=seed, recording_id=f"{source}-{seed}"), cfg)
+    return write_recording(path, rec)
+
+
+def _with_jitter(cache: Path, base: Path, source: str, seed: int, jitter_ms: float) -> Path:
+    path = cache / f"{source}-{seed}-j{jitter_ms:g}.h5"
+    if path.exists():
+        return path
+    rec = read_recording(base, lazy=False)
+    d_s = rec.track.sleeper_spacing_m
+    run = passage(*SPEEDS_KMH, N_SLEEPERS, d_s)
+    n_refs = len(rec.ldv_reference_times_s)
+    refs = run.time_at(reference_positions_m(N_SLEEPERS, d_s, n_refs))
+    centre_t = np.asarray(rec.truth["ldv_sleeper_times_s"])
+    j = jitter_ms * 1e-3
+    clock = camera_clock(generator(seed, "eval-weighting", str(jitter_ms)), centre_t, refs,
+                         offset_s=float(rec.truth_attrs["clock_offset_s"]),
+                         drift=float(rec.truth_attrs["clock_drift"]), camera_jitter_s=j,
+                         reference_jitter_s=j)
+    out = dataclasses.replace(rec, camera_sleeper_times_s=clock.sleeper_times_s,
+                              camera_reference_times_s=clock.camera_reference_times_s,
+                              ldv_reference_times_s=clock.ldv_reference_times_s,
+                              truth_attrs={**rec.truth_attrs, "camera_jitter_s": j,
+                                           "reference_jitter_s": j})
+    return write_recording(path, out)
+
+
+def _run(cache: Path, path: Path, weighting: str, factor: float) -> dict:
+    key = cache / f"{path.stem}-{weighting}-{factor:g}.json"
+    if key.exists():
+        return json.loads(key.read_text())
+    result = process_recording(path, "ballasted", options={
+        "weighting": weighting, "uncertainty_factor": factor})
+    rec = read_recording(path, lazy=False)
+    frame = result.sleepers
+    out = {"snr_db": frame["snr_db"].tolist(),
+           "truth": np.asarray(rec.truth["snr_db_surface"]).tolist(),
+           "weight_width_m": frame["weight_width_m"].tolist(),
+           "position_uncertainty_m": frame["position_uncertainty_m"].tolist(),
+           "n_segments": frame["n_segments"].tolist(),
+           "speed_kmh": frame["speed_kmh"].tolist(),
+           "camera_jitter_s": result.summary.camera_jitter_s}
+    key.write_text(json.dumps(out))
+    return out
+
+
+def _stats(runs: list[dict]) -> tuple[float, float, float]:
+    """(median |error| dB, median signed error dB, lowest Spearman rho over the runs)."""
+    err, rho = [], []
+    for r in runs:
+        est, truth = np.asarray(r["snr_db"]), np.asarray(r["truth"])
+        ok = np.isfinite(est) & np.isfinite(truth)
+        err.append(est[ok] - truth[ok])
+        rho.append(spearmanr(est[ok], truth[ok]).statistic)
+    e = np.concatenate(err)
+    return float(np.median(np.abs(e))), float(np.median(e)), float(min(rho))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--cache", type=Path, default=Path("/tmp/railldv-eval-weighting"))
+    parser.add_argument("--tune", action="store_true", help="training seeds: choose the factor")
+    parser.add_argument("--factor", type=float, default=1.0)
+    parser.add_argument("--sources", default="field,simple")
+    args = parser.parse_args()
+    args.cache.mkdir(parents=True, exist_ok=True)
+    seeds = TRAIN_SEEDS if args.tune else HELD_OUT_SEEDS
+    rows = []
+    for source in args.sources.split(","):
+        paths = {}
+        for seed in seeds:
+            base = _base(args.cache, source, seed)
+            for jitter in JITTERS_MS:
+                paths[seed, jitter] = _with_jitter(args.cache, base, source, seed, jitter)
+        cases = ([("adaptive", f) for f in FACTORS] if args.tune else
+                 [(w, args.factor) for w in WEIGHTINGS])
+        for weighting, factor in cases:
+            for jitter in JITTERS_MS:
+                runs = [_run(args.cache, paths[s, jitter], weighting, factor) for s in seeds]
+                med, bias, rho = _stats(runs)
+                width = np.nanmedian(np.concatenate([r["weight_width_m"] for r in runs]))
+                nseg = np.mean(np.concatenate([r["n_segments"] for r in runs]))
+                jit = np.mean([r["camera_jitter_s"] for r in runs])
+                rows.append((source, weighting, factor, jitter, med, bias, rho, width, nseg,
+                             jit))
+                print(f"{source:6s} {weighting:8s} c={factor:<4g} J={jitter:<4g} ms  "
+                      f"median|err| {med:5.2f} dB  bias {bias:+5.2f} dB  rho_min {rho:.3f}  "
+                      f"width {width * 1e3:5.1f} mm  segments {nseg:4.2f}  "
+                      f"jitter est {jit * 1e3:.2f} ms", flush=True)
+    (args.cache / ("tune.json" if args.tune else "held-out.json")).write_text(
+        json.dumps(rows))
+    if not math.isfinite(rows[0][4]):
+        raise SystemExit("no result")
+
+
+if __name__ == "__main__":
+    main()
