@@ -5,7 +5,9 @@ speckle simulators; ``simple``: :mod:`railldv.synthetic.simple`, an independent 
 and seed, the signal is built once; for each camera jitter the clocks are drawn again
 (sleeper detection jitter J, reference objects jitter J in both clocks) and the
 recording is processed with each weighting. The error of a sleeper is the estimated SNR
-minus ``/truth/snr_db_surface`` (Eq. 13 over the samples where the spot is on it).
+minus ``/truth/snr_db_surface`` (Eq. 13 over the samples where the spot is on it),
+and minus ``/truth/snr_db_surface_band`` (the same with the true vibration band-passed
+to the separation's [f_L, f_H], the part of the motion the method calls vibration).
 
 Seeds 1-2 choose ``uncertainty_factor`` (``--tune``); seeds 11-13 are held out and are
 the only ones reported. Everything is cached under ``--cache`` (JSON per processed run).
@@ -92,6 +94,7 @@ def _run(cache: Path, path: Path, weighting: str, factor: float) -> dict:
     frame = result.sleepers
     out = {"snr_db": frame["snr_db"].tolist(),
            "truth": np.asarray(rec.truth["snr_db_surface"]).tolist(),
+           "truth_band": np.asarray(rec.truth["snr_db_surface_band"]).tolist(),
            "weight_width_m": frame["weight_width_m"].tolist(),
            "position_uncertainty_m": frame["position_uncertainty_m"].tolist(),
            "n_segments": frame["n_segments"].tolist(),
@@ -101,11 +104,11 @@ def _run(cache: Path, path: Path, weighting: str, factor: float) -> dict:
     return out
 
 
-def _stats(runs: list[dict]) -> tuple[float, float, float]:
+def _stats(runs: list[dict], key: str) -> tuple[float, float, float]:
     """(median |error| dB, median signed error dB, lowest Spearman rho over the runs)."""
     err, rho = [], []
     for r in runs:
-        est, truth = np.asarray(r["snr_db"]), np.asarray(r["truth"])
+        est, truth = np.asarray(r["snr_db"]), np.asarray(r[key])
         ok = np.isfinite(est) & np.isfinite(truth)
         err.append(est[ok] - truth[ok])
         rho.append(spearmanr(est[ok], truth[ok]).statistic)
@@ -134,14 +137,17 @@ def main() -> None:
         for weighting, factor in cases:
             for jitter in JITTERS_MS:
                 runs = [_run(args.cache, paths[s, jitter], weighting, factor) for s in seeds]
-                med, bias, rho = _stats(runs)
+                med, bias, rho = _stats(runs, "truth")
+                med_b, bias_b, rho_b = _stats(runs, "truth_band")
                 width = np.nanmedian(np.concatenate([r["weight_width_m"] for r in runs]))
                 nseg = np.mean(np.concatenate([r["n_segments"] for r in runs]))
                 jit = np.mean([r["camera_jitter_s"] for r in runs])
-                rows.append((source, weighting, factor, jitter, med, bias, rho, width, nseg,
-                             jit))
+                rows.append((source, weighting, factor, jitter, med, bias, rho, med_b, bias_b,
+                             rho_b, width, nseg, jit))
                 print(f"{source:6s} {weighting:8s} c={factor:<4g} J={jitter:<4g} ms  "
-                      f"median|err| {med:5.2f} dB  bias {bias:+5.2f} dB  rho_min {rho:.3f}  "
+                      f"full band: median|err| {med:5.2f} dB bias {bias:+5.2f} dB rho_min "
+                      f"{rho:.3f} | in band: median|err| {med_b:5.2f} dB bias {bias_b:+5.2f} "
+                      f"dB rho_min {rho_b:.3f} | "
                       f"width {width * 1e3:5.1f} mm  segments {nseg:4.2f}  "
                       f"jitter est {jit * 1e3:.2f} ms", flush=True)
     (args.cache / ("tune.json" if args.tune else "held-out.json")).write_text(

@@ -82,3 +82,35 @@ def test_metadata_names_the_body_correction(field):
     assert body.used is True and body.channel_present is True
     assert body.highpass_hz == pytest.approx(80.0 / 4)
     assert body.sleepers_not_fully_covered == 0
+
+
+@pytest.fixture(scope="module")
+def field_adaptive(field):
+    return process_recording(field[0], "ballasted")  # the default: adaptive weighting
+
+
+def test_position_uncertainty_is_calibrated(field_adaptive, field):
+    _, rec, _ = field
+    frame = field_adaptive.sleepers
+    error_m = (frame["time_s"] - np.asarray(rec.truth["ldv_sleeper_times_s"])) * (
+        frame["speed_kmh"] / 3.6)
+    z = error_m / frame["position_uncertainty_m"]
+    # The stated uncertainty is the spread of the actual centre errors (60 sleepers:
+    # the RMS z-score of a calibrated sigma lies within about +-20 % of 1).
+    assert 0.7 < np.sqrt(np.mean(z ** 2)) < 1.4
+    assert field_adaptive.summary.camera_jitter_s == pytest.approx(
+        rec.truth_attrs["camera_jitter_s"], rel=0.35)
+
+
+def test_adaptive_weighting_measures_the_sleeper_surface(field_adaptive, field):
+    _, rec, paper = field
+    truth = np.asarray(rec.truth["snr_db_surface"])
+    frame = field_adaptive.sleepers
+    # 0.2 ms of jitter is 0.3-1.7 mm of track: the weights collapse onto the centre ...
+    assert (frame["weight_width_m"] < 0.01).all() and (frame["n_segments"] == 1).all()
+    assert field_adaptive.summary.weighting == "adaptive"
+    # ... so the SNR is the sleeper's, not an average with the ballast (paper's weights).
+    adaptive_error = np.median(np.abs(frame["snr_db"] - truth))
+    paper_error = np.median(np.abs(paper.sleepers["snr_db"] - truth))
+    assert adaptive_error < paper_error - 2.0
+    assert spearmanr(frame["snr_db"], truth).statistic > 0.9

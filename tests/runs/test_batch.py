@@ -67,7 +67,7 @@ def test_batch_reports_bad_files_and_processes_the_others(short, bad_files, tmp_
     folder = recording_dir(tmp_path, SHORT.recording_id)
     for name in ("sleepers.parquet", "sleepers.csv", "run.json", "report.html", "config.toml",
                  "process.toml", "processing.json", "VERSION", "speed_spectrum.png",
-                 "sleeper_details.png", "speed_boxplots.png"):
+                 "sleeper_details.png", "speed_boxplots.png", "along_line.png"):
         assert (folder / name).is_file(), name
 
 

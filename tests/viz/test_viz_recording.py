@@ -20,6 +20,7 @@ from railldv.config import load_config
 from railldv.recording import Channel
 from railldv.results import QualityFlag
 from railldv.viz.recording import (
+    plot_along_line,
     plot_sleeper_details,
     plot_speed_boxplots,
     plot_speed_spectrum,
@@ -203,3 +204,26 @@ def test_draw_into_given_axes(sleepers, details):
     draws_into_given_axes(lambda **kw: plot_trackside(_trackside(), **kw), 1, 2)
     draws_into_given_axes(lambda **kw: plot_sleeper_details(details, **kw), 2, 2)
     draws_into_given_axes(lambda **kw: plot_synthetic_truth(_synthetic(), **kw), 4, 1)
+
+
+def test_along_line_is_drawn_against_chainage_in_km(sleepers):
+    down = sleepers.assign(chainage_m=12_345.0 - 0.6 * sleepers["sleeper"],  # direction -1
+                           position_uncertainty_m=np.linspace(0.001, 0.004, N),
+                           weight_width_m=np.linspace(0.0008, 0.0035, N))
+    fig = plot_along_line(down, title="rec")
+    is_own_figure(fig, (11, 5), 120)
+    top, bottom = fig.axes
+    ok = np.setdiff1d(np.arange(N), [2, 7])  # flagged sleepers drawn grey, apart
+    x, y = xy(top.get_lines()[0])
+    np.testing.assert_allclose(x, (12_345.0 - 0.6 * ok) / 1e3)
+    np.testing.assert_allclose(y, down["snr_db"].to_numpy()[ok])
+    np.testing.assert_allclose(xy(top.get_lines()[1])[0], (12_345.0 - 0.6 * np.array([2, 7]))
+                               / 1e3)
+    assert bottom.get_xlabel() == "position along the line, chainage [km]"
+    np.testing.assert_allclose(xy(bottom.get_lines()[0])[1], np.linspace(1.0, 4.0, N))
+    np.testing.assert_allclose(xy(bottom.get_lines()[1])[1], np.linspace(0.8, 3.5, N))
+    assert bottom.get_ylabel() == "along track [mm]"
+    # Without a chainage the sleeper number is the axis, and says so.
+    blind = down.assign(chainage_m=np.nan)
+    assert plot_along_line(blind).axes[1].get_xlabel() == "sleeper number (no chainage given)"
+    draws_into_given_axes(lambda **kw: plot_along_line(down, **kw), 2, 1)

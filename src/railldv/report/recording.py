@@ -66,6 +66,9 @@ def write_figures(result: Any, folder: Path, problems: list[str]) -> dict[str, P
             "speed_spectrum.png"),
         "speed_boxplots": save(figures.plot_speed_boxplots(
             result.sleepers, result.options.speed_bin_kmh), "speed_boxplots.png"),
+        "along_line": save(figures.plot_along_line(
+            result.sleepers, title=f"{result.recording_id}: SNR and centre uncertainty along "
+                                   "the line"), "along_line.png"),
     }
     details = _details(result, problems)
     if details:
@@ -96,6 +99,15 @@ def _flag_counts(sleepers: pd.DataFrame) -> pd.DataFrame:
                          for f in QualityFlag])
 
 
+def _where(frame: pd.DataFrame) -> str:
+    """Where the run lies on the line, in words."""
+    chainage = frame["chainage_m"].to_numpy(float)
+    if not (chainage.size and np.all(np.isfinite(chainage))):
+        return "No chainage given: sleepers are numbered along the run."
+    return (f"Line position: chainage {chainage[0] / 1e3:.3f} km (first sleeper) to "
+            f"{chainage[-1] / 1e3:.3f} km (last).")
+
+
 def write_report(result: Any, folder: Path, paths: dict[str, Path],
                  problems: list[str] = ()) -> Path:
     """``report.html``: summary, figures, per-bin table, flags, metadata, configuration."""
@@ -107,7 +119,10 @@ def write_report(result: Any, folder: Path, paths: dict[str, Path],
         f"speed {frame['speed_kmh'].min():.1f}-{frame['speed_kmh'].max():.1f} km/h, median "
         f"SNR {ok['snr_db'].median():.1f} dB. {summary.mode}; clocks: {result.sync.summary()}; "
         f"LDV body-vibration correction: {'on' if summary.body_correction.used else 'off'}; "
-        f"weighting: {summary.weighting} ({summary.n_offsets} segment(s) per sleeper).",
+        f"weighting: {summary.weighting} ({summary.n_offsets} segment(s) per sleeper at most, "
+        f"median {frame['n_segments'].median():g} used; median weight width "
+        f"{frame['weight_width_m'].median() * 1e3:.1f} mm, centre uncertainty "
+        f"{frame['position_uncertainty_m'].median() * 1e3:.1f} mm). {_where(frame)}",
         css_class="key")
     captions = {
         "speed_spectrum": "Speed per sleeper and amplitude spectrum of the imputed signal x1 "
@@ -117,6 +132,8 @@ def write_report(result: Any, folder: Path, paths: dict[str, Path],
         "speed_boxplots": "RMS vibration, RMS noise and SNR per speed bin, sleepers near "
                           "reference objects left out (cf. Fig. 11b-c).",
         "trackside_figure": "LDV-separated vibration against trackside velocity (cf. Fig. 8).",
+        "along_line": "SNR per sleeper along the line, and the position uncertainty of each "
+                      "sleeper centre with the width of the offset weights used.",
     }
     report.heading("Figures")
     for key, caption in captions.items():

@@ -1,5 +1,6 @@
 """Per-sleeper results: the schema (columns, units, quality flags) and the DuckDB store."""
 
+from railldv.results.chainage import join_by_chainage, join_runs
 from railldv.results.database import ResultsDatabase, check_database_path
 from railldv.results.schema import (
     SLEEPER_COLUMNS,
@@ -27,6 +28,8 @@ __all__ = [
     "check_database_path",
     "check_sleeper_table",
     "flag_names",
+    "join_by_chainage",
+    "join_runs",
     "query",
     "read_sleepers",
     "run_info",

@@ -254,7 +254,7 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
                          drift=spec.clock_drift, camera_jitter_s=spec.camera_jitter_s,
                          reference_jitter_s=spec.reference_jitter_s)
     truth = sleeper_truth(vib, noise, centre_t, centre_v, d_s, d, fs)
-    truth.update(surface_truth(vib, noise, x, spec.n_sleepers, d_s, d))
+    truth.update(surface_truth(vib, noise, x, spec.n_sleepers, d_s, d, config.separation, fs))
     ldv = vib + noise
     rec = Recording(
         recording_id=spec.recording_id or f"synth-{spec.seed}",

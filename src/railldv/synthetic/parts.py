@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from railldv.config import SeparationParams
 from railldv.metrics import nan_rms, snr_db_from_rms
 from railldv.processing.segmentation import (
     combine_segment_results,
@@ -130,20 +131,35 @@ def sleeper_truth(vibration: np.ndarray, noise: np.ndarray, centre_t: np.ndarray
 
 
 def surface_truth(vibration: np.ndarray, noise: np.ndarray, position_m: np.ndarray,
-                  n_sleepers: int, sleeper_spacing_m: float,
-                  sleeper_width_m: float) -> dict[str, np.ndarray]:
+                  n_sleepers: int, sleeper_spacing_m: float, sleeper_width_m: float,
+                  band: SeparationParams | None = None,
+                  fs_hz: float | None = None) -> dict[str, np.ndarray]:
     """True RMS and SNR (Eq. 13) over the samples where the spot is on each sleeper's surface.
 
     Sleeper ``i`` is centred at ``i * sleeper_spacing_m``; its surface holds the samples
     with ``|position_m - i d_s| <= d / 2`` (``position_m`` increasing, one per sample).
+    With ``band`` (the separation's parameters) and ``fs_hz`` also ``*_surface_band``: the
+    vibration band-passed to [f_L, f_H] as Step 3 does (over the whole record), which is
+    the part of the sleeper's motion the separation calls vibration.
     """
     centres = np.arange(n_sleepers) * sleeper_spacing_m
     lo = np.searchsorted(position_m, centres - sleeper_width_m / 2, side="left")
     hi = np.searchsorted(position_m, centres + sleeper_width_m / 2, side="right")
-    vib = np.array([nan_rms(vibration[a:b]) for a, b in zip(lo, hi, strict=True)])
-    noi = np.array([nan_rms(noise[a:b]) for a, b in zip(lo, hi, strict=True)])
-    return {"rms_vibration_surface": vib, "rms_noise_surface": noi,
-            "snr_db_surface": snr_db_from_rms(vib, noi)}
+
+    def rms(x: np.ndarray) -> np.ndarray:
+        return np.array([nan_rms(x[a:b]) for a, b in zip(lo, hi, strict=True)])
+
+    vib, noi = rms(vibration), rms(noise)
+    out = {"rms_vibration_surface": vib, "rms_noise_surface": noi,
+           "snr_db_surface": snr_db_from_rms(vib, noi)}
+    if band is not None and fs_hz is not None:
+        from railldv.separation.filters import band_pass
+
+        in_band = rms(band_pass(vibration, fs_hz, band.f_low_hz, band.f_high_hz,
+                                band.filter_order))
+        out.update(rms_vibration_surface_band=in_band,
+                   snr_db_surface_band=snr_db_from_rms(in_band, noi))
+    return out
 
 
 def reference_positions_m(n_sleepers: int, sleeper_spacing_m: float,

@@ -193,6 +193,9 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
     parts = _field_parts(spec, cfg, rng)
     ldv = parts.vib + parts.noise
     rec = _clocks_and_truth(spec, rng, parts)
+    rec.truth.update(surface_truth(parts.vib, parts.noise, parts.x, spec.n_sleepers,
+                                   spec.sleeper_spacing_m, spec.sleeper_width_m,
+                                   cfg.separation, spec.fs_hz))
     if spec.body_vibration:
         body_v, body_a = body_vibration(rng, parts.t)
         ldv += body_v
@@ -213,8 +216,6 @@ def _clocks_and_truth(spec: SimpleFieldSpec, rng: np.random.Generator,
                          reference_jitter_s=spec.reference_jitter_s)
     truth = sleeper_truth(parts.vib, parts.noise, centre_t, parts.centre_v,
                           spec.sleeper_spacing_m, spec.sleeper_width_m, fs)
-    truth.update(surface_truth(parts.vib, parts.noise, parts.x, spec.n_sleepers,
-                               spec.sleeper_spacing_m, spec.sleeper_width_m))
     return Recording(
         recording_id=spec.recording_id,
         ldv_velocity=Channel(np.zeros(t.size, np.float32), fs, "m/s"),

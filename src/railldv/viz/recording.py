@@ -8,6 +8,8 @@
   and SNR per speed bin (sleepers near reference objects and without result left out).
 - :func:`plot_trackside`: Fig. 8-style check, LDV-separated vibration against the
   trackside velocity per instrumented sleeper.
+- :func:`plot_along_line`: SNR, centre uncertainty and weight width per sleeper against
+  the position along the line (chainage in km; the sleeper number without one).
 - :func:`plot_synthetic_truth`: a synthetic recording's ground truth at a glance.
 
 Each returns a Figure and draws into caller's axes when given ``axes``;
@@ -176,6 +178,43 @@ def plot_speed_boxplots(sleepers: pd.DataFrame, width_kmh: float, *,
         ax.grid(alpha=0.3)
     return grid.finish(f"Speed-dependent characteristics, {len(rows)} sleepers, "
                        f"{width_kmh:g} km/h bins (cf. Fig. 11b-c)", tight_layout=True)
+
+
+def line_position(sleepers: pd.DataFrame) -> tuple[np.ndarray, str]:
+    """(x, axis label): chainage [km] when every sleeper has one, else the sleeper number."""
+    chainage = sleepers["chainage_m"].to_numpy(float) if "chainage_m" in sleepers else None
+    if chainage is not None and chainage.size and np.all(np.isfinite(chainage)):
+        return chainage / 1e3, "position along the line, chainage [km]"
+    return sleepers["sleeper"].to_numpy(float), "sleeper number (no chainage given)"
+
+
+def plot_along_line(sleepers: pd.DataFrame, *, title: str = "", axes: Any = None) -> Figure:
+    """SNR (top) and the centre's position uncertainty with the weight width used (bottom)
+    per sleeper, against chainage; sleepers flagged NO_RESULT or NEAR_REFERENCE in grey.
+    ``axes``: two axes instead of a new 11 x 5 in figure."""
+    grid = panels(axes, 2, 1, figsize=(11, 5), dpi=DPI, sharex=True,
+                  gridspec_kw={"height_ratios": [2, 1]})
+    top, bottom = grid.axes[:, 0]
+    x, label = line_position(sleepers)
+    bad = (sleepers["flags"].to_numpy() & int(QualityFlag.NO_RESULT
+                                               | QualityFlag.NEAR_REFERENCE)) != 0
+    snr = sleepers["snr_db"].to_numpy(float)
+    top.plot(x[~bad], snr[~bad], ".", color="#2b6cb0", ms=4, label="sleeper")
+    if bad.any():
+        top.plot(x[bad], snr[bad], ".", color="#a0aec0", ms=4,
+                 label="near a reference / no result")
+    top.set_ylabel("SNR (Eq. 13) [dB]")
+    top.grid(alpha=0.3)
+    top.legend(loc="upper right", fontsize=8)
+    bottom.plot(x, sleepers["position_uncertainty_m"].to_numpy(float) * 1e3, color="#c53030",
+                lw=1.0, label="centre uncertainty (1 sigma)")
+    bottom.plot(x, sleepers["weight_width_m"].to_numpy(float) * 1e3, color="#2f855a", lw=1.0,
+                ls="--", label="offset-weight width used")
+    bottom.set_ylabel("along track [mm]")
+    bottom.set_xlabel(label)
+    bottom.grid(alpha=0.3)
+    bottom.legend(loc="upper right", fontsize=8)
+    return grid.finish(title or "SNR and centre uncertainty along the line", tight_layout=True)
 
 
 def plot_trackside(trackside: pd.DataFrame, *, axes: Any = None) -> Figure:
