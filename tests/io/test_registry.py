@@ -114,7 +114,8 @@ def test_extension_picks_the_reader_and_sniffing_the_matlab_version(tmp_path, re
     assert reader_for(new, "mat") is Mat73Reader and reader_for(old, "hdf5") is Hdf5Reader
     assert format_of(tmp_path / "absent.mat") == "mat"
     with pytest.raises(RecordingError, match=r"x\.wav: unknown source format '\.wav'; use "
-                       r"one of \.csv, \.h5, \.hdf5, \.mat, \.tdms, \.txt, \.uff, \.unv or set format"):
+                       r"one of \.csv, \.h5, \.hdf5, \.mat, \.tdms, \.txt, \.uff, \.unv "
+                       r"or set format"):
         format_of(tmp_path / "x.wav")
     with pytest.raises(RecordingError, match=r"absent\.csv: no such source file"):
         reader_for(tmp_path / "absent.csv")

@@ -74,6 +74,7 @@ def test_ldv_vibration_correlates_with_trackside_velocity(lab):
     assert (result.sleepers["weight_width_m"] < 1e-3).all()
     assert (result.sleepers["n_segments"] == 1).all()
     np.testing.assert_array_equal(side["correlation_weighted"], side["correlation"])
+    assert result.summary.trackside.highpass_hz == pytest.approx(50.0 / 4)
 
 
 def test_paper_weighting_dilutes_the_trackside_correlation(lab):
@@ -81,4 +82,3 @@ def test_paper_weighting_dilutes_the_trackside_correlation(lab):
     rec, _ = lab
     side = process_recording(rec.source, "vtrack-lab", weighting="paper").trackside
     assert (side["correlation_weighted"] < side["correlation"]).all()
-    assert result.summary.trackside.highpass_hz == pytest.approx(50.0 / 4)

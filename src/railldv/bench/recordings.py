@@ -6,10 +6,13 @@ Fig. 11c; 5-30 km/h, 100 kHz, body accelerometers; built by
 with ``--quick``) written to a temporary file. Rows, all on one core (serial,
 one BLAS thread):
 
-- the pipeline with the default Gaussian offset weighting (9 segments per
-  sleeper), and with the centre-only cut: sleepers/s and LDV samples/s, and the
-  time per 60 s of recording (goal: under 10 s with the default weighting);
-- the separation alone on the same segments (batch calls), to show how much of
+- the pipeline with the default adaptive weighting (the width follows each
+  centre's position uncertainty; segments under 1 % of the peak weight are not cut),
+  with the paper's fixed Gaussian (9 segments per sleeper) and with the centre-only
+  cut: sleepers/s, LDV samples/s, the real-time factor (recording seconds per
+  processing second; goal: >= 20x with the default weighting) and the time per 60 s
+  of recording;
+- the separation alone on the paper's segments (batch calls), to show how much of
   the time is the separation itself;
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
@@ -91,13 +94,13 @@ def run(quick: bool = False) -> list[BenchRow]:
         path = _recording(Path(tmp), n_sleepers)
         build_s = time.perf_counter() - start
         serial = Execution(workers=1)
-        options = resolve_options(None)
-        prep = prepare_recording(path, cfg, options)
+        prep = prepare_recording(path, cfg, resolve_options(None, weighting="paper"))
+        adaptive_plan = prepare_recording(path, cfg, resolve_options(None)).plan
         ldv = prep.recording.ldv_velocity
         duration_s, n_samples = ldv.duration_s, ldv.n_samples
         process_recording(path, cfg, execution=serial, options={"block_sleepers": 1})  # warm
         results = {}
-        for weighting in ("gaussian", "centre"):
+        for weighting in ("adaptive", "paper", "centre"):
             seconds = best_time(lambda w=weighting: process_recording(
                 path, cfg, execution=serial, weighting=w), repeat=1, min_total_s=0.0)
             results[weighting] = seconds
@@ -110,23 +113,33 @@ def run(quick: bool = False) -> list[BenchRow]:
     common = (f"{n_sleepers} sleepers, {speeds.min():.0f}-{speeds.max():.0f} km/h, "
               f"{duration_s:.1f} s at {ldv.fs_hz / 1e3:g} kHz")
     base_rate = len(subset) / base_s
+    labels = {"adaptive": "adaptive weighting (default)", "paper": "paper's Gaussian, 9 segments",
+              "centre": "centre segment only"}
     for weighting, seconds in results.items():
         per_60 = 60.0 * seconds / duration_s
-        label = "gaussian, 9 segments" if weighting == "gaussian" else "centre segment only"
-        goal = " (goal < 10 s)" if weighting == "gaussian" else ""
+        realtime = duration_s / seconds
+        goal = " (goal >= 20x real time)" if weighting == "adaptive" else ""
+        extra_note = (f"; {adaptive_plan.n_valid.mean():.2f} segments per sleeper, "
+                      f"{duration_s / results['paper']:.1f}x real time for the "
+                      "paper's weighting" if weighting == "adaptive" else "")
         rows.append(BenchRow(
-            suite="recordings", name=f"pipeline, {label}", throughput=n_sleepers / seconds,
-            unit="sleepers/s", baseline=base_rate if weighting == "gaussian" else None,
-            baseline_name=f"whole-channel, per-segment calls ({len(subset)} sleepers)",
+            suite="recordings", name=f"pipeline, {labels[weighting]}",
+            throughput=n_sleepers / seconds, unit="sleepers/s",
+            baseline=(n_sleepers / results["paper"] if weighting == "adaptive" else
+                      base_rate if weighting == "paper" else None),
+            baseline_name=("pipeline with the paper's weighting" if weighting == "adaptive"
+                           else f"whole-channel, per-segment calls ({len(subset)} sleepers)"),
             seconds=seconds,
-            notes=f"{common}; {n_samples / seconds / 1e6:.2f} M LDV samples/s; "
-                  f"60 s of recording in {per_60:.1f} s{goal}",
+            notes=f"{common}; {realtime:.1f}x real time{goal}; "
+                  f"{n_samples / seconds / 1e6:.2f} M LDV samples/s; "
+                  f"60 s of recording in {per_60:.1f} s{extra_note}",
             extra={"ldv_samples_per_s": n_samples / seconds, "seconds_per_60s": per_60,
-                   "recording_s": duration_s, "build_s": build_s}))
+                   "realtime_factor": realtime, "recording_s": duration_s,
+                   "build_s": build_s}))
     rows.append(BenchRow(
-        suite="recordings", name="separation alone, gaussian segments",
+        suite="recordings", name="separation alone, paper's segments",
         throughput=n_sleepers / sep_s, unit="sleepers/s", seconds=sep_s,
-        notes=f"{100 * sep_s / results['gaussian']:.0f} % of the pipeline time; "
+        notes=f"{100 * sep_s / results['paper']:.0f} % of the paper-weighting pipeline time; "
               f"60 s of recording in {60 * sep_s / duration_s:.1f} s",
         extra={"seconds_per_60s": 60 * sep_s / duration_s}))
     return rows

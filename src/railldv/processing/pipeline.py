@@ -68,12 +68,7 @@ from railldv.processing.summary import (
     TracksideSummary,
 )
 from railldv.processing.sync import ClockSync, SyncWarning, synchronise
-from railldv.processing.uncertainty import (
-    adaptive_sigma_m,
-    camera_jitter_s,
-    centre_position_sigma_m,
-    sync_time_sigma_s,
-)
+from railldv.processing.uncertainty import adaptive_sigma_m, recording_centre_uncertainty
 from railldv.recording import Recording
 from railldv.results import sleeper_table
 from railldv.units import KMH_PER_MS
@@ -192,7 +187,7 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     speeds = sleeper_speeds_m_s(centres, spacing)
     if not np.all(speeds > 0):
         raise RecordingError(f"{path}: non-positive speed estimate; check the sleeper times")
-    jitter, position_sigma = _centre_uncertainty(rec, sync, centres, speeds, lab)
+    jitter, position_sigma = recording_centre_uncertainty(rec, sync, centres, speeds, lab)
     adaptive = options.weighting == "adaptive"
     plan = plan_segments(
         centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
@@ -214,23 +209,11 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     return PreparedRecording(
         path=path, recording=rec, sync=sync, sync_warning=sync_warning,
         centre_times_s=centres, speeds_m_s=speeds, plan=plan,
-        position_sigma_m=position_sigma, camera_jitter_s=jitter, speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
+        position_sigma_m=position_sigma, camera_jitter_s=jitter,
+        speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
         trackside=_trackside_map(rec))
-
-
-def _centre_uncertainty(rec: Recording, sync: ClockSync, centres: np.ndarray,
-                        speeds: np.ndarray, lab: bool) -> tuple[float, np.ndarray]:
-    """(camera jitter [s], position uncertainty of each centre [m]); one clock in the lab."""
-    if lab:
-        return camera_jitter_s(centres), centre_position_sigma_m(
-            speeds, np.zeros_like(centres), camera_jitter_s(centres))
-    jitter = camera_jitter_s(rec.camera_sleeper_times_s)
-    sync_sigma = sync_time_sigma_s(rec.camera_reference_times_s, sync.residuals_s,
-                                   rec.camera_sleeper_times_s,
-                                   drift_fitted=sync.method == "offset+drift")
-    return jitter, centre_position_sigma_m(speeds, sync_sigma, jitter)
 
 
 def _trackside_map(rec: Recording) -> dict[int, tuple[int, ...]]:

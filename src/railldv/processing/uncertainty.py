@@ -32,6 +32,8 @@ import math
 import numpy as np
 
 from railldv.errors import InputSignalError
+from railldv.processing.sync import ClockSync
+from railldv.recording import Recording
 
 #: 1.4826 * median(|x|) is the standard deviation of a normal x.
 _MAD_TO_SIGMA = 1.482602218505602
@@ -100,3 +102,20 @@ def adaptive_sigma_m(position_sigma_m: np.ndarray, paper_sigma_m: float,
     if np.any(~np.isfinite(scaled) | (scaled < 0)):
         raise InputSignalError("position uncertainties must be finite and >= 0")
     return scaled * paper_sigma_m / np.sqrt(scaled * scaled + paper_sigma_m ** 2)
+
+
+def recording_centre_uncertainty(rec: Recording, sync: ClockSync, centres: np.ndarray,
+                                 speeds: np.ndarray, lab: bool) -> tuple[float, np.ndarray]:
+    """(camera jitter [s], position uncertainty of each centre [m]) of a recording.
+
+    ``centres`` and ``speeds`` are the LDV-clock centre times and speeds; ``lab``: the
+    centres come from the encoder on the LDV clock (no clock map, jitter of those times).
+    """
+    if lab:
+        return camera_jitter_s(centres), centre_position_sigma_m(
+            speeds, np.zeros_like(centres), camera_jitter_s(centres))
+    jitter = camera_jitter_s(rec.camera_sleeper_times_s)
+    sync_sigma = sync_time_sigma_s(rec.camera_reference_times_s, sync.residuals_s,
+                                   rec.camera_sleeper_times_s,
+                                   drift_fitted=sync.method == "offset+drift")
+    return jitter, centre_position_sigma_m(speeds, sync_sigma, jitter)
