@@ -96,8 +96,7 @@ class Hdf5Reader(Reader):
 class UffReader(Reader):
     name = "uff"
     extensions = (".uff", ".unv")
-    description = ("Universal File Format dataset 58 time records (Polytec and most DAQ "
-                   "exports), by description, 'node:dir' or '#k' (pyuff, in memory)")
+    description = "UFF58 time records, by description, 'node:dir' or '#k' (pyuff, in memory)"
 
     @classmethod
     def open(cls, path: Path, mapping: ImportMapping | None = None) -> Source:
