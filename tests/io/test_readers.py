@@ -361,3 +361,32 @@ def test_uff58_round_trip(tmp_path, raw, binary):
     with pytest.raises(RecordingError, match=r"channel 'velocity' not found; the file has: "
                                              r"'LDV velocity', '1:3', '#0'"):
         source.channel("velocity", "ldv.velocity")
+
+
+def test_chainage_from_the_mapping(tmp_path):
+    """Track attrs and a per-sleeper chainage channel reach the recording and its file."""
+    t = np.arange(4000) / 2000.0
+    cam = np.array([0.2, 0.5, 0.8, 1.1, 1.4])
+    frame = pd.DataFrame({k: pd.Series(v) for k, v in {
+        "v": 1e-3 * np.sin(t), "cam": cam, "refs": cam[[0, 4]],
+        "km_m": [5000.0, 4999.4, 4998.8, 4998.2, 4997.6]}.items()})
+    src = tmp_path / "run.csv"
+    frame.to_csv(src, index=False, na_rep="")
+    text = ('[ldv]\nvelocity = "v"\nfs_hz = 2000\nreference_times = "refs"\n'
+            '[camera]\nsleeper_times = "cam"\nreference_times = "refs"\n'
+            '[track]\nsleeper_spacing_m = 0.6\nsleeper_width_m = 0.22\n'
+            'chainage_start_m = 5000.0\ndirection = -1\n')
+    (tmp_path / "a.toml").write_text(text)
+    rec = convert_recording(src, tmp_path / "a.toml", tmp_path / "a.h5")
+    assert rec.track.chainage_start_m == 5000.0 and rec.track.direction == -1
+    np.testing.assert_allclose(rec.chainage_m(), 5000.0 - 0.6 * np.arange(5))
+    (tmp_path / "b.toml").write_text(text.replace(
+        '[track]', 'sleeper_chainage = "km_m"\n[track]').replace("direction = -1\n", ""))
+    rec = convert_recording(src, tmp_path / "b.toml", tmp_path / "b.h5")
+    np.testing.assert_array_equal(rec.sleeper_chainage_m, frame["km_m"].dropna())
+    np.testing.assert_array_equal(rec.chainage_m(), frame["km_m"].dropna())  # it wins
+    with h5py.File(tmp_path / "b.h5", "r+") as f:  # a register that turns back is refused
+        f["camera/sleeper_chainage_m"][2] = 5001.0
+    with pytest.raises(RecordingError, match=r"sleeper_chainage_m: positions must increase "
+                                             r"or decrease strictly"):
+        read_recording(tmp_path / "b.h5")

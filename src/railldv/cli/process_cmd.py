@@ -32,7 +32,8 @@ def process(
     db: Annotated[Path | None, typer.Option(
         "--db", help="Results database (default OUT/railldv.duckdb).")] = None,
     weighting: Annotated[str | None, typer.Option(
-        "--weighting", help="gaussian (offset segments, Section 5.3) or centre (Section 4).")
+        "--weighting", help="adaptive (default: offset weights as wide as each centre's "
+        "measured uncertainty), paper (Section 5.3's fixed Gaussian) or centre (Section 4).")
     ] = None,
     force: Annotated[bool, typer.Option(
         "--force", help="Reprocess recordings already complete with the same configuration "

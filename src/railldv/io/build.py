@@ -165,7 +165,8 @@ def mapped_recording(src: str | os.PathLike, mapping: ImportMapping | str | os.P
 
 def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
            recording_id: str | None) -> Recording:
-    track = TrackGeometry(m.track.sleeper_spacing_m, m.track.sleeper_width_m)
+    track = TrackGeometry(m.track.sleeper_spacing_m, m.track.sleeper_width_m,
+                          m.track.chainage_start_m, m.track.direction)
     velocity = _sampled(sources, m.ldv, [m.ldv.velocity], VELOCITY_FACTORS[m.ldv.units],
                         VELOCITY_UNITS, "ldv.velocity")
     encoder = None
@@ -204,13 +205,17 @@ def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
                 f"{len(m.trackside.sleeper_indices)} sleeper_indices; give one index per column"
             )
         trackside = Trackside(acc, np.asarray(m.trackside.sleeper_indices, np.int64))
+    chainage = None
+    if m.camera.sleeper_chainage is not None:
+        chainage = _times(sources.get(m.camera.file), m.camera.sleeper_chainage, 1.0,
+                          "camera.sleeper_chainage")
     rec_id = recording_id or m.recording_id or src.stem
     return Recording(
         recording_id=rec_id, ldv_velocity=velocity, track=track,
         camera_sleeper_times_s=sleepers, camera_reference_times_s=cam_refs,
         ldv_reference_times_s=ldv_refs, body_acceleration=body, trackside=trackside,
         encoder=encoder, camera_source="encoder" if m.camera.from_encoder else "camera",
-        metadata={**m.metadata, "source_file": src.name, "source_format": fmt},
+        sleeper_chainage_m=chainage, metadata={**m.metadata, "source_file": src.name, "source_format": fmt},
         history=[history_entry("import", source=str(src), format=fmt,
                                mapping=m.model_dump(exclude_none=True))],
         source=str(src),

@@ -86,6 +86,7 @@ class CameraMap(_Strict):
     reference_times: str | None = Field(None, description="reference times, camera clock")
     units: Literal["s", "ms", "us"] = "s"
     from_encoder: bool = Field(False, description="derive sleeper times from [encoder]")
+    sleeper_chainage: str | None = Field(None, description="chainage of each sleeper [m]")
 
     @model_validator(mode="after")
     def _source(self) -> CameraMap:
@@ -101,6 +102,8 @@ class CameraMap(_Strict):
 class TrackMap(_Strict):
     sleeper_spacing_m: float = Field(gt=0)
     sleeper_width_m: float = Field(gt=0)
+    chainage_start_m: float | None = Field(None, description="chainage of the first sleeper")
+    direction: Literal[1, -1] = Field(1, description="+1: chainage grows along the run")
 
     @model_validator(mode="after")
     def _width(self) -> TrackMap:
