@@ -315,3 +315,78 @@ def test_import_command(tmp_path):
     assert len(bad.stderr.strip().splitlines()) == 1
     assert "missing.csv: no such source file" in bad.stderr
     assert not (tmp_path / "new.h5").exists()
+
+
+@pytest.mark.parametrize("binary", [0, 1], ids=["uff58-text", "uff58b-binary"])
+def test_uff58_round_trip(tmp_path, raw, binary):
+    """Universal File Format 58 (written by pyuff, as vibrometer software exports it)."""
+    import pyuff
+
+    from railldv.io.uff import UffSource
+
+    if not binary:  # text UFF58 keeps 12 significant digits (%20.11e): send what it keeps
+        raw = {k: np.vectorize(lambda v: float(f"{v:.11e}"))(v) if k != "time_s" else v
+               for k, v in raw.items()}
+    records = [("LDV velocity", raw["volts"], "V"), ("acc1", raw["acc_g"][:, 0], "g"),
+               ("acc2", raw["acc_g"][:, 1], "g"), ("side1", raw["side"][:, 0], "m/s^2"),
+               ("side2", raw["side"][:, 1], "m/s^2"), ("angle", raw["angle_deg"], "deg")]
+    events = [("cam sleepers", raw["cam_sleepers_ms"]), ("cam refs", raw["cam_refs_ms"]),
+              ("ldv refs", raw["ldv_refs_ms"])]
+    src = tmp_path / "run.uff"
+    sets = []
+    for node, (label, data, units) in enumerate(records, start=1):
+        sets.append(pyuff.prepare_58(
+            binary=binary, id1=label, func_type=1, rsp_node=node, rsp_dir=3, ref_node=0,
+            ref_dir=0, ord_data_type=4, num_pts=len(data), abscissa_spacing=1,
+            orddenom_spec_data_type=0, z_axis_spec_data_type=0,
+            abscissa_min=T0_S, abscissa_inc=1.0 / FS_HZ, abscissa_axis_units_lab="s",
+            ordinate_axis_units_lab=units, data=np.asarray(data, float),
+            x=T0_S + np.arange(len(data)) / FS_HZ))
+    for node, (label, data) in enumerate(events, start=len(records) + 1):
+        sets.append(pyuff.prepare_58(
+            binary=binary, id1=label, func_type=1, rsp_node=node, rsp_dir=3, ref_node=0,
+            ref_dir=0, ord_data_type=4, num_pts=len(data), abscissa_spacing=1,
+            orddenom_spec_data_type=0, z_axis_spec_data_type=0,
+            abscissa_min=0.0, abscissa_inc=1.0, ordinate_axis_units_lab="ms",
+            data=np.asarray(data, float), x=np.arange(len(data), dtype=float)))
+    pyuff.UFF(str(src)).write_sets(sets, mode="add")
+    names = {"vel": "LDV velocity", "acc": '["acc1", "acc2"]', "side": '["4:3", "#4"]',
+             "angle": "angle", "cam_sleepers": "cam sleepers", "cam_refs": "cam refs",
+             "ldv_refs": "ldv refs"}
+    mapping = _mapping(tmp_path / "map.toml", "", names)  # rate and start from the records
+    _convert_and_check(tmp_path, src, mapping, raw, t0_s=T0_S, fmt="uff")
+    source = UffSource(src)
+    assert source.units_label("LDV velocity") == "V"
+    assert source.rate_hint("acc1") == (pytest.approx(FS_HZ), T0_S)
+    with pytest.raises(RecordingError, match=r"channel 'velocity' not found; the file has: "
+                                             r"'LDV velocity', '1:3', '#0'"):
+        source.channel("velocity", "ldv.velocity")
+
+
+def test_chainage_from_the_mapping(tmp_path):
+    """Track attrs and a per-sleeper chainage channel reach the recording and its file."""
+    t = np.arange(4000) / 2000.0
+    cam = np.array([0.2, 0.5, 0.8, 1.1, 1.4])
+    frame = pd.DataFrame({k: pd.Series(v) for k, v in {
+        "v": 1e-3 * np.sin(t), "cam": cam, "refs": cam[[0, 4]],
+        "km_m": [5000.0, 4999.4, 4998.8, 4998.2, 4997.6]}.items()})
+    src = tmp_path / "run.csv"
+    frame.to_csv(src, index=False, na_rep="")
+    text = ('[ldv]\nvelocity = "v"\nfs_hz = 2000\nreference_times = "refs"\n'
+            '[camera]\nsleeper_times = "cam"\nreference_times = "refs"\n'
+            '[track]\nsleeper_spacing_m = 0.6\nsleeper_width_m = 0.22\n'
+            'chainage_start_m = 5000.0\ndirection = -1\n')
+    (tmp_path / "a.toml").write_text(text)
+    rec = convert_recording(src, tmp_path / "a.toml", tmp_path / "a.h5")
+    assert rec.track.chainage_start_m == 5000.0 and rec.track.direction == -1
+    np.testing.assert_allclose(rec.chainage_m(), 5000.0 - 0.6 * np.arange(5))
+    (tmp_path / "b.toml").write_text(text.replace(
+        '[track]', 'sleeper_chainage = "km_m"\n[track]').replace("direction = -1\n", ""))
+    rec = convert_recording(src, tmp_path / "b.toml", tmp_path / "b.h5")
+    np.testing.assert_array_equal(rec.sleeper_chainage_m, frame["km_m"].dropna())
+    np.testing.assert_array_equal(rec.chainage_m(), frame["km_m"].dropna())  # it wins
+    with h5py.File(tmp_path / "b.h5", "r+") as f:  # a register that turns back is refused
+        f["camera/sleeper_chainage_m"][2] = 5001.0
+    with pytest.raises(RecordingError, match=r"sleeper_chainage_m: positions must increase "
+                                             r"or decrease strictly"):
+        read_recording(tmp_path / "b.h5")

@@ -59,4 +59,7 @@ def test_synth_recording_prints_both_true_snrs_by_name():
              "snr_db_weighted": np.array([-20.9, -18.6, -12.1])}
     text = true_snr_summary(truth)
     assert "centre segment -17.2 to -5.4 dB (median -10.0)" in text
-    assert "weighted over offset segments -20.9 to -12.1 dB (median -18.6)" in text
+    assert "weighted over the paper's offset segments -20.9 to -12.1 dB (median -18.6)" in text
+    assert "sleeper surface" not in text  # a truth without it does not invent it
+    truth["snr_db_surface"] = np.array([-15.0, -13.5, -11.0])
+    assert "on the sleeper surface -15.0 to -11.0 dB (median -13.5)" in true_snr_summary(truth)

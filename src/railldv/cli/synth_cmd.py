@@ -32,8 +32,9 @@ def _speed_range(text: str) -> tuple[float, float]:
 
 def true_snr_summary(truth) -> str:
     """Both true SNRs of a synthetic recording, each named: the centre segment's (Section 4)
-    and the Gaussian-weighted one over the offset segments (Section 5.3, what ``railldv
-    process`` estimates by default and the guides compare against)."""
+    the Gaussian-weighted one over the offset segments (Section 5.3, what ``weighting =
+    "paper"`` estimates) and, where the truth has it, the one over the samples with the spot
+    on the sleeper (what the default adaptive weighting measures)."""
     import numpy as np
 
     def span(name: str) -> str:
@@ -41,8 +42,11 @@ def true_snr_summary(truth) -> str:
         return (f"{values.min():.1f} to {values.max():.1f} dB (median "
                 f"{np.median(values):.1f})")
 
-    return (f"true SNR, centre segment {span('snr_db')}; weighted over offset segments "
-            f"{span('snr_db_weighted')}")
+    text = (f"true SNR, centre segment {span('snr_db')}; weighted over the paper's offset "
+            f"segments {span('snr_db_weighted')}")
+    if "snr_db_surface" in truth:  # what the default adaptive weighting measures
+        text += f"; on the sleeper surface {span('snr_db_surface')}"
+    return text
 
 
 def synth_recording(
@@ -58,6 +62,16 @@ def synth_recording(
     ] = 6,
     recording_id: Annotated[str | None, typer.Option(
         "--id", help="Recording id (default synth-<seed>).")] = None,
+    jitter_ms: Annotated[float, typer.Option(
+        "--jitter-ms", help="Camera detection jitter of each sleeper time \\[ms].")] = 0.2,
+    reference_jitter_ms: Annotated[float, typer.Option(
+        "--reference-jitter-ms",
+        help="Jitter of the reference objects in each clock \\[ms].")] = 0.1,
+    chainage_start_m: Annotated[float | None, typer.Option(
+        "--chainage-start-m",
+        help="Chainage of the first sleeper \\[m] (/track attr; default: none).")] = None,
+    direction: Annotated[int, typer.Option(
+        "--direction", help="+1: chainage grows along the run, -1: falls.")] = 1,
     workers: WorkersOption = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
 ) -> None:
@@ -73,7 +87,10 @@ def synth_recording(
     cfg = resolve_config(config, overrides)
     lo, hi = _speed_range(speeds)
     spec = SynthSpec(n_sleepers=sleepers, speed_min_kmh=lo, speed_max_kmh=hi,
-                     n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id)
+                     n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id,
+                     camera_jitter_s=jitter_ms * 1e-3,
+                     reference_jitter_s=reference_jitter_ms * 1e-3,
+                     chainage_start_m=chainage_start_m, direction=direction)
     spec.check()
     execution = execution_from(workers)
     with work_bar("simulating track and speckle", None) as update:

@@ -10,7 +10,10 @@
    (:func:`sleeper_times_from_encoder`), one clock;
 3. **speed** per sleeper from successive centres (uniform spacing d_s);
 4. **segment plan**: Gaussian-weighted offset segments of d / v per sleeper
-   (Section 5.3, Fig. 12), or the centre segment only (Section 4);
+   (Section 5.3, Fig. 12) whose width follows each centre's position uncertainty
+   (clock fit, camera jitter, speed: :mod:`railldv.processing.uncertainty`;
+   ``weighting = "adaptive"``, the default), with the paper's fixed width
+   (``"paper"``), or the centre segment only (``"centre"``, Section 4);
 5. **per sleeper**, in blocks of sleepers run as independent tasks
    (:mod:`railldv.processing.blocks`; serial, processes or Dask via
    :func:`railldv.parallel.run_tasks`): read only that sleeper's span, subtract
@@ -53,6 +56,7 @@ from railldv.processing.rows import sleeper_rows
 from railldv.processing.segmentation import (
     DEFAULT_MIN_SAMPLES,
     SegmentPlan,
+    gaussian_sigma_m,
     plan_segments,
 )
 from railldv.processing.speed import interval_outliers, sleeper_speeds_m_s
@@ -64,6 +68,7 @@ from railldv.processing.summary import (
     TracksideSummary,
 )
 from railldv.processing.sync import ClockSync, SyncWarning, synchronise
+from railldv.processing.uncertainty import adaptive_sigma_m, recording_centre_uncertainty
 from railldv.recording import Recording
 from railldv.units import KMH_PER_MS
 
@@ -82,6 +87,9 @@ class PreparedRecording:
     centre_times_s: np.ndarray  # LDV clock
     speeds_m_s: np.ndarray
     plan: SegmentPlan
+    position_sigma_m: np.ndarray  # uncertainty of each centre along the track
+    camera_jitter_s: float  # estimated from the sleeper-time sequence
+    chainage_m: np.ndarray  # of each sleeper on the line (NaN: the recording gives none)
     speed_jump: np.ndarray
     near_reference: np.ndarray
     lab_mode: bool
@@ -180,11 +188,17 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     speeds = sleeper_speeds_m_s(centres, spacing)
     if not np.all(speeds > 0):
         raise RecordingError(f"{path}: non-positive speed estimate; check the sleeper times")
+    jitter, position_sigma = recording_centre_uncertainty(rec, sync, centres, speeds, lab)
+    adaptive = options.weighting == "adaptive"
     plan = plan_segments(
         centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
         sleeper_width_m=rec.track.sleeper_width_m, sleeper_spacing_m=spacing,
         n_offsets=options.offsets, neighbour_ratio=options.neighbour_ratio,
-        min_samples=max(DEFAULT_MIN_SAMPLES, minimum_length(config.separation)))
+        min_samples=max(DEFAULT_MIN_SAMPLES, minimum_length(config.separation)),
+        weight_sigma_m=adaptive_sigma_m(
+            position_sigma, gaussian_sigma_m(spacing, options.neighbour_ratio),
+            options.uncertainty_factor) if adaptive else None,
+        min_relative_weight=options.min_relative_weight if adaptive else 0.0)
     near = (np.zeros(len(centres), bool) if rec.camera_source == "encoder" else
             near_reference_mask(centres, speeds, rec.ldv_reference_times_s, spacing))
     body = {"auto": rec.body_acceleration is not None, "on": True, "off": False}[
@@ -196,6 +210,8 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     return PreparedRecording(
         path=path, recording=rec, sync=sync, sync_warning=sync_warning,
         centre_times_s=centres, speeds_m_s=speeds, plan=plan,
+        position_sigma_m=position_sigma, camera_jitter_s=jitter,
+        chainage_m=_chainage(rec, len(centres)),
         speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
@@ -296,6 +312,12 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
         summary=summary(prep, config, options, blocks), prepared=prep)
 
 
+def _chainage(rec: Recording, n_sleepers: int) -> np.ndarray:
+    """Chainage of each result sleeper (NaN when the recording gives none)."""
+    chainage = rec.chainage_m()
+    return chainage if len(chainage) == n_sleepers else np.full(n_sleepers, np.nan)
+
+
 def trackside_frame(prep: PreparedRecording, blocks: BlockTally) -> pd.DataFrame | None:
     """The trackside comparison rows of the blocks, with their sleepers' speeds."""
     rows = blocks.trackside_rows
@@ -332,6 +354,7 @@ def summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpti
             sleepers=tuple(sorted(prep.trackside)),
             highpass_hz=prep.trackside_highpass_hz if prep.trackside else None),
         weighting=options.weighting, n_offsets=options.offsets,
+        camera_jitter_s=prep.camera_jitter_s,
         separation_failures=blocks.n_failures,
         failure_messages=messages,
         spectrum=SpectrumSummary(f_max_hz=spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
@@ -360,7 +383,8 @@ def process_recording(path: str | os.PathLike,
     execution
         Where the sleeper blocks run (default: serial in this process).
     weighting
-        ``"gaussian"`` (default, Section 5.3) or ``"centre"`` (Section 4); overrides
+        ``"adaptive"`` (default: width from the measured uncertainty), ``"paper"``
+        (Section 5.3's fixed Gaussian) or ``"centre"`` (Section 4); overrides
         ``options.weighting``.
     options
         :class:`ProcessOptions` (or a dict of its fields).

@@ -41,4 +41,6 @@ def sleeper_rows(prep: PreparedRecording, first_sleeper: int, rms_vibration: np.
         speed_kmh=prep.speeds_m_s[rows] * KMH_PER_MS, rms_vibration_m_s=metrics.rms_vibration,
         rms_noise_m_s=metrics.rms_noise, snr_db=metrics.snr_db, dominant_frequency_hz=dominant_hz,
         flags=flags, n_segments=metrics.n_segments,
-        segment_duration_s=plan.segment_duration_s)
+        segment_duration_s=plan.segment_duration_s,
+        position_uncertainty_m=prep.position_sigma_m[rows], weight_width_m=plan.weight_sigma_m,
+        chainage_m=prep.chainage_m[rows])

@@ -18,7 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from railldv.errors import StoreError
-from railldv.results.schema import RESULTS_SCHEMA_VERSION, SLEEPER_COLUMNS, renames_since
+from railldv.results.schema import (
+    ADDED_COLUMNS,
+    RESULTS_SCHEMA_VERSION,
+    SLEEPER_COLUMNS,
+    renames_since,
+)
 
 #: Seconds a writer waits for another process to release the database.
 LOCK_TIMEOUT_S = 10.0
@@ -35,7 +40,9 @@ _SLEEPERS_DDL = (
     + ", PRIMARY KEY (recording_id, sleeper))"
 )
 # Stores written before the per-recording folder was recorded lack the column.
-_MIGRATIONS = ("ALTER TABLE recordings ADD COLUMN IF NOT EXISTS folder VARCHAR",)
+_MIGRATIONS = ("ALTER TABLE recordings ADD COLUMN IF NOT EXISTS folder VARCHAR",
+               *(f"ALTER TABLE sleepers ADD COLUMN IF NOT EXISTS {c} {SLEEPER_COLUMNS[c]}"
+                 for c in ADDED_COLUMNS))
 _SCHEMA_DDL = "CREATE TABLE IF NOT EXISTS railldv_schema (version INTEGER NOT NULL)"
 
 _DUCKDB_MAGIC = b"DUCK"
