@@ -19,7 +19,7 @@ LONG_SOURCE = "/data/campaign-2024/rotterdam-north/section-A/run-0001-ldv-export
 
 @pytest.fixture
 def db(tmp_path):
-    from railldv.results.store import save_results
+    from railldv.runs.outputs import save_results
 
     save_results(results(), out_dir=tmp_path / "out" / "rec-A", db_path=tmp_path / "r.duckdb",
                  source_path=LONG_SOURCE, config_toml="preset = 'ballasted'\n")

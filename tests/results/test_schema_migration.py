@@ -80,7 +80,7 @@ def test_a_query_migrates_an_old_store_and_keeps_every_row(old_store):
 def test_writing_into_an_old_store_migrates_it_and_adds_rows(old_store):
     frame = results("rec-new", n=8)
     save_into = old_store.parent
-    from railldv.results.store import save_results
+    from railldv.runs.outputs import save_results
 
     save_results(frame, out_dir=save_into / "out" / "rec-new", db_path=old_store,
                  source_path="/data/new.h5", config_toml="preset = 'ballasted'\n")

@@ -65,7 +65,7 @@ def test_a_failure_between_files_and_rows_leaves_the_previous_pair(tmp_path, mon
         == run.processed_utc
     pd.testing.assert_frame_equal(pd.read_parquet(out / "rec-A" / "sleepers.parquet"),
                                   read_sleepers(db), check_dtype=False)
-    assert read_sleepers(db)["rms_vibration"].iloc[0] == pytest.approx(9e-3)
+    assert read_sleepers(db)["rms_vibration_m_s"].iloc[0] == pytest.approx(9e-3)
 
 
 def test_a_kill_after_the_swap_before_commit_is_undone_by_the_next_call(tmp_path):
