@@ -262,8 +262,7 @@ def plot_along_line(sleepers: pd.DataFrame, *, title: str = "", axes: Any = None
                   gridspec_kw={"height_ratios": [2, 1]})
     top, bottom = grid.axes[:, 0]
     x, label = line_position(sleepers)
-    bad = (sleepers["flags"].to_numpy() & int(QualityFlag.NO_RESULT
-                                               | QualityFlag.NEAR_REFERENCE)) != 0
+    bad = ~in_statistics(sleepers["flags"].to_numpy())  # as the statistics leave them out
     snr = sleepers["snr_db"].to_numpy(float)
     top.plot(x[~bad], snr[~bad], ".", color="#2b6cb0", ms=4, label="sleeper")
     if bad.any():
