@@ -250,6 +250,21 @@ class SeparationParams(_Section):
     arima_backend: Literal["numba", "statsmodels"] = Field(
         "numba", description="numba: fast conditional fit; statsmodels: exact MLE"
     )
+    method: Literal["robust", "paper"] = Field(
+        "robust", description="robust: Steps 1-2, then band-limited residual despiking "
+        "(docs/separation.md); paper: Steps 1-3 of Section 3.1 exactly"
+    )
+    robust_threshold: float = Field(
+        3.0, gt=0, le=100,
+        description="c, residual rejection threshold of the robust method [scaled MADs]",
+    )
+    robust_iterations: int = Field(
+        4, ge=0, le=100, description="rejection passes of the robust method [-]"
+    )
+    robust_min_kurtosis: float = Field(
+        6.0, ge=-2, description="the robust method refines only residuals of higher excess "
+        "kurtosis (Gaussian: 0) [-]"
+    )
 
     @model_validator(mode="after")
     def _band(self) -> SeparationParams:

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from railldv.config import SeparationParams
-from railldv.separation import arima
+from railldv.separation import arima, robust
 from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params
 from railldv.separation.filters import split_bands
 from railldv.separation.spikes import label_spikes
@@ -77,7 +77,8 @@ class Separation:
     def __repr__(self) -> str:
         p = self.params
         return (
-            f"Separation(n={len(self)}, fs_hz={self.fs_hz:g}, labelled={int(self.labelled.sum())}, "
+            f"Separation(n={len(self)}, fs_hz={self.fs_hz:g}, method={p.method}, "
+            f"labelled={int(self.labelled.sum())}, "
             f"P={p.spike_percent:g}%, ARIMA({p.ar_order},{p.diff_order},{p.ma_order}), "
             f"band=[{p.f_low_hz:g}, {p.f_high_hz:g}] Hz, backend={p.arima_backend})"
         )
@@ -98,6 +99,12 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
     labelled = label_spikes(xs, p.spike_percent)
     impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
     x1s, model_f, model_b = impute(xs, labelled, p.ar_order, p.diff_order, p.ma_order)
+    if p.method == "robust":
+        refined, kept = robust.refine(xs, x1s, fs_hz, p.f_high_hz, p.filter_order,
+                                      p.robust_threshold, p.robust_iterations,
+                                      p.robust_min_kurtosis)
+        if kept is not None:  # the refinement ran: its rejected samples are the labels
+            x1s, labelled = refined, ~kept
     x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
     imputed = np.where(labelled, x1s * scale, x0)  # unlabelled samples exactly x0
     return make_result(x0, imputed, x2s * scale, xi2s * scale, labelled, p, fs_hz,
@@ -145,6 +152,20 @@ def separate(x: Any, fs_hz: float, params: Any = None) -> Separation:
     """
     x0, p, fs = prepare_one(x, fs_hz, params, minimum_length)
     return _separate_one(x0, fs, p)
+
+
+def _with_method(params: Any, method: str) -> SeparationParams:
+    return resolve_params(params).model_copy(update={"method": method})
+
+
+def separate_paper(x: Any, fs_hz: float, params: Any = None) -> Separation:
+    """:func:`separate` with ``method = "paper"``: Steps 1-3 of Section 3.1 exactly."""
+    return separate(x, fs_hz, _with_method(params, "paper"))
+
+
+def separate_robust(x: Any, fs_hz: float, params: Any = None) -> Separation:
+    """:func:`separate` with ``method = "robust"`` (the default; :mod:`~railldv.separation.robust`)."""
+    return separate(x, fs_hz, _with_method(params, "robust"))
 
 
 def separate_batch(segments: Any, fs_hz: float, params: Any = None) -> list[Separation]:
