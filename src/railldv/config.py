@@ -259,7 +259,7 @@ class SeparationParams(_Section):
         description="c, residual rejection threshold of the robust method [scaled MADs]",
     )
     robust_iterations: int = Field(
-        4, ge=0, le=100, description="rejection passes of the robust method [-]"
+        8, ge=0, le=100, description="rejection passes of the robust method [-]"
     )
     robust_min_kurtosis: float = Field(
         6.0, ge=-2, description="the robust method refines only residuals of higher excess "

@@ -22,8 +22,8 @@ def _zero_phase(x, cutoff_hz, fs_hz, order, btype):
 
 def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
     """x0 = x1 + xi1, xi = xi1 + xi2, Step 3 = SciPy's zero-phase Butterworth on x1,
-    labels: the count, NaN always labelled, the largest R_d; outputs no larger than the
-    input allows."""
+    NaN always labelled and unlabelled samples x0 exactly; for the paper's method also the
+    label count and the largest R_d."""
     x = np.asarray(x, dtype=float)
     n = x.shape[0]
     for arr in (sep.raw, sep.imputed, sep.vibration, sep.large_spikes, sep.small_spikes,
@@ -32,11 +32,13 @@ def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
     finite = np.isfinite(x)
     missing = np.isnan(x)
     lab = np.asarray(sep.labelled, bool)
-    # Step 1: NaN always labelled; round-half-up of P % N labelled (or every dropout)
+    # Step 1: NaN always labelled; (the paper's method) round-half-up of P % N labelled
+    # (or every dropout); the robust method labels the samples its refinement rejected
     k = math.floor(params.spike_percent * n / 100.0 + 0.5)
     assert np.all(lab[missing])
-    assert int(lab.sum()) == max(k, int(missing.sum()))
-    if not missing.any() and 0 < k < n:
+    paper = params.method == "paper"
+    assert not paper or int(lab.sum()) == max(k, int(missing.sum()))
+    if paper and not missing.any() and 0 < k < n:
         # the labelled samples have the largest R_d = |x[2j] - x[2j+1]| / 2 (on the
         # paired samples; an odd last sample has R_d = 0)
         scale = float(np.max(np.abs(x)))

@@ -24,6 +24,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _invariants import assert_separation_invariants
 from _separation_signals import FS_HZ, sleeper_signal
 
+PAPER = SeparationParams(method="paper")
+
 SEEDS = range(4)
 
 
@@ -55,17 +57,18 @@ def test_beats_direct_filtering_where_spikes_dominate(regime, n):
 def test_components_add_up():
     """x0 = x1 + xi1 exactly; with f_L = 0, x0 = x2 + xi up to the filters' end effects:
     measured max 4e-4 RMS(x0) at the ends, 4e-7 beyond the 150-sample padding."""
-    for n in (720, 7200):
+    for n, method in ((720, "paper"), (7200, "paper"), (720, "robust"), (7200, "robust")):
         vib, noise = sleeper_signal(n, 1, "low")
         x = vib + noise
-        sep = railldv.separate(x, FS_HZ)
+        sep = railldv.separate(x, FS_HZ, {"method": method})
         rms = np.sqrt(np.mean(x**2))
         assert np.allclose(sep.imputed + sep.large_spikes, x, rtol=0, atol=1e-15 * rms)
         assert np.allclose(sep.noise, sep.large_spikes + sep.small_spikes, rtol=0, atol=1e-18)
         assert np.max(np.abs(sep.residual)) < 1e-3 * rms
         assert np.max(np.abs(sep.residual[150:-150])) < 1e-5 * rms
         assert np.array_equal(sep.imputed[~sep.labelled], x[~sep.labelled])
-        assert sep.labelled.sum() == spike_count(n, 25)
+        if method == "paper":
+            assert sep.labelled.sum() == spike_count(n, 25)
 
 
 def test_band_pass_residual_is_the_band_below_f_low():
@@ -143,7 +146,7 @@ def test_parameters_from_none_config_dict():
     assert default.params == SeparationParams()
     config = load_config("vtrack")
     assert np.array_equal(railldv.separate(x, FS_HZ, config).vibration, default.vibration)
-    other = railldv.separate(x, FS_HZ, {"spike_percent": 10, "ar_order": 5})
+    other = railldv.separate(x, FS_HZ, {"spike_percent": 10, "ar_order": 5, "method": "paper"})
     assert other.labelled.sum() == 72 and other.arima_forward.order == (5, 1, 1)
     with pytest.raises(InvalidParameterError, match="spike_percent"):
         railldv.separate(x, FS_HZ, {"spike_percent": 150})
@@ -211,14 +214,16 @@ def test_nan_dropouts_are_imputed():
     vib, noise = sleeper_signal(720, 6, "low")
     x = vib + noise
     x[[0, 5, 300, 301, 302, 719]] = np.nan
-    sep = railldv.separate(x, FS_HZ)
     nan = np.isnan(x)
-    assert sep.labelled[nan].all() and sep.labelled.sum() == 180
-    assert np.isfinite(sep.imputed).all() and np.isfinite(sep.vibration).all()
-    assert np.array_equal(np.isnan(sep.noise), nan)
-    assert np.array_equal(np.isnan(sep.large_spikes), nan)
-    clean = railldv.separate(vib + noise, FS_HZ)
-    assert pearson_correlation(sep.vibration, clean.vibration) > 0.99
+    for params in (PAPER, SeparationParams()):
+        sep = railldv.separate(x, FS_HZ, params)
+        assert sep.labelled[nan].all()
+        assert params.method != "paper" or sep.labelled.sum() == 180
+        assert np.isfinite(sep.imputed).all() and np.isfinite(sep.vibration).all()
+        assert np.array_equal(np.isnan(sep.noise), nan)
+        assert np.array_equal(np.isnan(sep.large_spikes), nan)
+        clean = railldv.separate(vib + noise, FS_HZ, params)
+        assert pearson_correlation(sep.vibration, clean.vibration) > 0.99
     x[:600] = np.nan
     with pytest.raises(InputSignalError, match="finite"):
         railldv.separate(x, FS_HZ)
@@ -245,11 +250,12 @@ def test_scale_invariance():
 @given(arrays(np.float64, st.integers(129, 600),
               elements=st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)))
 def test_any_finite_input_gives_finite_output_property(x):
-    sep = railldv.separate(x, FS_HZ)
-    for arr in (sep.vibration, sep.noise, sep.imputed, sep.large_spikes, sep.small_spikes):
-        assert arr.shape == x.shape and np.isfinite(arr).all()
-    assert sep.labelled.sum() == spike_count(x.shape[0], 25)
-    assert_separation_invariants(x, sep, FS_HZ, SeparationParams())
+    for params in (PAPER, SeparationParams()):
+        sep = railldv.separate(x, FS_HZ, params)
+        for arr in (sep.vibration, sep.noise, sep.imputed, sep.large_spikes, sep.small_spikes):
+            assert arr.shape == x.shape and np.isfinite(arr).all()
+        assert params.method != "paper" or sep.labelled.sum() == spike_count(x.shape[0], 25)
+        assert_separation_invariants(x, sep, FS_HZ, params)
 
 
 @pytest.mark.xfail(strict=True, raises=RuntimeWarning,
@@ -268,7 +274,8 @@ def test_a_step_between_the_largest_floats_does_not_overflow():
     percent=st.floats(0, 60),
 )
 def test_any_orders_and_percentages_property(data, p, d, q, percent):
-    params = SeparationParams(ar_order=p, diff_order=d, ma_order=q, spike_percent=percent)
+    params = SeparationParams(ar_order=p, diff_order=d, ma_order=q, spike_percent=percent,
+                              method="paper")
     n = data.draw(st.integers(minimum_length(params), 400))
     x = data.draw(arrays(np.float64, n, elements=st.floats(-1e3, 1e3, allow_nan=False)))
     sep = railldv.separate(x, FS_HZ, params)

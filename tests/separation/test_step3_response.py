@@ -46,7 +46,9 @@ def _closed_gain2(f_hz, cutoff_hz, order, btype) -> float:
 
 
 def _params(**kw) -> SeparationParams:
-    return SeparationParams(spike_percent=0.0, ar_order=2, diff_order=0, ma_order=0, **kw)
+    # the paper's method: with P = 0 nothing is labelled and x1 = x0, so this is Step 3 alone
+    return SeparationParams(spike_percent=0.0, ar_order=2, diff_order=0, ma_order=0,
+                            method="paper", **kw)
 
 
 @pytest.mark.parametrize("f_high_hz", [2000.0, 300.0])
