@@ -70,12 +70,12 @@ def test_performance_per_method_beside_the_paper(performance, table_1):
     is_own_figure(fig, (11, 4.2), 130)
     vib, noise = fig.axes
     ours = performance[performance["method"] == "separation"]
-    x, y, std = errorbar(noise, "railldv (Steps 1-3)")
+    x, y, std = errorbar(noise, "paper's method (Steps 1-3)")
     np.testing.assert_array_equal(x, ours["speed_kmh"])
     np.testing.assert_allclose(y, ours["noise_corr_mean"])
     np.testing.assert_allclose(std, ours["noise_corr_std"])
     np.testing.assert_allclose(errorbar(vib, "paper, Table 1")[1], table_1["vibration_corr_mean"])
-    assert set(legend_labels(noise)) == {"railldv (Steps 1-3)", "raw", "paper, Table 1"}
+    assert set(legend_labels(noise)) == {"paper's method (Steps 1-3)", "raw", "paper, Table 1"}
     assert vib.get_ylabel() == "Pearson correlation" and vib.get_xlabel() == "speed [km/h]"
 
 

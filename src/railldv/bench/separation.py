@@ -1,12 +1,13 @@
-"""Bench: the full separation (Steps 1-3, defaults) beside a straightforward
-statsmodels + PyWavelets + SciPy implementation of the same three steps.
+"""Bench: every separation method (the default, the paper's, the simple baselines)
+beside a straightforward statsmodels + PyWavelets + SciPy implementation of the
+paper's three steps.
 
 Both run on the same synthetic sleeper-like segments (damped 260 Hz / 720 Hz /
 1.4 kHz modes of about 1 mm/s plus sparse heavy-tailed spikes and Student-t
 background at 100 kHz), one core, and both are scored by their correlation
 with the known vibration and noise, so speed is compared at visible accuracy.
-The baseline is timed once per segment (it takes seconds to minutes); ours is
-the best of several repeats after a warm-up call.
+The baseline is timed once per segment (it takes seconds to minutes); each method
+is the best of several repeats after a warm-up call.
 """
 
 from __future__ import annotations
@@ -80,52 +81,77 @@ def reference_separation(x: np.ndarray, fs_hz: float, p=None) -> tuple[np.ndarra
     return vibration, (x - x1) + signal.sosfiltfilt(high, x1)
 
 
-def _case(n: int, n_segments: int, n_baseline: int) -> BenchRow:
-    from railldv import separate
+def _methods() -> dict:
+    """Every method, by name, as a ``separate``-like callable (the default first)."""
+    from functools import partial
 
+    from railldv.separation import METHODS, baselines
+
+    return {
+        "default (robust)": METHODS["default"],
+        "paper": METHODS["paper"],
+        "direct": baselines.direct,
+        "median-9": partial(baselines.median_filter, kernel_size=9),
+        "median-25": partial(baselines.median_filter, kernel_size=25),
+        "hampel-3": partial(baselines.hampel_filter, half_window=3),
+        "wavelet": baselines.wavelet_denoise,
+    }
+
+
+def _scores(estimates, segments) -> tuple[float, float]:
+    vib = float(np.mean([pearson_correlation(v, segments[i][0])
+                         for i, (v, _) in enumerate(estimates)]))
+    noise = float(np.mean([pearson_correlation(e, segments[i][1])
+                           for i, (_, e) in enumerate(estimates)]))
+    return vib, noise
+
+
+def _case(n: int, n_segments: int, n_baseline: int) -> list[BenchRow]:
+    """One row per method on the same segments, each beside the statsmodels reference
+    (the paper's Steps 1-3 written plainly) timed in the same run; then its own row."""
     segments = [sleeper_like_segment(n, seed) for seed in range(n_segments)]
     signals = [v + e for v, e in segments]
-    start = time.perf_counter()
-    separate(signals[0], FS_HZ)  # warm-up (numba cache load or compilation)
-    warm_s = time.perf_counter() - start
-    per_batch = best_time(lambda: [separate(x, FS_HZ) for x in signals], repeat=5)
-    ours_s = per_batch / n_segments
-    ours = [separate(x, FS_HZ) for x in signals[:max(n_baseline, 1)]]
-    extra = {
-        "ours_vibration_corr": float(np.mean([pearson_correlation(s.vibration, segments[i][0])
-                                              for i, s in enumerate(ours)])),
-        "ours_noise_corr": float(np.mean([pearson_correlation(s.noise, segments[i][1])
-                                          for i, s in enumerate(ours)])),
-        "first_call_s": warm_s,
-    }
     baseline = None
-    notes = f"corr vib/noise ours {extra['ours_vibration_corr']:.3f}/{extra['ours_noise_corr']:.3f}"
+    ref_notes = "not timed (--quick)"
+    ref_extra: dict[str, float] = {}
     if n_baseline:
-        elapsed, vib_c, noise_c = [], [], []
+        elapsed, estimates = [], []
         for i in range(n_baseline):
             t0 = time.perf_counter()
-            vib, noise = reference_separation(signals[i], FS_HZ)
+            estimates.append(reference_separation(signals[i], FS_HZ))
             elapsed.append(time.perf_counter() - t0)
-            vib_c.append(pearson_correlation(vib, segments[i][0]))
-            noise_c.append(pearson_correlation(noise, segments[i][1]))
         baseline = n / float(np.mean(elapsed))
-        extra.update(baseline_s=float(np.mean(elapsed)),
-                     baseline_vibration_corr=float(np.mean(vib_c)),
-                     baseline_noise_corr=float(np.mean(noise_c)))
-        notes += (f", baseline {extra['baseline_vibration_corr']:.3f}/"
-                  f"{extra['baseline_noise_corr']:.3f} (on {n_baseline} segment(s))")
-    else:
-        notes += ", baseline not timed (--quick)"
-    return BenchRow(
-        suite="separation", name=f"separate {n} samples (P=25%, ARIMA(20,1,1))",
-        throughput=n / ours_s, unit="samples/s", baseline=baseline, baseline_name=BASELINE_NAME,
-        seconds=ours_s, notes=notes, extra=extra,
-    )
+        vib_c, noise_c = _scores(estimates, segments)
+        ref_extra = {"baseline_s": float(np.mean(elapsed)), "baseline_vibration_corr": vib_c,
+                     "baseline_noise_corr": noise_c}
+        ref_notes = f"{vib_c:.3f}/{noise_c:.3f} (on {n_baseline} segment(s))"
+    rows = []
+    for name, fn in _methods().items():
+        start = time.perf_counter()
+        fn(signals[0], FS_HZ)  # warm-up (numba cache load or compilation)
+        warm_s = time.perf_counter() - start
+        per_batch = best_time(lambda fn=fn: [fn(x, FS_HZ) for x in signals], repeat=5)
+        seconds = per_batch / n_segments
+        results = [fn(x, FS_HZ) for x in signals]
+        vib_c, noise_c = _scores([(r.vibration, r.noise) for r in results], segments)
+        rows.append(BenchRow(
+            suite="separation", name=f"{name}, {n} samples", throughput=n / seconds,
+            unit="samples/s", baseline=baseline, baseline_name=BASELINE_NAME, seconds=seconds,
+            notes=f"corr vib/noise {vib_c:.3f}/{noise_c:.3f} on {n_segments} segments; "
+                  f"statsmodels {ref_notes}",
+            extra={"vibration_corr": vib_c, "noise_corr": noise_c, "first_call_s": warm_s,
+                   **ref_extra}))
+    if baseline is not None:
+        rows.append(BenchRow(
+            suite="separation", name=f"{BASELINE_NAME} (the paper's Steps 1-3), {n} samples",
+            throughput=baseline, unit="samples/s", seconds=ref_extra["baseline_s"],
+            notes=f"corr vib/noise {ref_notes}", extra=ref_extra))
+    return rows
 
 
 def run(quick: bool = False) -> list[BenchRow]:
     """Rows for 720- and 7 200-sample segments (20 and 2 km/h on the V-Track sleepers)."""
     return [
-        _case(720, n_segments=20 if quick else 50, n_baseline=1 if quick else 2),
-        _case(7200, n_segments=3 if quick else 10, n_baseline=0 if quick else 1),
+        *_case(720, n_segments=20 if quick else 50, n_baseline=1 if quick else 2),
+        *_case(7200, n_segments=3 if quick else 10, n_baseline=0 if quick else 1),
     ]

@@ -48,7 +48,7 @@ def _recommendation_sentence(result, settings: StudySettings) -> str:
 
 def _method_pivot(performance: pd.DataFrame, column: str) -> pd.DataFrame:
     pivot = performance.pivot(index="speed_kmh", columns="method", values=column)
-    order = [m for m in ("separation", "raw", "direct", "median", "wavelet", "hampel")
+    order = [m for m in ("separation", "robust", "raw", "direct", "median", "wavelet", "hampel")
              if m in pivot.columns]
     return pivot[order].reset_index()
 

@@ -164,7 +164,8 @@ def separate_paper(x: Any, fs_hz: float, params: Any = None) -> Separation:
 
 
 def separate_robust(x: Any, fs_hz: float, params: Any = None) -> Separation:
-    """:func:`separate` with ``method = "robust"`` (the default; :mod:`~railldv.separation.robust`)."""
+    """:func:`separate` with ``method = "robust"``, the default (see
+    :mod:`~railldv.separation.robust`)."""
     return separate(x, fs_hz, _with_method(params, "robust"))
 
 

@@ -1,9 +1,9 @@
 """One study task: one track simulation at one (speed, seed), serving all its sleepers.
 
 For every analysed sleeper the task takes the Eq. 6 fragment, adds its own
-speckle-noise realisation, separates the sum with the configured method, the
-baselines and the tuning sweeps, and returns plain row dictionaries (small,
-cheap to send back from a worker). Random streams are keyed by (seed,
+speckle-noise realisation, separates the sum with the paper's method (Table 1),
+railldv's default (robust) method, the baselines and the tuning sweeps (the paper's),
+and returns plain row dictionaries (small, cheap to send back from a worker). Random streams are keyed by (seed,
 "speckle", sleeper), so a sleeper sees the same speckle pattern at every
 speed (the same surface) and the result does not depend on which worker ran
 the task.
@@ -46,11 +46,15 @@ def _scores(vibration: np.ndarray, noise: np.ndarray, est_vibration: np.ndarray,
 
 def _method_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config,
                  baseline_names: tuple[str, ...]) -> tuple[list[dict[str, Any]], Any]:
-    from railldv.separation import baselines, separate
+    from railldv.separation import baselines, separate_paper, separate_robust
 
-    sep = separate(signal, fs_hz, config.separation)
+    # "separation": the paper's Steps 1-3 (Table 1); "robust": railldv's default beside it
+    sep = separate_paper(signal, fs_hz, config.separation)
     rows = [{**base, "method": "separation", **_scores(vibration, noise, sep.vibration,
                                                         sep.noise)}]
+    robust = separate_robust(signal, fs_hz, config.separation)
+    rows.append({**base, "method": "robust", **_scores(vibration, noise, robust.vibration,
+                                                        robust.noise)})
     # "raw": the unseparated signal taken as the estimate of both components (Fig. 7a).
     rows.append({**base, "method": "raw", **_scores(vibration, noise, signal, signal)})
     for name in baseline_names:
@@ -69,7 +73,7 @@ def _tuning_rows(base: dict[str, Any], vibration, noise, signal, fs_hz, config,
     rows = []
     for sweep, percent, order in sweeps:
         params = config.separation.model_copy(update={"spike_percent": percent,
-                                                      "ar_order": order})
+                                                      "ar_order": order, "method": "paper"})
         start = time.process_time()
         sep = separate(signal, fs_hz, params)
         cpu = time.process_time() - start
@@ -84,7 +88,8 @@ def _warm_up(fs_hz: float, config: RailLdvConfig) -> None:
     from railldv.separation import separate
 
     t = np.arange(2048) / fs_hz
-    separate(np.sin(2 * np.pi * 300 * t) * 1e-3, fs_hz, config.separation)
+    x = np.sin(2 * np.pi * 300 * t) * 1e-3
+    separate(x, fs_hz, config.separation.model_copy(update={"method": "paper"}))
 
 
 def run_speed_task(task: SpeedTask) -> dict[str, list[dict[str, Any]]]:

@@ -21,7 +21,8 @@ if TYPE_CHECKING:
 DPI = 130
 
 _METHOD_STYLE = {
-    "separation": {"color": "#2b6cb0", "marker": "o", "label": "railldv (Steps 1-3)"},
+    "separation": {"color": "#2b6cb0", "marker": "o", "label": "paper's method (Steps 1-3)"},
+    "robust": {"color": "#d53f8c", "marker": "P", "label": "railldv default (robust)"},
     "raw": {"color": "#9b2c2c", "marker": "x", "label": "raw"},
     "direct": {"color": "#dd6b20", "marker": "s", "label": "direct (Step 3 only)"},
     "median": {"color": "#718096", "marker": "v", "label": "median filter"},
