@@ -3,10 +3,10 @@
 For every analysed sleeper the task takes the Eq. 6 fragment, adds its own
 speckle-noise realisation, separates the sum with the paper's method (Table 1),
 railldv's default (robust) method, the baselines and the tuning sweeps (the paper's),
-and returns plain row dictionaries (small, cheap to send back from a worker). Random streams are keyed by (seed,
-"speckle", sleeper), so a sleeper sees the same speckle pattern at every
-speed (the same surface) and the result does not depend on which worker ran
-the task.
+and returns plain row dictionaries (small, cheap to send back from a worker). Random
+streams are keyed by (seed, "speckle", sleeper), so a sleeper sees the same speckle
+pattern at every speed (the same surface) and the result does not depend on which
+worker ran the task.
 """
 
 from __future__ import annotations
