@@ -28,9 +28,9 @@ NaN samples (dropouts) are never kept: they take the band-limited fit.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
+from numba import njit
 
-from railldv.separation.filters import zero_phase
+from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd
 
 _MAD_TO_SIGMA = 1.4826
 #: Residuals below this (the segment is scaled to max |x0| = 1) are round-off: nothing to
@@ -40,14 +40,110 @@ _ROUNDOFF = 1e-12
 
 def excess_kurtosis(r: np.ndarray) -> float:
     """Sample excess kurtosis m4 / m2^2 - 3 of ``r`` (0 for a Gaussian; NaN if constant)."""
-    c = r - r.mean()
-    m2 = float(np.mean(c * c))
-    return float(np.mean(c**4)) / (m2 * m2) - 3.0 if m2 > 0 else float("nan")
+    return float(_excess_kurtosis(np.ascontiguousarray(r, dtype=np.float64)))
+
+
+@njit(cache=True)
+def _excess_kurtosis(r):
+    n = r.shape[0]
+    mean = 0.0
+    for i in range(n):
+        mean += r[i]
+    mean /= n
+    m2 = 0.0
+    m4 = 0.0
+    for i in range(n):
+        c = (r[i] - mean) ** 2
+        m2 += c
+        m4 += c * c
+    m2 /= n
+    m4 /= n
+    return m4 / (m2 * m2) - 3.0 if m2 > 0 else np.nan
 
 
 def median_window(fs_hz: float, f_high_hz: float) -> int:
     """Odd running-median length spanning half a period of f_H (25 samples: 2 kHz, 100 kHz)."""
     return 2 * max(1, round(fs_hz / (4.0 * f_high_hz))) + 1
+
+
+@njit(cache=True)
+def running_median(x, k):
+    """Running median over ``k`` (odd) samples, edges by nearest-value extension; equal to
+    ``scipy.ndimage.median_filter(x, size=k, mode="nearest")``. A sorted window updated
+    by one removal and one insertion per sample: O(N k)."""
+    n = x.shape[0]
+    h = k // 2
+    out = np.empty(n)
+    window = np.empty(k)
+    for j in range(k):
+        window[j] = x[min(max(j - h, 0), n - 1)]
+    window.sort()
+    out[0] = window[h]
+    for i in range(1, n):
+        old = x[min(max(i - 1 - h, 0), n - 1)]
+        new = x[min(i + h, n - 1)]
+        j = np.searchsorted(window, old)  # remove one copy of old
+        while j < k - 1:
+            window[j] = window[j + 1]
+            j += 1
+        j = k - 1  # insert new into the first k - 1 (sorted) values
+        while j > 0 and window[j - 1] > new:
+            window[j] = window[j - 1]
+            j -= 1
+        window[j] = new
+        out[i] = window[h]
+    return out
+
+
+@njit(cache=True)
+def _residual(x0, s, finite):
+    r = np.zeros(x0.shape[0])
+    for i in range(x0.shape[0]):
+        if finite[i]:
+            r[i] = x0[i] - s[i]
+    return r
+
+
+@njit(cache=True)
+def _mad_scale(r, finite):
+    a = np.empty(int(finite.sum()))
+    m = 0
+    for i in range(r.shape[0]):
+        if finite[i]:
+            a[m] = abs(r[i])
+            m += 1
+    return 1.4826 * np.median(a)
+
+
+@njit(cache=True)
+def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, window):
+    """(refined x1, kept, ran): the loop of :func:`refine`."""
+    n = x0.shape[0]
+    finite = ~np.isnan(x0)
+    kept = finite.copy()
+    s = sosfiltfilt_odd(sos, zi, x1, padlen)
+    r = _residual(x0, s, finite)
+    if iterations < 1 or not np.max(np.abs(r)) > _ROUNDOFF:
+        return x1, kept, False
+    if not _excess_kurtosis(r[finite]) > min_kurtosis:
+        return x1, kept, False
+    s = sosfiltfilt_odd(sos, zi, running_median(x1, window), padlen)
+    r = _residual(x0, s, finite)
+    current = x1
+    ran = False
+    for _ in range(iterations):
+        sigma = _mad_scale(r, finite)
+        if not sigma > 0:
+            break
+        ran = True
+        limit = threshold * sigma
+        current = np.empty(n)
+        for i in range(n):
+            kept[i] = finite[i] and abs(r[i]) <= limit
+            current[i] = x0[i] if kept[i] else s[i]
+        s = sosfiltfilt_odd(sos, zi, current, padlen)
+        r = _residual(x0, s, finite)
+    return current, kept, ran
 
 
 def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order: int,
@@ -58,28 +154,15 @@ def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order
     ``x0`` may hold NaN (never kept); ``x1`` is finite. ``x1`` is returned unchanged
     (``kept``: None) with ``iterations = 0``, a residual of round-off size, one not
     heavier-tailed than ``min_kurtosis`` or a residual scale of 0 (more than half the
-    residuals exactly 0, e.g. a constant segment).
+    residuals exactly 0, e.g. a constant segment). The start, a fit no spike narrower
+    than half a period of f_H can pull, is the low-pass of the running median of x1
+    (the rejection is not convex; the paper's x1 itself still holds the wide spikes
+    Step 1 missed).
     """
-    finite = ~np.isnan(x0)
-    s = zero_phase(x1, f_high_hz, fs_hz, order, "lowpass")
-    r = np.where(finite, x0 - s, 0.0)
-    if (iterations < 1 or not np.max(np.abs(r)) > _ROUNDOFF
-            or not excess_kurtosis(r[finite]) > min_kurtosis):
-        return x1, None
-    # Start from a fit no spike narrower than half a period of f_H can pull: the low-pass
-    # of the running median of x1 (the rejection is not convex; the paper's x1 itself
-    # still holds the wide spikes Step 1 missed).
-    s = zero_phase(ndimage.median_filter(x1, size=median_window(fs_hz, f_high_hz),
-                                         mode="nearest"), f_high_hz, fs_hz, order, "lowpass")
-    r = np.where(finite, x0 - s, 0.0)
-    kept = None
-    current = x1
-    for _ in range(iterations):
-        sigma = _MAD_TO_SIGMA * float(np.median(np.abs(r[finite])))
-        if not sigma > 0:
-            break
-        kept = finite & (np.abs(r) <= threshold * sigma)
-        current = np.where(kept, x0, s)
-        s = zero_phase(current, f_high_hz, fs_hz, order, "lowpass")
-        r = np.where(finite, x0 - s, 0.0)
-    return current, kept
+    sos, zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    x1 = np.ascontiguousarray(x1, dtype=np.float64)
+    current, kept, ran = _refine_kernel(
+        x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
+        int(iterations), float(min_kurtosis), median_window(fs_hz, f_high_hz))
+    return (current, kept) if ran else (x1, None)
