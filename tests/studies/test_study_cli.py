@@ -38,7 +38,8 @@ def test_serial_processes_and_dask_give_identical_tables():
     runs = [compute_study(cfg, SMALL, ex) for ex in (
         Execution(workers=1), Execution(workers=2), Execution(dask_local=2))]
     reference = _tables(runs[0])
-    assert len(reference["performance"]) == 2 * 2 * 3  # speeds x sleepers x (ours, raw, direct)
+    # speeds x sleepers x (paper, robust default, raw, direct)
+    assert len(reference["performance"]) == 2 * 2 * 4
     for other in runs[1:]:
         for name, frame in _tables(other).items():
             pd.testing.assert_frame_equal(frame, reference[name], check_exact=True)
