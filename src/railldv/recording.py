@@ -29,6 +29,8 @@ VELOCITY_UNITS = "m/s"
 ACCELERATION_UNITS = "m/s^2"
 TIME_UNITS = "s"
 ANGLE_UNITS = "rad"
+#: ``/ldv/signal_level``: the detector's signal strength relative to its full scale.
+LEVEL_UNITS = "1"
 
 #: Rows per HDF5 chunk of a sampled channel (0.66 s at 100 kHz): the unit of lazy reads.
 SAMPLE_CHUNK_ROWS = 65536
@@ -134,14 +136,21 @@ class Recording:
     at the centre of successive sleepers; ``camera_reference_times_s`` and
     ``ldv_reference_times_s`` are the same reference objects (joints,
     crossings) in the camera and LDV clocks.
+
+    A recording without a camera (no ``/camera`` group) has
+    ``camera_sleeper_times_s`` and ``camera_reference_times_s`` None (and may have
+    no LDV reference times either): processing then finds the sleeper passages
+    from the LDV channel itself (:mod:`railldv.processing.passages`), helped by
+    ``signal_level`` (``/ldv/signal_level``, the detector's signal strength) where
+    present.
     """
 
     recording_id: str
     ldv_velocity: Channel
     track: TrackGeometry
-    camera_sleeper_times_s: np.ndarray
-    camera_reference_times_s: np.ndarray
-    ldv_reference_times_s: np.ndarray
+    camera_sleeper_times_s: np.ndarray | None
+    camera_reference_times_s: np.ndarray | None
+    ldv_reference_times_s: np.ndarray | None
     body_acceleration: Channel | None = None
     trackside: Trackside | None = None
     encoder: Encoder | None = None
@@ -151,17 +160,25 @@ class Recording:
     truth_attrs: dict[str, MetadataValue] = field(default_factory=dict)
     history: list[dict[str, Any]] = field(default_factory=list)
     source: str | None = None
+    signal_level: Channel | None = None
+
+    @property
+    def has_camera(self) -> bool:
+        """True when the recording carries camera (or encoder) sleeper times."""
+        return self.camera_sleeper_times_s is not None
 
     @property
     def n_sleepers(self) -> int:
-        """Number of sleepers the camera saw."""
-        return len(self.camera_sleeper_times_s)
+        """Number of sleepers the camera saw (0 without a camera)."""
+        return 0 if self.camera_sleeper_times_s is None else len(self.camera_sleeper_times_s)
 
     def sampled_channels(self) -> dict[str, Channel]:
         """Every sampled channel by its HDF5 path."""
         channels = {"/ldv/velocity": self.ldv_velocity}
         if self.body_acceleration is not None:
             channels["/ldv/body_acceleration"] = self.body_acceleration
+        if self.signal_level is not None:
+            channels["/ldv/signal_level"] = self.signal_level
         if self.trackside is not None:
             channels["/trackside/acceleration"] = self.trackside.acceleration
         if self.encoder is not None:
@@ -240,18 +257,12 @@ def recording_problems(rec: Recording) -> list[str]:
         problems.append("recording_id: must be a non-empty string")
     problems += channel_problems("/ldv/velocity", rec.ldv_velocity, VELOCITY_UNITS, 1)
     problems += _track_problems(rec.track)
-    problems += times_problems("/camera/sleeper_times_s", rec.camera_sleeper_times_s, 2)
-    problems += times_problems("/camera/reference_times_s", rec.camera_reference_times_s, 2)
-    problems += times_problems("/ldv/reference_times_s", rec.ldv_reference_times_s, 2)
-    n_cam, n_ldv = len(rec.camera_reference_times_s), len(rec.ldv_reference_times_s)
-    if n_cam != n_ldv:
-        problems.append(f"/camera/reference_times_s: {n_cam} reference objects but "
-                        f"/ldv/reference_times_s has {n_ldv}; they must be the same objects")
-    if not problems:
-        problems += _references_inside(rec)
+    problems += _camera_problems(rec)
     if rec.body_acceleration is not None:
         problems += channel_problems("/ldv/body_acceleration", rec.body_acceleration,
                                      ACCELERATION_UNITS, 2)
+    if rec.signal_level is not None:
+        problems += _signal_level_problems(rec)
     if rec.trackside is not None:
         problems += _trackside_problems(rec.trackside)
     if rec.encoder is not None:
@@ -267,6 +278,41 @@ def recording_problems(rec: Recording) -> list[str]:
             problems.append(f"metadata {key!r}: value must be a string, number or boolean")
     if rec.camera_source not in ("camera", "encoder"):
         problems.append(f"/camera: source {rec.camera_source!r} must be 'camera' or 'encoder'")
+    return problems
+
+
+def _camera_problems(rec: Recording) -> list[str]:
+    if rec.camera_sleeper_times_s is None:  # camera-free: LDV references optional
+        if rec.camera_reference_times_s is not None:
+            return ["/camera/reference_times_s: present without /camera/sleeper_times_s"]
+        if rec.ldv_reference_times_s is None:
+            return []
+        return times_problems("/ldv/reference_times_s", rec.ldv_reference_times_s, 1)
+    problems = times_problems("/camera/sleeper_times_s", rec.camera_sleeper_times_s, 2)
+    if rec.camera_reference_times_s is None or rec.ldv_reference_times_s is None:
+        missing = ("/camera/reference_times_s" if rec.camera_reference_times_s is None
+                   else "/ldv/reference_times_s")
+        return [*problems, f"{missing}: is missing; a camera needs reference objects seen "
+                           "in both clocks"]
+    problems += times_problems("/camera/reference_times_s", rec.camera_reference_times_s, 2)
+    problems += times_problems("/ldv/reference_times_s", rec.ldv_reference_times_s, 2)
+    n_cam, n_ldv = len(rec.camera_reference_times_s), len(rec.ldv_reference_times_s)
+    if n_cam != n_ldv:
+        problems.append(f"/camera/reference_times_s: {n_cam} reference objects but "
+                        f"/ldv/reference_times_s has {n_ldv}; they must be the same objects")
+    if not problems:
+        problems += _references_inside(rec)
+    return problems
+
+
+def _signal_level_problems(rec: Recording) -> list[str]:
+    level, ldv = rec.signal_level, rec.ldv_velocity
+    assert level is not None
+    problems = channel_problems("/ldv/signal_level", level, LEVEL_UNITS, 1)
+    if not problems and (level.fs_hz != ldv.fs_hz or level.t0_s != ldv.t0_s
+                         or level.n_samples != ldv.n_samples):
+        problems.append("/ldv/signal_level: must share /ldv/velocity's samples (fs_hz, "
+                        "t0_s and length)")
     return problems
 
 

@@ -237,16 +237,20 @@ def write_recording(path: str | os.PathLike, recording: Recording, *, overwrite:
         _write_root(f, recording)
         ldv = f.create_group("ldv")
         _write_channel(ldv, "velocity", recording.ldv_velocity, compression)
-        _write_times(ldv, "reference_times_s", recording.ldv_reference_times_s)
+        if recording.ldv_reference_times_s is not None:
+            _write_times(ldv, "reference_times_s", recording.ldv_reference_times_s)
         if recording.body_acceleration is not None:
             _write_channel(ldv, "body_acceleration", recording.body_acceleration, compression)
+        if recording.signal_level is not None:
+            _write_channel(ldv, "signal_level", recording.signal_level, compression)
         track = f.create_group("track")
         track.attrs["sleeper_spacing_m"] = float(recording.track.sleeper_spacing_m)
         track.attrs["sleeper_width_m"] = float(recording.track.sleeper_width_m)
-        camera = f.create_group("camera")
-        camera.attrs["source"] = recording.camera_source
-        _write_times(camera, "sleeper_times_s", recording.camera_sleeper_times_s)
-        _write_times(camera, "reference_times_s", recording.camera_reference_times_s)
+        if recording.has_camera:
+            camera = f.create_group("camera")
+            camera.attrs["source"] = recording.camera_source
+            _write_times(camera, "sleeper_times_s", recording.camera_sleeper_times_s)
+            _write_times(camera, "reference_times_s", recording.camera_reference_times_s)
         if recording.trackside is not None:
             side = f.create_group("trackside")
             _write_channel(side, "acceleration", recording.trackside.acceleration, compression)

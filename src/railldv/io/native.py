@@ -24,6 +24,7 @@ from railldv.recording import (
     ANGLE_UNITS,
     FORMAT_NAME,
     FORMAT_VERSION,
+    LEVEL_UNITS,
     MAX_EVENTS,
     TIME_UNITS,
     VELOCITY_UNITS,
@@ -214,13 +215,17 @@ def _parse(r: _Reader) -> Recording | None:
     width = r.number("/track", "sleeper_width_m", positive=True)
     if "track" not in r.f:
         r.fail("/track: group is missing")
-    sleepers = r.times("/camera/sleeper_times_s")
-    cam_refs = r.times("/camera/reference_times_s")
-    ldv_refs = r.times("/ldv/reference_times_s")
+    camera = "camera" in r.f  # without it: camera-free, sleepers found in the LDV signal
+    sleepers = r.times("/camera/sleeper_times_s") if camera else None
+    cam_refs = r.times("/camera/reference_times_s") if camera else None
+    ldv_refs = (r.times("/ldv/reference_times_s")
+                if camera or "/ldv/reference_times_s" in r.f else None)
     body = r.channel("/ldv/body_acceleration", ACCELERATION_UNITS, 2, required=False)
+    level = r.channel("/ldv/signal_level", LEVEL_UNITS, 1, required=False)
     trackside = _parse_trackside(r)
     encoder = _parse_encoder(r)
-    required = (rec_id, velocity, spacing, width, sleepers, cam_refs, ldv_refs)
+    required = (rec_id, velocity, spacing, width,
+                *((sleepers, cam_refs, ldv_refs) if camera else ()))
     if any(v is None for v in required):
         return None
     history = _history(r)
@@ -232,7 +237,7 @@ def _parse(r: _Reader) -> Recording | None:
         body_acceleration=body, trackside=trackside, encoder=encoder,
         camera_source=r.attr("/camera", "source", required=False) or "camera",
         metadata=_attrs(r, "/metadata"), truth=truth, truth_attrs=truth_attrs,
-        history=history,
+        history=history, signal_level=level,
     )
 
 

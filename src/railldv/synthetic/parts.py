@@ -12,11 +12,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from railldv.config import SpeckleParams
 from railldv.metrics import nan_rms, snr_db_from_rms
 from railldv.processing.segmentation import (
     combine_segment_results,
     gaussian_weights,
     segment_offsets_m,
+)
+from railldv.recording import Recording
+from railldv.rng import generator
+from railldv.speckle.surface import (
+    SurfaceScattering,
+    SurfaceSignal,
+    mean_return,
+    on_sleeper,
+    surface_signal,
 )
 from railldv.units import KMH_PER_MS
 
@@ -134,3 +144,42 @@ def reference_positions_m(n_sleepers: int, sleeper_spacing_m: float,
     """Joints between sleepers, spread evenly over the run [m]."""
     picks = np.linspace(1, n_sleepers - 3, n_references).round().astype(int)
     return (picks + 0.5) * sleeper_spacing_m
+
+
+def ldv_surface(x_m: np.ndarray, speed_m_s: np.ndarray, fs_hz: float, sleeper_spacing_m: float,
+                sleeper_width_m: float, speckle: SpeckleParams,
+                scattering: SurfaceScattering, seed: int, task: str,
+                block: int = 0) -> SurfaceSignal:
+    """Signal level and dropout spikes along the spot's path ``x_m`` (sleepers at k d_s).
+
+    The track continues beyond the recorded sleepers, so every pitch has its sleeper.
+    ``block`` numbers the stretch for its random stream (generation chunks of long
+    recordings); the texture depends on position only.
+    """
+    sleeper = on_sleeper(x_m, sleeper_spacing_m, sleeper_width_m)
+    mean = mean_return(x_m, sleeper, scattering, seed)
+    tau = speckle.correlation_time_s(max(float(np.median(speed_m_s)), 1e-3))
+    rng = generator(seed, "ldv-surface", task, block)
+    return surface_signal(rng, mean, tau, fs_hz, speckle.wavelength_m, scattering)
+
+
+def ldv_surface_record(x_m: np.ndarray, speed_m_s: np.ndarray, fs_hz: float,
+                       sleeper_spacing_m: float, sleeper_width_m: float,
+                       speckle: SpeckleParams, scattering: SurfaceScattering, seed: int,
+                       task: str, block_rows: int = 65536) -> SurfaceSignal:
+    """:func:`ldv_surface` over a whole record, block by block (tau_C at each block's speed)."""
+    parts = [ldv_surface(x_m[a:a + block_rows], speed_m_s[a:a + block_rows], fs_hz,
+                         sleeper_spacing_m, sleeper_width_m, speckle, scattering, seed, task,
+                         a // block_rows)
+             for a in range(0, len(x_m), block_rows)]
+    return SurfaceSignal(np.concatenate([p.level for p in parts]),
+                         np.concatenate([p.spikes_m_s for p in parts]),
+                         np.concatenate([p.dropped for p in parts]))
+
+
+def without_camera(rec: Recording) -> Recording:
+    """Drop the camera and the reference objects (the truth keeps the sleeper times)."""
+    rec.camera_sleeper_times_s = None
+    rec.camera_reference_times_s = None
+    rec.ldv_reference_times_s = None
+    return rec

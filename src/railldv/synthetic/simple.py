@@ -54,6 +54,7 @@ from railldv.config import LAB_PRESET, PROCESS_PRESET, RailLdvConfig, load_confi
 from railldv.metrics import nan_rms
 from railldv.processing.lab import sleeper_times_from_encoder
 from railldv.recording import (
+    LEVEL_UNITS,
     Channel,
     Encoder,
     EncoderGeometry,
@@ -65,11 +66,14 @@ from railldv.rng import generator
 from railldv.synthetic.parts import (
     body_vibration,
     camera_clock,
+    ldv_surface_record,
     passage,
     reference_positions_m,
     sleeper_truth,
     speed_profile_m_s,
+    without_camera,
 )
+from railldv.speckle.surface import SurfaceScattering
 from railldv.units import KMH_PER_MS
 
 
@@ -96,6 +100,12 @@ class SimpleFieldSpec:
     noise_bank_pitches: int = 6
     recording_id: str = "simple-field"
     seed: int = 0
+    #: Sleeper/ballast scattering (signal level, dropouts); None: the noise alone.
+    scattering: SurfaceScattering | None = None
+    #: False: no /camera group (and no reference objects), for camera-free processing.
+    camera: bool = True
+    #: With ``scattering``: write the detector's signal strength as /ldv/signal_level.
+    signal_level: bool = True
 
 
 def _resonance(x: np.ndarray, f_hz: float, fs_hz: float, zeta: float) -> np.ndarray:
@@ -189,8 +199,21 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
     cfg = config or load_config(PROCESS_PRESET)
     rng = generator(spec.seed, "simple-synthetic", spec.recording_id)
     parts = _field_parts(spec, cfg, rng)
+    level, dropped = None, None
+    if spec.scattering is not None:
+        surface = ldv_surface_record(
+            parts.x, np.gradient(parts.x, parts.t), spec.fs_hz, spec.sleeper_spacing_m,
+            spec.sleeper_width_m, cfg.speckle, spec.scattering, spec.seed, spec.recording_id)
+        parts.noise += surface.spikes_m_s
+        level, dropped = surface.level, surface.dropped
     ldv = parts.vib + parts.noise
     rec = _clocks_and_truth(spec, rng, parts)
+    if level is not None:
+        rec.truth["dropout_fraction"] = np.array(np.mean(dropped))
+        if spec.signal_level:
+            rec.signal_level = Channel(level, spec.fs_hz, LEVEL_UNITS)
+    if not spec.camera:
+        without_camera(rec)
     if spec.body_vibration:
         body_v, body_a = body_vibration(rng, parts.t)
         ldv += body_v

@@ -1,0 +1,259 @@
+"""Sleeper passages and speed from the LDV channel itself (camera-free mode).
+
+Concrete sleepers and ballast scatter the laser differently and only the
+sleeper vibrates with the sleeper, so the LDV signal changes at every sleeper
+edge and the change repeats at the pitch frequency v / d_s. Per frame of
+``frame_s`` (1 ms) three features are taken (:func:`frame_features`):
+
+- **jumps**: log of the mean |sample-to-sample change|; the demodulator's
+  dropouts (random phase steps) are more frequent over the darker ballast;
+- **vibration**: log of the squared change of the frame medians (a
+  spike-robust low-pass): the sleeper's structural vibration while the spot is on it;
+- **signal level** (``/ldv/signal_level``, where present): mean log level, higher
+  over concrete.
+
+Each is standardised (median, MAD) and the features are combined with the signs
+of the physics (more level, more vibration, fewer jumps on the sleeper), then
+re-weighted by their Fisher discriminant (mean difference over variance between
+the frames the first pass puts on and off the sleepers). On the combined
+sleeper indicator s:
+
+1. the local pitch period P(t) is the best harmonic-sum frequency of s in windows
+   of six slowest pitches (harmonics weighted by the Fourier coefficients of an
+   on/off pattern of duty d / d_s, which rejects half and double periods), median
+   filtered over the windows;
+2. the sleeper contrast o(t) is the mean of s over the sleeper width
+   (d / d_s * P) minus its mean over the pitch around t;
+3. the sleeper centres are the best chain of peaks of o spaced by about P (dynamic
+   programming, Ellis 2007), refined to sub-frame by a parabola through the peak;
+4. each sleeper's detection statistic z is its contrast over the noise of the
+   contrast (from the frame-to-frame scatter of s); its confidence is
+   Phi(z - 3) (0.5 at three noise sigmas, 0.98 at five).
+
+Without a sleeper pattern (pure noise, a wrong spacing, a stationary train) the
+median z stays low: :func:`find_passages` raises :class:`InputSignalError` instead
+of returning sleepers. Speeds follow from the centres and d_s as with a camera
+(:func:`railldv.processing.speed.sleeper_speeds_m_s`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import median_filter
+from scipy.special import ndtr
+
+from railldv.errors import InputSignalError, InvalidParameterError
+from railldv.processing.passage_kernels import box_mean, frame_features, track_beats
+from railldv.processing.speed import sleeper_speeds_m_s
+from railldv.recording import SAMPLE_CHUNK_ROWS, Channel
+from railldv.units import KMH_PER_MS
+
+#: Median detection statistic below which the signal carries no sleeper pattern.
+MIN_MEDIAN_Z = 4.0
+#: Penalty weight of the beat tracker on log(interval / period)^2 (contrast units).
+BEAT_ALPHA = 40.0
+
+
+@dataclass(frozen=True)
+class PassageSearch:
+    """Settings of the camera-free sleeper detection (speeds in km/h, SI otherwise)."""
+
+    min_speed_kmh: float = 4.0
+    max_speed_kmh: float = 160.0
+    frame_s: float = 1e-3
+    min_median_z: float = MIN_MEDIAN_Z
+
+    def check(self) -> None:
+        if not 0 < self.min_speed_kmh < self.max_speed_kmh:
+            raise InvalidParameterError(
+                f"passage search speeds must satisfy 0 < min < max, got "
+                f"{self.min_speed_kmh}:{self.max_speed_kmh} km/h")
+        if not 0 < self.frame_s:
+            raise InvalidParameterError("passage search frame_s must be > 0")
+
+
+@dataclass(frozen=True, eq=False)
+class SleeperPassages:
+    """Sleeper centres found in the LDV signal (LDV clock) and what they rest on.
+
+    ``confidence`` is Phi(z - 3) per sleeper (z: the detection statistic);
+    ``feature_weights`` are the weights of (jumps, vibration, signal level) in the
+    sleeper indicator.
+    """
+
+    centre_times_s: np.ndarray
+    speeds_m_s: np.ndarray
+    confidence: np.ndarray
+    z: np.ndarray
+    feature_weights: tuple[float, float, float]
+    used_signal_level: bool
+
+    @property
+    def n_sleepers(self) -> int:
+        return len(self.centre_times_s)
+
+    @property
+    def median_z(self) -> float:
+        return float(np.median(self.z))
+
+
+def channel_features(velocity: Channel, level: Channel | None, frame_s: float
+                     ) -> tuple[np.ndarray, float]:
+    """(n_frames, 3) features of the whole channel, chunk by chunk; and the frame length [s]."""
+    frame = max(8, round(frame_s * velocity.fs_hz))
+    rows = max(frame, SAMPLE_CHUNK_ROWS // frame * frame)
+    empty = np.zeros(0, np.float32)
+    parts, previous = [], math.nan
+    for start in range(0, velocity.n_samples - frame + 1, rows):
+        stop = min(start + rows, velocity.n_samples)
+        v = velocity.read(start, stop)
+        lv = level.read(start, stop) if level is not None else empty
+        parts.append(frame_features(v, lv, frame, previous))
+        previous = float(v[-1])
+    if not parts:
+        raise InputSignalError(f"the LDV channel has fewer than {frame} samples")
+    return np.concatenate(parts), frame / velocity.fs_hz
+
+
+def _standardise(x: np.ndarray) -> np.ndarray:
+    med = np.median(x)
+    mad = 1.4826 * np.median(np.abs(x - med))
+    return (x - med) / mad if mad > 0 else np.zeros_like(x)
+
+
+def feature_matrix(features: np.ndarray, has_level: bool) -> np.ndarray:
+    """Standardised (jumps, vibration, level) per frame, signed so that + means sleeper."""
+    med = features[:, 1]
+    step = np.diff(med, prepend=med[0])
+    vib = np.log(step * step + 1e-18)
+    vib = np.convolve(vib, np.ones(3) / 3, mode="same")  # a vibration period spans frames
+    cols = [-_standardise(features[:, 0]), _standardise(vib),
+            _standardise(features[:, 2]) if has_level else np.zeros(len(features))]
+    return np.column_stack(cols)
+
+
+def _harmonic_score(spectrum: np.ndarray, df: float, f0: np.ndarray, duty: float) -> np.ndarray:
+    score = np.zeros(f0.size)
+    for k in (1, 2, 3):
+        weight = abs(math.sin(math.pi * k * duty) / (math.pi * k))
+        idx = np.rint(k * f0 / df).astype(np.int64)
+        ok = idx < spectrum.size
+        score[ok] += weight * spectrum[idx[ok]]
+    return score
+
+
+def local_period_frames(s: np.ndarray, frame_s: float, spacing_m: float, width_m: float,
+                        search: PassageSearch) -> np.ndarray:
+    """Pitch period per frame [frames] from windowed harmonic sums of the indicator."""
+    p_max = spacing_m / (search.min_speed_kmh / KMH_PER_MS) / frame_s
+    p_min = max(spacing_m / (search.max_speed_kmh / KMH_PER_MS) / frame_s, 4.0)
+    window = int(min(len(s), math.ceil(6 * p_max)))
+    if window < 2 * p_min:
+        raise InputSignalError("the LDV record is too short to find sleepers in it")
+    hop = max(window // 6, 1)
+    starts = np.arange(0, max(len(s) - window, 0) + 1, hop)
+    n_fft = 1 << int(math.ceil(math.log2(8 * window)))
+    df = 1.0 / n_fft  # cycles per frame
+    f0 = np.arange(1.0 / p_max, 1.0 / p_min, df / 2)
+    taper = np.hanning(window)
+    periods = np.empty(starts.size)
+    for i, a in enumerate(starts):
+        seg = s[a:a + window]
+        spectrum = np.abs(np.fft.rfft((seg - seg.mean()) * taper, n_fft))
+        periods[i] = 1.0 / f0[np.argmax(_harmonic_score(spectrum, df, f0, width_m / spacing_m))]
+    periods = median_filter(periods, size=min(5, periods.size | 1), mode="nearest")
+    return np.interp(np.arange(len(s)), starts + window / 2, periods)
+
+
+def sleeper_contrast(s: np.ndarray, period: np.ndarray, duty: float) -> np.ndarray:
+    """Mean of s over the sleeper width minus its mean over the pitch, per frame."""
+    cumsum = np.concatenate([[0.0], np.cumsum(s)])
+    frames = np.arange(len(s))
+    on = box_mean(cumsum, frames, np.maximum(np.rint(0.5 * duty * period), 1).astype(np.int64))
+    pitch = box_mean(cumsum, frames, np.maximum(np.rint(0.5 * period), 1).astype(np.int64))
+    return on - pitch
+
+
+def _refine(o: np.ndarray, peaks: np.ndarray) -> np.ndarray:
+    """Sub-frame peak positions by a parabola through each peak and its neighbours."""
+    inner = np.clip(peaks, 1, len(o) - 2)
+    a, b, c = o[inner - 1], o[inner], o[inner + 1]
+    denom = a - 2 * b + c
+    shift = np.where(denom < 0, 0.5 * (a - c) / np.where(denom < 0, denom, -1.0), 0.0)
+    return inner + np.clip(shift, -0.5, 0.5)
+
+
+def _detect(z: np.ndarray, weights: np.ndarray, frame_s: float, spacing_m: float,
+            width_m: float, search: PassageSearch) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                            np.ndarray]:
+    s = z @ weights
+    s = _standardise(s)
+    duty = width_m / spacing_m
+    period = local_period_frames(s, frame_s, spacing_m, width_m, search)
+    o = sleeper_contrast(s, period, duty)
+    peaks = track_beats(o, period, BEAT_ALPHA)
+    # The contrast's noise: s's frame-to-frame scatter through the two box means.
+    noise = 1.4826 * np.median(np.abs(np.diff(s))) / math.sqrt(2)
+    p = period[peaks]
+    sigma = noise * np.sqrt(np.maximum(1 / np.maximum(duty * p, 1) - 1 / np.maximum(p, 1), 0))
+    stat = o[peaks] / np.where(sigma > 0, sigma, np.inf)
+    return _refine(o, peaks), stat, period, s
+
+
+def _fisher_weights(z: np.ndarray, centres: np.ndarray, period: np.ndarray,
+                    duty: float, has_level: bool) -> np.ndarray:
+    frames = np.arange(len(z))
+    nearest = np.searchsorted(centres, frames).clip(1, len(centres) - 1)
+    gap = np.minimum(np.abs(frames - centres[nearest - 1]), np.abs(frames - centres[nearest]))
+    on = gap <= 0.5 * duty * period
+    off = gap >= 0.5 * duty * period + 0.1 * period
+    w = np.zeros(3)
+    for j in range(3 if has_level else 2):
+        a, b = z[on, j], z[off, j]
+        var = 0.5 * (a.var() + b.var())
+        w[j] = max((a.mean() - b.mean()) / var, 0.0) if var > 0 else 0.0
+    return w if w.sum() > 0 else np.array([1.0, 1.0, float(has_level)])
+
+
+def find_passages(velocity: Channel, sleeper_spacing_m: float, sleeper_width_m: float, *,
+                  signal_level: Channel | None = None,
+                  search: PassageSearch | None = None) -> SleeperPassages:
+    """Sleeper centres, speeds and confidence from the LDV channel (module docstring).
+
+    Raises
+    ------
+    InputSignalError
+        The signal shows no sleeper pattern at d_s (median detection statistic
+        below ``search.min_median_z``), or is too short.
+    """
+    search = search or PassageSearch()
+    search.check()
+    if not 0 < sleeper_width_m < sleeper_spacing_m:
+        raise InvalidParameterError("need 0 < sleeper_width_m < sleeper_spacing_m")
+    features, frame_s = channel_features(velocity, signal_level, search.frame_s)
+    has_level = signal_level is not None
+    z = feature_matrix(features, has_level)
+    weights = np.array([1.0, 1.0, float(has_level)])
+    centres, stat, period, _ = _detect(z, weights, frame_s, sleeper_spacing_m,
+                                       sleeper_width_m, search)
+    if len(centres) >= 4:
+        weights = _fisher_weights(z, centres, period, sleeper_width_m / sleeper_spacing_m,
+                                  has_level)
+        centres, stat, period, _ = _detect(z, weights, frame_s, sleeper_spacing_m,
+                                           sleeper_width_m, search)
+    median_z = float(np.median(stat)) if len(stat) else 0.0
+    if len(centres) < 3 or median_z < search.min_median_z:
+        raise InputSignalError(
+            f"no sleeper pattern in the LDV signal at a spacing of {sleeper_spacing_m:g} m "
+            f"(median detection statistic {median_z:.1f} < {search.min_median_z:g} over "
+            f"{len(centres)} candidate sleepers); check /track sleeper_spacing_m and "
+            "sleeper_width_m, or give the camera's sleeper times")
+    times = velocity.t0_s + (centres + 0.5) * frame_s
+    return SleeperPassages(
+        centre_times_s=times, speeds_m_s=sleeper_speeds_m_s(times, sleeper_spacing_m),
+        confidence=ndtr(stat - 3.0), z=stat,
+        feature_weights=tuple(float(w) for w in weights / weights.sum()),
+        used_signal_level=has_level)
