@@ -68,8 +68,8 @@ def track_beats(strength, period, alpha):
     back = np.full(n, -1, np.int64)
     for i in range(n):
         p = period[i]
-        lo = i - int(math.ceil(1.6 * p))
-        hi = i - int(math.floor(0.6 * p))
+        lo = i - math.ceil(1.6 * p)
+        hi = i - math.floor(0.6 * p)
         best = 0.0
         arg = -1
         for j in range(max(lo, 0), max(hi, 0) + 1):
@@ -85,7 +85,7 @@ def track_beats(strength, period, alpha):
         else:
             score[i] = strength[i]
     # End in the last period: the best-scoring frame there.
-    tail = max(0, n - int(math.ceil(period[n - 1])))
+    tail = max(0, n - math.ceil(period[n - 1]))
     end = tail
     for i in range(tail, n):
         if score[i] > score[end]:

@@ -30,10 +30,14 @@ sleeper indicator s:
    contrast (from the frame-to-frame scatter of s); its confidence is
    Phi(z - 3) (0.5 at three noise sigmas, 0.98 at five).
 
-Without a sleeper pattern (pure noise, a wrong spacing, a stationary train) the
-median z stays low: :func:`find_passages` raises :class:`InputSignalError` instead
-of returning sleepers. Speeds follow from the centres and d_s as with a camera
-(:func:`railldv.processing.speed.sleeper_speeds_m_s`).
+Without a sleeper pattern (pure noise, a wrong spacing, a stationary train) a
+chain of noise maxima still has a positive z (it is selected), but the frames
+midway between its members are not selected and show no ballast: when the
+median of the negated contrast there (``pattern_z``) is below
+``min_pattern_z`` (4 noise sigmas), :func:`find_passages` raises
+:class:`InputSignalError` instead of returning sleepers. Speeds follow from the
+centres and d_s (a Savitzky-Golay derivative of the centre times over 9 sleepers,
+:func:`smoothed_speeds_m_s`).
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import median_filter
+from scipy.signal import savgol_filter
 from scipy.special import ndtr
 
 from railldv.errors import InputSignalError, InvalidParameterError
@@ -51,10 +56,10 @@ from railldv.processing.speed import sleeper_speeds_m_s
 from railldv.recording import SAMPLE_CHUNK_ROWS, Channel
 from railldv.units import KMH_PER_MS
 
-#: Median detection statistic below which the signal carries no sleeper pattern.
-MIN_MEDIAN_Z = 4.0
+#: Median ballast contrast [noise sigmas] below which the signal has no sleeper pattern.
+MIN_PATTERN_Z = 4.0
 #: Penalty weight of the beat tracker on log(interval / period)^2 (contrast units).
-BEAT_ALPHA = 40.0
+BEAT_ALPHA = 5.0
 
 
 @dataclass(frozen=True)
@@ -64,7 +69,7 @@ class PassageSearch:
     min_speed_kmh: float = 4.0
     max_speed_kmh: float = 160.0
     frame_s: float = 1e-3
-    min_median_z: float = MIN_MEDIAN_Z
+    min_pattern_z: float = MIN_PATTERN_Z
 
     def check(self) -> None:
         if not 0 < self.min_speed_kmh < self.max_speed_kmh:
@@ -81,7 +86,8 @@ class SleeperPassages:
 
     ``confidence`` is Phi(z - 3) per sleeper (z: the detection statistic);
     ``feature_weights`` are the weights of (jumps, vibration, signal level) in the
-    sleeper indicator.
+    sleeper indicator; ``pattern_z`` is the median ballast contrast between
+    successive sleepers [noise sigmas], the evidence that there is a pattern at all.
     """
 
     centre_times_s: np.ndarray
@@ -90,6 +96,7 @@ class SleeperPassages:
     z: np.ndarray
     feature_weights: tuple[float, float, float]
     used_signal_level: bool
+    pattern_z: float
 
     @property
     def n_sleepers(self) -> int:
@@ -155,7 +162,7 @@ def local_period_frames(s: np.ndarray, frame_s: float, spacing_m: float, width_m
         raise InputSignalError("the LDV record is too short to find sleepers in it")
     hop = max(window // 6, 1)
     starts = np.arange(0, max(len(s) - window, 0) + 1, hop)
-    n_fft = 1 << int(math.ceil(math.log2(8 * window)))
+    n_fft = 1 << math.ceil(math.log2(8 * window))
     df = 1.0 / n_fft  # cycles per frame
     f0 = np.arange(1.0 / p_max, 1.0 / p_min, df / 2)
     taper = np.hanning(window)
@@ -186,6 +193,24 @@ def _refine(o: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     return inner + np.clip(shift, -0.5, 0.5)
 
 
+def period_from_beats(peaks: np.ndarray, n_frames: int, period: np.ndarray) -> np.ndarray:
+    """Local period [frames] from the intervals of a beat chain (median of 5), per frame.
+
+    Follows speed changes faster than the windowed spectra can; intervals far from
+    the windowed period (a missed or doubled beat) are ignored.
+    """
+    if peaks.size < 6:
+        return period
+    steps = np.diff(peaks).astype(float)
+    mid = 0.5 * (peaks[1:] + peaks[:-1])
+    ratio = steps / period[np.rint(mid).astype(np.int64)]
+    keep = (ratio > 0.7) & (ratio < 1.4)
+    if keep.sum() < 5:
+        return period
+    smooth = median_filter(steps[keep], size=5, mode="nearest")
+    return np.interp(np.arange(n_frames), mid[keep], smooth)
+
+
 def _detect(z: np.ndarray, weights: np.ndarray, frame_s: float, spacing_m: float,
             width_m: float, search: PassageSearch) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                             np.ndarray]:
@@ -193,14 +218,40 @@ def _detect(z: np.ndarray, weights: np.ndarray, frame_s: float, spacing_m: float
     s = _standardise(s)
     duty = width_m / spacing_m
     period = local_period_frames(s, frame_s, spacing_m, width_m, search)
+    for _ in range(3):  # windowed spectra first, then the chain's own intervals
+        o = sleeper_contrast(s, period, duty)
+        peaks = track_beats(o, period, BEAT_ALPHA)
+        period = period_from_beats(peaks, len(s), period)
     o = sleeper_contrast(s, period, duty)
     peaks = track_beats(o, period, BEAT_ALPHA)
     # The contrast's noise: s's frame-to-frame scatter through the two box means.
     noise = 1.4826 * np.median(np.abs(np.diff(s))) / math.sqrt(2)
     p = period[peaks]
     sigma = noise * np.sqrt(np.maximum(1 / np.maximum(duty * p, 1) - 1 / np.maximum(p, 1), 0))
-    stat = o[peaks] / np.where(sigma > 0, sigma, np.inf)
-    return _refine(o, peaks), stat, period, s
+    sigma = np.where(sigma > 0, sigma, np.inf)
+    stat = o[peaks] / sigma
+    # Between two sleepers lies ballast: a strongly negative contrast there is what a
+    # chain of noise maxima lacks (its midpoints are not selected, so they sit near 0).
+    mid = np.rint(0.5 * (peaks[1:] + peaks[:-1])).astype(np.int64)
+    ballast = -o[mid] / (0.5 * (sigma[1:] + sigma[:-1])) if mid.size else np.zeros(1)
+    return _refine(o, peaks), stat, period, ballast
+
+
+def smoothed_speeds_m_s(times_s: np.ndarray, sleeper_spacing_m: float,
+                        window: int = 9) -> np.ndarray:
+    """d_s / (dt / di): the derivative of a local cubic through ``window`` centres.
+
+    The LDV-found centres scatter by about a millisecond; a Savitzky-Golay derivative
+    over 9 sleepers averages that out and follows a changing acceleration (short
+    runs fall back to :func:`sleeper_speeds_m_s`).
+    """
+    t = np.asarray(times_s, float)
+    if t.size < window:
+        return sleeper_speeds_m_s(t, sleeper_spacing_m)
+    slope = savgol_filter(t, window, 3, deriv=1, mode="interp")
+    if not np.all(slope > 0):
+        return sleeper_speeds_m_s(t, sleeper_spacing_m)
+    return sleeper_spacing_m / slope
 
 
 def _fisher_weights(z: np.ndarray, centres: np.ndarray, period: np.ndarray,
@@ -237,23 +288,75 @@ def find_passages(velocity: Channel, sleeper_spacing_m: float, sleeper_width_m: 
     has_level = signal_level is not None
     z = feature_matrix(features, has_level)
     weights = np.array([1.0, 1.0, float(has_level)])
-    centres, stat, period, _ = _detect(z, weights, frame_s, sleeper_spacing_m,
-                                       sleeper_width_m, search)
+    centres, stat, period, ballast = _detect(z, weights, frame_s, sleeper_spacing_m,
+                                             sleeper_width_m, search)
     if len(centres) >= 4:
         weights = _fisher_weights(z, centres, period, sleeper_width_m / sleeper_spacing_m,
                                   has_level)
-        centres, stat, period, _ = _detect(z, weights, frame_s, sleeper_spacing_m,
-                                           sleeper_width_m, search)
-    median_z = float(np.median(stat)) if len(stat) else 0.0
-    if len(centres) < 3 or median_z < search.min_median_z:
+        centres, stat, period, ballast = _detect(z, weights, frame_s, sleeper_spacing_m,
+                                                 sleeper_width_m, search)
+    pattern_z = float(np.median(ballast))
+    if len(centres) < 3 or pattern_z < search.min_pattern_z:
         raise InputSignalError(
             f"no sleeper pattern in the LDV signal at a spacing of {sleeper_spacing_m:g} m "
-            f"(median detection statistic {median_z:.1f} < {search.min_median_z:g} over "
-            f"{len(centres)} candidate sleepers); check /track sleeper_spacing_m and "
-            "sleeper_width_m, or give the camera's sleeper times")
+            f"(median ballast contrast {pattern_z:.1f} noise sigmas < "
+            f"{search.min_pattern_z:g} over {len(centres)} candidate sleepers); check /track "
+            "sleeper_spacing_m and sleeper_width_m, or give the camera's sleeper times")
     times = velocity.t0_s + (centres + 0.5) * frame_s
     return SleeperPassages(
-        centre_times_s=times, speeds_m_s=sleeper_speeds_m_s(times, sleeper_spacing_m),
+        centre_times_s=times, speeds_m_s=smoothed_speeds_m_s(times, sleeper_spacing_m),
         confidence=ndtr(stat - 3.0), z=stat,
         feature_weights=tuple(float(w) for w in weights / weights.sum()),
-        used_signal_level=has_level)
+        used_signal_level=has_level, pattern_z=pattern_z)
+
+
+@dataclass(frozen=True)
+class PassageAgreement:
+    """How sleeper centres found one way agree with reference centres (camera or truth).
+
+    A reference sleeper is *found* when a centre lies within a quarter of its local
+    pitch time; ``n_extra`` counts found centres inside the reference run that match
+    no reference sleeper. Errors are over the found sleepers: |time| [s] and
+    |speed / reference speed - 1| [-].
+    """
+
+    n_reference: int
+    n_found: int
+    n_extra: int
+    median_abs_time_error_s: float
+    p95_abs_time_error_s: float
+    median_abs_speed_error: float
+    p95_abs_speed_error: float
+
+    @property
+    def found_fraction(self) -> float:
+        return self.n_found / self.n_reference if self.n_reference else math.nan
+
+
+def compare_passages(times_s: np.ndarray, speeds_m_s: np.ndarray,
+                     reference_times_s: np.ndarray,
+                     reference_speeds_m_s: np.ndarray) -> PassageAgreement:
+    """Match found sleeper centres to reference ones (one clock) and measure the errors."""
+    found, ref = np.asarray(times_s, float), np.asarray(reference_times_s, float)
+    speeds, ref_v = np.asarray(speeds_m_s, float), np.asarray(reference_speeds_m_s, float)
+    if ref.size < 2 or found.size < 1:
+        raise InputSignalError("comparing passages needs >= 2 reference and >= 1 found sleepers")
+    tolerance = 0.25 * np.gradient(ref)
+    right = np.searchsorted(found, ref).clip(1, max(found.size - 1, 1))
+    left = right - 1 if found.size > 1 else np.zeros_like(right)
+    right = right if found.size > 1 else np.zeros_like(right)
+    nearest = np.where(np.abs(found[left] - ref) <= np.abs(found[right] - ref), left, right)
+    error = found[nearest] - ref
+    ok = np.abs(error) <= tolerance
+    inside = (found >= ref[0] - 2 * tolerance[0]) & (found <= ref[-1] + 2 * tolerance[-1])
+    n_extra = int(inside.sum() - np.unique(nearest[ok]).size)
+    t_err = np.abs(error[ok])
+    v_err = np.abs(speeds[nearest[ok]] / ref_v[ok] - 1)
+
+    def stat(x: np.ndarray, q: float) -> float:
+        return float(np.percentile(x, q)) if x.size else math.nan
+
+    return PassageAgreement(
+        n_reference=int(ref.size), n_found=int(ok.sum()), n_extra=max(n_extra, 0),
+        median_abs_time_error_s=stat(t_err, 50), p95_abs_time_error_s=stat(t_err, 95),
+        median_abs_speed_error=stat(v_err, 50), p95_abs_speed_error=stat(v_err, 95))

@@ -29,12 +29,18 @@ Ingredients, each from railldv's own models:
 - **speckle noise** at the local speed of every sleeper pitch,
   :func:`railldv.simulate_speckle` with task key ``synth-recording-<pitch>``
   (heavy-tailed spikes included);
+- **surface scattering** (``scattering``, on by default): concrete sleepers return
+  more light than ballast, so the detector's signal level is higher and its
+  dropouts (random phase steps, velocity spikes) rarer while the spot is on a
+  sleeper (:mod:`railldv.speckle.surface`); the spikes are added to the noise and
+  the level is written as ``/ldv/signal_level`` (``signal_level``);
 - **LDV body vibration**: sinusoids of 11, 47 and 135 Hz added to the LDV
   velocity, with two ``/ldv/body_acceleration`` columns reading their exact
   derivative plus sensor noise;
 - **clocks**: camera clock ``t_cam = (t_ldv - offset) / (1 + drift)`` with
   detection jitter on every sleeper, and joints between sleepers as reference
-  objects, with jitter in both clocks.
+  objects, with jitter in both clocks. ``camera=False`` leaves out ``/camera`` and
+  the reference objects (the camera-free mode finds the sleepers in the LDV signal).
 
 ``/truth`` holds the true sleeper-centre times (LDV clock), speeds [km/h], the
 simulated speed and template sleeper used, and per sleeper the RMS of the
@@ -45,7 +51,7 @@ the same combined over Section 5.3's nine offset segments (``*_weighted``).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -54,15 +60,18 @@ from railldv.config import RailLdvConfig
 from railldv.errors import InvalidParameterError
 from railldv.metrics import nan_rms
 from railldv.parallel import Execution, run_tasks
-from railldv.recording import Channel, Recording, TrackGeometry
+from railldv.recording import LEVEL_UNITS, Channel, Recording, TrackGeometry
 from railldv.rng import generator
+from railldv.speckle.surface import SurfaceScattering
 from railldv.synthetic.parts import (
     body_vibration,
     camera_clock,
+    ldv_surface_record,
     passage,
     reference_positions_m,
     sleeper_truth,
     speed_profile_m_s,
+    without_camera,
 )
 from railldv.units import KMH_PER_MS
 
@@ -87,6 +96,9 @@ class SynthSpec:
     amplitude_scaling: bool = True
     body_vibration: bool = True
     recording_id: str | None = None
+    scattering: SurfaceScattering | None = field(default_factory=SurfaceScattering)
+    signal_level: bool = True
+    camera: bool = True
 
     def check(self) -> None:
         if self.n_sleepers < 8:
@@ -212,7 +224,16 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
         vib[a:b] = scale * _pitch_vibration(
             bank[nearest[p]][templates[p]], x[a:b] - pitches[p] * d_s,
             t[a:b] - run.time_at(pitches[p] * d_s), d, d_s, spec.ballast_factor)
-    return _assemble(spec, config, rng, run, t, vib, noise, sim, nearest, templates)
+    level = None
+    if spec.scattering is not None:
+        surface = ldv_surface_record(x, np.gradient(x, t), fs, d_s, d, config.speckle,
+                                     spec.scattering, spec.seed, "synth-recording")
+        noise += surface.spikes_m_s
+        level = surface.level if spec.signal_level else None
+    rec = _assemble(spec, config, rng, run, t, vib, noise, sim, nearest, templates)
+    if level is not None:
+        rec.signal_level = Channel(level, fs, LEVEL_UNITS)
+    return without_camera(rec) if not spec.camera else rec
 
 
 def _pitch_vibration(template: tuple[np.ndarray, ...], u_m: np.ndarray, elapsed_s: np.ndarray,

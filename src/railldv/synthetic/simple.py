@@ -63,6 +63,7 @@ from railldv.recording import (
     Trackside,
 )
 from railldv.rng import generator
+from railldv.speckle.surface import SurfaceScattering
 from railldv.synthetic.parts import (
     body_vibration,
     camera_clock,
@@ -73,7 +74,6 @@ from railldv.synthetic.parts import (
     speed_profile_m_s,
     without_camera,
 )
-from railldv.speckle.surface import SurfaceScattering
 from railldv.units import KMH_PER_MS
 
 
