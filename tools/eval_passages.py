@@ -22,26 +22,27 @@ from railldv.io import read_recording, write_recording
 from railldv.processing.passages import compare_passages, find_passages
 from railldv.speckle.surface import SurfaceScattering
 
-CASES = {"5": (5, 5), "10": (10, 10), "20": (20, 20), "30": (30, 30), "5-30": (5, 30)}
+CASES = {"5": (5, 5, "smooth"), "10": (10, 10, "smooth"), "20": (20, 20, "smooth"),
+         "30": (30, 30, "smooth"), "5-30": (5, 30, "smooth"), "ramp5-30": (5, 30, "ramp")}
 
 
-def build(kind: str, speeds: tuple[float, float], seed: int, path: Path) -> Path:
+def build(kind: str, case: tuple[float, float, str], seed: int, path: Path) -> Path:
     if path.is_file():
         return path
-    lo, hi = speeds
+    lo, hi, profile = case
     if kind == "simple":
         from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
 
         rec = simple_field_recording(SimpleFieldSpec(
             n_sleepers=60, speed_min_kmh=lo, speed_max_kmh=hi, seed=seed, camera=False,
-            scattering=SurfaceScattering(), recording_id=path.stem))
+            scattering=SurfaceScattering(), recording_id=path.stem, speed_profile=profile))
     else:
         from railldv.synthetic.field import SynthSpec, synthetic_recording
 
         rec = synthetic_recording(load_config("ballasted"), SynthSpec(
             n_sleepers=60, speed_min_kmh=lo, speed_max_kmh=hi, seed=seed, camera=False,
             n_simulated_speeds=1 if lo == hi else 3, n_references=4,
-            recording_id=path.stem))
+            recording_id=path.stem, speed_profile=profile))
     return write_recording(path, rec)
 
 

@@ -43,12 +43,24 @@ def synth_recording(
     ] = 6,
     recording_id: Annotated[str | None, typer.Option(
         "--id", help="Recording id (default synth-<seed>).")] = None,
+    profile: Annotated[str, typer.Option(
+        "--profile", help="Speed along the run: smooth (slow-fast-slow) or ramp "
+        "(accelerating from min to max).")] = "smooth",
+    no_camera: Annotated[bool, typer.Option(
+        "--no-camera", help="Leave out /camera and the reference objects (camera-free "
+        "processing finds the sleepers in the LDV signal).")] = False,
+    no_scattering: Annotated[bool, typer.Option(
+        "--no-scattering", help="No sleeper/ballast scattering difference (signal level, "
+        "dropouts): the speckle noise alone.")] = False,
+    no_signal_level: Annotated[bool, typer.Option(
+        "--no-signal-level", help="Do not write /ldv/signal_level.")] = False,
     workers: WorkersOption = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
 ) -> None:
     """Synthetic field recording: track dynamics + speckle + LDV body vibration + clocks + truth."""
     from railldv.errors import StoreError
     from railldv.io import write_recording
+    from railldv.speckle.surface import SurfaceScattering
     from railldv.synthetic.field import SynthSpec, synthetic_recording
     from railldv.viz import save_figure
     from railldv.viz.recording import plot_synthetic_truth
@@ -58,7 +70,10 @@ def synth_recording(
     cfg = resolve_config(config, overrides)
     lo, hi = _speed_range(speeds)
     spec = SynthSpec(n_sleepers=sleepers, speed_min_kmh=lo, speed_max_kmh=hi,
-                     n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id)
+                     n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id,
+                     camera=not no_camera, speed_profile=profile,
+                     scattering=None if no_scattering else SurfaceScattering(),
+                     signal_level=not no_signal_level)
     spec.check()
     execution = execution_from(workers)
     with progress_bar("simulating track and speckle", None) as bar:
@@ -74,5 +89,7 @@ def synth_recording(
         f"{out}: {sleepers} sleepers, {lo:g}-{hi:g} km/h, {rec.ldv_velocity.duration_s:.1f} s at "
         f"{rec.ldv_velocity.fs_hz / 1e3:g} kHz; simulated speeds "
         f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; true SNR (centre segment) "
-        f"{min(truth['snr_db']):.1f} to {max(truth['snr_db']):.1f} dB; figure {figure}",
+        f"{min(truth['snr_db']):.1f} to {max(truth['snr_db']):.1f} dB; "
+        f"{'camera' if rec.has_camera else 'no camera'}"
+        f"{', signal level' if rec.signal_level is not None else ''}; figure {figure}",
         highlight=False, soft_wrap=True)

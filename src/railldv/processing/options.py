@@ -63,6 +63,16 @@ class ProcessOptions(BaseModel):
     speed_bin_kmh: float = Field(
         2.0, gt=0, description="width of the speed bins of the box plots (Fig. 11b-c) [km/h]"
     )
+    sleeper_source: Literal["auto", "camera", "ldv"] = Field(
+        "auto",
+        description="sleeper centres from the camera (through the clock fit) or found in the "
+        "LDV signal itself (ldv: camera-free); auto: the camera when the recording has one",
+    )
+    passage_check: bool = Field(
+        True,
+        description="with a camera: also find the sleepers in the LDV signal and report how "
+        "they agree with the camera's",
+    )
     block_sleepers: int = Field(
         64, ge=1, le=100_000,
         description="sleepers per parallel task (work split only; results do not depend on it)",

@@ -7,7 +7,10 @@
    fit from the reference objects (:func:`synchronise`, offset and, with >= 3
    references, drift). Laboratory recordings (``/camera`` attr ``source =
    "encoder"``) recompute the times from ``/encoder/angle_rad``
-   (:func:`sleeper_times_from_encoder`), one clock;
+   (:func:`sleeper_times_from_encoder`), one clock. Without a camera the
+   sleeper passages are found in the LDV signal itself (camera-free mode,
+   :mod:`railldv.processing.centres`); with one, that detection also runs as a
+   check and its agreement with the camera is reported;
 3. **speed** per sleeper from successive centres (uniform spacing d_s);
 4. **segment plan**: Gaussian-weighted offset segments of d / v per sleeper
    (Section 5.3, Fig. 12), or the centre segment only (Section 4);
@@ -31,6 +34,7 @@ Writing figures, report and the results store is :mod:`railldv.runs.outputs`.
 from __future__ import annotations
 
 import os
+import time
 import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -45,8 +49,8 @@ from railldv.errors import InvalidParameterError, RecordingError
 from railldv.io.native import read_recording
 from railldv.parallel import Execution, run_tasks
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
+from railldv.processing.centres import SleeperCentres, sleeper_centres
 from railldv.processing.combine import BlockCombiner
-from railldv.processing.lab import lab_centre_times
 from railldv.processing.options import ProcessOptions, resolve_options
 from railldv.processing.quality import near_reference_mask, sleeper_flags
 from railldv.processing.segmentation import (
@@ -55,7 +59,7 @@ from railldv.processing.segmentation import (
     combine_segment_results,
     plan_segments,
 )
-from railldv.processing.speed import interval_outliers, sleeper_speeds_m_s
+from railldv.processing.speed import interval_outliers
 from railldv.processing.summary import (
     BodyCorrectionSummary,
     ProcessingSummary,
@@ -63,7 +67,7 @@ from railldv.processing.summary import (
     SyncSummary,
     TracksideSummary,
 )
-from railldv.processing.sync import ClockSync, SyncWarning, synchronise
+from railldv.processing.sync import ClockSync
 from railldv.recording import Recording
 from railldv.results import sleeper_table
 from railldv.units import KMH_PER_MS
@@ -78,7 +82,7 @@ class PreparedRecording:
 
     path: Path
     recording: Recording
-    sync: ClockSync
+    sync: ClockSync | None  # None: camera-free (sleepers found in the LDV signal)
     sync_warning: str | None
     centre_times_s: np.ndarray  # LDV clock
     speeds_m_s: np.ndarray
@@ -90,6 +94,8 @@ class PreparedRecording:
     body_highpass_hz: float
     trackside_highpass_hz: float
     trackside: dict[int, tuple[int, ...]]  # sleeper -> accelerometer columns
+    centres: SleeperCentres | None = None
+    prepare_s: float = 0.0
 
     @property
     def recording_id(self) -> str:
@@ -113,7 +119,7 @@ class RecordingResult:
     options: ProcessOptions
     sleepers: pd.DataFrame
     trackside: pd.DataFrame | None
-    sync: ClockSync
+    sync: ClockSync | None  # None: camera-free
     plan: SegmentPlan
     segment_rms_vibration: np.ndarray
     segment_rms_noise: np.ndarray
@@ -145,15 +151,6 @@ def resolve_config(config: RailLdvConfig | str | os.PathLike | None) -> RailLdvC
     return load_config(PROCESS_PRESET if config is None else str(config))
 
 
-def _sync(rec: Recording) -> tuple[ClockSync, str | None]:
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", SyncWarning)
-        sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
-    message = next((str(w.message) for w in caught if issubclass(w.category, SyncWarning)),
-                   None)
-    return sync, message
-
-
 def _check_band(config: RailLdvConfig, fs_hz: float, path: Path) -> None:
     sep = config.separation
     if not sep.f_high_hz < fs_hz / 2:
@@ -168,24 +165,21 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     from railldv.separation.method import minimum_length
 
     path = Path(path)
+    started = time.perf_counter()
     rec = read_recording(path, lazy=True)
     ldv = rec.ldv_velocity
     _check_band(config, ldv.fs_hz, path)
-    sync, sync_warning = _sync(rec)
-    lab = rec.camera_source == "encoder" and rec.encoder is not None
-    centres = lab_centre_times(rec) if lab else sync.camera_to_ldv(rec.camera_sleeper_times_s)
-    if np.any(np.diff(centres) <= 0):
-        raise RecordingError(f"{path}: sleeper centre times do not increase in the LDV clock")
+    found = sleeper_centres(rec, path, options)
+    centres, speeds, sync = found.centre_times_s, found.speeds_m_s, found.sync
+    lab = found.source == "encoder"
     spacing = rec.track.sleeper_spacing_m
-    speeds = sleeper_speeds_m_s(centres, spacing)
-    if not np.all(speeds > 0):
-        raise RecordingError(f"{path}: non-positive speed estimate; check the sleeper times")
     plan = plan_segments(
         centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
         sleeper_width_m=rec.track.sleeper_width_m, sleeper_spacing_m=spacing,
         n_offsets=options.offsets, neighbour_ratio=options.neighbour_ratio,
         min_samples=max(DEFAULT_MIN_SAMPLES, minimum_length(config.separation)))
-    near = (np.zeros(len(centres), bool) if rec.camera_source == "encoder" else
+    near = (np.zeros(len(centres), bool)
+            if lab or rec.ldv_reference_times_s is None else
             near_reference_mask(centres, speeds, rec.ldv_reference_times_s, spacing))
     body = {"auto": rec.body_acceleration is not None, "on": True, "off": False}[
         options.body_correction]
@@ -194,16 +188,17 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
                              "no /ldv/body_acceleration")
     f_low = config.separation.f_low_hz
     return PreparedRecording(
-        path=path, recording=rec, sync=sync, sync_warning=sync_warning,
+        path=path, recording=rec, sync=sync, sync_warning=found.sync_warning,
         centre_times_s=centres, speeds_m_s=speeds, plan=plan,
         speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
-        trackside=_trackside_map(rec))
+        trackside=_trackside_map(rec), centres=found,
+        prepare_s=time.perf_counter() - started)
 
 
 def _trackside_map(rec: Recording) -> dict[int, tuple[int, ...]]:
-    if rec.trackside is None:
+    if rec.trackside is None or not rec.has_camera:  # indices count the camera's sleepers
         return {}
     out: dict[int, list[int]] = {}
     for column, sleeper in enumerate(np.asarray(rec.trackside.sleeper_indices)):
@@ -292,7 +287,9 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
         speed_kmh=prep.speeds_m_s * KMH_PER_MS, rms_vibration=metrics.rms_vibration,
         rms_noise=metrics.rms_noise, snr_db=metrics.snr_db,
         dominant_frequency_hz=blocks.dominant_hz, flags=flags,
-        n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s)
+        n_segments=metrics.n_segments, segment_duration_s=plan.segment_duration_s,
+        passage_confidence=(prep.centres.passage_confidence if prep.centres is not None
+                            else np.full(n, np.nan)))
     ldv = prep.recording.ldv_velocity
     return RecordingResult(
         recording_id=prep.recording_id, source_path=prep.path, config=config,
@@ -322,15 +319,16 @@ def _summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpt
     rec, sync = prep.recording, prep.sync
     uncovered = int(blocks.body_uncovered.sum())
     messages = blocks.messages
+    mode = ("laboratory (encoder)" if prep.lab_mode else
+            "field (camera)" if sync is not None else "field (camera-free)")
     return ProcessingSummary(
-        recording_id=rec.recording_id,
-        mode="laboratory (encoder)" if prep.lab_mode else "field (camera)",
+        recording_id=rec.recording_id, mode=mode,
         n_sleepers=prep.plan.n_sleepers, ldv_fs_hz=rec.ldv_velocity.fs_hz,
         ldv_samples=rec.ldv_velocity.n_samples,
-        sync=SyncSummary(method=sync.method, offset_s=sync.offset_s, drift=sync.drift,
-                         max_abs_residual_s=sync.max_abs_residual_s,
-                         n_references=len(sync.residuals_s),
-                         exceeds_tolerance=sync.exceeds_tolerance, warning=prep.sync_warning),
+        sync=None if sync is None else SyncSummary(
+            method=sync.method, offset_s=sync.offset_s, drift=sync.drift,
+            max_abs_residual_s=sync.max_abs_residual_s, n_references=len(sync.residuals_s),
+            exceeds_tolerance=sync.exceeds_tolerance, warning=prep.sync_warning),
         body_correction=BodyCorrectionSummary(
             used=prep.body_correction, setting=options.body_correction,
             channel_present=rec.body_acceleration is not None,
@@ -343,7 +341,8 @@ def _summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpt
         separation_failures=blocks.n_failures,
         failure_messages=messages,
         spectrum=SpectrumSummary(f_max_hz=spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
-                                 points=options.spectrum_points))
+                                 points=options.spectrum_points),
+        passages=None if prep.centres is None else prep.centres.summary())
 
 
 def process_recording(path: str | os.PathLike,

@@ -96,6 +96,12 @@ def _flag_counts(sleepers: pd.DataFrame) -> pd.DataFrame:
                          for f in QualityFlag])
 
 
+def _clocks(result: Any) -> str:
+    clocks = ("one clock (no camera)" if result.sync is None else result.sync.summary())
+    passages = result.summary.passages
+    return clocks if passages is None else f"{clocks}; {passages.line()}"
+
+
 def write_report(result: Any, folder: Path, paths: dict[str, Path],
                  problems: list[str] = ()) -> Path:
     """``report.html``: summary, figures, per-bin table, flags, metadata, configuration."""
@@ -105,7 +111,7 @@ def write_report(result: Any, folder: Path, paths: dict[str, Path],
     report.paragraph(
         f"{len(frame)} sleepers ({len(ok)} with a result and away from reference objects), "
         f"speed {frame['speed_kmh'].min():.1f}-{frame['speed_kmh'].max():.1f} km/h, median "
-        f"SNR {ok['snr_db'].median():.1f} dB. {summary.mode}; clocks: {result.sync.summary()}; "
+        f"SNR {ok['snr_db'].median():.1f} dB. {summary.mode}; clocks: {_clocks(result)}; "
         f"LDV body-vibration correction: {'on' if summary.body_correction.used else 'off'}; "
         f"weighting: {summary.weighting} ({summary.n_offsets} segment(s) per sleeper).",
         css_class="key")

@@ -35,7 +35,8 @@ _SLEEPERS_DDL = (
     + ", PRIMARY KEY (recording_id, sleeper))"
 )
 # Stores written before the per-recording folder was recorded lack the column.
-_MIGRATIONS = ("ALTER TABLE recordings ADD COLUMN IF NOT EXISTS folder VARCHAR",)
+_MIGRATIONS = ("ALTER TABLE recordings ADD COLUMN IF NOT EXISTS folder VARCHAR",
+               "ALTER TABLE sleepers ADD COLUMN IF NOT EXISTS passage_confidence DOUBLE")
 
 _DUCKDB_MAGIC = b"DUCK"
 _HELD_BY = re.compile(r"Conflicting lock is held in (.+?) \(PID (\d+)\)")

@@ -62,17 +62,24 @@ SLEEPER_COLUMNS: dict[str, str] = {
     "flag_names": "VARCHAR",  # the same, readable: "EDGE|LOW_SNR"
     "n_segments": "INTEGER",  # segments averaged (Section 5.3)
     "segment_duration_s": "DOUBLE",  # d / v
+    # Confidence of the sleeper's passage found in the LDV signal (camera-free
+    # detection; with a camera, of the LDV passage matched to it; NaN: none) [0-1].
+    "passage_confidence": "DOUBLE",
 }
+#: Columns added after results were first stored: filled with NaN when a table lacks them.
+LATER_COLUMNS: tuple[str, ...] = ("passage_confidence",)
 
 def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: Any,
                   rms_vibration: Any, rms_noise: Any, snr_db: Any,
                   dominant_frequency_hz: Any, flags: Any, n_segments: Any,
-                  segment_duration_s: Any) -> pd.DataFrame:
+                  segment_duration_s: Any, passage_confidence: Any = None) -> pd.DataFrame:
     """Build a validated results table for one recording from per-sleeper arrays."""
     columns = {"sleeper": sleeper, "time_s": time_s, "speed_kmh": speed_kmh,
                "rms_vibration": rms_vibration, "rms_noise": rms_noise, "snr_db": snr_db,
                "dominant_frequency_hz": dominant_frequency_hz, "flags": flags,
-               "n_segments": n_segments, "segment_duration_s": segment_duration_s}
+               "n_segments": n_segments, "segment_duration_s": segment_duration_s,
+               "passage_confidence": (np.full(np.size(sleeper), np.nan)
+                                      if passage_confidence is None else passage_confidence)}
     arrays = {k: np.atleast_1d(np.asarray(v)) for k, v in columns.items()}
     lengths = {k: len(v) for k, v in arrays.items()}
     if len(set(lengths.values())) != 1:
@@ -86,6 +93,8 @@ def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: An
 
 def check_sleeper_table(frame: pd.DataFrame) -> pd.DataFrame:
     """Check columns, one recording, unique sleepers; return it in canonical column order."""
+    if any(c not in frame.columns for c in LATER_COLUMNS):
+        frame = frame.assign(**{c: np.nan for c in LATER_COLUMNS if c not in frame.columns})
     missing = [c for c in SLEEPER_COLUMNS if c not in frame.columns]
     if missing:
         raise StoreError(f"results table lacks columns {missing}")

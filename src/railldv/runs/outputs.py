@@ -115,7 +115,8 @@ def run_message(result: Any, fingerprint: str | None) -> str:
     return json.dumps(clean_json({
         "fingerprint": fingerprint, "mode": summary.mode,
         "body_correction": summary.body_correction.used,
-        "weighting": summary.weighting, "sync": result.sync.summary(),
+        "weighting": summary.weighting,
+        "sync": None if result.sync is None else result.sync.summary(),
         "separation_failures": summary.separation_failures,
     }), default=json_default)
 

@@ -4,7 +4,8 @@ Ingredients, each from railldv's own models:
 
 - **speed**: a smooth profile over the sleepers,
   ``v(x) = v_min + (v_max - v_min) (1 - cos(2 pi x / L)) / 2`` (slow at both ends,
-  fastest in the middle of the run of length L); the spot's passage t(x) is its
+  fastest in the middle of the run of length L), or (``speed_profile = "ramp"``)
+  accelerating from v_min to v_max; the spot's passage t(x) is its
   integral (:mod:`railldv.synthetic.parts`);
 - **sleeper vibration** from the track-dynamics simulator: the track of
   ``config`` (``track.n_sleepers`` sleepers, seed ``seed``) is simulated at
@@ -99,8 +100,12 @@ class SynthSpec:
     scattering: SurfaceScattering | None = field(default_factory=SurfaceScattering)
     signal_level: bool = True
     camera: bool = True
+    speed_profile: str = "smooth"  # or "ramp" (parts.speed_profile_m_s)
 
     def check(self) -> None:
+        if self.speed_profile not in ("smooth", "ramp"):
+            raise InvalidParameterError(
+                f"speed_profile must be 'smooth' or 'ramp', got {self.speed_profile!r}")
         if self.n_sleepers < 8:
             raise InvalidParameterError(f"n_sleepers must be >= 8, got {self.n_sleepers}")
         if not 0 < self.speed_min_kmh <= self.speed_max_kmh:
@@ -180,10 +185,12 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
     rng = generator(spec.seed, "synth-recording")
     d_s, d = config.track.sleeper_spacing_m, config.track.sleeper_width_m
     fs = config.ldv.sampling_rate_hz
-    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s, LEAD_PITCHES)
+    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s, LEAD_PITCHES,
+                  profile=spec.speed_profile)
     length = (spec.n_sleepers - 1) * d_s
     pitches = np.arange(-LEAD_PITCHES, spec.n_sleepers + LEAD_PITCHES)
-    pitch_v = speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, pitches * d_s, length)
+    pitch_v = speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, pitches * d_s, length,
+                                spec.speed_profile)
     sim, nearest, templates = _assign(spec, config, pitch_v, rng)
     execution = execution or Execution(workers=1)
     n_tasks = len(sim) + len(pitches)
@@ -258,7 +265,7 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
     centre_x = np.arange(spec.n_sleepers) * d_s
     centre_t = run.time_at(centre_x)
     centre_v = speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, centre_x,
-                                 (spec.n_sleepers - 1) * d_s)
+                                 (spec.n_sleepers - 1) * d_s, spec.speed_profile)
     refs = run.time_at(reference_positions_m(spec.n_sleepers, d_s, spec.n_references))
     clock = camera_clock(rng, centre_t, refs, offset_s=spec.clock_offset_s,
                          drift=spec.clock_drift, camera_jitter_s=spec.camera_jitter_s,

@@ -32,10 +32,20 @@ from railldv.units import KMH_PER_MS
 
 
 def speed_profile_m_s(speed_min_kmh: float, speed_max_kmh: float, x_m: np.ndarray,
-                      length_m: float) -> np.ndarray:
-    """``v(x) = v_min + (v_max - v_min) (1 - cos(2 pi x / L)) / 2`` [m/s]: slow at both ends."""
+                      length_m: float, profile: str = "smooth") -> np.ndarray:
+    """Speed along the run [m/s].
+
+    ``"smooth"``: ``v(x) = v_min + (v_max - v_min) (1 - cos(2 pi x / L)) / 2``, slow at
+    both ends; ``"ramp"``: ``v_min + (v_max - v_min) x / L``, accelerating throughout
+    (held at the end speeds beyond the run).
+    """
     lo, hi = speed_min_kmh / KMH_PER_MS, speed_max_kmh / KMH_PER_MS
-    return lo + (hi - lo) * 0.5 * (1 - np.cos(2 * math.pi * np.asarray(x_m) / length_m))
+    u = np.asarray(x_m) / length_m
+    if profile == "ramp":
+        return lo + (hi - lo) * np.clip(u, 0.0, 1.0)
+    if profile != "smooth":
+        raise ValueError(f"speed profile must be 'smooth' or 'ramp', got {profile!r}")
+    return lo + (hi - lo) * 0.5 * (1 - np.cos(2 * math.pi * u))
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,12 +67,13 @@ class Passage:
 
 
 def passage(speed_min_kmh: float, speed_max_kmh: float, n_sleepers: int,
-            sleeper_spacing_m: float, lead_pitches: int = 3, step_m: float = 1e-3) -> Passage:
+            sleeper_spacing_m: float, lead_pitches: int = 3, step_m: float = 1e-3,
+            profile: str = "smooth") -> Passage:
     """t(x) = integral dx / v(x), from ``lead_pitches`` before sleeper 0 to as many after."""
     length = (n_sleepers - 1) * sleeper_spacing_m
     x = np.arange(-lead_pitches * sleeper_spacing_m, length + lead_pitches * sleeper_spacing_m,
                   step_m)
-    v = speed_profile_m_s(speed_min_kmh, speed_max_kmh, x, length)
+    v = speed_profile_m_s(speed_min_kmh, speed_max_kmh, x, length, profile)
     t = np.concatenate([[0.0], np.cumsum(np.diff(x) * 2 / (v[1:] + v[:-1]))])
     return Passage(x, t)
 

@@ -106,6 +106,8 @@ class SimpleFieldSpec:
     camera: bool = True
     #: With ``scattering``: write the detector's signal strength as /ldv/signal_level.
     signal_level: bool = True
+    #: "smooth" (slow-fast-slow) or "ramp" (accelerating), :func:`speed_profile_m_s`.
+    speed_profile: str = "smooth"
 
 
 def _resonance(x: np.ndarray, f_hz: float, fs_hz: float, zeta: float) -> np.ndarray:
@@ -123,7 +125,8 @@ def _resonant_process(rng: np.random.Generator, n: int, f_hz: float, fs_hz: floa
 
 
 def _speed_profile(spec: SimpleFieldSpec, x_m: np.ndarray, length_m: float) -> np.ndarray:
-    return speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, x_m, length_m)
+    return speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, x_m, length_m,
+                             spec.speed_profile)
 
 
 def _noise_bank(config: RailLdvConfig, spec: SimpleFieldSpec) -> tuple[np.ndarray, list]:
@@ -156,7 +159,8 @@ def _field_parts(spec: SimpleFieldSpec, cfg: RailLdvConfig,
     d_s, d, fs = spec.sleeper_spacing_m, spec.sleeper_width_m, spec.fs_hz
     length = (spec.n_sleepers - 1) * d_s
     # 3 pitches of lead-in and run-out around the sleepers.
-    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s)
+    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s,
+                  profile=spec.speed_profile)
     x_grid, t_grid = run.x_grid, run.t_grid
     n = int(t_grid[-1] * fs)
     t = np.arange(n) / fs

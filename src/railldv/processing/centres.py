@@ -1,0 +1,149 @@
+"""Where each sleeper's centre time (LDV clock) and speed come from: camera or LDV signal.
+
+- **camera** (field): the camera's sleeper times through the clock fit from the
+  reference objects (:func:`railldv.processing.sync.synchronise`); speeds from
+  successive centres and d_s;
+- **encoder** (laboratory): the times recomputed from ``/encoder/angle_rad``;
+- **ldv** (camera-free): the sleeper passages found in the LDV channel itself
+  (:func:`railldv.processing.passages.find_passages`), with a confidence per sleeper.
+
+``process.sleeper_source = "auto"`` uses the camera when the recording has one
+and the LDV signal otherwise. With a camera and ``process.passage_check`` the
+camera-free detection runs as well and :class:`SleeperCentres` carries its
+agreement with the camera (both are reported).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from railldv.errors import InputSignalError, RecordingError
+from railldv.processing.lab import lab_centre_times
+from railldv.processing.options import ProcessOptions
+from railldv.processing.passages import (
+    PassageAgreement,
+    SleeperPassages,
+    compare_passages,
+    find_passages,
+)
+from railldv.processing.speed import sleeper_speeds_m_s
+from railldv.processing.summary import PassageSummary
+from railldv.processing.sync import ClockSync, SyncWarning, synchronise
+from railldv.recording import Recording
+
+
+@dataclass(frozen=True, eq=False)
+class SleeperCentres:
+    """Centres [s, LDV clock] and speeds [m/s] used, and the camera-free detection's outcome.
+
+    ``passage_confidence`` is, per sleeper used, the confidence of the LDV-found
+    passage (matched to the camera's sleeper with a camera; NaN where none matched
+    or the detection did not run).
+    """
+
+    source: str  # "camera", "encoder" or "ldv"
+    centre_times_s: np.ndarray
+    speeds_m_s: np.ndarray
+    sync: ClockSync | None
+    sync_warning: str | None
+    passages: SleeperPassages | None
+    agreement: PassageAgreement | None
+    passage_message: str | None
+    passage_confidence: np.ndarray
+    detection_s: float
+
+    def summary(self) -> PassageSummary:
+        p, a = self.passages, self.agreement
+        return PassageSummary(
+            source=self.source, detected=p is not None, message=self.passage_message,
+            n_found=0 if p is None else p.n_sleepers,
+            pattern_z=None if p is None else p.pattern_z,
+            median_confidence=None if p is None else float(np.median(p.confidence)),
+            used_signal_level=False if p is None else p.used_signal_level,
+            feature_weights=None if p is None else p.feature_weights,
+            camera_sleepers=None if a is None else a.n_reference,
+            camera_found_fraction=None if a is None else a.found_fraction,
+            camera_extra=None if a is None else a.n_extra,
+            median_abs_time_difference_s=None if a is None else a.median_abs_time_error_s,
+            p95_abs_time_difference_s=None if a is None else a.p95_abs_time_error_s,
+            median_abs_speed_difference=None if a is None else a.median_abs_speed_error,
+            p95_abs_speed_difference=None if a is None else a.p95_abs_speed_error,
+            detection_s=self.detection_s)
+
+
+def camera_sync(rec: Recording) -> tuple[ClockSync, str | None]:
+    """The clock fit from the reference objects, and its warning (if any) as text."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SyncWarning)
+        sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
+    message = next((str(w.message) for w in caught if issubclass(w.category, SyncWarning)),
+                   None)
+    return sync, message
+
+
+def _detect(rec: Recording) -> tuple[SleeperPassages | None, str | None, float]:
+    start = time.perf_counter()
+    try:
+        found = find_passages(rec.ldv_velocity, rec.track.sleeper_spacing_m,
+                              rec.track.sleeper_width_m, signal_level=rec.signal_level)
+    except InputSignalError as exc:
+        return None, str(exc), time.perf_counter() - start
+    return found, None, time.perf_counter() - start
+
+
+def _matched_confidence(centres: np.ndarray, speeds: np.ndarray,
+                        found: SleeperPassages) -> np.ndarray:
+    """Confidence of the LDV passage within a quarter pitch of each centre (else NaN)."""
+    t = found.centre_times_s
+    right = np.searchsorted(t, centres).clip(1, len(t) - 1)
+    nearest = np.where(np.abs(t[right - 1] - centres) <= np.abs(t[right] - centres),
+                       right - 1, right)
+    close = np.abs(t[nearest] - centres) <= 0.25 * np.gradient(centres)
+    return np.where(close, found.confidence[nearest], np.nan)
+
+
+def sleeper_centres(rec: Recording, path: Path, options: ProcessOptions) -> SleeperCentres:
+    """Centres and speeds of ``rec``'s sleepers by ``options.sleeper_source`` (module doc).
+
+    Raises
+    ------
+    RecordingError
+        ``sleeper_source = "camera"`` without a camera; camera-free detection finds
+        no sleeper pattern; centres that do not increase or speeds <= 0.
+    """
+    source = options.sleeper_source
+    if source == "auto":
+        source = "camera" if rec.has_camera else "ldv"
+    if source == "camera" and not rec.has_camera:
+        raise RecordingError(f"{path}: process.sleeper_source = 'camera' but the recording "
+                             "has no /camera group; use 'auto' or 'ldv' (camera-free)")
+    spacing = rec.track.sleeper_spacing_m
+    if source == "ldv":
+        found, message, seconds = _detect(rec)
+        if found is None:
+            raise RecordingError(f"{path}: camera-free mode: {message}")
+        return SleeperCentres("ldv", found.centre_times_s, found.speeds_m_s, None, None,
+                              found, None, None, found.confidence, seconds)
+    lab = rec.camera_source == "encoder" and rec.encoder is not None
+    sync, sync_warning = camera_sync(rec)
+    centres = lab_centre_times(rec) if lab else sync.camera_to_ldv(rec.camera_sleeper_times_s)
+    if np.any(np.diff(centres) <= 0):
+        raise RecordingError(f"{path}: sleeper centre times do not increase in the LDV clock")
+    speeds = sleeper_speeds_m_s(centres, spacing)
+    if not np.all(speeds > 0):
+        raise RecordingError(f"{path}: non-positive speed estimate; check the sleeper times")
+    found, message, seconds, agreement = None, None, 0.0, None
+    confidence = np.full(len(centres), np.nan)
+    if options.passage_check and not lab:
+        found, message, seconds = _detect(rec)
+        if found is not None:
+            agreement = compare_passages(found.centre_times_s, found.speeds_m_s, centres,
+                                         speeds)
+            confidence = _matched_confidence(centres, speeds, found)
+    return SleeperCentres("encoder" if lab else "camera", centres, speeds, sync, sync_warning,
+                          found, agreement, message, confidence, seconds)
