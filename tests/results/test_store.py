@@ -50,7 +50,9 @@ def test_files_hold_the_rows_config_and_version(tmp_path):
     out = tmp_path / "out" / "rec-A"
     back = pd.read_parquet(out / "sleepers.parquet")
     pd.testing.assert_frame_equal(back, frame)
-    csv = pd.read_csv(out / "sleepers.csv", keep_default_na=False)  # '' = no flags
+    # '' = no flags; an empty passage_confidence is NaN (no camera-free detection)
+    csv = pd.read_csv(out / "sleepers.csv", keep_default_na=False,
+                      na_values={"passage_confidence": [""]})
     pd.testing.assert_frame_equal(csv.astype(back.dtypes), back)
     assert list(back.columns) == list(SLEEPER_COLUMNS)
     assert back.loc[5, "flag_names"] == "LOW_SNR"

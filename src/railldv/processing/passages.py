@@ -26,18 +26,22 @@ sleeper indicator s:
    (d / d_s * P) minus its mean over the pitch around t;
 3. the sleeper centres are the best chain of peaks of o spaced by about P (dynamic
    programming, Ellis 2007), refined to sub-frame by a parabola through the peak;
+   the period is then re-estimated from the chain's own intervals (median of 5)
+   and the chain tracked again, three times, which follows accelerating and
+   braking trains;
 4. each sleeper's detection statistic z is its contrast over the noise of the
    contrast (from the frame-to-frame scatter of s); its confidence is
    Phi(z - 3) (0.5 at three noise sigmas, 0.98 at five).
 
-Without a sleeper pattern (pure noise, a wrong spacing, a stationary train) a
-chain of noise maxima still has a positive z (it is selected), but the frames
-midway between its members are not selected and show no ballast: when the
+Without a sleeper pattern (pure noise, a stationary train, slab track) a chain
+of noise maxima still has a positive z (it is selected), but the frames midway
+between its members are not selected and show no ballast: when the
 median of the negated contrast there (``pattern_z``) is below
 ``min_pattern_z`` (4 noise sigmas), :func:`find_passages` raises
 :class:`InputSignalError` instead of returning sleepers. Speeds follow from the
 centres and d_s (a Savitzky-Golay derivative of the centre times over 9 sleepers,
-:func:`smoothed_speeds_m_s`).
+:func:`smoothed_speeds_m_s`). The spacing d_s is an input: a wrong d_s scales the
+speeds by the same factor and cannot be told from the signal.
 """
 
 from __future__ import annotations

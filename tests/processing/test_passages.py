@@ -1,0 +1,144 @@
+"""Camera-free sleeper detection (processing.passages) and the scattering it rests on."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from railldv.config import load_config
+from railldv.errors import InputSignalError
+from railldv.processing.passage_kernels import track_beats
+from railldv.processing.passages import (
+    compare_passages,
+    find_passages,
+    smoothed_speeds_m_s,
+)
+from railldv.recording import Channel
+from railldv.rng import generator
+from railldv.speckle.surface import SurfaceScattering, fading, on_sleeper, surface_signal
+from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
+
+SPACING, WIDTH = 0.6, 0.22
+
+
+def _recording(lo: float, hi: float, seed: int, n: int = 36, **kw):
+    spec = SimpleFieldSpec(n_sleepers=n, speed_min_kmh=lo, speed_max_kmh=hi, seed=seed,
+                           noise_bins=1 if lo == hi else 3, noise_bank_pitches=3,
+                           body_vibration=False, scattering=SurfaceScattering(),
+                           camera=False, recording_id=f"cf-{lo:g}-{hi:g}-{seed}", **kw)
+    return simple_field_recording(spec)
+
+
+@pytest.fixture(scope="module")
+def constant():
+    return _recording(25.0, 25.0, seed=41)
+
+
+@pytest.fixture(scope="module")
+def varying():
+    return _recording(6.0, 28.0, seed=42, n=48)
+
+
+def _accuracy(rec, level: bool):
+    found = find_passages(rec.ldv_velocity, SPACING, WIDTH,
+                          signal_level=rec.signal_level if level else None)
+    truth_t = np.asarray(rec.truth["ldv_sleeper_times_s"])
+    truth_v = np.asarray(rec.truth["speed_kmh"]) / 3.6
+    return found, compare_passages(found.centre_times_s, found.speeds_m_s, truth_t, truth_v)
+
+
+@pytest.mark.parametrize("level", [True, False])
+@pytest.mark.parametrize("case", ["constant", "varying"])
+def test_sleepers_found_with_the_issue_accuracy(case, level, request):
+    rec = request.getfixturevalue(case)
+    assert not rec.has_camera
+    found, acc = _accuracy(rec, level)
+    assert acc.found_fraction >= 0.97
+    assert acc.n_extra == 0
+    assert acc.median_abs_time_error_s < 5e-3
+    assert acc.median_abs_speed_error < 0.03
+    assert found.used_signal_level is level
+    # The pattern stands well above the refusal threshold (pure noise gives about 2).
+    assert found.pattern_z > 5
+    assert np.median(found.confidence) > 0.97
+
+
+def test_signal_level_sharpens_the_centres(constant):
+    _, with_level = _accuracy(constant, True)
+    _, without = _accuracy(constant, False)
+    assert with_level.median_abs_time_error_s < without.median_abs_time_error_s
+
+
+@pytest.fixture(scope="module")
+def pure_noise():
+    from railldv.speckle import simulate_speckle
+
+    return simulate_speckle(load_config("ballasted"), 15.0, 4.0, fs_hz=100e3, seed=9,
+                            task="no-sleepers").astype(np.float32)
+
+
+@pytest.mark.parametrize("level", [False, True])
+def test_pure_noise_is_refused_not_sleepers(level, pure_noise):
+    noise = pure_noise
+    rng = generator(9, "no-sleepers-level")
+    lv = Channel(np.clip(0.5 + 0.1 * rng.standard_normal(noise.size), 0, 1).astype(np.float32),
+                 100e3, "1") if level else None
+    with pytest.raises(InputSignalError, match="no sleeper pattern"):
+        find_passages(Channel(noise, 100e3, "m/s"), SPACING, WIDTH, signal_level=lv)
+
+
+def test_beat_tracker_recovers_a_pulse_train_with_changing_period():
+    # Pulses at a period growing from 40 to 60 frames, with small noise.
+    gaps = np.linspace(40, 60, 30)
+    pulses = np.rint(20 + np.concatenate([[0], np.cumsum(gaps)])).astype(int)
+    strength = 0.05 * generator(1, "beats").standard_normal(pulses[-1] + 30)
+    strength[pulses] += 1.0
+    period = np.interp(np.arange(strength.size), pulses[1:], gaps)
+    assert np.array_equal(track_beats(strength, period, 5.0), pulses)
+
+
+def test_speeds_exact_for_a_quadratic_time_per_sleeper():
+    i = np.arange(30.0)
+    t = 1.0 + 0.05 * i + 4e-4 * i**2  # decelerating
+    expected = SPACING / (0.05 + 8e-4 * i)
+    assert np.allclose(smoothed_speeds_m_s(t, SPACING), expected, rtol=1e-9)
+
+
+def test_compare_passages_counts_misses_extras_and_offsets():
+    ref = np.arange(20) * 0.1
+    v = np.full(20, 6.0)
+    found = np.delete(ref + 0.004, 7)
+    found = np.sort(np.append(found, 1.25))  # one miss, one extra between two sleepers
+    a = compare_passages(found, np.full(found.size, 6.6), ref, v)
+    assert a.n_found == 19 and a.found_fraction == pytest.approx(0.95)
+    assert a.n_extra == 1
+    assert a.median_abs_time_error_s == pytest.approx(0.004)
+    assert a.median_abs_speed_error == pytest.approx(0.1)
+
+
+def test_fading_is_fully_developed_speckle():
+    intensity = fading(generator(3, "fading"), 400_000, 4.5e-5, 100e3)
+    assert intensity.mean() == pytest.approx(1.0, rel=0.03)
+    # Exponential: variance = mean^2, P(I < 0.1) = 1 - exp(-0.1).
+    assert intensity.var() == pytest.approx(1.0, rel=0.08)
+    assert np.mean(intensity < 0.1) == pytest.approx(1 - math.exp(-0.1), rel=0.05)
+
+
+def test_dropouts_follow_the_mean_return():
+    s = SurfaceScattering(sleeper_texture_sigma=0.0, ballast_texture_sigma=0.0)
+    n = 300_000
+    rng = generator(4, "dropouts")
+    for mean in (s.sleeper_return, s.ballast_return):
+        out = surface_signal(rng, np.full(n, mean), 4.5e-5, 100e3, 1550e-9, s)
+        expected = 1 - math.exp(-s.dropout_intensity / mean)
+        assert np.mean(out.dropped) == pytest.approx(expected, rel=0.1)
+        assert np.all(out.spikes_m_s[~out.dropped] == 0)
+        # The largest spike is a pi/2 phase step per sample.
+        assert np.abs(out.spikes_m_s).max() <= 1550e-9 / (4 * math.pi) * math.pi / 2 * 100e3
+
+
+def test_on_sleeper_marks_the_sleeper_width():
+    x = np.array([0.0, 0.109, 0.111, 0.3, 0.6 - 0.109, 1.2 + 0.05])
+    assert on_sleeper(x, SPACING, WIDTH).tolist() == [True, True, False, False, True, True]
