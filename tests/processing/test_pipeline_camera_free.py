@@ -1,0 +1,113 @@
+"""``railldv process`` without a camera, and the camera-free check beside a camera."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from railldv.config import load_config
+from railldv.errors import RecordingError
+from railldv.io import read_recording, write_recording
+from railldv.processing.pipeline import process_recording
+from railldv.recording import Channel
+from railldv.speckle.surface import SurfaceScattering
+from railldv.synthetic.parts import without_camera
+from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
+
+N = 30
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("camera-free")
+    spec = SimpleFieldSpec(n_sleepers=N, speed_min_kmh=8.0, speed_max_kmh=24.0, seed=51,
+                           noise_bins=3, noise_bank_pitches=3, scattering=SurfaceScattering(),
+                           recording_id="with-camera")
+    rec = simple_field_recording(spec)
+    camera = write_recording(folder / "camera.h5", rec)
+    rec.recording_id = "no-camera"
+    free = write_recording(folder / "free.h5", without_camera(rec))
+    return camera, free
+
+
+def test_recording_without_camera_round_trips(files):
+    _, free = files
+    with h5py.File(free, "r") as f:
+        assert "camera" not in f and "reference_times_s" not in f["ldv"]
+        assert f["ldv/signal_level"].attrs["units"] == "1"
+    rec = read_recording(free, lazy=False)
+    assert not rec.has_camera and rec.n_sleepers == 0
+    assert rec.signal_level.n_samples == rec.ldv_velocity.n_samples
+
+
+def test_signal_level_must_share_the_velocity_samples(files, tmp_path):
+    rec = read_recording(files[1], lazy=False)
+    rec.signal_level = Channel(np.asarray(rec.signal_level.data)[:-5], 100e3, "1")
+    with pytest.raises(RecordingError, match="signal_level: must share"):
+        write_recording(tmp_path / "bad.h5", rec)
+
+
+def test_camera_free_processing_matches_the_truth(files):
+    camera, free = files
+    result = process_recording(free)
+    truth = read_recording(camera, lazy=False).truth
+    s = result.summary
+    assert s.mode == "field (camera-free)" and s.sync is None and result.sync is None
+    assert s.passages.source == "ldv" and s.passages.used_signal_level
+    frame = result.sleepers
+    t_true = np.asarray(truth["ldv_sleeper_times_s"])
+    nearest = np.abs(frame["time_s"].to_numpy()[:, None] - t_true[None, :]).argmin(axis=0)
+    err = frame["time_s"].to_numpy()[nearest] - t_true
+    assert np.median(np.abs(err)) < 5e-3
+    speed = frame["speed_kmh"].to_numpy()[nearest] / np.asarray(truth["speed_kmh"])
+    assert np.median(np.abs(speed - 1)) < 0.03
+    assert np.all(frame["passage_confidence"].between(0, 1))
+    # SNR of the camera-free run agrees with the truth on the same sleepers.
+    assert abs(np.median(frame["snr_db"].to_numpy()[nearest] - truth["snr_db_weighted"])) < 3
+
+
+def test_camera_run_reports_agreement_with_camera_free(files):
+    camera, _ = files
+    result = process_recording(camera)
+    p = result.summary.passages
+    assert result.summary.mode == "field (camera)" and p.source == "camera" and p.detected
+    assert p.camera_sleepers == N and p.camera_found_fraction >= 0.97
+    assert p.median_abs_time_difference_s < 5e-3 and p.median_abs_speed_difference < 0.03
+    assert "camera-free check found" in p.line()
+    assert result.sleepers["passage_confidence"].notna().mean() >= 0.97
+    free = process_recording(camera, options={"sleeper_source": "ldv"})
+    # Same sleepers found either way: the camera-free run's SNR of each camera sleeper agrees.
+    t_free = free.sleepers["time_s"].to_numpy()
+    t_cam = result.sleepers["time_s"].to_numpy()
+    match = np.abs(t_free[:, None] - t_cam[None, :]).argmin(axis=0)
+    diff = free.sleepers["snr_db"].to_numpy()[match] - result.sleepers["snr_db"].to_numpy()
+    assert np.median(np.abs(diff)) < 1.0
+    off = process_recording(camera, options={"passage_check": False})
+    assert not off.summary.passages.detected and off.sleepers["passage_confidence"].isna().all()
+
+
+def test_camera_source_without_camera_is_an_error(files):
+    with pytest.raises(RecordingError, match="no /camera group"):
+        process_recording(files[1], options={"sleeper_source": "camera"})
+
+
+def test_no_sleeper_pattern_fails_with_one_line(files, tmp_path):
+    from railldv.speckle import simulate_speckle
+
+    rec = read_recording(files[1], lazy=False)
+    noise = simulate_speckle(load_config("ballasted"), 15.0, 3.0, fs_hz=100e3, seed=2,
+                             task="no-pattern")
+    rec.ldv_velocity = Channel(noise.astype(np.float32), 100e3, "m/s")
+    rec.signal_level = None
+    rec.body_acceleration = None
+    path = write_recording(tmp_path / "noise.h5", rec)
+    with pytest.raises(RecordingError, match="camera-free mode: no sleeper pattern"):
+        process_recording(path)
+    proc = subprocess.run([sys.executable, "-m", "railldv", "process", str(path), "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert "no sleeper pattern" in proc.stderr and "Traceback" not in proc.stderr
