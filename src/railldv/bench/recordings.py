@@ -11,6 +11,10 @@ one BLAS thread):
   time per 60 s of recording (goal: under 10 s with the default weighting);
 - the separation alone on the same segments (batch calls), to show how much of
   the time is the separation itself;
+- camera-free detection (:func:`railldv.processing.passages.find_passages`):
+  the pipeline with the default camera-free check beside the pipeline without
+  it (goal: detection adds < 10 %), and the camera-free pipeline (sleepers
+  from the LDV signal) beside the camera pipeline;
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
   velocity integrated by one FFT over the whole record, every segment
@@ -35,9 +39,11 @@ BASELINE_SLEEPERS = 60
 
 def _recording(folder: Path, n_sleepers: int) -> Path:
     from railldv.io import write_recording
+    from railldv.speckle.surface import SurfaceScattering
     from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
 
-    spec = SimpleFieldSpec(n_sleepers=n_sleepers, recording_id=f"bench-{n_sleepers}")
+    spec = SimpleFieldSpec(n_sleepers=n_sleepers, recording_id=f"bench-{n_sleepers}",
+                           scattering=SurfaceScattering())
     return write_recording(folder / "bench.h5", simple_field_recording(spec))
 
 
@@ -102,6 +108,11 @@ def run(quick: bool = False) -> list[BenchRow]:
                 path, cfg, execution=serial, weighting=w), repeat=1, min_total_s=0.0)
             results[weighting] = seconds
         sep_s = best_time(lambda: _separation_only(path, cfg, prep), repeat=1, min_total_s=0.0)
+        passages = {name: best_time(lambda o=opts: process_recording(
+            path, cfg, execution=serial, options=o), repeat=1, min_total_s=0.0)
+            for name, opts in (("no check", {"passage_check": False}),
+                               ("camera-free", {"sleeper_source": "ldv"}))}
+        detect_s = best_time(lambda: _detect(path), repeat=3, min_total_s=0.0)
         subset = range(n_sleepers // 2 - BASELINE_SLEEPERS // 2,
                        n_sleepers // 2 + BASELINE_SLEEPERS // 2)
         base_s = best_time(lambda: _baseline(path, cfg, prep, subset), repeat=1,
@@ -129,4 +140,37 @@ def run(quick: bool = False) -> list[BenchRow]:
         notes=f"{100 * sep_s / results['gaussian']:.0f} % of the pipeline time; "
               f"60 s of recording in {60 * sep_s / duration_s:.1f} s",
         extra={"seconds_per_60s": 60 * sep_s / duration_s}))
+    rows += _passage_rows(n_sleepers, n_samples, results["gaussian"], passages, detect_s)
     return rows
+
+
+def _detect(path: Path) -> None:
+    from railldv.io import read_recording
+    from railldv.processing.passages import find_passages
+
+    rec = read_recording(path, lazy=True)
+    find_passages(rec.ldv_velocity, rec.track.sleeper_spacing_m, rec.track.sleeper_width_m,
+                  signal_level=rec.signal_level)
+
+
+def _passage_rows(n_sleepers: int, n_samples: int, with_check_s: float,
+                  passages: dict[str, float], detect_s: float) -> list[BenchRow]:
+    plain = passages["no check"]
+    added = 100 * (with_check_s - plain) / plain
+    return [
+        BenchRow(suite="recordings", name="pipeline with the camera-free check (default)",
+                 throughput=n_sleepers / with_check_s, unit="sleepers/s",
+                 baseline=n_sleepers / plain, baseline_name="pipeline without the check",
+                 seconds=with_check_s,
+                 notes=f"the check adds {added:.1f} % (goal < 10 %); detection alone "
+                       f"{detect_s:.2f} s = {100 * detect_s / plain:.1f} % of the pipeline, "
+                       f"{n_samples / detect_s / 1e6:.1f} M LDV samples/s",
+                 extra={"added_percent": added, "detect_s": detect_s,
+                        "detect_share_percent": 100 * detect_s / plain}),
+        BenchRow(suite="recordings", name="pipeline, camera-free (sleepers from the LDV)",
+                 throughput=n_sleepers / passages["camera-free"], unit="sleepers/s",
+                 baseline=n_sleepers / plain, baseline_name="camera pipeline without the check",
+                 seconds=passages["camera-free"],
+                 notes="the track continues past the camera's sleepers, so the LDV finds a "
+                       "few more at both ends"),
+    ]

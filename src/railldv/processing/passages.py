@@ -5,7 +5,7 @@ sleeper vibrates with the sleeper, so the LDV signal changes at every sleeper
 edge and the change repeats at the pitch frequency v / d_s. Per frame of
 ``frame_s`` (1 ms) three features are taken (:func:`frame_features`):
 
-- **jumps**: log of the mean |sample-to-sample change|; the demodulator's
+- **jumps**: log of the mean sqrt|sample-to-sample change|; the demodulator's
   dropouts (random phase steps) are more frequent over the darker ballast;
 - **vibration**: log of the squared change of the frame medians (a
   spike-robust low-pass): the sleeper's structural vibration while the spot is on it;
@@ -236,8 +236,17 @@ def _detect(z: np.ndarray, weights: np.ndarray, frame_s: float, spacing_m: float
     stat = o[peaks] / sigma
     # Between two sleepers lies ballast: a strongly negative contrast there is what a
     # chain of noise maxima lacks (its midpoints are not selected, so they sit near 0).
+    # The ballast window spans 80 % of the gap between the sleepers.
     mid = np.rint(0.5 * (peaks[1:] + peaks[:-1])).astype(np.int64)
-    ballast = -o[mid] / (0.5 * (sigma[1:] + sigma[:-1])) if mid.size else np.zeros(1)
+    if not mid.size:
+        return _refine(o, peaks), stat, period, np.zeros(1)
+    cumsum = np.concatenate([[0.0], np.cumsum(s)])
+    p_mid = period[mid]
+    gap = np.maximum(np.rint(0.4 * (1 - duty) * p_mid), 1).astype(np.int64)
+    whole = np.maximum(np.rint(0.5 * p_mid), 1).astype(np.int64)
+    contrast = box_mean(cumsum, mid, gap) - box_mean(cumsum, mid, whole)
+    sigma_b = noise * np.sqrt(np.maximum(1 / (2 * gap + 1) - 1 / (2 * whole + 1), 0))
+    ballast = -contrast / np.where(sigma_b > 0, sigma_b, np.inf)
     return _refine(o, peaks), stat, period, ballast
 
 
