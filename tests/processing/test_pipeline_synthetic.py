@@ -63,3 +63,31 @@ def test_pipeline_on_the_simulated_recording(synth):
     # The level of the SNR is right to within a few dB (it is about -18 dB here: the
     # simulated sleeper moves ~1 mm/s under 4-7 mm/s of speckle noise).
     assert abs(np.median(frame["snr_db"] - truth["snr_db_weighted"])) < 3.0
+    # The camera-free check (track-dynamics recording: an independent generator) agrees.
+    passages = result.summary.passages
+    assert passages.source == "camera" and passages.used_signal_level
+    assert passages.camera_found_fraction >= 0.97 and passages.camera_extra == 0
+    assert passages.median_abs_time_difference_s < 5e-3
+    assert passages.median_abs_speed_difference < 0.03
+
+
+def test_synth_recording_without_camera_processes_camera_free(tmp_path):
+    out = tmp_path / "free.h5"
+    proc = subprocess.run(
+        [sys.executable, "-m", "railldv", "synth-recording", "--sleepers", "14", "--speeds",
+         "10:20", "--sim-speeds", "1", "--seed", "8", "--no-camera", "--profile", "ramp",
+         "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "no camera, signal level" in proc.stdout
+    rec = read_recording(out, lazy=False)
+    assert not rec.has_camera and rec.signal_level is not None
+    speed = np.asarray(rec.truth["speed_kmh"])
+    assert speed[0] == pytest.approx(10.0) and speed[-1] == pytest.approx(20.0)
+    assert np.all(np.diff(speed) > 0)  # ramp: accelerating throughout
+    result = process_recording(out, "ballasted")
+    assert result.summary.mode == "field (camera-free)"
+    t = result.sleepers["time_s"].to_numpy()
+    true_t = np.asarray(rec.truth["ldv_sleeper_times_s"])
+    err = np.min(np.abs(t[:, None] - true_t[None, :]), axis=0)
+    assert np.mean(err < 0.25 * np.gradient(true_t)) >= 0.97
+    assert np.median(err) < 5e-3

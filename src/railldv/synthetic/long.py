@@ -14,7 +14,11 @@ d around its centre) a sine of the sleeper's own frequency, amplitude and
 phase; between sleepers a weaker 60 Hz ballast motion; speckle noise from one
 ``simulate_speckle`` bank at v_mean, read from a random offset per chunk and
 scaled by v(t) / v_mean; a camera clock with offset and drift; reference
-objects at a few sleeper midpoints. No body or trackside channels.
+objects at a few sleeper midpoints. No body or trackside channels. With
+``scattering`` the sleeper/ballast scattering of :mod:`railldv.speckle.surface`
+adds dropout spikes (per chunk, from the chunk's own stream) and the signal
+level is a second generated channel (``/ldv/signal_level``); ``camera=False``
+leaves out the camera and the references.
 """
 
 from __future__ import annotations
@@ -27,8 +31,15 @@ import numpy as np
 
 from railldv.config import PROCESS_PRESET, load_config
 from railldv.errors import InvalidParameterError
-from railldv.recording import SAMPLE_CHUNK_ROWS, Channel, Recording, TrackGeometry
+from railldv.recording import (
+    LEVEL_UNITS,
+    SAMPLE_CHUNK_ROWS,
+    Channel,
+    Recording,
+    TrackGeometry,
+)
 from railldv.rng import generator
+from railldv.speckle.surface import SurfaceScattering
 from railldv.units import KMH_PER_MS
 
 #: Sleepers of lead-in before the first camera sleeper.
@@ -54,6 +65,8 @@ class LongFieldSpec:
     n_references: int = 5
     recording_id: str = "long-field"
     seed: int = 0
+    scattering: SurfaceScattering | None = None
+    camera: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.duration_s) and self.duration_s >= 5.0):
@@ -100,7 +113,7 @@ class GeneratedSignal:
             0.5 * rng.standard_normal(self.n_sleepers))
         self.phase = rng.uniform(0, 2 * math.pi, self.n_sleepers)
         self._bank: np.ndarray | None = None
-        self._cached: tuple[int, np.ndarray] | None = None
+        self._cached: tuple[int, np.ndarray, np.ndarray | None] | None = None
 
     def __len__(self) -> int:
         return self.shape[0]
@@ -117,8 +130,18 @@ class GeneratedSignal:
 
     def chunk(self, c: int) -> np.ndarray:
         """Samples of generation chunk ``c`` (``SAMPLE_CHUNK_ROWS`` rows, the last shorter)."""
+        return self._chunk(c)[0]
+
+    def level_chunk(self, c: int) -> np.ndarray:
+        """Signal level of generation chunk ``c`` (needs ``spec.scattering``)."""
+        level = self._chunk(c)[1]
+        if level is None:
+            raise InvalidParameterError("this long recording has no scattering model")
+        return level
+
+    def _chunk(self, c: int) -> tuple[np.ndarray, np.ndarray | None]:
         if self._cached is not None and self._cached[0] == c:
-            return self._cached[1]
+            return self._cached[1], self._cached[2]
         spec, m = self.spec, self.motion
         lo = c * SAMPLE_CHUNK_ROWS
         hi = min(lo + SAMPLE_CHUNK_ROWS, self.shape[0])
@@ -135,23 +158,53 @@ class GeneratedSignal:
         bank = self._noise_bank()
         start = int(generator(spec.seed, "long-field", "noise", c).integers(0, bank.size))
         out += bank[(start + np.arange(hi - lo)) % bank.size] * (m.v(t) / m.v0)
+        level = None
+        if spec.scattering is not None:
+            from railldv.synthetic.parts import ldv_surface
+
+            surface = ldv_surface(m.x(t), m.v(t), spec.fs_hz, spec.sleeper_spacing_m,
+                                  spec.sleeper_width_m, load_config(PROCESS_PRESET).speckle,
+                                  spec.scattering, spec.seed, "long-field", c)
+            out += surface.spikes_m_s
+            level = surface.level
         data = out.astype(np.float32)
-        self._cached = (c, data)
-        return data
+        self._cached = (c, data, level)
+        return data, level
 
     def __getitem__(self, key: Any) -> np.ndarray:
-        if not isinstance(key, slice):
-            raise TypeError("GeneratedSignal supports slices only")
-        lo, hi, step = key.indices(self.shape[0])
-        if step != 1:
-            raise TypeError("GeneratedSignal supports unit-step slices only")
-        if hi <= lo:
-            return np.zeros(0, self.dtype)
-        first, last = lo // SAMPLE_CHUNK_ROWS, (hi - 1) // SAMPLE_CHUNK_ROWS
-        pieces = [self.chunk(c) for c in range(first, last + 1)]
-        whole = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
-        off = first * SAMPLE_CHUNK_ROWS
-        return whole[lo - off: hi - off]
+        return _slice(self.chunk, self.shape[0], self.dtype, key)
+
+
+def _slice(chunk: Any, n: int, dtype: np.dtype, key: Any) -> np.ndarray:
+    """Samples ``key`` (a unit-step slice) from the generation chunks ``chunk(c)``."""
+    if not isinstance(key, slice):
+        raise TypeError("generated channels support slices only")
+    lo, hi, step = key.indices(n)
+    if step != 1:
+        raise TypeError("generated channels support unit-step slices only")
+    if hi <= lo:
+        return np.zeros(0, dtype)
+    first, last = lo // SAMPLE_CHUNK_ROWS, (hi - 1) // SAMPLE_CHUNK_ROWS
+    pieces = [chunk(c) for c in range(first, last + 1)]
+    whole = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
+    off = first * SAMPLE_CHUNK_ROWS
+    return whole[lo - off: hi - off]
+
+
+class GeneratedLevel:
+    """The signal level of a :class:`GeneratedSignal` as a read-only array-like."""
+
+    def __init__(self, signal: GeneratedSignal) -> None:
+        self.signal = signal
+        self.shape = signal.shape
+        self.dtype = np.dtype(np.float32)
+        self.ndim = 1
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, key: Any) -> np.ndarray:
+        return _slice(self.signal.level_chunk, self.shape[0], self.dtype, key)
 
 
 def long_field_recording(spec: LongFieldSpec | None = None) -> Recording:
@@ -164,7 +217,7 @@ def long_field_recording(spec: LongFieldSpec | None = None) -> Recording:
     refs = m.time_at((pick + LEAD_SLEEPERS + 0.5) * d_s)
     rng = generator(spec.seed, "long-field", "camera")
     to_camera = lambda t: (t - spec.clock_offset_s) / (1 + spec.clock_drift)  # noqa: E731
-    return Recording(
+    rec = Recording(
         recording_id=spec.recording_id,
         ldv_velocity=Channel(signal, spec.fs_hz, "m/s"),
         track=TrackGeometry(d_s, spec.sleeper_width_m),
@@ -174,3 +227,9 @@ def long_field_recording(spec: LongFieldSpec | None = None) -> Recording:
         metadata={"synthetic": "railldv.synthetic.long", "seed": spec.seed},
         truth={"ldv_sleeper_times_s": centres},
     )
+    if spec.scattering is not None:
+        rec.signal_level = Channel(GeneratedLevel(signal), spec.fs_hz, LEVEL_UNITS)
+    if not spec.camera:
+        rec.camera_sleeper_times_s = rec.camera_reference_times_s = None
+        rec.ldv_reference_times_s = None
+    return rec
