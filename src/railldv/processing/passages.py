@@ -20,8 +20,8 @@ sleeper indicator s:
 
 1. the local pitch period P(t) is the best harmonic-sum frequency of s in windows
    of six slowest pitches (harmonics weighted by the Fourier coefficients of an
-   on/off pattern of duty d / d_s, which rejects half and double periods), median
-   filtered over the windows;
+   on/off pattern of duty d / d_s, minus the interharmonics, which rejects half
+   and double periods), median filtered over the windows;
 2. the sleeper contrast o(t) is the mean of s over the sleeper width
    (d / d_s * P) minus its mean over the pitch around t;
 3. the sleeper centres are the best chain of peaks of o spaced by about P (dynamic
@@ -147,36 +147,69 @@ def feature_matrix(features: np.ndarray, has_level: bool) -> np.ndarray:
 
 
 def _harmonic_score(spectrum: np.ndarray, df: float, f0: np.ndarray, duty: float) -> np.ndarray:
+    """Harmonics of f0 minus the interharmonics (k - 1/2) f0, weighted by the pattern's.
+
+    The interharmonics are empty at the true pitch frequency but hold its
+    fundamental at twice it, which rejects the half period.
+    """
     score = np.zeros(f0.size)
     for k in (1, 2, 3):
         weight = abs(math.sin(math.pi * k * duty) / (math.pi * k))
-        idx = np.rint(k * f0 / df).astype(np.int64)
-        ok = idx < spectrum.size
-        score[ok] += weight * spectrum[idx[ok]]
+        for shift, sign in ((0.0, 1.0), (-0.5, -1.0)):
+            idx = np.rint((k + shift) * f0 / df).astype(np.int64)
+            ok = idx < spectrum.size
+            score[ok] += sign * weight * spectrum[idx[ok]]
     return score
 
 
-def local_period_frames(s: np.ndarray, frame_s: float, spacing_m: float, width_m: float,
-                        search: PassageSearch) -> np.ndarray:
-    """Pitch period per frame [frames] from windowed harmonic sums of the indicator."""
-    p_max = spacing_m / (search.min_speed_kmh / KMH_PER_MS) / frame_s
-    p_min = max(spacing_m / (search.max_speed_kmh / KMH_PER_MS) / frame_s, 4.0)
-    window = int(min(len(s), math.ceil(6 * p_max)))
-    if window < 2 * p_min:
-        raise InputSignalError("the LDV record is too short to find sleepers in it")
+def _windowed_periods(s: np.ndarray, window: int, p_lo: np.ndarray, p_hi: np.ndarray,
+                      duty: float) -> tuple[np.ndarray, np.ndarray]:
+    """Best harmonic-sum period in windows of ``window`` frames (hop window / 6).
+
+    ``p_lo``, ``p_hi``: the period range searched, per frame (the window's centre).
+    Returns (window centres, periods) [frames].
+    """
     hop = max(window // 6, 1)
     starts = np.arange(0, max(len(s) - window, 0) + 1, hop)
     n_fft = 1 << math.ceil(math.log2(8 * window))
     df = 1.0 / n_fft  # cycles per frame
-    f0 = np.arange(1.0 / p_max, 1.0 / p_min, df / 2)
     taper = np.hanning(window)
+    centres = starts + window // 2
     periods = np.empty(starts.size)
     for i, a in enumerate(starts):
         seg = s[a:a + window]
         spectrum = np.abs(np.fft.rfft((seg - seg.mean()) * taper, n_fft))
-        periods[i] = 1.0 / f0[np.argmax(_harmonic_score(spectrum, df, f0, width_m / spacing_m))]
-    periods = median_filter(periods, size=min(5, periods.size | 1), mode="nearest")
-    return np.interp(np.arange(len(s)), starts + window / 2, periods)
+        c = min(centres[i], len(s) - 1)
+        f0 = np.arange(1.0 / p_hi[c], 1.0 / p_lo[c], df / 2)
+        periods[i] = 1.0 / f0[np.argmax(_harmonic_score(spectrum, df, f0, duty))]
+    return centres, median_filter(periods, size=min(5, periods.size | 1), mode="nearest")
+
+
+def local_period_frames(s: np.ndarray, frame_s: float, spacing_m: float, width_m: float,
+                        search: PassageSearch) -> np.ndarray:
+    """Pitch period per frame [frames] from windowed harmonic sums of the indicator.
+
+    First over windows of six slowest pitches and the whole speed range, then over
+    windows of six of the periods found, within a factor 1.8 of them: short
+    windows follow a changing speed, and the first pass keeps them off the half or
+    double period.
+    """
+    n = len(s)
+    p_max = spacing_m / (search.min_speed_kmh / KMH_PER_MS) / frame_s
+    p_min = max(spacing_m / (search.max_speed_kmh / KMH_PER_MS) / frame_s, 4.0)
+    window = int(min(n, math.ceil(6 * p_max)))
+    if window < 2 * p_min:
+        raise InputSignalError("the LDV record is too short to find sleepers in it")
+    duty = width_m / spacing_m
+    frames = np.arange(n)
+    centres, periods = _windowed_periods(s, window, np.full(n, p_min), np.full(n, p_max), duty)
+    first = np.interp(frames, centres, periods)
+    short = int(min(n, max(math.ceil(6 * np.median(first)), math.ceil(4 * p_min))))
+    if short >= window:
+        return first
+    lo, hi = np.maximum(first / 1.8, p_min), np.minimum(first * 1.8, p_max)
+    centres, periods = _windowed_periods(s, short, lo, hi, duty)
+    return np.interp(frames, centres, periods)
 
 
 def sleeper_contrast(s: np.ndarray, period: np.ndarray, duty: float) -> np.ndarray:
