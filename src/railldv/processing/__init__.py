@@ -15,12 +15,25 @@ Per recording::
             ...                                                  # separate each segment
     metrics = combine_segment_results(plan.weights, rms_vib, rms_noise)
 
+Without a camera (``rec.has_camera`` False) the centres and speeds come from the LDV
+signal itself::
+
+    found = find_passages(rec.ldv_velocity, rec.track.sleeper_spacing_m,
+                          rec.track.sleeper_width_m, signal_level=rec.signal_level)
+    centres, speeds = found.centre_times_s, found.speeds_m_s  # and found.confidence
+
 :func:`process_recording` does all of it (in blocks of sleepers on any
 :class:`~railldv.parallel.Execution`) and returns a :class:`RecordingResult`;
 writing it to disk is :mod:`railldv.runs`.
 """
 
 from railldv.processing.lab import sleeper_times_from_encoder, spot_position_m
+from railldv.processing.passages import (
+    PassageAgreement,
+    SleeperPassages,
+    compare_passages,
+    find_passages,
+)
 from railldv.processing.pipeline import RecordingResult, process_recording
 from railldv.processing.segmentation import (
     SegmentPlan,
@@ -39,12 +52,16 @@ from railldv.processing.sync import ClockSync, SyncWarning, synchronise
 
 __all__ = [
     "ClockSync",
+    "PassageAgreement",
     "RecordingResult",
     "SegmentPlan",
     "SleeperMetrics",
+    "SleeperPassages",
     "SyncWarning",
     "combine_segment_results",
     "combine_weighted",
+    "compare_passages",
+    "find_passages",
     "gaussian_weights",
     "interval_outliers",
     "iter_sleeper_segments",
