@@ -67,6 +67,16 @@ def test_sleepers_found_with_the_issue_accuracy(case, level, request):
     assert np.median(found.confidence) > 0.97
 
 
+def test_no_sleeper_cut_by_the_record_ends(constant):
+    found = find_passages(constant.ldv_velocity, SPACING, WIDTH,
+                          signal_level=constant.signal_level)
+    half_s = 0.5 * WIDTH / (25.0 / 3.6)  # the spot's time on half a sleeper
+    assert found.centre_times_s[0] >= half_s
+    assert found.centre_times_s[-1] <= constant.ldv_velocity.duration_s - half_s
+    # ... and the first and last sleepers' speeds are as good as the others'.
+    assert np.max(np.abs(found.speeds_m_s * 3.6 / 25.0 - 1)) < 0.02
+
+
 def test_signal_level_sharpens_the_centres(constant):
     _, with_level = _accuracy(constant, True)
     _, without = _accuracy(constant, False)

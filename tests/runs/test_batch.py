@@ -13,6 +13,7 @@ import pytest
 from _pipeline_data import SHORT, built
 
 from railldv.parallel import Execution
+from railldv.recording import SAMPLE_CHUNK_ROWS
 from railldv.results import query, read_sleepers
 from railldv.runs.outputs import recording_dir
 from railldv.workflows import process_recording, process_recordings
@@ -124,7 +125,11 @@ def test_reads_only_each_sleepers_span(short, monkeypatch):
         return out
 
     monkeypatch.setattr(h5py.Dataset, "__getitem__", spy)
-    result = process_recording(short, "ballasted")
+    # The camera-free check streams the whole channel in format chunks (bounded too).
+    process_recording(short, "ballasted")
+    assert max(reads["/ldv/velocity"]) <= SAMPLE_CHUNK_ROWS
+    reads.clear()
+    result = process_recording(short, "ballasted", options={"passage_check": False})
     plan = result.plan
     longest_span = max(plan.span(i)[1] - plan.span(i)[0] for i in range(plan.n_sleepers))
     assert max(reads["/ldv/velocity"]) <= longest_span

@@ -88,6 +88,8 @@ class PassageSearch:
 class SleeperPassages:
     """Sleeper centres found in the LDV signal (LDV clock) and what they rest on.
 
+    Only sleepers the spot crosses wholly inside the record are kept.
+
     ``confidence`` is Phi(z - 3) per sleeper (z: the detection statistic);
     ``feature_weights`` are the weights of (jumps, vibration, signal level) in the
     sleeper indicator; ``pattern_z`` is the median ballast contrast between
@@ -348,6 +350,10 @@ def find_passages(velocity: Channel, sleeper_spacing_m: float, sleeper_width_m: 
             f"(median ballast contrast {pattern_z:.1f} noise sigmas < "
             f"{search.min_pattern_z:g} over {len(centres)} candidate sleepers); check /track "
             "sleeper_spacing_m and sleeper_width_m, or give the camera's sleeper times")
+    # Only sleepers the spot crosses wholly inside the record: a cut one's centre is biased.
+    half = 0.5 * sleeper_width_m / sleeper_spacing_m * period[np.rint(centres).astype(np.int64)]
+    whole = (centres - half >= 0) & (centres + half <= len(z) - 1)
+    centres, stat = centres[whole], stat[whole]
     times = velocity.t0_s + (centres + 0.5) * frame_s
     return SleeperPassages(
         centre_times_s=times, speeds_m_s=smoothed_speeds_m_s(times, sleeper_spacing_m),
