@@ -19,7 +19,8 @@ import numpy as np
 
 from railldv.config import load_config
 from railldv.io import read_recording, write_recording
-from railldv.processing.passages import compare_passages, find_passages
+from railldv.processing.agreement import compare_passages
+from railldv.processing.passages import find_passages
 from railldv.speckle.surface import SurfaceScattering
 
 CASES = {"5": (5, 5, "smooth"), "10": (10, 10, "smooth"), "20": (20, 20, "smooth"),

@@ -9,9 +9,9 @@ import pytest
 
 from railldv.config import load_config
 from railldv.errors import InputSignalError
+from railldv.processing.agreement import compare_passages
 from railldv.processing.passage_kernels import track_beats
 from railldv.processing.passages import (
-    compare_passages,
     find_passages,
     smoothed_speeds_m_s,
 )

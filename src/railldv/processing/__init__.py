@@ -27,11 +27,10 @@ signal itself::
 writing it to disk is :mod:`railldv.runs`.
 """
 
+from railldv.processing.agreement import PassageAgreement, compare_passages
 from railldv.processing.lab import sleeper_times_from_encoder, spot_position_m
 from railldv.processing.passages import (
-    PassageAgreement,
     SleeperPassages,
-    compare_passages,
     find_passages,
 )
 from railldv.processing.pipeline import RecordingResult, process_recording

@@ -23,12 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from railldv.errors import InputSignalError, RecordingError
+from railldv.processing.agreement import PassageAgreement, compare_passages
 from railldv.processing.lab import lab_centre_times
 from railldv.processing.options import ProcessOptions
 from railldv.processing.passages import (
-    PassageAgreement,
     SleeperPassages,
-    compare_passages,
     find_passages,
 )
 from railldv.processing.speed import sleeper_speeds_m_s
