@@ -165,7 +165,7 @@ def _passage_rows(n_sleepers: int, n_samples: int, with_check_s: float,
                  notes=f"the check adds {added:.1f} % (goal < 10 %); detection alone "
                        f"{detect_s:.2f} s = {100 * detect_s / plain:.1f} % of the pipeline, "
                        f"{n_samples / detect_s / 1e6:.1f} M LDV samples/s",
-                 extra={"added_percent": added, "detect_s": detect_s,
+                 extra={"without_check_s": plain, "detect_s": detect_s,
                         "detect_share_percent": 100 * detect_s / plain}),
         BenchRow(suite="recordings", name="pipeline, camera-free (sleepers from the LDV)",
                  throughput=n_sleepers / passages["camera-free"], unit="sleepers/s",
