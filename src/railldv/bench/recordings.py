@@ -14,7 +14,8 @@ one BLAS thread):
 - camera-free detection (:func:`railldv.processing.passages.find_passages`):
   the pipeline with the default camera-free check beside the pipeline without
   it (goal: detection adds < 10 %), and the camera-free pipeline (sleepers
-  from the LDV signal) beside the camera pipeline;
+  from the LDV signal) beside the camera pipeline, best of two interleaved runs
+  each, and the detection alone (best of three);
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
   velocity integrated by one FFT over the whole record, every segment
@@ -108,10 +109,7 @@ def run(quick: bool = False) -> list[BenchRow]:
                 path, cfg, execution=serial, weighting=w), repeat=1, min_total_s=0.0)
             results[weighting] = seconds
         sep_s = best_time(lambda: _separation_only(path, cfg, prep), repeat=1, min_total_s=0.0)
-        passages = {name: best_time(lambda o=opts: process_recording(
-            path, cfg, execution=serial, options=o), repeat=1, min_total_s=0.0)
-            for name, opts in (("no check", {"passage_check": False}),
-                               ("camera-free", {"sleeper_source": "ldv"}))}
+        passages = _check_times(path, cfg, serial)
         detect_s = best_time(lambda: _detect(path), repeat=3, min_total_s=0.0)
         subset = range(n_sleepers // 2 - BASELINE_SLEEPERS // 2,
                        n_sleepers // 2 + BASELINE_SLEEPERS // 2)
@@ -140,8 +138,22 @@ def run(quick: bool = False) -> list[BenchRow]:
         notes=f"{100 * sep_s / results['gaussian']:.0f} % of the pipeline time; "
               f"60 s of recording in {60 * sep_s / duration_s:.1f} s",
         extra={"seconds_per_60s": 60 * sep_s / duration_s}))
-    rows += _passage_rows(n_sleepers, n_samples, results["gaussian"], passages, detect_s)
+    rows += _passage_rows(n_sleepers, n_samples, passages, detect_s)
     return rows
+
+
+def _check_times(path: Path, cfg, serial) -> dict[str, float]:
+    """Best of two interleaved runs each: without the check, with it, camera-free [s]."""
+    from railldv.processing.pipeline import process_recording
+
+    runs: dict[str, list[float]] = {"no check": [], "check": [], "camera-free": []}
+    for _ in range(2):  # interleaved, so a burst of machine load hits all three alike
+        for name, opts in (("no check", {"passage_check": False}), ("check", {}),
+                           ("camera-free", {"sleeper_source": "ldv"})):
+            start = time.perf_counter()
+            process_recording(path, cfg, execution=serial, options=opts)
+            runs[name].append(time.perf_counter() - start)
+    return {name: min(times) for name, times in runs.items()}
 
 
 def _detect(path: Path) -> None:
@@ -153,9 +165,9 @@ def _detect(path: Path) -> None:
                   signal_level=rec.signal_level)
 
 
-def _passage_rows(n_sleepers: int, n_samples: int, with_check_s: float,
-                  passages: dict[str, float], detect_s: float) -> list[BenchRow]:
-    plain = passages["no check"]
+def _passage_rows(n_sleepers: int, n_samples: int, passages: dict[str, float],
+                  detect_s: float) -> list[BenchRow]:
+    plain, with_check_s = passages["no check"], passages["check"]
     added = 100 * (with_check_s - plain) / plain
     return [
         BenchRow(suite="recordings", name="pipeline with the camera-free check (default)",
