@@ -14,6 +14,11 @@ one BLAS thread):
   of recording;
 - the separation alone on the paper's segments (batch calls), to show how much of
   the time is the separation itself;
+- camera-free detection (:func:`railldv.processing.passages.find_passages`):
+  the pipeline with the default camera-free check beside the pipeline without
+  it (goal: detection adds < 10 %), and the camera-free pipeline (sleepers
+  from the LDV signal) beside the camera pipeline, best of two interleaved runs
+  each, and the detection alone (best of three);
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
   velocity integrated by one FFT over the whole record, every segment
@@ -38,9 +43,11 @@ BASELINE_SLEEPERS = 60
 
 def _recording(folder: Path, n_sleepers: int) -> Path:
     from railldv.io import write_recording
+    from railldv.speckle.surface import SurfaceScattering
     from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
 
-    spec = SimpleFieldSpec(n_sleepers=n_sleepers, recording_id=f"bench-{n_sleepers}")
+    spec = SimpleFieldSpec(n_sleepers=n_sleepers, recording_id=f"bench-{n_sleepers}",
+                           scattering=SurfaceScattering())
     return write_recording(folder / "bench.h5", simple_field_recording(spec))
 
 
@@ -105,6 +112,8 @@ def run(quick: bool = False) -> list[BenchRow]:
                 path, cfg, execution=serial, weighting=w), repeat=1, min_total_s=0.0)
             results[weighting] = seconds
         sep_s = best_time(lambda: _separation_only(path, cfg, prep), repeat=1, min_total_s=0.0)
+        passages = _check_times(path, cfg, serial)
+        detect_s = best_time(lambda: _detect(path), repeat=3, min_total_s=0.0)
         subset = range(n_sleepers // 2 - BASELINE_SLEEPERS // 2,
                        n_sleepers // 2 + BASELINE_SLEEPERS // 2)
         base_s = best_time(lambda: _baseline(path, cfg, prep, subset), repeat=1,
@@ -142,4 +151,51 @@ def run(quick: bool = False) -> list[BenchRow]:
         notes=f"{100 * sep_s / results['paper']:.0f} % of the paper-weighting pipeline time; "
               f"60 s of recording in {60 * sep_s / duration_s:.1f} s",
         extra={"seconds_per_60s": 60 * sep_s / duration_s}))
+    rows += _passage_rows(n_sleepers, n_samples, passages, detect_s)
     return rows
+
+
+def _check_times(path: Path, cfg, serial) -> dict[str, float]:
+    """Best of two interleaved runs each: without the check, with it, camera-free [s]."""
+    from railldv.processing.pipeline import process_recording
+
+    runs: dict[str, list[float]] = {"no check": [], "check": [], "camera-free": []}
+    for _ in range(2):  # interleaved, so a burst of machine load hits all three alike
+        for name, opts in (("no check", {"passage_check": False}), ("check", {}),
+                           ("camera-free", {"sleeper_source": "ldv"})):
+            start = time.perf_counter()
+            process_recording(path, cfg, execution=serial, options=opts)
+            runs[name].append(time.perf_counter() - start)
+    return {name: min(times) for name, times in runs.items()}
+
+
+def _detect(path: Path) -> None:
+    from railldv.io import read_recording
+    from railldv.processing.passages import find_passages
+
+    rec = read_recording(path, lazy=True)
+    find_passages(rec.ldv_velocity, rec.track.sleeper_spacing_m, rec.track.sleeper_width_m,
+                  signal_level=rec.signal_level)
+
+
+def _passage_rows(n_sleepers: int, n_samples: int, passages: dict[str, float],
+                  detect_s: float) -> list[BenchRow]:
+    plain, with_check_s = passages["no check"], passages["check"]
+    added = 100 * (with_check_s - plain) / plain
+    return [
+        BenchRow(suite="recordings", name="pipeline with the camera-free check (default)",
+                 throughput=n_sleepers / with_check_s, unit="sleepers/s",
+                 baseline=n_sleepers / plain, baseline_name="pipeline without the check",
+                 seconds=with_check_s,
+                 notes=f"the check adds {added:.1f} % (goal < 10 %); detection alone "
+                       f"{detect_s:.2f} s = {100 * detect_s / plain:.1f} % of the pipeline, "
+                       f"{n_samples / detect_s / 1e6:.1f} M LDV samples/s",
+                 extra={"without_check_s": plain, "detect_s": detect_s,
+                        "detect_share_percent": 100 * detect_s / plain}),
+        BenchRow(suite="recordings", name="pipeline, camera-free (sleepers from the LDV)",
+                 throughput=n_sleepers / passages["camera-free"], unit="sleepers/s",
+                 baseline=n_sleepers / plain, baseline_name="camera pipeline without the check",
+                 seconds=passages["camera-free"],
+                 notes="the track continues past the camera's sleepers, so the LDV finds a "
+                       "few more at both ends"),
+    ]

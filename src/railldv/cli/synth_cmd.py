@@ -72,12 +72,24 @@ def synth_recording(
         help="Chainage of the first sleeper \\[m] (/track attr; default: none).")] = None,
     direction: Annotated[int, typer.Option(
         "--direction", help="+1: chainage grows along the run, -1: falls.")] = 1,
+    profile: Annotated[str, typer.Option(
+        "--profile", help="Speed along the run: smooth (slow-fast-slow) or ramp "
+        "(accelerating from min to max).")] = "smooth",
+    no_camera: Annotated[bool, typer.Option(
+        "--no-camera", help="Leave out /camera and the reference objects (camera-free "
+        "processing finds the sleepers in the LDV signal).")] = False,
+    no_scattering: Annotated[bool, typer.Option(
+        "--no-scattering", help="No sleeper/ballast scattering difference (signal level, "
+        "dropouts): the speckle noise alone.")] = False,
+    no_signal_level: Annotated[bool, typer.Option(
+        "--no-signal-level", help="Do not write /ldv/signal_level.")] = False,
     workers: WorkersOption = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
 ) -> None:
     """Synthetic field recording: track dynamics + speckle + LDV body vibration + clocks + truth."""
     from railldv.errors import StoreError
     from railldv.io import write_recording
+    from railldv.speckle.surface import SurfaceScattering
     from railldv.synthetic.field import SynthSpec, synthetic_recording
     from railldv.viz import save_figure
     from railldv.viz.recording import plot_synthetic_truth
@@ -90,7 +102,10 @@ def synth_recording(
                      n_simulated_speeds=sim_speeds, seed=seed, recording_id=recording_id,
                      camera_jitter_s=jitter_ms * 1e-3,
                      reference_jitter_s=reference_jitter_ms * 1e-3,
-                     chainage_start_m=chainage_start_m, direction=direction)
+                     chainage_start_m=chainage_start_m, direction=direction,
+                     camera=not no_camera, speed_profile=profile,
+                     scattering=None if no_scattering else SurfaceScattering(),
+                     signal_level=not no_signal_level)
     spec.check()
     execution = execution_from(workers)
     with work_bar("simulating track and speckle", None) as update:
@@ -103,5 +118,6 @@ def synth_recording(
         f"{out}: {sleepers} sleepers, {lo:g}-{hi:g} km/h, {rec.ldv_velocity.duration_s:.1f} s at "
         f"{rec.ldv_velocity.fs_hz / 1e3:g} kHz; simulated speeds "
         f"{rec.truth_attrs['simulated_speeds_kmh']} km/h; {true_snr_summary(truth)}; "
-        f"figure {figure}",
+        f"{'camera' if rec.has_camera else 'no camera'}"
+        f"{', signal level' if rec.signal_level is not None else ''}; figure {figure}",
         highlight=False, soft_wrap=True)

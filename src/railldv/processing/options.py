@@ -84,6 +84,16 @@ class ProcessOptions(BaseModel):
         "RMS over ten times the vibration's), separates sleepers whose vibration RMS is "
         "likely off on the default synthetic recording (docs/results-store.md)",
     )
+    sleeper_source: Literal["auto", "camera", "ldv"] = Field(
+        "auto",
+        description="sleeper centres from the camera (through the clock fit) or found in the "
+        "LDV signal itself (ldv: camera-free); auto: the camera when the recording has one",
+    )
+    passage_check: bool = Field(
+        True,
+        description="with a camera: also find the sleepers in the LDV signal and report how "
+        "they agree with the camera's",
+    )
     block_sleepers: int = Field(
         64, ge=1, le=100_000,
         description="sleepers per parallel task (work split only; results do not depend on it)",

@@ -7,7 +7,10 @@
    fit from the reference objects (:func:`synchronise`, offset and, with >= 3
    references, drift). Laboratory recordings (``/camera`` attr ``source =
    "encoder"``) recompute the times from ``/encoder/angle_rad``
-   (:func:`sleeper_times_from_encoder`), one clock;
+   (:func:`sleeper_times_from_encoder`), one clock. Without a camera the
+   sleeper passages are found in the LDV signal itself (camera-free mode,
+   :mod:`railldv.processing.centres`); with one, that detection also runs as a
+   check and its agreement with the camera is reported;
 3. **speed** per sleeper from successive centres (uniform spacing d_s);
 4. **segment plan**: Gaussian-weighted offset segments of d / v per sleeper
    (Section 5.3, Fig. 12) whose width follows each centre's position uncertainty
@@ -34,6 +37,7 @@ Writing figures, report and the results store is :mod:`railldv.runs.outputs`.
 from __future__ import annotations
 
 import os
+import time
 import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -48,8 +52,8 @@ from railldv.errors import InvalidParameterError, RecordingError
 from railldv.io.native import read_recording
 from railldv.parallel import Execution, run_tasks
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
+from railldv.processing.centres import SleeperCentres, sleeper_centres
 from railldv.processing.combine import BlockCombiner, BlockTally
-from railldv.processing.lab import lab_centre_times
 from railldv.processing.options import ProcessOptions, resolve_options
 from railldv.processing.quality import near_reference_mask
 from railldv.processing.rows import sleeper_rows
@@ -59,7 +63,7 @@ from railldv.processing.segmentation import (
     gaussian_sigma_m,
     plan_segments,
 )
-from railldv.processing.speed import interval_outliers, sleeper_speeds_m_s
+from railldv.processing.speed import interval_outliers
 from railldv.processing.summary import (
     BodyCorrectionSummary,
     ProcessingSummary,
@@ -67,7 +71,7 @@ from railldv.processing.summary import (
     SyncSummary,
     TracksideSummary,
 )
-from railldv.processing.sync import ClockSync, SyncWarning, synchronise
+from railldv.processing.sync import ClockSync
 from railldv.processing.uncertainty import adaptive_sigma_m, recording_centre_uncertainty
 from railldv.recording import Recording
 from railldv.units import KMH_PER_MS
@@ -82,7 +86,7 @@ class PreparedRecording:
 
     path: Path
     recording: Recording
-    sync: ClockSync
+    sync: ClockSync | None  # None: camera-free (sleepers found in the LDV signal)
     sync_warning: str | None
     centre_times_s: np.ndarray  # LDV clock
     speeds_m_s: np.ndarray
@@ -98,6 +102,8 @@ class PreparedRecording:
     trackside_highpass_hz: float
     trackside: dict[int, tuple[int, ...]]  # sleeper -> accelerometer columns
     low_snr_db: float  # the LOW_SNR flag's threshold (ProcessOptions.low_snr_db)
+    centres: SleeperCentres | None = None
+    prepare_s: float = 0.0
 
     @property
     def recording_id(self) -> str:
@@ -121,7 +127,7 @@ class RecordingResult:
     options: ProcessOptions
     sleepers: pd.DataFrame
     trackside: pd.DataFrame | None
-    sync: ClockSync
+    sync: ClockSync | None  # None: camera-free
     plan: SegmentPlan
     segment_rms_vibration: np.ndarray
     segment_rms_noise: np.ndarray
@@ -153,15 +159,6 @@ def resolve_config(config: RailLdvConfig | str | os.PathLike | None) -> RailLdvC
     return load_config(PROCESS_PRESET if config is None else str(config))
 
 
-def _sync(rec: Recording) -> tuple[ClockSync, str | None]:
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", SyncWarning)
-        sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
-    message = next((str(w.message) for w in caught if issubclass(w.category, SyncWarning)),
-                   None)
-    return sync, message
-
-
 def _check_band(config: RailLdvConfig, fs_hz: float, path: Path) -> None:
     sep = config.separation
     if not sep.f_high_hz < fs_hz / 2:
@@ -176,19 +173,17 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     from railldv.separation.method import minimum_length
 
     path = Path(path)
+    started = time.perf_counter()
     rec = read_recording(path, lazy=True)
     ldv = rec.ldv_velocity
     _check_band(config, ldv.fs_hz, path)
-    sync, sync_warning = _sync(rec)
-    lab = rec.camera_source == "encoder" and rec.encoder is not None
-    centres = lab_centre_times(rec) if lab else sync.camera_to_ldv(rec.camera_sleeper_times_s)
-    if np.any(np.diff(centres) <= 0):
-        raise RecordingError(f"{path}: sleeper centre times do not increase in the LDV clock")
+    found = sleeper_centres(rec, path, options)
+    centres, speeds, sync = found.centre_times_s, found.speeds_m_s, found.sync
+    lab = found.source == "encoder"
     spacing = rec.track.sleeper_spacing_m
-    speeds = sleeper_speeds_m_s(centres, spacing)
-    if not np.all(speeds > 0):
-        raise RecordingError(f"{path}: non-positive speed estimate; check the sleeper times")
-    jitter, position_sigma = recording_centre_uncertainty(rec, sync, centres, speeds, lab)
+    # camera-free centres, like the encoder's, are on the LDV clock: no clock map
+    jitter, position_sigma = recording_centre_uncertainty(
+        rec, sync, centres, speeds, lab or sync is None)
     adaptive = options.weighting == "adaptive"
     plan = plan_segments(
         centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
@@ -199,7 +194,8 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
             position_sigma, gaussian_sigma_m(spacing, options.neighbour_ratio),
             options.uncertainty_factor) if adaptive else None,
         min_relative_weight=options.min_relative_weight if adaptive else 0.0)
-    near = (np.zeros(len(centres), bool) if rec.camera_source == "encoder" else
+    near = (np.zeros(len(centres), bool)
+            if lab or rec.ldv_reference_times_s is None else
             near_reference_mask(centres, speeds, rec.ldv_reference_times_s, spacing))
     body = {"auto": rec.body_acceleration is not None, "on": True, "off": False}[
         options.body_correction]
@@ -208,18 +204,19 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
                              "no /ldv/body_acceleration")
     f_low = config.separation.f_low_hz
     return PreparedRecording(
-        path=path, recording=rec, sync=sync, sync_warning=sync_warning,
+        path=path, recording=rec, sync=sync, sync_warning=found.sync_warning,
         centre_times_s=centres, speeds_m_s=speeds, plan=plan,
         position_sigma_m=position_sigma, camera_jitter_s=jitter,
         chainage_m=_chainage(rec, len(centres)),
         speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
-        trackside=_trackside_map(rec), low_snr_db=options.low_snr_db)
+        trackside=_trackside_map(rec), low_snr_db=options.low_snr_db, centres=found,
+        prepare_s=time.perf_counter() - started)
 
 
 def _trackside_map(rec: Recording) -> dict[int, tuple[int, ...]]:
-    if rec.trackside is None:
+    if rec.trackside is None or not rec.has_camera:  # indices count the camera's sleepers
         return {}
     out: dict[int, list[int]] = {}
     for column, sleeper in enumerate(np.asarray(rec.trackside.sleeper_indices)):
@@ -314,7 +311,7 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
 
 def _chainage(rec: Recording, n_sleepers: int) -> np.ndarray:
     """Chainage of each result sleeper (NaN when the recording gives none)."""
-    chainage = rec.chainage_m()
+    chainage = rec.chainage_m(None if rec.has_camera else n_sleepers)
     return chainage if len(chainage) == n_sleepers else np.full(n_sleepers, np.nan)
 
 
@@ -336,15 +333,16 @@ def summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpti
     rec, sync = prep.recording, prep.sync
     uncovered = blocks.n_body_uncovered
     messages = blocks.messages
+    mode = ("laboratory (encoder)" if prep.lab_mode else
+            "field (camera)" if sync is not None else "field (camera-free)")
     return ProcessingSummary(
-        recording_id=rec.recording_id,
-        mode="laboratory (encoder)" if prep.lab_mode else "field (camera)",
+        recording_id=rec.recording_id, mode=mode,
         n_sleepers=prep.plan.n_sleepers, ldv_fs_hz=rec.ldv_velocity.fs_hz,
         ldv_samples=rec.ldv_velocity.n_samples,
-        sync=SyncSummary(method=sync.method, offset_s=sync.offset_s, drift=sync.drift,
-                         max_abs_residual_s=sync.max_abs_residual_s,
-                         n_references=len(sync.residuals_s),
-                         exceeds_tolerance=sync.exceeds_tolerance, warning=prep.sync_warning),
+        sync=None if sync is None else SyncSummary(
+            method=sync.method, offset_s=sync.offset_s, drift=sync.drift,
+            max_abs_residual_s=sync.max_abs_residual_s, n_references=len(sync.residuals_s),
+            exceeds_tolerance=sync.exceeds_tolerance, warning=prep.sync_warning),
         body_correction=BodyCorrectionSummary(
             used=prep.body_correction, setting=options.body_correction,
             channel_present=rec.body_acceleration is not None,
@@ -358,7 +356,8 @@ def summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpti
         separation_failures=blocks.n_failures,
         failure_messages=messages,
         spectrum=SpectrumSummary(f_max_hz=spectrum_max_hz(config, rec.ldv_velocity.fs_hz),
-                                 points=options.spectrum_points))
+                                 points=options.spectrum_points),
+        passages=None if prep.centres is None else prep.centres.summary())
 
 
 def process_recording(path: str | os.PathLike,

@@ -43,4 +43,6 @@ def sleeper_rows(prep: PreparedRecording, first_sleeper: int, rms_vibration: np.
         flags=flags, n_segments=metrics.n_segments,
         segment_duration_s=plan.segment_duration_s,
         position_uncertainty_m=prep.position_sigma_m[rows], weight_width_m=plan.weight_sigma_m,
-        chainage_m=prep.chainage_m[rows])
+        chainage_m=prep.chainage_m[rows],
+        passage_confidence=(prep.centres.passage_confidence[rows] if prep.centres is not None
+                            else np.nan))

@@ -109,6 +109,12 @@ def _where(frame: pd.DataFrame) -> str:
             f"{chainage[-1] / 1e3:.3f} km (last).")
 
 
+def _clocks(result: Any) -> str:
+    clocks = ("one clock (no camera)" if result.sync is None else result.sync.summary())
+    passages = result.summary.passages
+    return clocks if passages is None else f"{clocks}; {passages.line()}"
+
+
 def write_report(result: Any, folder: Path, paths: dict[str, Path],
                  problems: list[str] = ()) -> Path:
     """``report.html``: summary, figures, per-bin table, flags, metadata, configuration."""
@@ -116,7 +122,7 @@ def write_report(result: Any, folder: Path, paths: dict[str, Path],
     report = Report(f"railldv process: {result.recording_id}")
     line = headline(frame).text()
     report.paragraph(
-        f"{line[:1].upper()}{line[1:]}. {summary.mode}; clocks: {result.sync.summary()}; "
+        f"{line[:1].upper()}{line[1:]}. {summary.mode}; clocks: {_clocks(result)}; "
         f"LDV body-vibration correction: {'on' if summary.body_correction.used else 'off'}; "
         f"weighting: {summary.weighting} ({summary.n_offsets} segment(s) per sleeper at most, "
         f"median {frame['n_segments'].median():g} used; median weight width "

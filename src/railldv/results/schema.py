@@ -86,9 +86,15 @@ SLEEPER_COLUMNS: dict[str, str] = {
     "position_uncertainty_m": "DOUBLE",  # sigma of the sleeper centre along the track [m]
     "weight_width_m": "DOUBLE",  # sigma of the offset weights used (0: centre only) [m]
     "chainage_m": "DOUBLE",  # position of the sleeper along the line (NaN: not given) [m]
+    # Confidence of the sleeper's passage found in the LDV signal (camera-free
+    # detection; with a camera, of the LDV passage matched to it; NaN: none) [0-1].
+    "passage_confidence": "DOUBLE",
 }
-#: Columns added after the first stores were written (a store lacking them gains them).
-ADDED_COLUMNS = ("position_uncertainty_m", "weight_width_m", "chainage_m")
+#: Columns added after the first stores were written: a store lacking them gains them
+#: (NaN), and so does a table read from files written before.
+ADDED_COLUMNS: tuple[str, ...] = ("position_uncertainty_m", "weight_width_m", "chainage_m",
+                                  "passage_confidence")
+
 
 def renames_since(version: int) -> dict[str, str]:
     """Old column name -> current name for a store written at schema ``version``."""
@@ -104,11 +110,12 @@ def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: An
                   rms_vibration_m_s: Any, rms_noise_m_s: Any, snr_db: Any,
                   dominant_frequency_hz: Any, flags: Any, n_segments: Any,
                   segment_duration_s: Any, position_uncertainty_m: Any = np.nan,
-                  weight_width_m: Any = np.nan, chainage_m: Any = np.nan) -> pd.DataFrame:
+                  weight_width_m: Any = np.nan, chainage_m: Any = np.nan,
+                  passage_confidence: Any = np.nan) -> pd.DataFrame:
     """Build a validated results table for one recording from per-sleeper arrays.
 
-    ``position_uncertainty_m``, ``weight_width_m`` and ``chainage_m`` may be scalars
-    (NaN: unknown), repeated over the sleepers.
+    ``position_uncertainty_m``, ``weight_width_m``, ``chainage_m`` and
+    ``passage_confidence`` may be scalars (NaN: unknown), repeated over the sleepers.
     """
     columns = {"sleeper": sleeper, "time_s": time_s, "speed_kmh": speed_kmh,
                "rms_vibration_m_s": rms_vibration_m_s, "rms_noise_m_s": rms_noise_m_s,
@@ -118,7 +125,8 @@ def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: An
     arrays = {k: np.atleast_1d(np.asarray(v)) for k, v in columns.items()}
     n = len(arrays["sleeper"])
     for key, value in (("position_uncertainty_m", position_uncertainty_m),
-                       ("weight_width_m", weight_width_m), ("chainage_m", chainage_m)):
+                       ("weight_width_m", weight_width_m), ("chainage_m", chainage_m),
+                       ("passage_confidence", passage_confidence)):
         arrays[key] = np.broadcast_to(np.asarray(value, float), (n,)).copy()
     lengths = {k: len(v) for k, v in arrays.items()}
     if len(set(lengths.values())) != 1:
@@ -132,6 +140,8 @@ def sleeper_table(recording_id: str, sleeper: Any, *, time_s: Any, speed_kmh: An
 
 def check_sleeper_table(frame: pd.DataFrame) -> pd.DataFrame:
     """Check columns, one recording, unique sleepers; return it in canonical column order."""
+    if any(c not in frame.columns for c in ADDED_COLUMNS):
+        frame = frame.assign(**{c: np.nan for c in ADDED_COLUMNS if c not in frame.columns})
     missing = [c for c in SLEEPER_COLUMNS if c not in frame.columns]
     if missing:
         raise StoreError(f"results table lacks columns {missing}")

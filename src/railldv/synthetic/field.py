@@ -4,7 +4,8 @@ Ingredients, each from railldv's own models:
 
 - **speed**: a smooth profile over the sleepers,
   ``v(x) = v_min + (v_max - v_min) (1 - cos(2 pi x / L)) / 2`` (slow at both ends,
-  fastest in the middle of the run of length L); the spot's passage t(x) is its
+  fastest in the middle of the run of length L), or (``speed_profile = "ramp"``)
+  accelerating from v_min to v_max; the spot's passage t(x) is its
   integral (:mod:`railldv.synthetic.parts`);
 - **sleeper vibration** from the track-dynamics simulator: the track of
   ``config`` (``track.n_sleepers`` sleepers, seed ``seed``) is simulated at
@@ -29,12 +30,18 @@ Ingredients, each from railldv's own models:
 - **speckle noise** at the local speed of every sleeper pitch,
   :func:`railldv.simulate_speckle` with task key ``synth-recording-<pitch>``
   (heavy-tailed spikes included);
+- **surface scattering** (``scattering``, on by default): concrete sleepers return
+  more light than ballast, so the detector's signal level is higher and its
+  dropouts (random phase steps, velocity spikes) rarer while the spot is on a
+  sleeper (:mod:`railldv.speckle.surface`); the spikes are added to the noise and
+  the level is written as ``/ldv/signal_level`` (``signal_level``);
 - **LDV body vibration**: sinusoids of 11, 47 and 135 Hz added to the LDV
   velocity, with two ``/ldv/body_acceleration`` columns reading their exact
   derivative plus sensor noise;
 - **clocks**: camera clock ``t_cam = (t_ldv - offset) / (1 + drift)`` with
   detection jitter on every sleeper, and joints between sleepers as reference
-  objects, with jitter in both clocks.
+  objects, with jitter in both clocks. ``camera=False`` leaves out ``/camera`` and
+  the reference objects (the camera-free mode finds the sleepers in the LDV signal).
 
 ``/truth`` holds the true sleeper-centre times (LDV clock), speeds [km/h], the
 simulated speed and template sleeper used, and per sleeper the RMS of the
@@ -49,7 +56,7 @@ truth of "how well was this sleeper measured"). ``camera_jitter_s`` and
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -58,16 +65,19 @@ from railldv.config import RailLdvConfig
 from railldv.errors import InvalidParameterError
 from railldv.metrics import nan_rms
 from railldv.parallel import Execution, run_tasks
-from railldv.recording import Channel, Recording, TrackGeometry
+from railldv.recording import LEVEL_UNITS, Channel, Recording, TrackGeometry
 from railldv.rng import generator
+from railldv.speckle.surface import SurfaceScattering
 from railldv.synthetic.parts import (
     body_vibration,
     camera_clock,
+    ldv_surface_record,
     passage,
     reference_positions_m,
     sleeper_truth,
     speed_profile_m_s,
     surface_truth,
+    without_camera,
 )
 from railldv.units import KMH_PER_MS
 
@@ -94,8 +104,15 @@ class SynthSpec:
     recording_id: str | None = None
     chainage_start_m: float | None = None
     direction: int = 1
+    scattering: SurfaceScattering | None = field(default_factory=SurfaceScattering)
+    signal_level: bool = True
+    camera: bool = True
+    speed_profile: str = "smooth"  # or "ramp" (parts.speed_profile_m_s)
 
     def check(self) -> None:
+        if self.speed_profile not in ("smooth", "ramp"):
+            raise InvalidParameterError(
+                f"speed_profile must be 'smooth' or 'ramp', got {self.speed_profile!r}")
         if self.n_sleepers < 8:
             raise InvalidParameterError(f"n_sleepers must be >= 8, got {self.n_sleepers}")
         if not 0 < self.speed_min_kmh <= self.speed_max_kmh:
@@ -179,10 +196,12 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
     rng = generator(spec.seed, "synth-recording")
     d_s, d = config.track.sleeper_spacing_m, config.track.sleeper_width_m
     fs = config.ldv.sampling_rate_hz
-    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s, LEAD_PITCHES)
+    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s, LEAD_PITCHES,
+                  profile=spec.speed_profile)
     length = (spec.n_sleepers - 1) * d_s
     pitches = np.arange(-LEAD_PITCHES, spec.n_sleepers + LEAD_PITCHES)
-    pitch_v = speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, pitches * d_s, length)
+    pitch_v = speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, pitches * d_s, length,
+                                spec.speed_profile)
     sim, nearest, templates = _assign(spec, config, pitch_v, rng)
     execution = execution or Execution(workers=1)
     n_tasks = len(sim) + len(pitches)
@@ -223,7 +242,16 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
         vib[a:b] = scale * _pitch_vibration(
             bank[nearest[p]][templates[p]], x[a:b] - pitches[p] * d_s,
             t[a:b] - run.time_at(pitches[p] * d_s), d, d_s, spec.ballast_factor)
-    return _assemble(spec, config, rng, run, t, vib, noise, sim, nearest, templates, x)
+    level = None
+    if spec.scattering is not None:
+        surface = ldv_surface_record(x, np.gradient(x, t), fs, d_s, d, config.speckle,
+                                     spec.scattering, spec.seed, "synth-recording")
+        noise += surface.spikes_m_s
+        level = surface.level if spec.signal_level else None
+    rec = _assemble(spec, config, rng, run, t, vib, noise, sim, nearest, templates, x)
+    if level is not None:
+        rec.signal_level = Channel(level, fs, LEVEL_UNITS)
+    return without_camera(rec) if not spec.camera else rec
 
 
 def _pitch_vibration(template: tuple[np.ndarray, ...], u_m: np.ndarray, elapsed_s: np.ndarray,
@@ -248,7 +276,7 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
     centre_x = np.arange(spec.n_sleepers) * d_s
     centre_t = run.time_at(centre_x)
     centre_v = speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, centre_x,
-                                 (spec.n_sleepers - 1) * d_s)
+                                 (spec.n_sleepers - 1) * d_s, spec.speed_profile)
     refs = run.time_at(reference_positions_m(spec.n_sleepers, d_s, spec.n_references))
     clock = camera_clock(rng, centre_t, refs, offset_s=spec.clock_offset_s,
                          drift=spec.clock_drift, camera_jitter_s=spec.camera_jitter_s,

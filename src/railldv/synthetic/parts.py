@@ -12,21 +12,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from railldv.config import SeparationParams
+from railldv.config import SeparationParams, SpeckleParams
 from railldv.metrics import nan_rms, snr_db_from_rms
 from railldv.processing.segmentation import (
     combine_segment_results,
     gaussian_weights,
     segment_offsets_m,
 )
+from railldv.recording import Recording
+from railldv.rng import generator
+from railldv.speckle.surface import (
+    SurfaceScattering,
+    SurfaceSignal,
+    mean_return,
+    on_sleeper,
+    surface_signal,
+)
 from railldv.units import KMH_PER_MS
 
 
 def speed_profile_m_s(speed_min_kmh: float, speed_max_kmh: float, x_m: np.ndarray,
-                      length_m: float) -> np.ndarray:
-    """``v(x) = v_min + (v_max - v_min) (1 - cos(2 pi x / L)) / 2`` [m/s]: slow at both ends."""
+                      length_m: float, profile: str = "smooth") -> np.ndarray:
+    """Speed along the run [m/s].
+
+    ``"smooth"``: ``v(x) = v_min + (v_max - v_min) (1 - cos(2 pi x / L)) / 2``, slow at
+    both ends; ``"ramp"``: ``v_min + (v_max - v_min) x / L``, accelerating throughout
+    (held at the end speeds beyond the run).
+    """
     lo, hi = speed_min_kmh / KMH_PER_MS, speed_max_kmh / KMH_PER_MS
-    return lo + (hi - lo) * 0.5 * (1 - np.cos(2 * math.pi * np.asarray(x_m) / length_m))
+    u = np.asarray(x_m) / length_m
+    if profile == "ramp":
+        return lo + (hi - lo) * np.clip(u, 0.0, 1.0)
+    if profile != "smooth":
+        raise ValueError(f"speed profile must be 'smooth' or 'ramp', got {profile!r}")
+    return lo + (hi - lo) * 0.5 * (1 - np.cos(2 * math.pi * u))
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,12 +67,13 @@ class Passage:
 
 
 def passage(speed_min_kmh: float, speed_max_kmh: float, n_sleepers: int,
-            sleeper_spacing_m: float, lead_pitches: int = 3, step_m: float = 1e-3) -> Passage:
+            sleeper_spacing_m: float, lead_pitches: int = 3, step_m: float = 1e-3,
+            profile: str = "smooth") -> Passage:
     """t(x) = integral dx / v(x), from ``lead_pitches`` before sleeper 0 to as many after."""
     length = (n_sleepers - 1) * sleeper_spacing_m
     x = np.arange(-lead_pitches * sleeper_spacing_m, length + lead_pitches * sleeper_spacing_m,
                   step_m)
-    v = speed_profile_m_s(speed_min_kmh, speed_max_kmh, x, length)
+    v = speed_profile_m_s(speed_min_kmh, speed_max_kmh, x, length, profile)
     t = np.concatenate([[0.0], np.cumsum(np.diff(x) * 2 / (v[1:] + v[:-1]))])
     return Passage(x, t)
 
@@ -167,3 +187,42 @@ def reference_positions_m(n_sleepers: int, sleeper_spacing_m: float,
     """Joints between sleepers, spread evenly over the run [m]."""
     picks = np.linspace(1, n_sleepers - 3, n_references).round().astype(int)
     return (picks + 0.5) * sleeper_spacing_m
+
+
+def ldv_surface(x_m: np.ndarray, speed_m_s: np.ndarray, fs_hz: float, sleeper_spacing_m: float,
+                sleeper_width_m: float, speckle: SpeckleParams,
+                scattering: SurfaceScattering, seed: int, task: str,
+                block: int = 0) -> SurfaceSignal:
+    """Signal level and dropout spikes along the spot's path ``x_m`` (sleepers at k d_s).
+
+    The track continues beyond the recorded sleepers, so every pitch has its sleeper.
+    ``block`` numbers the stretch for its random stream (generation chunks of long
+    recordings); the texture depends on position only.
+    """
+    sleeper = on_sleeper(x_m, sleeper_spacing_m, sleeper_width_m)
+    mean = mean_return(x_m, sleeper, scattering, seed)
+    tau = speckle.correlation_time_s(max(float(np.median(speed_m_s)), 1e-3))
+    rng = generator(seed, "ldv-surface", task, block)
+    return surface_signal(rng, mean, tau, fs_hz, speckle.wavelength_m, scattering)
+
+
+def ldv_surface_record(x_m: np.ndarray, speed_m_s: np.ndarray, fs_hz: float,
+                       sleeper_spacing_m: float, sleeper_width_m: float,
+                       speckle: SpeckleParams, scattering: SurfaceScattering, seed: int,
+                       task: str, block_rows: int = 65536) -> SurfaceSignal:
+    """:func:`ldv_surface` over a whole record, block by block (tau_C at each block's speed)."""
+    parts = [ldv_surface(x_m[a:a + block_rows], speed_m_s[a:a + block_rows], fs_hz,
+                         sleeper_spacing_m, sleeper_width_m, speckle, scattering, seed, task,
+                         a // block_rows)
+             for a in range(0, len(x_m), block_rows)]
+    return SurfaceSignal(np.concatenate([p.level for p in parts]),
+                         np.concatenate([p.spikes_m_s for p in parts]),
+                         np.concatenate([p.dropped for p in parts]))
+
+
+def without_camera(rec: Recording) -> Recording:
+    """Drop the camera and the reference objects (the truth keeps the sleeper times)."""
+    rec.camera_sleeper_times_s = None
+    rec.camera_reference_times_s = None
+    rec.ldv_reference_times_s = None
+    return rec

@@ -55,6 +55,7 @@ from railldv.config import LAB_PRESET, PROCESS_PRESET, RailLdvConfig, load_confi
 from railldv.metrics import nan_rms
 from railldv.processing.lab import sleeper_times_from_encoder
 from railldv.recording import (
+    LEVEL_UNITS,
     Channel,
     Encoder,
     EncoderGeometry,
@@ -63,14 +64,17 @@ from railldv.recording import (
     Trackside,
 )
 from railldv.rng import generator
+from railldv.speckle.surface import SurfaceScattering
 from railldv.synthetic.parts import (
     body_vibration,
     camera_clock,
+    ldv_surface_record,
     passage,
     reference_positions_m,
     sleeper_truth,
     speed_profile_m_s,
     surface_truth,
+    without_camera,
 )
 from railldv.units import KMH_PER_MS
 
@@ -98,6 +102,14 @@ class SimpleFieldSpec:
     noise_bank_pitches: int = 6
     recording_id: str = "simple-field"
     seed: int = 0
+    #: Sleeper/ballast scattering (signal level, dropouts); None: the noise alone.
+    scattering: SurfaceScattering | None = None
+    #: False: no /camera group (and no reference objects), for camera-free processing.
+    camera: bool = True
+    #: With ``scattering``: write the detector's signal strength as /ldv/signal_level.
+    signal_level: bool = True
+    #: "smooth" (slow-fast-slow) or "ramp" (accelerating), :func:`speed_profile_m_s`.
+    speed_profile: str = "smooth"
 
 
 def _resonance(x: np.ndarray, f_hz: float, fs_hz: float, zeta: float) -> np.ndarray:
@@ -115,7 +127,8 @@ def _resonant_process(rng: np.random.Generator, n: int, f_hz: float, fs_hz: floa
 
 
 def _speed_profile(spec: SimpleFieldSpec, x_m: np.ndarray, length_m: float) -> np.ndarray:
-    return speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, x_m, length_m)
+    return speed_profile_m_s(spec.speed_min_kmh, spec.speed_max_kmh, x_m, length_m,
+                             spec.speed_profile)
 
 
 def _noise_bank(config: RailLdvConfig, spec: SimpleFieldSpec) -> tuple[np.ndarray, list]:
@@ -148,7 +161,8 @@ def _field_parts(spec: SimpleFieldSpec, cfg: RailLdvConfig,
     d_s, d, fs = spec.sleeper_spacing_m, spec.sleeper_width_m, spec.fs_hz
     length = (spec.n_sleepers - 1) * d_s
     # 3 pitches of lead-in and run-out around the sleepers.
-    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s)
+    run = passage(spec.speed_min_kmh, spec.speed_max_kmh, spec.n_sleepers, d_s,
+                  profile=spec.speed_profile)
     x_grid, t_grid = run.x_grid, run.t_grid
     n = int(t_grid[-1] * fs)
     t = np.arange(n) / fs
@@ -191,11 +205,24 @@ def simple_field_recording(spec: SimpleFieldSpec | None = None,
     cfg = config or load_config(PROCESS_PRESET)
     rng = generator(spec.seed, "simple-synthetic", spec.recording_id)
     parts = _field_parts(spec, cfg, rng)
+    level, dropped = None, None
+    if spec.scattering is not None:
+        surface = ldv_surface_record(
+            parts.x, np.gradient(parts.x, parts.t), spec.fs_hz, spec.sleeper_spacing_m,
+            spec.sleeper_width_m, cfg.speckle, spec.scattering, spec.seed, spec.recording_id)
+        parts.noise += surface.spikes_m_s
+        level, dropped = surface.level, surface.dropped
     ldv = parts.vib + parts.noise
     rec = _clocks_and_truth(spec, rng, parts)
     rec.truth.update(surface_truth(parts.vib, parts.noise, parts.x, spec.n_sleepers,
                                    spec.sleeper_spacing_m, spec.sleeper_width_m,
                                    cfg.separation, spec.fs_hz))
+    if level is not None:
+        rec.truth["dropout_fraction"] = np.array(np.mean(dropped))
+        if spec.signal_level:
+            rec.signal_level = Channel(level, spec.fs_hz, LEVEL_UNITS)
+    if not spec.camera:
+        without_camera(rec)
     if spec.body_vibration:
         body_v, body_a = body_vibration(rng, parts.t)
         ldv += body_v
