@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from railldv.errors import StoreError
-from railldv.results import join_by_chainage, join_runs, save_results, sleeper_table
+from railldv.results import join_by_chainage, join_runs, sleeper_table
+from railldv.runs.outputs import save_results
 
 SPACING_M = 0.6
 
