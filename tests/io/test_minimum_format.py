@@ -56,7 +56,7 @@ def test_bare_minimum_file_reads_and_processes(tmp_path):
     np.testing.assert_allclose(result.sleepers["speed_kmh"], 15.0, rtol=1e-9)
     inner = result.sleepers.iloc[1:-1]
     assert np.all(inner["snr_db"] > 10)
-    np.testing.assert_allclose(inner["rms_vibration"], 2e-3 / np.sqrt(2), rtol=0.15)
+    np.testing.assert_allclose(inner["rms_vibration_m_s"], 2e-3 / np.sqrt(2), rtol=0.15)
 
 
 def test_present_but_wrong_time_units_is_still_an_error(tmp_path):

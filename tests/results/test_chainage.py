@@ -23,8 +23,8 @@ def _run(recording_id, chainage_m, true_chainage_m=None, time_offset_s=0.0):
     sleepers = np.arange(n)
     return sleeper_table(
         recording_id, sleepers, time_s=time_offset_s + 0.1 * sleepers,
-        speed_kmh=np.full(n, 20.0), rms_vibration=np.full(n, 1e-3),
-        rms_noise=np.full(n, 1e-4), snr_db=_line_snr(true_chainage_m),
+        speed_kmh=np.full(n, 20.0), rms_vibration_m_s=np.full(n, 1e-3),
+        rms_noise_m_s=np.full(n, 1e-4), snr_db=_line_snr(true_chainage_m),
         dominant_frequency_hz=np.full(n, 150.0), flags=np.zeros(n, np.int64),
         n_segments=np.ones(n), segment_duration_s=np.full(n, 0.04),
         position_uncertainty_m=0.003, weight_width_m=0.003, chainage_m=chainage_m)
