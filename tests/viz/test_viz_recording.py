@@ -66,6 +66,7 @@ def test_speed_spectrum_levels_in_db_re_1_mm_per_s(sleepers):
     assert sorted(ln.get_ydata()[0] for ln in bottom.get_lines() if ln is not dots) == [100, 300]
     assert legend_labels(bottom) == ["dominant frequency in [f_L, f_H]"]
     assert (top.get_ylabel(), bottom.get_ylabel()) == ("speed [km/h]", "frequency [Hz]")
+    assert bottom.get_xlabel() == "sleeper number"
     assert fig.get_suptitle() == "rec"
 
 
@@ -120,6 +121,10 @@ def test_trackside_rms_in_mm_per_s():
     left, right = fig.axes
     np.testing.assert_allclose(xy(line(left, "centre segment"))[1], trackside["correlation"])
     assert legend_labels(left) == ["centre segment", "weighted over offset segments"]
+    np.testing.assert_allclose(xy(line(left, "weighted over offset segments"))[1],
+                               trackside["correlation_weighted"])
+    assert (left.get_xlabel(), left.get_ylabel()) == ("speed [km/h]", "Pearson correlation")
+    assert len(right.get_lines()) == 2  # the sleepers and the 1:1 line
     x, y = xy(right.get_lines()[0])
     np.testing.assert_allclose(x, trackside["rms_trackside_velocity"] * 1e3)
     np.testing.assert_allclose(y, trackside["rms_vibration_centre"] * 1e3)
@@ -192,6 +197,9 @@ def test_synthetic_truth_in_mm_per_s():
     np.testing.assert_allclose(t, 0.5 + np.arange(lo, lo + 500) / 1e3)
     np.testing.assert_allclose(v, rec.ldv_velocity.data[lo:lo + 500] * 1e3)
     assert rms.get_ylabel().endswith("[mm/s]") and excerpt.get_ylabel() == "LDV velocity [mm/s]"
+    assert (speed.get_ylabel(), snr.get_ylabel()) == ("speed [km/h]", "true SNR [dB]")
+    assert (snr.get_xlabel(), excerpt.get_xlabel()) == ("sleeper number", "time, LDV clock [s]")
+    np.testing.assert_allclose(xy(line(snr, "centre segment"))[1], rec.truth["snr_db"])
 
 
 def test_draw_into_given_axes(sleepers, details):

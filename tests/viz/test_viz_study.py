@@ -61,6 +61,7 @@ def test_tuning_errors_and_cpu_time_in_milliunits(tuning):
                                    part["cpu_time_s_mean"] * 1e3)
         assert legend_labels(grid[0, col]) == legend_labels(grid[1, col]) == ["vibration", "noise"]
     assert grid[1, 0].get_ylabel().startswith("RMS error [mm/s]")
+    assert grid[0, 0].get_ylabel() == "correlation"
     assert grid[2, 0].get_ylabel() == "CPU time per segment [ms]"
     assert [ax.get_xlabel() for ax in grid[2]] == ["P% (p_A = 20)", "p_A (P% = 25)"]
 
@@ -77,6 +78,10 @@ def test_performance_per_method_beside_the_paper(performance, table_1):
     np.testing.assert_allclose(errorbar(vib, "paper, Table 1")[1], table_1["vibration_corr_mean"])
     assert set(legend_labels(noise)) == {"railldv (Steps 1-3)", "raw", "paper, Table 1"}
     assert vib.get_ylabel() == "Pearson correlation" and vib.get_xlabel() == "speed [km/h]"
+    assert noise.get_xlabel() == "speed [km/h]"
+    assert [ax.get_title() for ax in fig.axes] == ["vibration vs truth", "noise vs truth"]
+    # one series per method plus the paper's, on both panels
+    assert all(len([c for c in ax.containers if hasattr(c, "has_yerr")]) == 3 for ax in fig.axes)
 
 
 def test_speed_characteristics_mean_and_std_in_mm_per_s(snr_rows):
@@ -95,6 +100,9 @@ def test_speed_characteristics_mean_and_std_in_mm_per_s(snr_rows):
     snr = fig.axes[3]
     np.testing.assert_allclose(errorbar(snr, "true")[1], grouped["snr_db"].mean())
     assert legend_labels(snr) == ["optimal speed band", "true", "estimated by separation"]
+    np.testing.assert_allclose(errorbar(snr, "estimated by separation")[1],
+                               grouped["snr_db_estimated"].mean())
+    assert snr.get_title().startswith("SNR [dB]") and snr.get_xlabel() == "speed [km/h]"
     (span,) = snr.patches
     (x0, _), (x1, _) = snr.transData.inverted().transform(span.get_extents().get_points())
     np.testing.assert_allclose([x0, x1], [10.0, 14.0])

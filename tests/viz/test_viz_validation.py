@@ -59,12 +59,14 @@ def test_vibration_rows_are_the_speeds_with_a_trackside_measurement(result):
         np.testing.assert_allclose(v, sp.vib_window_measured * 1e3)
         np.testing.assert_allclose(xy(line(ax_t, "simulated"))[1], sp.vib_window_simulated * 1e3)
         assert legend_labels(ax_t) == ["measured (trackside)", "simulated"]
-        assert ax_t.get_ylabel() == "velocity [mm/s]"
+        assert ax_t.get_ylabel() == "velocity [mm/s]" and ax_t.get_xlabel() == "time in window [s]"
+        assert ax_f.get_xlabel() == "frequency [Hz]"  # keyed by the time panel's legend
         assert ax_t.get_title() == f"{sp.speed_kmh:.1f} km/h: sleeper velocity"
         f, asd = xy(line(ax_f, "measured"))
         keep = (sp.vib_freq_hz >= lo / 2) & (sp.vib_freq_hz <= hi * 1.5)
         np.testing.assert_allclose(f, sp.vib_freq_hz[keep])
         np.testing.assert_allclose(asd, sp.vib_measured[keep])  # m/s/√Hz, as labelled
+        np.testing.assert_allclose(xy(line(ax_f, "simulated"))[1], sp.vib_simulated[keep])
         assert ax_f.get_ylabel() == "ASD [m/s/√Hz]" and ax_f.get_yscale() == "log"
 
 
@@ -81,7 +83,8 @@ def test_noise_rows_in_mm_per_s_and_mean_asd_over_the_band(result):
         f, asd = xy(line(ax_f, "simulated"))
         assert f.min() >= band[0] and f.max() <= band[1]
         np.testing.assert_allclose(asd, 4e-6)
-        assert ax_f.get_ylabel() == "mean ASD [m/s/√Hz]"
+        assert ax_f.get_ylabel() == "mean ASD [m/s/√Hz]" and ax_f.get_xlabel() == "frequency [Hz]"
+        assert ax_t.get_xlabel() == "time in segment [s]"
 
 
 def test_nothing_measured_is_an_error_not_an_empty_figure(result):
