@@ -29,7 +29,6 @@ import difflib
 import json
 import os
 import random
-import re
 import shutil
 import subprocess
 import sys
@@ -55,6 +54,8 @@ class Module:
     #: kernel file -> modules whose njit functions call into it (their cache goes stale)
     njit_callers: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
+
+_SEP = "tests/separation"
 
 MODULES = {
     "dynamics": Module(
@@ -85,11 +86,11 @@ MODULES = {
             "tests/separation/test_cli_separate.py",
         ),
         kernel_tests={
-            "filters.py": ("tests/separation/test_filters.py", "tests/separation/test_step3_response.py"),
-            "spikes.py": ("tests/separation/test_spikes.py",),
-            "_lagged.py": ("tests/separation/test_imputation.py", "tests/separation/test_estimate.py"),
-            "_kalman.py": ("tests/separation/test_imputation.py", "tests/separation/test_method.py"),
-            "_estimate.py": ("tests/separation/test_estimate.py",),
+            "filters.py": (f"{_SEP}/test_filters.py", f"{_SEP}/test_step3_response.py"),
+            "spikes.py": (f"{_SEP}/test_spikes.py",),
+            "_lagged.py": (f"{_SEP}/test_imputation.py", f"{_SEP}/test_estimate.py"),
+            "_kalman.py": (f"{_SEP}/test_imputation.py", f"{_SEP}/test_method.py"),
+            "_estimate.py": (f"{_SEP}/test_estimate.py",),
         },
         njit_callers={"_lagged.py": ("_kalman", "_estimate")},
     ),
@@ -118,18 +119,22 @@ def _sync_tree(dest: Path) -> None:
 
 
 def _sample(names: list[str], n: int, seed: int) -> list[str]:
+    """The first ``n`` of a seeded shuffle: a larger sample contains every smaller one."""
     names = sorted(names)
-    return names if n <= 0 or n >= len(names) else sorted(random.Random(seed).sample(names, n))
+    random.Random(seed).shuffle(names)
+    return sorted(names if n <= 0 else names[:n])
 
 
 def _load_results() -> dict[str, dict]:
     return json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
 
 
-def _save_results(results: dict[str, dict]) -> None:
+def _save_results(new: dict[str, dict]) -> None:
+    """Merge ``new`` into what is on disk (passes may run side by side), via a temporary file."""
     WORK.mkdir(exist_ok=True)
-    tmp = RESULTS.with_suffix(".tmp")
-    tmp.write_text(json.dumps(results, indent=1, sort_keys=True))
+    merged = {**_load_results(), **new}
+    tmp = RESULTS.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(merged, indent=1, sort_keys=True))
     tmp.replace(RESULTS)
 
 
@@ -157,7 +162,8 @@ def _prepare_mutmut_dir(name: str, mod: Module) -> Path:
     work.mkdir(parents=True, exist_ok=True)
     _sync_tree(work)
     text = (ROOT / "pyproject.toml").read_text()
-    (work / "pyproject.toml").write_text(text.split("[tool.mutmut]")[0] + "\n" + _mutmut_config(mod))
+    config = text.split("[tool.mutmut]")[0] + "\n" + _mutmut_config(mod)
+    (work / "pyproject.toml").write_text(config)
     return work
 
 
@@ -174,13 +180,33 @@ print(json.dumps(names))
 """
 
 
-def run_python_pass(name: str, mod: Module, sample: int, seed: int, results: dict) -> None:
+def _survivors(results: dict, name: str, kind: str) -> list[str]:
+    return sorted(k for k, r in results.items()
+                  if r["module"] == name and r["pass"] == kind and r["status"] == "survived")
+
+
+def _record(results: dict, key: str, entry: dict, again: bool) -> None:
+    """A first result goes to ``status``; a re-test of a survivor to ``after``."""
+    if again:
+        entry = {**results[key], "after": entry["status"]}
+    results[key] = entry
+    _save_results({key: entry})
+
+
+def run_python_pass(name: str, mod: Module, sample: int, seed: int, results: dict,
+                    again: bool = False) -> None:
     work = _prepare_mutmut_dir(name, mod)
     listed = subprocess.run([PYTHON, "-c", _LIST_MUTANTS, mod.package], cwd=work, env=_env(),
                             capture_output=True, text=True, check=True)
     everything = json.loads(listed.stdout)
-    chosen = _sample(everything, sample, seed)
+    chosen = _survivors(results, name, "python") if again else _sample(everything, sample, seed)
+    if not chosen:
+        return
     print(f"[{name}/python] {len(chosen)} of {len(everything)} mutants", flush=True)
+    # PYTHONPATH lets subprocesses of tests import the mutants too. The folder must exist
+    # before mutmut starts: Python caches "no importer" for a missing sys.path entry, and
+    # the tests would then import the editable install, unmutated (no test reaches a mutant).
+    (work / "mutants" / "src").mkdir(parents=True, exist_ok=True)
     env = _env(NUMBA_CACHE_DIR=str(work / "numba-cache"), PYTHONPATH=str(work / "mutants" / "src"))
     mutmut = str(Path(PYTHON).with_name("mutmut"))
     subprocess.run([mutmut, "run", "--max-children", "2", *chosen], cwd=work, env=env, check=False)
@@ -189,9 +215,8 @@ def run_python_pass(name: str, mod: Module, sample: int, seed: int, results: dic
         exit_codes.update(json.loads(meta.read_text())["exit_code_by_key"])
     from mutmut.stats import status_by_exit_code
     for key in chosen:
-        results[key] = {"module": name, "pass": "python", "population": len(everything),
-                        "status": status_by_exit_code[exit_codes.get(key)]}
-    _save_results(results)
+        _record(results, key, {"module": name, "pass": "python", "population": len(everything),
+                               "status": status_by_exit_code[exit_codes.get(key)]}, again)
 
 
 def mutmut_diff(name: str, key: str) -> str:
@@ -220,6 +245,7 @@ class KernelVisitor(fm.MutationVisitor):
         return super()._skip_node_and_children(node)
 
 path = sys.argv[1]
+render = set(json.loads(sys.argv[2])) if len(sys.argv) > 2 else set()  # positions to write out
 code = open(path, encoding="utf-8").read()
 module = cst.parse_module(code)
 wrapper = cst.metadata.MetadataWrapper(module)
@@ -227,14 +253,16 @@ ignored = fm.get_ignored_lines(path, code, wrapper, None)
 visitor = KernelVisitor(fm.mutation_operators, ignored, None)
 module = wrapper.visit(visitor)
 counts, out = {}, []
-for m in visitor.mutations:
+for position, m in enumerate(visitor.mutations):
     func = m.contained_by_top_level_function
     if func is None:
         continue
     fname = func.name.value
     counts[fname] = counts.get(fname, 0) + 1
-    out.append({"function": fname, "index": counts[fname],
-                "code": fm.deep_replace(module, m.original_node, m.mutated_node).code})
+    entry = {"function": fname, "index": counts[fname], "position": position}
+    if position in render:
+        entry["code"] = fm.deep_replace(module, m.original_node, m.mutated_node).code
+    out.append(entry)
 print(json.dumps(out))
 """
 
@@ -254,9 +282,11 @@ def _stale_cache(cache: Path, stems: list[str]) -> None:
             entry.unlink()
 
 
-def _pytest(tests: tuple[str, ...], cwd: Path, cache: Path, timeout_s: float) -> tuple[str, float, str]:
+def _pytest(tests: tuple[str, ...], cwd: Path, cache: Path, timeout_s: float,
+            boundscheck: bool = False) -> tuple[str, float, str]:
     cmd = [PYTHON, "-m", "pytest", *PYTEST_ARGS, "-x", *tests]
-    env = _env(NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(cwd / "src"))
+    env = _env(NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(cwd / "src"),
+               NUMBA_BOUNDSCHECK="1" if boundscheck else "0")
     t0 = os.times()
     proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
@@ -271,19 +301,23 @@ def _pytest(tests: tuple[str, ...], cwd: Path, cache: Path, timeout_s: float) ->
     if proc.returncode == 0:
         return "survived", cpu, out
     if proc.returncode == 1:
-        compile_error = "numba.core.errors" in out or "TypingError" in out
-        return ("killed (numba cannot compile)" if compile_error else "killed"), cpu, out
+        if "numba.core.errors" in out or "TypingError" in out:
+            return "killed (numba cannot compile)", cpu, out
+        if boundscheck and "IndexError: index is out of bounds" in out:
+            return "killed (bounds check)", cpu, out
+        return "killed", cpu, out
     return "suspicious", cpu, out
 
 
-def run_kernel_pass(name: str, mod: Module, sample: int, seed: int, results: dict) -> None:
+def run_kernel_pass(name: str, mod: Module, sample: int, seed: int, results: dict,
+                    again: bool = False, boundscheck: bool = False) -> None:
     if not mod.kernel_tests:
         return
     work = WORK / f"{name}-kernels"
     work.mkdir(parents=True, exist_ok=True)
     _sync_tree(work)
     shutil.copy2(ROOT / "pyproject.toml", work / "pyproject.toml")
-    warm = work / "numba-warm"
+    warm = work / ("numba-warm-boundscheck" if boundscheck else "numba-warm")
     pkg = work / mod.package
     mutants: list[tuple[str, str, dict]] = []
     for file in _kernel_files(mod):
@@ -293,11 +327,21 @@ def run_kernel_pass(name: str, mod: Module, sample: int, seed: int, results: dic
             key = f"{_dotted(mod, file)}.{m['function']}__kernel_{m['index']}"
             mutants.append((key, file, m))
     by_key = {k: (f, m) for k, f, m in mutants}
-    chosen = _sample(list(by_key), sample, seed)
+    chosen = _survivors(results, name, "kernel") if again else _sample(list(by_key), sample, seed)
+    if not chosen:
+        return
+    for file in sorted({by_key[k][0] for k in chosen}):  # the code of the chosen mutants only
+        wanted = sorted(by_key[k][1]["position"] for k in chosen if by_key[k][0] == file)
+        rendered = subprocess.run(
+            [PYTHON, "-c", _KERNEL_MUTANTS, str(pkg / file), json.dumps(wanted)],
+            cwd=work, env=_env(), capture_output=True, text=True, check=True)
+        for m in json.loads(rendered.stdout):
+            if "code" in m:
+                by_key[f"{_dotted(mod, file)}.{m['function']}__kernel_{m['index']}"] = (file, m)
     print(f"[{name}/kernel] {len(chosen)} of {len(by_key)} mutants", flush=True)
     clean_cpu: dict[str, float] = {}
     for file in sorted({by_key[k][0] for k in chosen}):
-        status, cpu, out = _pytest(mod.kernel_tests[file], work, warm, 1800)
+        status, cpu, out = _pytest(mod.kernel_tests[file], work, warm, 1800, boundscheck)
         if status != "survived":
             raise SystemExit(f"clean run of the tests of {file} fails:\n{out[-3000:]}")
         clean_cpu[file] = cpu
@@ -315,54 +359,69 @@ def run_kernel_pass(name: str, mod: Module, sample: int, seed: int, results: dic
                 target.write_text(m["code"], encoding="utf-8")
                 # compilation of the mutated module is extra work on top of the clean run
                 status, cpu, _ = _pytest(mod.kernel_tests[file], work, cache,
-                                         3 * clean_cpu[file] + 120)
+                                         3 * clean_cpu[file] + 120, boundscheck)
             finally:
                 target.write_text(original, encoding="utf-8")
+        where = f"{mod.package}/{file}"
         diff = "".join(difflib.unified_diff(original.splitlines(True), m["code"].splitlines(True),
-                                            f"a/{mod.package}/{file}", f"b/{mod.package}/{file}", n=1))
-        results[key] = {"module": name, "pass": "kernel", "population": len(by_key),
-                        "status": status, "diff": diff}
-        _save_results(results)
+                                            f"a/{where}", f"b/{where}", n=1))
+        _record(results, key, {"module": name, "pass": "kernel", "population": len(by_key),
+                               "status": status, "diff": diff}, again)
         print(f"  {i}/{len(chosen)} {key}: {status} ({cpu:.0f} s)", flush=True)
 
 
 # ---------------------------------------------------------------- report
 
-def _rate(rows: list[dict]) -> str:
-    tested = [r for r in rows if r["status"] not in ("no tests", "not checked")]
-    killed = sum(r["status"].startswith("killed") or r["status"] == "timeout" for r in tested)
+_KILLED = ("killed", "killed (numba cannot compile)", "killed (bounds check)", "timeout")
+
+
+def _kill_rate(statuses: list[str]) -> str:
+    tested = [st for st in statuses if st not in ("no tests", "not checked")]
+    killed = sum(st in _KILLED for st in tested)
     return f"{100 * killed / len(tested):.0f} %" if tested else "-"
 
 
 def table(results: dict[str, dict]) -> str:
-    head = ("| module | pass | sampled / all | killed | of which numba cannot compile | timeout "
-            "| survived | no tests | kill rate |")
-    lines = [head, "|" + "---|" * 9]
+    """Per module and pass: how many were drawn, what became of them, the kill rate.
+
+    ``after`` is the re-test of the survivors against the current tests (``run --survivors``);
+    a timeout counts as killed (the clean tests finish well within the limit).
+    """
+    head = ("| module | pass | sampled / all | killed | numba cannot compile | timeout "
+            "| no tests | survived before / after | kill rate before | after |")
+    lines = [head, "|" + "---|" * 10]
     for name in MODULES:
         for kind in ("python", "kernel"):
             rows = [r for r in results.values() if r["module"] == name and r["pass"] == kind]
             if not rows:
                 continue
-            count = {s: sum(r["status"] == s for r in rows)
-                     for s in ("killed", "killed (numba cannot compile)", "timeout", "survived",
-                               "no tests")}
-            killed = count["killed"] + count["killed (numba cannot compile)"]
+            before = [r["status"] for r in rows]
+            after = [r.get("after", r["status"]) for r in rows]
             lines.append(
-                f"| {name} | {kind} | {len(rows)} / {rows[0]['population']} | {killed} "
-                f"| {count['killed (numba cannot compile)']} | {count['timeout']} "
-                f"| {count['survived']} | {count['no tests']} | {_rate(rows)} |")
+                f"| {name} | {kind} | {len(rows)} / {rows[0]['population']} "
+                f"| {sum(st.startswith('killed') for st in before)} "
+                f"| {before.count('killed (numba cannot compile)')} | {before.count('timeout')} "
+                f"| {before.count('no tests')} "
+                f"| {before.count('survived')} / {after.count('survived')} "
+                f"| {_kill_rate(before)} | {_kill_rate(after)} |")
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawTextHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run the mutants (cached in .mutation/results.json)")
     run.add_argument("--module", action="append", choices=sorted(MODULES))
     run.add_argument("--pass", dest="passes", action="append", choices=("python", "kernel"))
     run.add_argument("--sample", type=int, default=0, help="python mutants per module (0: all)")
-    run.add_argument("--kernel-sample", type=int, default=0, help="kernel mutants per module (0: all)")
+    run.add_argument("--kernel-sample", type=int, default=0,
+                     help="kernel mutants per module (0: all)")
     run.add_argument("--seed", type=int, default=20)
+    run.add_argument("--survivors", action="store_true",
+                     help="re-test only the recorded survivors against the current tests")
+    run.add_argument("--boundscheck", action="store_true",
+                     help="kernel pass with NUMBA_BOUNDSCHECK=1 (finds out-of-bounds mutants)")
     sub.add_parser("table", help="print the per-module kill-rate table")
     sub.add_parser("survivors", help="print the diff of every surviving mutant")
     args = parser.parse_args(argv)
@@ -372,15 +431,16 @@ def main(argv: list[str] | None = None) -> int:
             mod = MODULES[name]
             passes = args.passes or ["python", "kernel"]
             if "python" in passes:
-                run_python_pass(name, mod, args.sample, args.seed, results)
+                run_python_pass(name, mod, args.sample, args.seed, results, args.survivors)
             if "kernel" in passes:
-                run_kernel_pass(name, mod, args.kernel_sample, args.seed, results)
+                run_kernel_pass(name, mod, args.kernel_sample, args.seed, results,
+                                args.survivors, args.boundscheck)
         print(table(results))
     elif args.command == "table":
         print(table(results))
     else:
         for key, r in sorted(results.items()):
-            if r["status"] == "survived":
+            if r.get("after", r["status"]) == "survived":
                 diff = r.get("diff") or mutmut_diff(r["module"], key)
                 print(f"## {key}\n{diff}")
     return 0
