@@ -7,6 +7,7 @@ import pytest
 from scipy import linalg
 
 from railldv.config import load_config
+from railldv.dynamics.kernels import MAX_CONTACT_ITERATIONS
 from railldv.dynamics.newmark import diagonalise, newmark_affine
 from railldv.dynamics.simulate import integrate_pass, prepare_pass
 from railldv.errors import SimulationError
@@ -144,3 +145,5 @@ def test_fast_integrators_equal_the_numpy_baseline(noise_dbw, gamma, beta):
             assert _relative_difference(fast, base, name) < 1e-10, (method, name)  # measured 3e-12
         # the same steps are out of contact
         assert np.array_equal(fast.contact_force == 0, base.contact_force == 0)
+        # every contact solve converged, in at least one Newton step (-1 would be a failure)
+        assert 1 <= fast.max_contact_iterations <= MAX_CONTACT_ITERATIONS, method

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -9,6 +11,7 @@ import pytest
 from railldv.errors import RecordingError
 from railldv.io import convert_recording, read_recording
 from railldv.processing import sleeper_speeds_kmh, sleeper_times_from_encoder, synchronise
+from railldv.processing.lab import lab_centre_times
 from railldv.recording import Channel, EncoderGeometry
 
 FS_HZ = 10_000.0
@@ -85,3 +88,10 @@ first_sleeper_centre_m = 0.05
     np.testing.assert_allclose(rec.camera_sleeper_times_s, expected, atol=1e-9)
     sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
     assert sync.offset_s == 0.0 and sync.drift == 0.0
+    np.testing.assert_allclose(lab_centre_times(again), expected, atol=1e-9)
+    # stored times that the encoder does not confirm (one moved by 2 samples, one missing)
+    moved = again.camera_sleeper_times_s.copy()
+    moved[3] += 2 / FS_HZ
+    for stored in (moved, again.camera_sleeper_times_s[:-1]):
+        with pytest.raises(RecordingError, match="disagree with the"):
+            lab_centre_times(dataclasses.replace(again, camera_sleeper_times_s=stored))
