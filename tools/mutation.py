@@ -65,6 +65,7 @@ MODULES = {
         deselect=("tests/dynamics/test_dynamics_cli.py",),
         kernel_tests={
             "kernels.py": (
+                "tests/dynamics/test_dynamics_mode_shapes.py",
                 "tests/dynamics/test_dynamics_contact.py",
                 "tests/dynamics/test_dynamics_closed_forms.py",
                 "tests/dynamics/test_dynamics_newmark.py",
@@ -181,14 +182,14 @@ print(json.dumps(names))
 
 
 def _survivors(results: dict, name: str, kind: str) -> list[str]:
-    return sorted(k for k, r in results.items()
-                  if r["module"] == name and r["pass"] == kind and r["status"] == "survived")
+    return sorted(k for k, r in results.items() if r["module"] == name and r["pass"] == kind
+                  and r.get("after", r["status"]) == "survived")
 
 
-def _record(results: dict, key: str, entry: dict, again: bool) -> None:
-    """A first result goes to ``status``; a re-test of a survivor to ``after``."""
+def _record(results: dict, key: str, entry: dict, again: bool, field: str = "after") -> None:
+    """A first result goes to ``status``; a re-test of a survivor to ``field``."""
     if again:
-        entry = {**results[key], "after": entry["status"]}
+        entry = {**results[key], field: entry["status"]}
     results[key] = entry
     _save_results({key: entry})
 
@@ -366,7 +367,8 @@ def run_kernel_pass(name: str, mod: Module, sample: int, seed: int, results: dic
         diff = "".join(difflib.unified_diff(original.splitlines(True), m["code"].splitlines(True),
                                             f"a/{where}", f"b/{where}", n=1))
         _record(results, key, {"module": name, "pass": "kernel", "population": len(by_key),
-                               "status": status, "diff": diff}, again)
+                               "status": status, "diff": diff}, again,
+                "boundscheck" if boundscheck else "after")
         print(f"  {i}/{len(chosen)} {key}: {status} ({cpu:.0f} s)", flush=True)
 
 
@@ -388,8 +390,9 @@ def table(results: dict[str, dict]) -> str:
     a timeout counts as killed (the clean tests finish well within the limit).
     """
     head = ("| module | pass | sampled / all | killed | numba cannot compile | timeout "
-            "| no tests | survived before / after | kill rate before | after |")
-    lines = [head, "|" + "---|" * 10]
+            "| no tests | survived before / after | kill rate before | after "
+            "| after, compiling mutants only |")
+    lines = [head, "|" + "---|" * 11]
     for name in MODULES:
         for kind in ("python", "kernel"):
             rows = [r for r in results.values() if r["module"] == name and r["pass"] == kind]
@@ -403,7 +406,8 @@ def table(results: dict[str, dict]) -> str:
                 f"| {before.count('killed (numba cannot compile)')} | {before.count('timeout')} "
                 f"| {before.count('no tests')} "
                 f"| {before.count('survived')} / {after.count('survived')} "
-                f"| {_kill_rate(before)} | {_kill_rate(after)} |")
+                f"| {_kill_rate(before)} | {_kill_rate(after)} "
+                f"| {_kill_rate([st for st in after if st != 'killed (numba cannot compile)'])} |")
     return "\n".join(lines)
 
 
@@ -421,7 +425,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--survivors", action="store_true",
                      help="re-test only the recorded survivors against the current tests")
     run.add_argument("--boundscheck", action="store_true",
-                     help="kernel pass with NUMBA_BOUNDSCHECK=1 (finds out-of-bounds mutants)")
+                     help="with --survivors: re-test the kernel survivors with NUMBA_BOUNDSCHECK=1 "
+                          "(finds out-of-bounds mutants; recorded apart, not in the table)")
     sub.add_parser("table", help="print the per-module kill-rate table")
     sub.add_parser("survivors", help="print the diff of every surviving mutant")
     args = parser.parse_args(argv)

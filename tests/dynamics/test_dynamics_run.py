@@ -74,6 +74,10 @@ def test_recording_fewer_sleepers_changes_nothing_else(run):
     assert few.column(4) == 1
     with pytest.raises(InvalidParameterError, match="not recorded"):
         few.response_window(7)
+    for bad, says in ((1.0, "must be an integer index, got 1.0"), (True, "integer index"),
+                      (25, r"outside 0\.\.24"), (-1, "outside")):
+        with pytest.raises(InvalidParameterError, match=says):
+            few.fragment(bad)
 
 
 def test_support_parameters_are_recorded(run):
