@@ -79,7 +79,7 @@ def test_separate_any_float_signal(x):
     (np.zeros(1), None), (np.zeros((0, 300)), None), (np.zeros((2, 2, 300)), None),
     ("abc", None), (None, None), (np.zeros(300, complex), None),
     ([np.zeros(300), np.zeros(0)], None), ([[1.0], [2.0, 3.0]], None), ([1.0, [2.0]], None),
-    ([[[1.0], [2.0, 3.0]]], None)], ids=repr)
+    ([[[1.0], [2.0, 3.0]]], None)], ids=lambda v: re.sub(r"[^\w.+-]+", "_", repr(v))[:48])
 def test_separate_edge_signals(x, expected):
     """Constants are valid (vibration = the constant, noise 0); the rest is refused."""
     from railldv.errors import InputSignalError
