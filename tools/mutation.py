@@ -183,7 +183,7 @@ print(json.dumps(names))
 
 def _survivors(results: dict, name: str, kind: str) -> list[str]:
     return sorted(k for k, r in results.items() if r["module"] == name and r["pass"] == kind
-                  and r.get("after", r["status"]) == "survived")
+                  and r.get("after", r["status"]) in ("survived", "suspicious"))
 
 
 def _record(results: dict, key: str, entry: dict, again: bool, field: str = "after") -> None:
@@ -307,6 +307,8 @@ def _pytest(tests: tuple[str, ...], cwd: Path, cache: Path, timeout_s: float,
         if boundscheck and "IndexError: index is out of bounds" in out:
             return "killed (bounds check)", cpu, out
         return "killed", cpu, out
+    if proc.returncode < 0:  # the mutant crashed the test process (a segfault in numba code)
+        return "killed (crash)", cpu, out
     return "suspicious", cpu, out
 
 
@@ -374,7 +376,8 @@ def run_kernel_pass(name: str, mod: Module, sample: int, seed: int, results: dic
 
 # ---------------------------------------------------------------- report
 
-_KILLED = ("killed", "killed (numba cannot compile)", "killed (bounds check)", "timeout")
+_KILLED = ("killed", "killed (numba cannot compile)", "killed (bounds check)", "killed (crash)",
+           "timeout")
 
 
 def _kill_rate(statuses: list[str]) -> str:
