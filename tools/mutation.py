@@ -183,7 +183,7 @@ print(json.dumps(names))
 
 def _survivors(results: dict, name: str, kind: str) -> list[str]:
     return sorted(k for k, r in results.items() if r["module"] == name and r["pass"] == kind
-                  and r.get("after", r["status"]) in ("survived", "suspicious"))
+                  and r.get("after", r["status"]) in ("survived", "suspicious", "not checked"))
 
 
 def _record(results: dict, key: str, entry: dict, again: bool, field: str = "after") -> None:
@@ -210,7 +210,9 @@ def run_python_pass(name: str, mod: Module, sample: int, seed: int, results: dic
     (work / "mutants" / "src").mkdir(parents=True, exist_ok=True)
     env = _env(NUMBA_CACHE_DIR=str(work / "numba-cache"), PYTHONPATH=str(work / "mutants" / "src"))
     mutmut = str(Path(PYTHON).with_name("mutmut"))
-    subprocess.run([mutmut, "run", "--max-children", "2", *chosen], cwd=work, env=env, check=False)
+    done = subprocess.run([mutmut, "run", "--max-children", "2", *chosen], cwd=work, env=env)
+    if done.returncode != 0:  # e.g. the clean run failed: no verdict on any mutant
+        raise SystemExit(f"mutmut failed in {work} (exit {done.returncode}); nothing recorded")
     exit_codes: dict[str, int | None] = {}
     for meta in (work / "mutants" / mod.package).glob("*.py.meta"):
         exit_codes.update(json.loads(meta.read_text())["exit_code_by_key"])
