@@ -41,7 +41,7 @@ def test_every_table_sits_in_a_scroll_box():
 
 def test_study_headers_are_words_with_units_not_column_names():
     headers = _headers(_page())
-    assert not [h for h in headers if "_" in h], headers  # no speed_kmh, rms_noise_mean, ...
+    assert not [h for h in headers if "_" in h], headers  # no speed_kmh, rms_noise_m_s_mean, ...
     assert headers.count("speed [km/h]") >= 3
     assert "RMS speckle noise, mean [mm/s]" in headers
     assert "CPU per segment [ms]" in headers or "sweep" not in headers
@@ -51,7 +51,7 @@ def test_per_speed_velocities_in_mm_per_s_like_the_figures():
     result = _study()
     table = per_speed_table(result.snr_summary)
     np.testing.assert_allclose(table["RMS speckle noise, mean [mm/s]"],
-                               result.snr_summary["rms_noise_mean"] * 1e3)
+                               result.snr_summary["rms_noise_m_s_mean"] * 1e3)
     np.testing.assert_allclose(table["true SNR, median [dB]"], result.snr_summary["snr_db_median"])
 
 

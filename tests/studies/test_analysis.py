@@ -54,7 +54,7 @@ def _rows():
                 records.append({
                     "speed_kmh": speed, "seed": 0, "sleeper": sleeper, "method": method,
                     "vibration_corr": level + 0.01 * sleeper, "noise_corr": level,
-                    "vibration_rms_error": rng.random(), "noise_rms_error": 1.0,
+                    "vibration_rms_error_m_s": rng.random(), "noise_rms_error_m_s": 1.0,
                 })
     return pd.DataFrame(records)
 
@@ -67,7 +67,7 @@ def test_performance_table_means_and_stds():
     assert sep2.noise_corr_std == pytest.approx(0.0)
     assert sep2.n_segments == 5
     for col in ("speed_kmh", "vibration_corr_mean", "vibration_corr_std", "noise_corr_mean",
-                "noise_corr_std", "vibration_rms_error_mean", "noise_rms_error_mean", "method"):
+                "noise_corr_std", "vibration_rms_error_m_s_mean", "noise_rms_error_m_s_mean", "method"):
         assert col in table.columns
     paper = pd.DataFrame({"speed_kmh": [2.0, 6.0], "vibration_corr_mean": [0.882, 0.8],
                           "vibration_corr_std": [0.04, 0.03], "noise_corr_mean": [0.943, 0.9],
@@ -81,8 +81,8 @@ def test_recommendation_respects_the_budget():
     records = []
     for p, score, cost in ((5, 0.80, 1.0), (20, 0.85, 2.0), (40, 0.86, 10.0)):
         records.append({"sweep": "ar_order", "spike_percent": 25.0, "ar_order": p,
-                        "vibration_corr": score, "noise_corr": score, "vibration_rms_error": 0,
-                        "noise_rms_error": 0, "cpu_time_s": cost})
+                        "vibration_corr": score, "noise_corr": score, "vibration_rms_error_m_s": 0,
+                        "noise_rms_error_m_s": 0, "cpu_time_s": cost})
     tuning = tuning_table(pd.DataFrame(records))
     assert recommend_setting(tuning, budget_factor=2.0).ar_order == 20
     assert recommend_setting(tuning, budget_factor=5.0).ar_order == 40

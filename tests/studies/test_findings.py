@@ -33,13 +33,13 @@ def _study(speeds=QUICK_SPEEDS, snr_db=QUICK_SNR_DB, n_sleepers=9) -> StudyResul
     rng = np.random.default_rng(3)
     snr = pd.DataFrame([
         {"speed_kmh": v, "sleeper": k, "seed": 0, "n_samples": 100,
-         "rms_vibration_full": 1e-3 * (1 + 0.1 * v), "rms_vibration_ldv": 1e-3 * (1 + 0.1 * v),
-         "rms_noise": 3.6e-4 * v * (1 + 0.01 * rng.standard_normal()),
-         "snr_db": s + 0.01 * rng.standard_normal(), "snr_db_estimated": s + 1.0}
+         "rms_vibration_full_m_s": 1e-3 * (1 + 0.1 * v), "rms_vibration_ldv_m_s": 1e-3 * (1 + 0.1 * v),
+         "rms_noise_m_s": 3.6e-4 * v * (1 + 0.01 * rng.standard_normal()),
+         "snr_db": s + 0.01 * rng.standard_normal(), "snr_estimated_db": s + 1.0}
         for v, s in zip(speeds, snr_db, strict=True) for k in range(n_sleepers)])
     perf_rows = pd.DataFrame([
         {"speed_kmh": v, "seed": 0, "sleeper": k, "method": m, "vibration_corr": 0.9,
-         "noise_corr": 0.95, "vibration_rms_error": 1e-4, "noise_rms_error": 1e-4}
+         "noise_corr": 0.95, "vibration_rms_error_m_s": 1e-4, "noise_rms_error_m_s": 1e-4}
         for v in speeds for k in range(n_sleepers) for m in ("separation", "raw")])
     performance = analysis.performance_table(perf_rows)
     summary = analysis.snr_summary(snr)
@@ -49,7 +49,7 @@ def _study(speeds=QUICK_SPEEDS, snr_db=QUICK_SNR_DB, n_sleepers=9) -> StudyResul
         tuning=pd.DataFrame(), snr=snr, snr_summary=summary,
         paper_comparison=analysis.compare_with_paper(performance, paper_table1()),
         recommendation=None, optimum=analysis.optimal_speed(snr, n_boot=50),
-        noise_linearity=analysis.linear_fit(x, summary["rms_noise_mean"].to_numpy()),
+        noise_linearity=analysis.linear_fit(x, summary["rms_noise_m_s_mean"].to_numpy()),
         snr_extrema=analysis.local_extrema(x, summary["snr_db_median"].to_numpy()))
 
 

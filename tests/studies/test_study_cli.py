@@ -20,7 +20,7 @@ from _browser import render
 SMALL = StudySettings(speeds_kmh=(10.0, 20.0), n_sleepers=2, spike_percents=(10.0, 25.0),
                       ar_orders=(5, 20), tuning_speeds_kmh=(20.0,), baselines=("direct",),
                       bootstrap_samples=50)
-DETERMINISTIC = ["vibration_corr", "noise_corr", "vibration_rms_error", "noise_rms_error"]
+DETERMINISTIC = ["vibration_corr", "noise_corr", "vibration_rms_error_m_s", "noise_rms_error_m_s"]
 
 
 def _tables(result):
@@ -50,23 +50,20 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
                           text=True, cwd=cwd, timeout=600)
 
 
-def test_quick_study_end_to_end_and_report_renders(tmp_path):
-    out = tmp_path / "study"
-    proc = _cli("study", "--quick", "--speeds", "4,20", "--sleepers", "3", "--workers", "1",
-                "--out", str(out), cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
+def test_quick_study_end_to_end_and_report_renders(quick_study_dir, tmp_path):
+    out = quick_study_dir
     for name in ("separation_performance.csv", "separation_performance.parquet", "tuning.csv",
                  "tuning.parquet", "snr_vs_speed.csv", "snr_vs_speed.parquet", "tuning.png",
                  "table1.png", "snr_vs_speed.png", "config.toml", "report.html"):
         assert (out / name).is_file(), name
     perf = pd.read_csv(out / "separation_performance.csv")
     for col in ("speed_kmh", "vibration_corr_mean", "vibration_corr_std", "noise_corr_mean",
-                "noise_corr_std", "vibration_rms_error_mean", "noise_rms_error_mean", "method"):
+                "noise_corr_std", "vibration_rms_error_m_s_mean", "noise_rms_error_m_s_mean", "method"):
         assert col in perf.columns
     snr = pd.read_parquet(out / "snr_vs_speed.parquet")
-    assert list(snr.columns[:7]) == ["speed_kmh", "sleeper", "rms_vibration_full",
-                                     "rms_vibration_ldv", "rms_noise", "snr_db",
-                                     "snr_db_estimated"]
+    assert list(snr.columns[:7]) == ["speed_kmh", "sleeper", "rms_vibration_full_m_s",
+                                     "rms_vibration_ldv_m_s", "rms_noise_m_s", "snr_db",
+                                     "snr_estimated_db"]
     assert len(snr) == 2 * 3
     assert load_config(out / "config.toml") == load_config("vtrack")
     assert not [p for p in out.iterdir() if p.name.startswith(".study-")]

@@ -60,7 +60,7 @@ def test_fig11a_physics(study):
     assert study.noise_linearity.r2 >= 0.95
     assert study.noise_linearity.slope > 0
     # Sleeper vibration RMS increases with speed: a positive trend, and 20 km/h above 2 km/h.
-    vib = summary["rms_vibration_full_mean"].to_numpy()
+    vib = summary["rms_vibration_full_m_s_mean"].to_numpy()
     assert np.polyfit(speeds, vib, 1)[0] > 0
     assert vib[-1] > 2 * vib[0]
     # SNR: a local minimum at low speed, then recovery (paper: min near 4, max at 10-15 km/h).
@@ -74,4 +74,4 @@ def test_fig11a_physics(study):
     assert any(10.0 <= v <= 18.0 for v in ext.maxima_kmh), ext
     # The separation's SNR estimate tracks the true SNR across speeds.
     rows = study.snr
-    assert np.corrcoef(rows["snr_db"], rows["snr_db_estimated"])[0, 1] > 0.8
+    assert np.corrcoef(rows["snr_db"], rows["snr_estimated_db"])[0, 1] > 0.8

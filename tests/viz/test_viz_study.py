@@ -27,8 +27,8 @@ def tuning() -> pd.DataFrame:
                          "ar_order": v if sweep == "ar_order" else 20,
                          "vibration_corr_mean": 0.9 - 0.01 * i, "vibration_corr_std": 0.02,
                          "noise_corr_mean": 0.8 - 0.02 * i, "noise_corr_std": 0.03,
-                         "vibration_rms_error_mean": 1e-4 * (i + 1),
-                         "noise_rms_error_mean": 2e-4 * (i + 1), "cpu_time_s_mean": 3e-3 * (i + 1)})
+                         "vibration_rms_error_m_s_mean": 1e-4 * (i + 1),
+                         "noise_rms_error_m_s_mean": 2e-4 * (i + 1), "cpu_time_s_mean": 3e-3 * (i + 1)})
     return pd.DataFrame(rows)
 
 
@@ -46,10 +46,10 @@ def snr_rows() -> pd.DataFrame:
     rng = np.random.default_rng(1)
     speeds = np.repeat([4.0, 12.0, 20.0], 3)
     return pd.DataFrame({"speed_kmh": speeds, "sleeper": np.tile([0, 1, 2], 3),
-                         "rms_vibration_full": 1e-3 * (1 + rng.random(9)),
-                         "rms_vibration_ldv": 8e-4 * (1 + rng.random(9)),
-                         "rms_noise": 1e-4 * speeds * (1 + 0.1 * rng.random(9)),
-                         "snr_db": 10 + rng.random(9), "snr_db_estimated": 9 + rng.random(9)})
+                         "rms_vibration_full_m_s": 1e-3 * (1 + rng.random(9)),
+                         "rms_vibration_ldv_m_s": 8e-4 * (1 + rng.random(9)),
+                         "rms_noise_m_s": 1e-4 * speeds * (1 + 0.1 * rng.random(9)),
+                         "snr_db": 10 + rng.random(9), "snr_estimated_db": 9 + rng.random(9)})
 
 
 def test_tuning_errors_and_cpu_time_in_milliunits(tuning):
@@ -63,9 +63,9 @@ def test_tuning_errors_and_cpu_time_in_milliunits(tuning):
         np.testing.assert_allclose(corr, part["vibration_corr_mean"])
         np.testing.assert_allclose(std, part["vibration_corr_std"])
         np.testing.assert_allclose(xy(line(grid[1, col], "noise"))[1],
-                                   part["noise_rms_error_mean"] * 1e3)
+                                   part["noise_rms_error_m_s_mean"] * 1e3)
         np.testing.assert_allclose(xy(line(grid[1, col], "vibration"))[1],
-                                   part["vibration_rms_error_mean"] * 1e3)
+                                   part["vibration_rms_error_m_s_mean"] * 1e3)
         np.testing.assert_allclose(xy(grid[2, col].get_lines()[0])[1],
                                    part["cpu_time_s_mean"] * 1e3)
         assert legend_labels(grid[0, col]) == legend_labels(grid[1, col]) == ["vibration", "noise"]
@@ -76,7 +76,7 @@ def test_tuning_errors_and_cpu_time_in_milliunits(tuning):
 
 def test_equal_rms_errors_are_one_curve_that_says_so(tuning):
     # x0 = x2 + xi: the separation's two errors are equal, drawn once and named
-    same = tuning.assign(noise_rms_error_mean=tuning["vibration_rms_error_mean"])
+    same = tuning.assign(noise_rms_error_m_s_mean=tuning["vibration_rms_error_m_s_mean"])
     grid = np.array(plot_tuning(same).axes).reshape(3, 2)
     for ax in grid[1]:
         assert legend_labels(ax) == ["vibration = noise\n(x0 = x2 + xi: equal errors)"]
@@ -117,7 +117,7 @@ def test_speed_characteristics_mean_and_std_in_mm_per_s(snr_rows):
     fig = plot_speed_characteristics(snr_rows, optimum=optimum)
     is_own_figure(fig, (9, 6.6), 130)
     grouped = snr_rows.groupby("speed_kmh")
-    for ax, column in zip(fig.axes, ("rms_vibration_full", "rms_vibration_ldv", "rms_noise"),
+    for ax, column in zip(fig.axes, ("rms_vibration_full_m_s", "rms_vibration_ldv_m_s", "rms_noise_m_s"),
                           strict=False):
         x, y, half = errorbar(ax, index=0)
         np.testing.assert_array_equal(x, [4.0, 12.0, 20.0])

@@ -54,11 +54,11 @@ METHOD_HEADERS = {"speed_kmh": "speed [km/h]", "separation": "railldv (Steps 1-3
 #: Per-speed summary: column, header (with unit), scale from the stored SI value.
 SUMMARY_COLUMNS = (
     ("speed_kmh", "speed [km/h]", 1.0),
-    ("rms_vibration_full_mean", "RMS sleeper response, mean [mm/s]", 1e3),
-    ("rms_vibration_ldv_mean", "RMS LDV fragment, mean [mm/s]", 1e3),
-    ("rms_noise_mean", "RMS speckle noise, mean [mm/s]", 1e3),
+    ("rms_vibration_full_m_s_mean", "RMS sleeper response, mean [mm/s]", 1e3),
+    ("rms_vibration_ldv_m_s_mean", "RMS LDV fragment, mean [mm/s]", 1e3),
+    ("rms_noise_m_s_mean", "RMS speckle noise, mean [mm/s]", 1e3),
     ("snr_db_median", "true SNR, median [dB]", 1.0),
-    ("snr_db_estimated_median", "estimated SNR, median [dB]", 1.0),
+    ("snr_estimated_db_median", "estimated SNR, median [dB]", 1.0),
 )
 
 #: railldv beside the paper's Table 1, grouped by quantity (r: Pearson correlation).
@@ -147,8 +147,8 @@ def write_study(result: StudyResult, config: RailLdvConfig, settings: StudySetti
         if not result.tuning.empty:
             write_table(result.tuning, stage, "tuning", meta)
             save_figure(plots.plot_tuning(result.tuning), stage / "tuning.png", tight=True)
-        snr_cols = ["speed_kmh", "sleeper", "rms_vibration_full", "rms_vibration_ldv",
-                    "rms_noise", "snr_db", "snr_db_estimated", "seed", "n_samples"]
+        snr_cols = ["speed_kmh", "sleeper", "rms_vibration_full_m_s", "rms_vibration_ldv_m_s",
+                    "rms_noise_m_s", "snr_db", "snr_estimated_db", "seed", "n_samples"]
         write_table(result.snr[snr_cols], stage, "snr_vs_speed", meta)
         write_table(result.paper_comparison, stage, "table1_comparison", meta)
         save_figure(plots.plot_performance(result.performance, paper_table1()),

@@ -15,7 +15,7 @@ import pandas as pd
 from railldv.errors import InvalidParameterError
 from railldv.rng import generator
 
-METRICS = ("vibration_corr", "noise_corr", "vibration_rms_error", "noise_rms_error")
+METRICS = ("vibration_corr", "noise_corr", "vibration_rms_error_m_s", "noise_rms_error_m_s")
 
 
 @dataclass(frozen=True)
@@ -146,8 +146,8 @@ def recommend_setting(
 
 def snr_summary(rows: pd.DataFrame) -> pd.DataFrame:
     """Per speed: mean, std and median over sleepers of the Fig. 11a quantities."""
-    quantities = ["rms_vibration_full", "rms_vibration_ldv", "rms_noise", "snr_db",
-                  "snr_db_estimated"]
+    quantities = ["rms_vibration_full_m_s", "rms_vibration_ldv_m_s", "rms_noise_m_s", "snr_db",
+                  "snr_estimated_db"]
     grouped = rows.groupby("speed_kmh", sort=True)[quantities]
     out = grouped.agg(["mean", "std", "median"])
     out.columns = [f"{q}_{s}" for q, s in out.columns]

@@ -94,7 +94,7 @@ def _compute(config: RailLdvConfig, settings: StudySettings, execution: Executio
     )
     summary = analysis.snr_summary(snr)
     speeds = summary["speed_kmh"].to_numpy()
-    linearity = (analysis.linear_fit(speeds, summary["rms_noise_mean"].to_numpy())
+    linearity = (analysis.linear_fit(speeds, summary["rms_noise_m_s_mean"].to_numpy())
                  if speeds.size >= 2 else None)
     return StudyResult(
         performance_rows=perf_rows,

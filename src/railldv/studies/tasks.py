@@ -39,8 +39,8 @@ def _scores(vibration: np.ndarray, noise: np.ndarray, est_vibration: np.ndarray,
     return {
         "vibration_corr": pearson_correlation(est_vibration, vibration),
         "noise_corr": pearson_correlation(est_noise, noise),
-        "vibration_rms_error": rms_error(est_vibration, vibration),
-        "noise_rms_error": rms_error(est_noise, noise),
+        "vibration_rms_error_m_s": rms_error(est_vibration, vibration),
+        "noise_rms_error_m_s": rms_error(est_noise, noise),
     }
 
 
@@ -115,11 +115,11 @@ def run_speed_task(task: SpeedTask) -> dict[str, list[dict[str, Any]]]:
         full = run.response_window(sleeper, half_width).velocity
         out["snr"].append({
             **base,
-            "rms_vibration_full": rms(full),
-            "rms_vibration_ldv": rms(vibration),
-            "rms_noise": rms(noise),
+            "rms_vibration_full_m_s": rms(full),
+            "rms_vibration_ldv_m_s": rms(vibration),
+            "rms_noise_m_s": rms(noise),
             "snr_db": snr_db(vibration, noise),
-            "snr_db_estimated": snr_db(sep.vibration, sep.noise),
+            "snr_estimated_db": snr_db(sep.vibration, sep.noise),
         })
         if task.tune:
             out["tuning"].extend(_tuning_rows(base, vibration, noise, signal, fs_hz, config,

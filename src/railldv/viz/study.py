@@ -35,8 +35,8 @@ _METHOD_STYLE = {
 def _rms_errors(ax: Any, x: Any, part: pd.DataFrame) -> None:
     """The two RMS errors; drawn once, named so, when they coincide: the separation splits
     x0 into x2 + xi, so the vibration's error is the noise's with its sign flipped."""
-    vib = part["vibration_rms_error_mean"].to_numpy() * 1e3
-    noise = part["noise_rms_error_mean"].to_numpy() * 1e3
+    vib = part["vibration_rms_error_m_s_mean"].to_numpy() * 1e3
+    noise = part["noise_rms_error_m_s_mean"].to_numpy() * 1e3
     if np.allclose(vib, noise, rtol=1e-3, atol=1e-9):
         ax.plot(x, vib, marker="o", color="#6b46c1",
                 label="vibration = noise\n(x0 = x2 + xi: equal errors)")
@@ -129,9 +129,9 @@ def plot_speed_characteristics(rows: pd.DataFrame, *, optimum: OptimalSpeed | No
     speeds = mean.index.to_numpy()
     grid = panels(axes, 2, 2, figsize=(9, 6.6), dpi=DPI, sharex=True, layout="constrained")
     panel_specs = (
-        ("rms_vibration_full", "sleeper response (±1.5 d_s)", 1e3),
-        ("rms_vibration_ldv", "LDV fragment (vibration seen)", 1e3),
-        ("rms_noise", "speckle noise", 1e3),
+        ("rms_vibration_full_m_s", "sleeper response (±1.5 d_s)", 1e3),
+        ("rms_vibration_ldv_m_s", "LDV fragment (vibration seen)", 1e3),
+        ("rms_noise_m_s", "speckle noise", 1e3),
     )
     flat = grid.axes.ravel()
     for ax, (column, title, scale) in zip(flat, panel_specs, strict=False):
@@ -142,7 +142,7 @@ def plot_speed_characteristics(rows: pd.DataFrame, *, optimum: OptimalSpeed | No
     if optimum is not None:
         _optimum(ax, optimum)
     ax.errorbar(speeds, mean["snr_db"], std["snr_db"], marker="o", capsize=3, label="true")
-    ax.errorbar(speeds, mean["snr_db_estimated"], std["snr_db_estimated"], marker="s",
+    ax.errorbar(speeds, mean["snr_estimated_db"], std["snr_estimated_db"], marker="s",
                 capsize=3, label="estimated by separation")
     ax.set_title("SNR (Eq. 13)", fontsize=10)
     ax.set_ylabel("SNR [dB]")
