@@ -67,7 +67,8 @@ def test_performance_table_means_and_stds():
     assert sep2.noise_corr_std == pytest.approx(0.0)
     assert sep2.n_segments == 5
     for col in ("speed_kmh", "vibration_corr_mean", "vibration_corr_std", "noise_corr_mean",
-                "noise_corr_std", "vibration_rms_error_m_s_mean", "noise_rms_error_m_s_mean", "method"):
+                "noise_corr_std", "vibration_rms_error_m_s_mean", "noise_rms_error_m_s_mean",
+                "method"):
         assert col in table.columns
     paper = pd.DataFrame({"speed_kmh": [2.0, 6.0], "vibration_corr_mean": [0.882, 0.8],
                           "vibration_corr_std": [0.04, 0.03], "noise_corr_mean": [0.943, 0.9],

@@ -33,7 +33,8 @@ def _study(speeds=QUICK_SPEEDS, snr_db=QUICK_SNR_DB, n_sleepers=9) -> StudyResul
     rng = np.random.default_rng(3)
     snr = pd.DataFrame([
         {"speed_kmh": v, "sleeper": k, "seed": 0, "n_samples": 100,
-         "rms_vibration_full_m_s": 1e-3 * (1 + 0.1 * v), "rms_vibration_ldv_m_s": 1e-3 * (1 + 0.1 * v),
+         "rms_vibration_full_m_s": 1e-3 * (1 + 0.1 * v),
+         "rms_vibration_ldv_m_s": 1e-3 * (1 + 0.1 * v),
          "rms_noise_m_s": 3.6e-4 * v * (1 + 0.01 * rng.standard_normal()),
          "snr_db": s + 0.01 * rng.standard_normal(), "snr_estimated_db": s + 1.0}
         for v, s in zip(speeds, snr_db, strict=True) for k in range(n_sleepers)])

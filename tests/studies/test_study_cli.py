@@ -58,7 +58,8 @@ def test_quick_study_end_to_end_and_report_renders(quick_study_dir, tmp_path):
         assert (out / name).is_file(), name
     perf = pd.read_csv(out / "separation_performance.csv")
     for col in ("speed_kmh", "vibration_corr_mean", "vibration_corr_std", "noise_corr_mean",
-                "noise_corr_std", "vibration_rms_error_m_s_mean", "noise_rms_error_m_s_mean", "method"):
+                "noise_corr_std", "vibration_rms_error_m_s_mean", "noise_rms_error_m_s_mean",
+                "method"):
         assert col in perf.columns
     snr = pd.read_parquet(out / "snr_vs_speed.parquet")
     assert list(snr.columns[:7]) == ["speed_kmh", "sleeper", "rms_vibration_full_m_s",

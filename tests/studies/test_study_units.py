@@ -60,7 +60,8 @@ def test_every_study_table_column_is_dimensionless_or_has_its_unit(quick_study_d
 
 def test_the_suffixes_say_the_truth(quick_study_dir):
     """The velocities are in m/s: Eq. 13 on them gives the dB column, and the speckle RMS
-    at 4 and 20 km/h lies in the paper's 0.1-20 mm/s (Fig. 11a)."""
+    at 4 and 20 km/h is of the order of mm/s (about 0.36 mm/s per km/h, docs/guides/study.md),
+    i.e. 1e-4 to 2e-2 m/s: the same numbers in mm/s would be a thousand times larger."""
     snr = pd.read_csv(quick_study_dir / "snr_vs_speed.csv")
     np.testing.assert_allclose(
         snr["snr_db"], 20 * np.log10(snr["rms_vibration_ldv_m_s"] / snr["rms_noise_m_s"]),

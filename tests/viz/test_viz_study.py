@@ -28,7 +28,8 @@ def tuning() -> pd.DataFrame:
                          "vibration_corr_mean": 0.9 - 0.01 * i, "vibration_corr_std": 0.02,
                          "noise_corr_mean": 0.8 - 0.02 * i, "noise_corr_std": 0.03,
                          "vibration_rms_error_m_s_mean": 1e-4 * (i + 1),
-                         "noise_rms_error_m_s_mean": 2e-4 * (i + 1), "cpu_time_s_mean": 3e-3 * (i + 1)})
+                         "noise_rms_error_m_s_mean": 2e-4 * (i + 1),
+                         "cpu_time_s_mean": 3e-3 * (i + 1)})
     return pd.DataFrame(rows)
 
 
@@ -117,8 +118,8 @@ def test_speed_characteristics_mean_and_std_in_mm_per_s(snr_rows):
     fig = plot_speed_characteristics(snr_rows, optimum=optimum)
     is_own_figure(fig, (9, 6.6), 130)
     grouped = snr_rows.groupby("speed_kmh")
-    for ax, column in zip(fig.axes, ("rms_vibration_full_m_s", "rms_vibration_ldv_m_s", "rms_noise_m_s"),
-                          strict=False):
+    for ax, column in zip(fig.axes, ("rms_vibration_full_m_s", "rms_vibration_ldv_m_s",
+                                     "rms_noise_m_s"), strict=False):
         x, y, half = errorbar(ax, index=0)
         np.testing.assert_array_equal(x, [4.0, 12.0, 20.0])
         np.testing.assert_allclose(y, grouped[column].mean() * 1e3)
