@@ -71,7 +71,7 @@ def test_tuning_errors_and_cpu_time_in_milliunits(tuning):
                                    part["cpu_time_s_mean"] * 1e3)
         assert legend_labels(grid[0, col]) == legend_labels(grid[1, col]) == ["vibration", "noise"]
     assert grid[1, 0].get_ylabel() == "RMS error [mm/s]"
-    assert grid[0, 0].get_ylabel() == "correlation"
+    assert grid[0, 0].get_ylabel() == "correlation [-]"
     assert grid[2, 0].get_ylabel() == "CPU time per segment [ms]"
     assert [ax.get_xlabel() for ax in grid[2]] == ["P% (p_A = 20)", "p_A (P% = 25)"]
 
@@ -137,7 +137,7 @@ def test_speed_characteristics_mean_and_std_in_mm_per_s(snr_rows):
     assert legend_labels(snr) == ["90 % band 10–14 km/h", "optimal speed 12 km/h", "true",
                                   "estimated by separation"]
     np.testing.assert_allclose(errorbar(snr, "estimated by separation")[1],
-                               grouped["snr_db_estimated"].mean())
+                               grouped["snr_estimated_db"].mean())
     assert snr.get_xlabel() == "speed [km/h]"
     (span,) = snr.patches
     (x0, _), (x1, _) = snr.transData.inverted().transform(span.get_extents().get_points())
