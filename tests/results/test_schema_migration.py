@@ -45,7 +45,8 @@ def _columns(path):
 def test_every_velocity_column_names_its_unit():
     assert RESULTS_SCHEMA_VERSION == 2
     assert "rms_vibration_m_s" in SLEEPER_COLUMNS and "rms_noise_m_s" in SLEEPER_COLUMNS
-    unitless = {"recording_id", "sleeper", "flags", "flag_names", "n_segments"}
+    unitless = {"recording_id", "sleeper", "flags", "flag_names", "n_segments",
+                "passage_confidence"}  # a confidence in [0, 1]
     suffixes = ("_s", "_kmh", "_m_s", "_db", "_hz", "_m")
     assert all(c.endswith(suffixes) for c in SLEEPER_COLUMNS if c not in unitless)
     # every renamed column is a current one: the rename table and the columns agree

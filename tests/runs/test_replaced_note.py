@@ -27,8 +27,8 @@ def test_a_replacement_names_rows_date_settings_and_the_change(short, tmp_path):
     assert second.status == "processed"
     note = second.message.split("; replaced ", 1)[1]
     assert note.startswith(f"{SHORT.n_sleepers} rows of {SHORT.recording_id} processed on 20")
-    assert "with gaussian weighting" in note
-    assert "process.weighting: gaussian -> centre" in note
+    assert "with adaptive weighting" in note
+    assert "process.weighting: adaptive -> centre" in note
     forced = run(short, tmp_path, options={"weighting": "centre"}, force=True)
     assert "with centre weighting (same settings and file, --force)" in forced.message
 
