@@ -66,8 +66,9 @@ def test_camera_free_processing_matches_the_truth(files):
     speed = frame["speed_kmh"].to_numpy()[nearest] / np.asarray(truth["speed_kmh"])
     assert np.median(np.abs(speed - 1)) < 0.03
     assert np.all(frame["passage_confidence"].between(0, 1))
-    # SNR of the camera-free run agrees with the truth on the same sleepers.
-    assert abs(np.median(frame["snr_db"].to_numpy()[nearest] - truth["snr_db_weighted"])) < 3
+    # SNR of the camera-free run agrees with the truth on the same sleepers: the default
+    # adaptive weighting measures the sleeper surface
+    assert abs(np.median(frame["snr_db"].to_numpy()[nearest] - truth["snr_db_surface"])) < 3
 
 
 def test_camera_run_reports_agreement_with_camera_free(files):

@@ -60,8 +60,11 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
     flags = frame["flags"].to_numpy(np.int64)
     rms = frame["rms_vibration_m_s"].to_numpy(float)
     ok = ((flags & int(UNUSABLE)) == 0) & np.isfinite(rms) & (rms > 0)
-    if "chainage_m" in frame.columns:
-        chain = frame["chainage_m"].to_numpy(float)
+    # the column is there for every result since schema 2, NaN when the recording gave none
+    given = (frame["chainage_m"].to_numpy(float) if "chainage_m" in frame.columns
+             else np.full(len(frame), np.nan))
+    if np.isfinite(given).any():
+        chain = given
         source = "chainage_m"
     else:
         chain = frame["sleeper"].to_numpy(float) * spacing_m
