@@ -205,7 +205,7 @@ def defect_line_recording(config: RailLdvConfig, line: DefectLine,
             templates[index[p]], x[a:b] - pitches[p] * d_s,
             t[a:b] - run.time_at(pitches[p] * d_s), d, d_s, spec.ballast_factor)
     rec = _assemble(spec, config, rng, run, t, vib, noise, np.array([simulated_speed_kmh]),
-                    np.zeros(pitches.size, np.int64), index)
+                    np.zeros(pitches.size, np.int64), index, x)
     rec.truth["defect_code"] = line.codes()
     rec.truth_attrs["defect_codes"] = ", ".join(
         f"{i + 1}={k}" for i, k in enumerate(DEFECT_KINDS))
