@@ -96,8 +96,9 @@ def peaks(tmp_path_factory):
 
 
 def test_1e5_empty_sleepers_stay_under_a_fixed_peak(peaks):
-    # Before: 1722 MiB, then 564 (blocks combined as they arrive); streamed rows: 457-469.
-    assert peaks[100_000] < 520
+    # Before: 1722 MiB, then 564 (blocks combined as they arrive); streamed rows: 457-469;
+    # 539 with the camera-free check compiled and run in every process (+45 MiB at any size).
+    assert peaks[100_000] < 580
 
 
 def test_each_sleeper_costs_the_driver_under_1_kb(peaks):

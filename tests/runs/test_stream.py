@@ -46,7 +46,10 @@ def test_blocks_streamed_in_any_order_give_the_monolithic_tables(tmp_path):
                                        source_path=path, config_toml=""))
     table = pd.read_parquet(tmp_path / "out" / "sleepers.parquet")
     pd.testing.assert_frame_equal(table, reference.sleepers, check_exact=True)
+    # flag_names "" is no flag (not NaN); an empty numeric field is NaN (e.g. no chainage)
     csv = pd.read_csv(tmp_path / "out" / "sleepers.csv", keep_default_na=False)
+    for name in csv.columns[table.dtypes == "float64"]:
+        csv[name] = pd.to_numeric(csv[name].replace("", np.nan))
     pd.testing.assert_frame_equal(csv.astype(table.dtypes), table, check_exact=True)
     assert stream.n_ok == int((reference.sleepers["snr_db"].notna()).sum())
     assert summary(prep, cfg, opts, stream.tally) == reference.summary
