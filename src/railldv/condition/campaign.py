@@ -32,6 +32,11 @@ from railldv.config import RailLdvConfig
 from railldv.fileio import atomic_path
 from railldv.rng import generator
 
+#: How the campaign processes its runs: the paper's offset weighting, whose nine segments
+#: give each sleeper's spectrum more samples than the adaptive default (which keeps the
+#: centre segment when the clocks are good); the detection evidence was measured with it.
+CONDITION_PROCESSING = {"weighting": "paper"}
+
 
 @dataclass(frozen=True, eq=False)
 class CampaignResult:
@@ -98,7 +103,8 @@ def run_folders(config: RailLdvConfig, settings: CampaignSettings, work_dir: Pat
                                             speed_factor=1.0 + r * settings.speed_step,
                                             recording_id=f"{key}-run{seed}")
                 path = write_recording(work_dir / f"{key}-run{seed}.h5", rec)
-                outcome = process_recordings([path], config, out_dir=folder)[0]
+                outcome = process_recordings([path], config, out_dir=folder,
+                                             options=CONDITION_PROCESSING)[0]
                 if outcome.status == "failed":
                     from railldv.errors import RailLdvError
 
