@@ -40,7 +40,15 @@ from railldv.errors import InvalidParameterError
 from railldv.parallel import Execution, run_tasks
 from railldv.recording import Recording
 from railldv.rng import generator
-from railldv.synthetic.field import LEAD_PITCHES, SynthSpec, _assemble, _noise, _pitch_vibration
+from railldv.synthetic.field import (
+    LEAD_PITCHES,
+    SynthSpec,
+    TemplateTask,
+    _assemble,
+    _noise,
+    _pitch_vibration,
+    sleeper_templates,
+)
 from railldv.synthetic.parts import passage, speed_profile_m_s
 from railldv.units import KMH_PER_MS
 
@@ -109,32 +117,6 @@ class DefectLine:
         return int(generator(self.line_seed, "defect-line-window", window).integers(2**31))
 
 
-@dataclass(frozen=True)
-class _WindowTask:
-    config: RailLdvConfig
-    speed_kmh: float
-    seed: int
-    sleepers: tuple[int, ...]
-    half_window_s: float
-
-
-def _window_templates(task: _WindowTask) -> dict[int, tuple[np.ndarray, ...]]:
-    """Velocity of sleepers j-1, j, j+1 around the time the spot is on j's centre."""
-    from railldv.dynamics import simulate_track
-
-    lo, hi = min(task.sleepers) - 1, max(task.sleepers) + 1
-    run = simulate_track(task.config, task.speed_kmh, seed=task.seed,
-                         sleepers=list(range(lo, hi + 1)))
-    out = {}
-    for j in task.sleepers:
-        t_centre = float(np.interp(run.sleeper_positions[j], run.ldv_position, run.t))
-        near = np.abs(run.t - t_centre) <= task.half_window_s
-        out[j] = (run.t[near] - t_centre,
-                  *(run.sleeper_velocity[near, k - lo].astype(np.float32)
-                    for k in (j - 1, j, j + 1)))
-    return out
-
-
 def line_templates(config: RailLdvConfig, line: DefectLine, speed_kmh: float, *,
                    execution: Execution | None = None,
                    progress: Callable[[int, int], None] | None = None,
@@ -151,9 +133,9 @@ def line_templates(config: RailLdvConfig, line: DefectLine, speed_kmh: float, *,
     for w in range(line.n_windows):
         n_here = min(line.usable, line.n_sleepers - w * line.usable)
         js = tuple(range(line.margin, line.margin + n_here))
-        tasks.append(_WindowTask(line.window_config(config, w), float(speed_kmh),
-                                 line.window_seed(w), js, half))
-    found = run_tasks(_window_templates, tasks, execution or Execution(workers=1),
+        tasks.append(TemplateTask(line.window_config(config, w), float(speed_kmh),
+                                  line.window_seed(w), js, half, neighbours_only=True))
+    found = run_tasks(sleeper_templates, tasks, execution or Execution(workers=1),
                       progress=progress)
     out = []
     for w, bank in enumerate(found):

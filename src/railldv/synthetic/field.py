@@ -131,19 +131,25 @@ class SynthSpec:
 
 
 @dataclass(frozen=True)
-class _TemplateTask:
+class TemplateTask:
+    """One simulation whose sleepers ``sleepers`` give templates (a picklable task)."""
+
     config: RailLdvConfig
     speed_kmh: float
     seed: int
     sleepers: tuple[int, ...]
     half_window_s: float
+    #: record only the sleepers the templates need (j-1..j+1), not the whole track
+    neighbours_only: bool = False
 
 
-def _templates(task: _TemplateTask) -> dict[int, tuple[np.ndarray, ...]]:
+def sleeper_templates(task: TemplateTask) -> dict[int, tuple[np.ndarray, ...]]:
     """Velocity of sleepers j-1, j, j+1 around the time the spot is on j's centre."""
     from railldv.dynamics import simulate_track
 
-    run = simulate_track(task.config, task.speed_kmh, seed=task.seed)
+    recorded = (list(range(min(task.sleepers) - 1, max(task.sleepers) + 2))
+                if task.neighbours_only else None)
+    run = simulate_track(task.config, task.speed_kmh, seed=task.seed, sleepers=recorded)
     out = {}
     for j in task.sleepers:
         t_centre = float(np.interp(run.sleeper_positions[j], run.ldv_position, run.t))
@@ -217,9 +223,9 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
         mine = nearest == b
         if mine.any():
             half = float(np.max(d_s / 2 / pitch_v[mine])) * 1.1
-            template_tasks.append((b, _TemplateTask(config, float(speed), spec.seed,
+            template_tasks.append((b, TemplateTask(config, float(speed), spec.seed,
                                                     tuple(sorted(set(templates[mine]))), half)))
-    found = run_tasks(_templates, [t for _, t in template_tasks], execution,
+    found = run_tasks(sleeper_templates, [t for _, t in template_tasks], execution,
                       progress=stage(0))
     bank = {b: result for (b, _), result in zip(template_tasks, found, strict=True)}
     n = int(run.duration_s * fs)
