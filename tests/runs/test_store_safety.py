@@ -19,7 +19,7 @@ import railldv.results.database as database
 from railldv.errors import StoreError
 from railldv.parallel import Execution
 from railldv.results import read_sleepers
-from railldv.runs import batch, outputs, publish, stream
+from railldv.runs import batch, publish
 from railldv.runs.outputs import recording_dir
 from railldv.workflows import process_recordings
 
@@ -94,8 +94,8 @@ def test_os_errors_are_one_line_saying_how_to_fix(short, tmp_path, monkeypatch, 
     if where == "file":
         monkeypatch.setattr(fileio.tempfile, "mkstemp", fail)
     else:
-        monkeypatch.setattr(outputs, "staging_dir", fail)
-        monkeypatch.setattr(stream, "staging_dir", fail)  # the batch streams its rows
+        # every writer stages through publish.staged (the batch streams its rows)
+        monkeypatch.setattr(publish, "staging_dir", fail)
     [outcome] = run([short], tmp_path / "out")
     assert outcome.status == "failed"
     assert outcome.message.startswith(str(short))

@@ -32,7 +32,6 @@ import json
 import math
 import os
 import re
-import shutil
 import unicodedata
 import warnings as _warnings
 from collections.abc import Callable, Sequence
@@ -55,7 +54,7 @@ from railldv.results import (
     write_sleeper_files,
 )
 from railldv.results.schema import spectral_feature_table
-from railldv.runs.publish import publish, recover, staging_dir
+from railldv.runs.publish import publish, recover, staged
 from railldv.runs.warning_log import warning_lines
 
 ExtraOutputs = Callable[[Any, Path], dict[str, Path]]
@@ -142,16 +141,12 @@ def write_outputs(result: Any, out_dir: str | os.PathLike, *,
             return write_outputs(result, out_dir, fingerprint=fingerprint, extras=extras,
                                  database=opened, warnings=warnings)
     final = recording_dir(out_dir, result.recording_id)
-    staging = staging_dir(final)
-    try:
+    with staged(final) as staging:
         names = write_run_files(result, staging, fingerprint, extras, warnings)
         run = run_info(result.sleepers, source_path=result.source_path,
                        config_toml=run_config_toml(result.config, result.options),
                        message=run_message(result, fingerprint), folder=final.name)
         write_sleeper_files(staging, result.sleepers, run)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
     store = None if database is None else (
         lambda before_commit: store_rows(database, result.sleepers, run, before_commit))
     publish(staging, final, store)
@@ -222,12 +217,8 @@ def save_results(frame: Any, *, out_dir: str | os.PathLike,
     opened = contextlib.nullcontext() if db_path is None else ResultsDatabase(db_path)
     with opened as db:
         recover(final.parent, None if db is None else db.run_row)
-        staging = staging_dir(final)
-        try:
+        with staged(final) as staging:
             write_sleeper_files(staging, frame, run)
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
         store = None if db is None else (
             lambda before_commit: store_rows(db, frame, run, before_commit))
         publish(staging, final, store)

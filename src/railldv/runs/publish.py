@@ -24,7 +24,7 @@ import datetime as _dt
 import json
 import os
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +38,18 @@ def staging_dir(final: Path) -> Path:
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
     return staging
+
+
+@contextlib.contextmanager
+def staged(final: Path) -> Iterator[Path]:
+    """:func:`staging_dir` of ``final`` for the ``with`` block, deleted if the block raises
+    (publish it after the block with :func:`publish`)."""
+    staging = staging_dir(final)
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
 
 
 def _backup(final: Path) -> Path:

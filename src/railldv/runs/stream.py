@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,7 +51,7 @@ from railldv.results import SLEEPER_COLUMNS, QualityFlag, ResultsDatabase, RunIn
 from railldv.results.schema import RESULTS_SCHEMA_VERSION, spectral_feature_table
 from railldv.results.store import counted_run_info, store_table, write_run_json
 from railldv.runs.outputs import ExtraOutputs, recording_dir, run_message, write_run_files
-from railldv.runs.publish import publish, staging_dir
+from railldv.runs.publish import publish, staged
 
 #: Columns the figures, the report and the summary read back (every one but the two
 #: text columns: one string object per row is what the stream avoids holding).
@@ -186,8 +185,7 @@ def write_streamed(prep: PreparedRecording, config: RailLdvConfig, options: Proc
     blocks are in and before the figures: the list it returns may still grow).
     """
     final = recording_dir(out_dir, prep.recording_id)
-    staging = staging_dir(final)
-    try:
+    with staged(final) as staging:
         with SleeperStream(prep, options, staging, config) as stream:
             gather(stream.add)
             tally = stream.tally
@@ -208,9 +206,6 @@ def write_streamed(prep: PreparedRecording, config: RailLdvConfig, options: Proc
         result = dataclasses.replace(result, sleepers=read_back(table))
         names = write_run_files(result, staging, fingerprint, extras, warnings())
         write_run_json(staging, run)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
     store = None if database is None else (
         lambda before_commit: store_table(database, table, run, before_commit))
     publish(staging, final, store)
