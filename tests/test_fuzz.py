@@ -171,11 +171,12 @@ def test_config_overrides_wrong_types_units_ranges(key, value):
     assert type(out).model_validate(out.model_dump()) == out  # still a valid configuration
 
 
-@pytest.mark.xfail(strict=True, reason="known bug: gt=0 fields accept +inf (f_H = inf is "
-                   "refused only later, by the separation's band check)")
-def test_config_refuses_an_infinite_cut_off():
-    with pytest.raises(RailLdvError):
-        railldv.load_config("ballasted", {"separation.f_high_hz": math.inf})
+@pytest.mark.parametrize("key", ["separation.f_high_hz", "track.sleeper_spacing_m",
+                                 "vehicle.mass_kg", "ldv.sampling_rate_hz"])
+@pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan])
+def test_config_refuses_a_non_finite_value(key, value):
+    with pytest.raises(RailLdvError, match=key.split(".")[1]):
+        railldv.load_config("ballasted", {key: value})
 
 
 # ------------------------------------------------------------------- recordings
