@@ -1,6 +1,6 @@
 """A guide's Python blocks say which names they take from earlier blocks (issue 14, item 15).
 
-The field guide's blocks form one session, interleaved with shell blocks: a reader who runs
+A guide's blocks form one session, interleaved with shell blocks: a reader who runs
 a later block alone gets a NameError unless the block says what it needs. Every block that
 uses a name it does not define, import or get from the builtins starts with
 ``# continues the Python blocks above: needs a, b, ...`` naming exactly those names, and the
@@ -16,7 +16,10 @@ import re
 import pytest
 from test_docs import DOCS, blocks
 
-PAGES = ["guides/field-recording.md"]
+# every guide with a Python block that takes names from an earlier one
+PAGES = ["guides/configuration.md", "guides/dask.md", "guides/field-recording.md",
+         "guides/find-sleepers-to-inspect.md", "guides/lab.md", "guides/quickstart.md",
+         "guides/study.md"]
 NOTE = re.compile(r"^# continues the Python blocks above: needs (?P<names>.+)$")
 
 
@@ -58,3 +61,11 @@ def test_every_block_names_what_it_needs(page):
         if said != needs:
             wrong.append((block.line, sorted(needs), sorted(said)))
     assert not wrong, wrong
+
+
+def test_every_guide_whose_blocks_take_names_is_checked():
+    pages = sorted(p.relative_to(DOCS).as_posix() for p in (DOCS / "guides").glob("*.md"))
+    needy = [page for page in pages
+             if any(b.language == "python" and needed_names(b.body)
+                    for b in blocks((DOCS / page).read_text(encoding="utf-8")))]
+    assert needy == sorted(PAGES)
