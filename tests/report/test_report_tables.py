@@ -47,6 +47,17 @@ def test_study_headers_are_words_with_units_not_column_names():
     assert "CPU per segment [ms]" in headers or "sweep" not in headers
 
 
+def test_whole_number_columns_read_as_whole_numbers():
+    frame = pd.DataFrame({"speed_kmh": [2.0, 20.0], "corr": [0.5, 1.0],
+                          "snr_db": [np.nan, -3.0], "n": [3, 4]})
+    page = Report("t").table(frame, float_format=".3f").render()
+    cells = re.findall(r"<td[^>]*>([^<]*)</td>", page)
+    # speeds print "2", the correlations keep their digits (1.000 next to 0.500), NaN stays
+    assert cells == ["2", "0.500", "nan", "3", "20", "1.000", "-3", "4"]
+    study = _page()
+    assert "<td>2.000</td>" not in study and "<td>2</td>" in study
+
+
 def test_per_speed_velocities_in_mm_per_s_like_the_figures():
     result = _study()
     table = per_speed_table(result.snr_summary)

@@ -14,6 +14,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from railldv.fileio import write_text_atomic
@@ -42,6 +43,14 @@ footer { margin-top: 3rem; font-size: .8rem; color: #718096; }
 """
 
 
+def _whole_numbers(column: pd.Series) -> bool:
+    if not pd.api.types.is_float_dtype(column):
+        return False
+    finite = column[np.isfinite(column)]
+    return bool(len(finite)) and bool((finite == np.round(finite)).all()) and bool(
+        (finite.abs() < 1e15).all())
+
+
 def _table_html(frame: pd.DataFrame, float_format: str) -> str:
     """The table inside a horizontally scrolling box: a table wider than the page scrolls
     within it instead of running off the page."""
@@ -50,14 +59,17 @@ def _table_html(frame: pd.DataFrame, float_format: str) -> str:
         f"{html.escape(str(c))}</th>"
         for c in frame.columns
     )
+    # a column of whole numbers (speeds 2, 4, ... km/h; counts) reads "2", not "2.000"
+    whole = [_whole_numbers(frame.iloc[:, j]) for j in range(frame.shape[1])]
     rows = []
-    for _, row in frame.iterrows():
+    # by column, not iterrows: a row of mixed types would turn the integer counts into floats
+    for i in range(len(frame)):
         cells = []
-        for col in frame.columns:
-            value = row[col]
+        for j in range(frame.shape[1]):
+            value = frame.iat[i, j]
             if isinstance(value, float):
-                cells.append(f"<td>{format(value, float_format)}</td>")
-            elif isinstance(value, int | bool):
+                cells.append(f"<td>{format(value, 'g' if whole[j] else float_format)}</td>")
+            elif isinstance(value, int | bool | np.integer | np.bool_):
                 cells.append(f"<td>{value}</td>")
             else:
                 cells.append(f'<td class="text">{html.escape(str(value))}</td>')
