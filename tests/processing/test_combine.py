@@ -23,7 +23,8 @@ def _block(first: int, n: int, messages: tuple[str, ...] = ()) -> BlockResult:
     rng = np.random.default_rng(first)
     return BlockResult(
         first_sleeper=first, rms_vibration=rng.random((n, 3)), rms_noise=rng.random((n, 3)),
-        failed=rng.random((n, 3)) > 0.5, spectra=rng.random((n, 4)).astype(np.float32),
+        vibration_se=rng.random((n, 3)), failed=rng.random((n, 3)) > 0.5,
+        spectra=rng.random((n, 4)).astype(np.float32),
         dominant_hz=rng.random(n), body_uncovered=rng.random(n) > 0.5,
         trackside_rows=[{"sleeper": first}], n_failures=len(messages), messages=list(messages))
 
@@ -35,8 +36,8 @@ def test_blocks_in_any_order_equal_the_concatenation_in_task_order():
     for b in (blocks[2], blocks[3], blocks[0], blocks[1]):  # as workers might finish
         combiner.add(b)
     combiner.check_complete()
-    for name in ("rms_vibration", "rms_noise", "failed", "spectra", "dominant_hz",
-                 "body_uncovered"):
+    for name in ("rms_vibration", "rms_noise", "vibration_se", "failed", "spectra",
+                 "dominant_hz", "body_uncovered"):
         expected = np.concatenate([getattr(b, name) for b in blocks])
         got = getattr(combiner, name)
         assert got.dtype == expected.dtype and np.array_equal(got, expected), name

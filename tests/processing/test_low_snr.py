@@ -1,8 +1,14 @@
-"""LOW_SNR separates usable from unusable sleepers on the default synthetic recording (item 12).
+"""A quality flag separates usable from unusable sleepers on the default synthetic
+recording (issue 14, item 12).
 
 "Usable" is judged against the truth the synthetic recording carries: a sleeper's separated
 vibration RMS within 3 dB (a factor sqrt 2) of its true weighted vibration RMS. A flag set on
-every sleeper (as the old 0 dB threshold did: 580 of 580) or on none carries no information.
+every sleeper (as LOW_SNR at 0 dB was: 580 of 580) or on none carries no information. With the
+robust separation and the adaptive weighting (the defaults) LOW_SNR at -20 dB is such a flag
+in effect (unusable about as often flagged as not); ``UNCERTAIN_VIBRATION``, the relative
+standard error of the separated vibration's mean square by batch means, is not. Its threshold
+(0.5) follows from the 3 dB tolerance; the batch count (8 of 4, 8) was chosen on seeds 0-2;
+this test uses seed 3, held out (docs/results-store.md#quality-flags has the table).
 """
 
 from __future__ import annotations
@@ -14,50 +20,89 @@ from railldv.config import load_config
 from railldv.io import write_recording
 from railldv.parallel import Execution
 from railldv.processing.pipeline import process_recording
+from railldv.processing.quality import SE_BATCHES, vibration_mean_square_se
 from railldv.results import QualityFlag
-from railldv.results.schema import LOW_SNR_DB
-from railldv.synthetic.field import SynthSpec, synthetic_recording
+from railldv.results.schema import LOW_SNR_DB, MAX_VIBRATION_SE
 
 #: The vibration RMS of a usable sleeper is within this of the truth [dB].
 USABLE_WITHIN_DB = 3.0
+#: Not one of the seeds the flag was chosen on (0, 1, 2).
+HELD_OUT_SEED = 3
 
 
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
-    """``railldv synth-recording``'s defaults (ballasted, 5-30 km/h, 6 simulated speeds,
-    seed 0), shortened to 120 sleepers, processed with the default options."""
-    spec = SynthSpec(n_sleepers=120)
+    """``railldv synth-recording``'s defaults (ballasted, 5-30 km/h, 6 simulated speeds),
+    seed 3, shortened to 120 sleepers, processed with the default options."""
+    from railldv.synthetic.field import SynthSpec, synthetic_recording
+
+    spec = SynthSpec(n_sleepers=120, seed=HELD_OUT_SEED)
     rec = synthetic_recording(load_config("ballasted"), spec, execution=Execution(workers=1))
-    path = write_recording(tmp_path_factory.mktemp("low-snr") / "synth.h5", rec)
+    path = write_recording(tmp_path_factory.mktemp("uncertain") / "synth.h5", rec)
     result = process_recording(path, "ballasted", execution=Execution(workers=1))
     truth = np.asarray(rec.truth["rms_vibration_weighted"], float)
     return result.sleepers, truth
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "known: the -20 dB threshold was set with the paper's separation and weighting; with the "
-    "robust separation and adaptive weighting defaults (issues 15, 16) it separates usable "
-    "from unusable sleepers only weakly (unusable 0.30 among flagged vs 0.24 among the rest "
-    "here), so it needs recalibrating"))
-def test_low_snr_flags_the_sleepers_whose_vibration_is_off(default_run):
+def test_uncertain_vibration_flags_the_sleepers_whose_vibration_is_off(default_run):
     rows, truth = default_run
-    flagged = (rows["flags"].to_numpy() & QualityFlag.LOW_SNR) != 0
+    flags = rows["flags"].to_numpy()
+    flagged = (flags & QualityFlag.UNCERTAIN_VIBRATION) != 0
     error_db = 20 * np.log10(rows["rms_vibration_m_s"].to_numpy() / truth)
+    assert np.all(np.isfinite(error_db))
     unusable = np.abs(error_db) > USABLE_WITHIN_DB
-    # neither always on nor always off
-    assert 0.1 < flagged.mean() < 0.6, flagged.mean()
-    # a flagged sleeper is far more often unusable than an unflagged one (measured: 0.43 vs
-    # 0.07 here; 0.41 vs 0.15 on all 580 sleepers, 0.31 vs 0.11 on held-out seed 1)
-    assert unusable[flagged].mean() > 2.5 * unusable[~flagged].mean()
+    # neither always on nor always off (measured: 0.19 of the sleepers here)
+    assert 0.05 < flagged.mean() < 0.5, flagged.mean()
+    # a flagged sleeper is far more often unusable than an unflagged one (measured here:
+    # 0.61 vs 0.15; seeds 4, 5: 0.55 vs 0.09, 0.58 vs 0.07)
+    assert unusable[flagged].mean() >= 2 * unusable[~flagged].mean()
     assert np.median(np.abs(error_db[flagged])) > np.median(np.abs(error_db[~flagged]))
-    assert np.all(rows["snr_db"].to_numpy()[flagged] < LOW_SNR_DB)
+    # the flag says "too uncertain", not "low": LOW_SNR is a separate bit
+    assert not np.array_equal(flagged, (flags & QualityFlag.LOW_SNR) != 0)
 
 
-@pytest.mark.slow
-def test_the_threshold_is_an_option(default_run, tmp_path):
+def test_one_batch_holding_all_the_energy_has_standard_error_one():
+    """m_b = (E, 0, ..., 0): std(ddof=1) = (E / B) sqrt(B), so se = sqrt(B) / sqrt(B) = 1."""
+    for n_batches in (2, 4, SE_BATCHES):
+        x = np.zeros(40 * n_batches)
+        x[3:17] = np.linspace(1.0, 2.0, 14)  # inside the first batch
+        assert vibration_mean_square_se(x, n_batches) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_equal_energy_in_every_batch_has_standard_error_zero_and_scale_does_not_matter():
+    t = np.arange(800)
+    x = np.sin(2 * np.pi * t / 100)  # one period per batch of 100 samples
+    assert vibration_mean_square_se(x) == pytest.approx(0.0, abs=1e-12)
+    rng = np.random.default_rng(7)
+    y = rng.standard_normal(1000)
+    assert vibration_mean_square_se(1e-6 * y) == pytest.approx(vibration_mean_square_se(y),
+                                                               rel=1e-12)
+
+
+def test_white_noise_standard_error_is_that_of_its_mean_square():
+    """Gaussian white noise, N samples: var(x^2) = 2 sigma^4, so the mean square's relative
+    standard error is sqrt(2 / N); the batch-means estimate of its square is unbiased."""
+    n = 4000
+    rng = np.random.default_rng(11)
+    se2 = [vibration_mean_square_se(rng.standard_normal(n)) ** 2 for _ in range(400)]
+    # each estimate has 7 degrees of freedom: the mean of 400 is within ~3.5 % (1 sd)
+    assert np.mean(se2) == pytest.approx(2.0 / n, rel=0.15)
+
+
+def test_too_short_or_zero_gives_nan():
+    assert np.isnan(vibration_mean_square_se(np.ones(2 * SE_BATCHES - 1)))
+    assert np.isnan(vibration_mean_square_se(np.zeros(100)))
+    assert np.isnan(vibration_mean_square_se(np.ones(100), n_batches=1))
+
+
+def test_the_thresholds_are_options():
     from railldv.processing.options import resolve_options
 
-    assert resolve_options().low_snr_db == LOW_SNR_DB == -20.0
+    opts = resolve_options()
+    assert opts.low_snr_db == LOW_SNR_DB == -20.0
+    assert opts.max_vibration_se == MAX_VIBRATION_SE == 0.5
     with pytest.raises(Exception, match="low_snr_db"):
         resolve_options({"low_snr_db": "loud"})
+    with pytest.raises(Exception, match="max_vibration_se"):
+        resolve_options({"max_vibration_se": 0.0})

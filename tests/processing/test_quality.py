@@ -24,12 +24,14 @@ def test_flags_follow_the_plan_and_the_pipeline_observations():
                           speed_jump=np.array([False, False, True, False, False]),
                           failed_segments=failed,
                           near_reference=np.array([True, False, False, False, False]),
-                          low_snr_db=0.0)
+                          low_snr_db=0.0,
+                          vibration_se=np.array([0.1, np.nan, np.nan, 0.5, 0.49]),
+                          max_vibration_se=0.5)
     f = QualityFlag
     assert flags[0] == f.EDGE | f.NEAR_REFERENCE
     assert flags[1] == f.SEPARATION_FAILED | f.NO_RESULT
     assert flags[2] == f.SHORT_SEGMENT | f.NO_RESULT | f.SPEED_JUMP
-    assert flags[3] == f.SEPARATION_FAILED | f.LOW_SNR
+    assert flags[3] == f.SEPARATION_FAILED | f.LOW_SNR | f.UNCERTAIN_VIBRATION  # 0.5 >= 0.5
     assert flags[4] == f.EDGE
     assert flag_names(flags[2]) == "SHORT_SEGMENT|SPEED_JUMP|NO_RESULT"
     assert flag_names(0) == ""

@@ -18,7 +18,9 @@ Per sleeper:
    if the batch fails, segment by segment, and a segment that still fails is
    marked failed (``SEPARATION_FAILED``) and left out.
 3. Per segment: RMS of the vibration x2 and NaN-aware RMS of the noise xi
-   (NaN at dropouts); the power spectrum of the imputed signal x1.
+   (NaN at dropouts), the relative standard error of x2's mean square
+   (:func:`~railldv.processing.quality.vibration_mean_square_se`); the power
+   spectrum of the imputed signal x1.
 4. For a sleeper with a trackside accelerometer: the integrated trackside
    velocity at the LDV sample times, band-passed like Step 3
    (:func:`railldv.separation.filters.band_pass`), and its Pearson
@@ -42,6 +44,7 @@ from railldv.config import SeparationParams
 from railldv.errors import RailLdvError, RecordingError
 from railldv.metrics import nan_pearson_correlation, nan_rms
 from railldv.processing.integrate import WindowedIntegrator
+from railldv.processing.quality import vibration_mean_square_se
 from railldv.processing.spectrum import dominant_frequency, segment_power, weighted_amplitude
 
 #: Core length of an integration window [samples of the accelerometer channel].
@@ -90,6 +93,7 @@ class BlockResult:
     first_sleeper: int
     rms_vibration: np.ndarray  # (n, n_offsets) [m/s]
     rms_noise: np.ndarray  # (n, n_offsets) [m/s]
+    vibration_se: np.ndarray  # (n, n_offsets) relative standard error of x2's mean square
     failed: np.ndarray  # (n, n_offsets) bool
     spectra: np.ndarray  # (n, points) float32 amplitude of x1 [m/s]
     dominant_hz: np.ndarray  # (n,)
@@ -200,6 +204,7 @@ def process_block(block: SleeperBlock, *, whole_channel: bool = False) -> BlockR
     result = BlockResult(
         first_sleeper=block.first_sleeper,
         rms_vibration=np.full((n, n_off), np.nan), rms_noise=np.full((n, n_off), np.nan),
+        vibration_se=np.full((n, n_off), np.nan),
         failed=np.zeros((n, n_off), bool),
         spectra=np.full((n, block.spectrum_points), np.nan, np.float32),
         dominant_hz=np.full(n, np.nan), body_uncovered=np.zeros(n, bool))
@@ -241,6 +246,7 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
             continue
         result.rms_vibration[row, k] = vib
         result.rms_noise[row, k] = noise
+        result.vibration_se[row, k] = vibration_mean_square_se(sep.vibration)
         weights.append(block.weights[row, k])
         used.append((k, sep))
     if used:

@@ -88,6 +88,7 @@ class BlockCombiner(BlockTally):
         n = int(n_sleepers)
         self.rms_vibration = np.full((n, n_offsets), np.nan)
         self.rms_noise = np.full((n, n_offsets), np.nan)
+        self.vibration_se = np.full((n, n_offsets), np.nan)
         self.failed = np.zeros((n, n_offsets), bool)
         self.spectra = np.full((n, spectrum_points), np.nan, np.float32)
         self.dominant_hz = np.full(n, np.nan)
@@ -97,8 +98,8 @@ class BlockCombiner(BlockTally):
         """Copy one block's results into its rows (each block once)."""
         super().add(result)
         rows = self.rows(result)
-        for name in ("rms_vibration", "rms_noise", "failed", "spectra", "dominant_hz",
-                     "body_uncovered"):
+        for name in ("rms_vibration", "rms_noise", "vibration_se", "failed", "spectra",
+                     "dominant_hz", "body_uncovered"):
             getattr(self, name)[rows] = getattr(result, name)
 
 

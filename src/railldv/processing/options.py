@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from railldv.config import RailLdvConfig
 from railldv.errors import ConfigError, format_validation_error
-from railldv.results.schema import LOW_SNR_DB
+from railldv.results.schema import LOW_SNR_DB, MAX_VIBRATION_SE
 
 Weighting = Literal["adaptive", "paper", "centre"]
 #: Names of railldv 0.1 that still work.
@@ -82,7 +82,14 @@ class ProcessOptions(BaseModel):
         LOW_SNR_DB, ge=-200, le=200,
         description="LOW_SNR flag below this combined SNR [dB]; the default, -20 dB (speckle "
         "RMS over ten times the vibration's), separates sleepers whose vibration RMS is "
-        "likely off on the default synthetic recording (docs/results-store.md)",
+        "likely off with the paper's separation; with the robust one it does not "
+        "(docs/results-store.md)",
+    )
+    max_vibration_se: float = Field(
+        MAX_VIBRATION_SE, gt=0, le=10,
+        description="UNCERTAIN_VIBRATION flag from this relative standard error of the "
+        "separated vibration's mean square (batch means over sub-segments) [-]; the default, "
+        "0.5, is where one standard error below the estimate is 3 dB below it",
     )
     sleeper_source: Literal["auto", "camera", "ldv"] = Field(
         "auto",

@@ -102,6 +102,7 @@ class PreparedRecording:
     trackside_highpass_hz: float
     trackside: dict[int, tuple[int, ...]]  # sleeper -> accelerometer columns
     low_snr_db: float  # the LOW_SNR flag's threshold (ProcessOptions.low_snr_db)
+    max_vibration_se: float  # UNCERTAIN_VIBRATION's (ProcessOptions.max_vibration_se)
     centres: SleeperCentres | None = None
     prepare_s: float = 0.0
 
@@ -211,7 +212,8 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
         speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
-        trackside=_trackside_map(rec), low_snr_db=options.low_snr_db, centres=found,
+        trackside=_trackside_map(rec), low_snr_db=options.low_snr_db,
+        max_vibration_se=options.max_vibration_se, centres=found,
         prepare_s=time.perf_counter() - started)
 
 
@@ -296,7 +298,7 @@ def combine_blocks(prep: PreparedRecording, config: RailLdvConfig, options: Proc
     blocks.check_complete()
     plan = prep.plan
     frame = sleeper_rows(prep, 0, blocks.rms_vibration, blocks.rms_noise, blocks.failed,
-                         blocks.dominant_hz)
+                         blocks.dominant_hz, vibration_se=blocks.vibration_se)
     ldv = prep.recording.ldv_velocity
     return RecordingResult(
         recording_id=prep.recording_id, source_path=prep.path, config=config,

@@ -9,7 +9,11 @@ import numpy as np
 
 from railldv.processing.segmentation import SegmentPlan
 from railldv.processing.sync import ClockSync
-from railldv.results.schema import LOW_SNR_DB, QualityFlag
+from railldv.results.schema import LOW_SNR_DB, MAX_VIBRATION_SE, QualityFlag
+
+#: Sub-segments of one segment whose mean squares give the standard error of its vibration
+#: mean square (:func:`vibration_mean_square_se`).
+SE_BATCHES = 8
 
 
 def near_reference_mask(centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
@@ -23,14 +27,37 @@ def near_reference_mask(centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
     return gap_s * np.asarray(speeds_m_s, float) <= sleeper_spacing_m
 
 
+def vibration_mean_square_se(vibration: np.ndarray, n_batches: int = SE_BATCHES) -> float:
+    """Relative standard error of the mean square of ``vibration`` by batch means [-].
+
+    The segment is cut into ``n_batches`` consecutive sub-segments of (nearly) equal
+    length; with their mean squares m_b, the standard error of the segment's mean square
+    relative to it is ``std(m_b, ddof=1) / sqrt(n_batches) / mean(m_b)`` (the batch-means
+    estimate of a time average's standard error). It needs no model of the vibration: a
+    separated vibration whose energy sits in a few bursts (speckle left in the band) has a
+    large one. Batches shorter than the vibration's correlation time are correlated, which
+    makes the estimate low (the flag conservative). NaN for fewer than 2 samples per batch
+    or a zero vibration.
+    """
+    v = np.asarray(vibration, float)
+    if n_batches < 2 or v.shape[0] < 2 * n_batches:
+        return float("nan")
+    ms = np.array([np.mean(b * b) for b in np.array_split(v, n_batches)])
+    mean = ms.mean()
+    return float(ms.std(ddof=1) / np.sqrt(n_batches) / mean) if mean > 0 else float("nan")
+
+
 def sleeper_flags(plan: SegmentPlan, *, snr_db: np.ndarray | None = None,
                   speed_jump: np.ndarray | None = None, sync: ClockSync | None = None,
                   failed_segments: np.ndarray | None = None,
                   near_reference: np.ndarray | None = None,
-                  low_snr_db: float = LOW_SNR_DB) -> np.ndarray:
+                  low_snr_db: float = LOW_SNR_DB, vibration_se: np.ndarray | None = None,
+                  max_vibration_se: float = MAX_VIBRATION_SE) -> np.ndarray:
     """Quality mask per sleeper from the segment plan and what the pipeline observed.
 
-    ``LOW_SNR`` is set where ``snr_db`` is below ``low_snr_db`` [dB].
+    ``LOW_SNR`` is set where ``snr_db`` is below ``low_snr_db`` [dB];
+    ``UNCERTAIN_VIBRATION`` where ``vibration_se`` (per sleeper, combined over its
+    segments) reaches ``max_vibration_se``.
 
     ``failed_segments`` is (n_sleepers, n_offsets) bool: separation raised or
     gave non-finite metrics on that segment.
@@ -52,6 +79,9 @@ def sleeper_flags(plan: SegmentPlan, *, snr_db: np.ndarray | None = None,
     if snr_db is not None:
         snr = np.asarray(snr_db, float)
         flags[np.isfinite(snr) & (snr < low_snr_db)] |= QualityFlag.LOW_SNR
+    if vibration_se is not None:
+        se = np.asarray(vibration_se, float)
+        flags[np.isfinite(se) & (se >= max_vibration_se)] |= QualityFlag.UNCERTAIN_VIBRATION
     if near_reference is not None:
         flags[np.asarray(near_reference, bool)] |= QualityFlag.NEAR_REFERENCE
     return flags

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from railldv.processing.quality import sleeper_flags
-from railldv.processing.segmentation import combine_segment_results
+from railldv.processing.segmentation import combine_segment_results, combine_weighted
 from railldv.results import sleeper_table
 from railldv.units import KMH_PER_MS
 
@@ -24,10 +24,13 @@ if TYPE_CHECKING:
 
 def sleeper_rows(prep: PreparedRecording, first_sleeper: int, rms_vibration: np.ndarray,
                  rms_noise: np.ndarray, failed: np.ndarray,
-                 dominant_hz: np.ndarray) -> pd.DataFrame:
+                 dominant_hz: np.ndarray, *, vibration_se: np.ndarray) -> pd.DataFrame:
     """The results rows of sleepers ``first_sleeper ...`` from their per-segment metrics.
 
     The arrays have one row per sleeper ((n, n_offsets), ``dominant_hz`` (n,)).
+    ``vibration_se`` (per segment) is combined with the offset weights like the RMS
+    values: the weighted mean of the segments' standard errors, an upper bound of the
+    combined RMS's (reached when the overlapping segments' errors are fully correlated).
     """
     rows = slice(first_sleeper, first_sleeper + len(dominant_hz))
     plan = prep.plan.rows(rows)
@@ -35,7 +38,9 @@ def sleeper_rows(prep: PreparedRecording, first_sleeper: int, rms_vibration: np.
     flags = sleeper_flags(plan, snr_db=metrics.snr_db, speed_jump=prep.speed_jump[rows],
                           sync=prep.sync, failed_segments=failed,
                           near_reference=prep.near_reference[rows],
-                          low_snr_db=prep.low_snr_db)
+                          low_snr_db=prep.low_snr_db,
+                          vibration_se=combine_weighted(plan.weights, vibration_se),
+                          max_vibration_se=prep.max_vibration_se)
     return sleeper_table(
         prep.recording_id, np.arange(rows.start, rows.stop), time_s=prep.centre_times_s[rows],
         speed_kmh=prep.speeds_m_s[rows] * KMH_PER_MS, rms_vibration_m_s=metrics.rms_vibration,

@@ -2,23 +2,29 @@
 
 Quality flags, a bit mask stored with every result row:
 
-==== ===================== ==========================================================
-bit  flag                  set when
-==== ===================== ==========================================================
-1    ``EDGE``              some offset segments fall outside the record; the weights
-                           are renormalised over the others
-2    ``SHORT_SEGMENT``     the segment (d / v) has fewer samples than the minimum
-4    ``SPEED_JUMP``        an adjacent sleeper interval disagrees with its neighbours
-                           (camera missed or doubled a sleeper): speed and centre suspect
-8    ``SYNC_RESIDUAL``     the recording's clock synchronisation exceeded its tolerance
-16   ``SEPARATION_FAILED`` the separation failed on at least one segment (left out)
-32   ``NO_RESULT``         no usable segment: the metrics are NaN
-64   ``LOW_SNR``           combined SNR below ``process.low_snr_db`` (default
-                           :data:`LOW_SNR_DB`, -20 dB: speckle RMS over ten times the
-                           vibration's): the vibration RMS is likely off (docs/results-store.md)
-128  ``NEAR_REFERENCE``    within one sleeper spacing of a reference object (joint,
-                           crossing); Section 5.2 leaves such sleepers out
-==== ===================== ==========================================================
+==== ========================= ==========================================================
+bit  flag                      set when
+==== ========================= ==========================================================
+1    ``EDGE``                  some offset segments fall outside the record; the weights
+                               are renormalised over the others
+2    ``SHORT_SEGMENT``         the segment (d / v) has fewer samples than the minimum
+4    ``SPEED_JUMP``            an adjacent sleeper interval disagrees with its neighbours
+                               (camera missed or doubled a sleeper): speed and centre suspect
+8    ``SYNC_RESIDUAL``         the recording's clock synchronisation exceeded its tolerance
+16   ``SEPARATION_FAILED``     the separation failed on at least one segment (left out)
+32   ``NO_RESULT``             no usable segment: the metrics are NaN
+64   ``LOW_SNR``               combined SNR below ``process.low_snr_db`` (default
+                               :data:`LOW_SNR_DB`, -20 dB: speckle RMS over ten times the
+                               vibration's); with the default (robust) separation it does not
+                               say the vibration RMS is off (docs/results-store.md)
+128  ``NEAR_REFERENCE``        within one sleeper spacing of a reference object (joint,
+                               crossing); Section 5.2 leaves such sleepers out
+256  ``UNCERTAIN_VIBRATION``   the relative standard error of the separated vibration's
+                               mean square (batch means over sub-segments, weighted over the
+                               segments) reaches ``process.max_vibration_se`` (default
+                               :data:`MAX_VIBRATION_SE`, 0.5): the vibration RMS is likely
+                               more than 3 dB off (docs/results-store.md#quality-flags)
+==== ========================= ==========================================================
 """
 
 from __future__ import annotations
@@ -43,13 +49,19 @@ class QualityFlag(enum.IntFlag):
     NO_RESULT = 32
     LOW_SNR = 64
     NEAR_REFERENCE = 128
+    UNCERTAIN_VIBRATION = 256
 
 
 #: Default ``LOW_SNR`` threshold [dB]: below it the speckle-noise RMS is more than ten times
-#: the separated vibration's. On the default synthetic recording (``railldv synth-recording``,
-#: ballasted, 5-30 km/h) a sleeper below it is about three times as likely as one above it to
-#: have its vibration RMS more than 3 dB off the truth (docs/results-store.md#quality-flags).
+#: the separated vibration's. Set with the paper's separation; with the default robust
+#: separation and adaptive weighting it no longer tells which sleepers' vibration RMS is off
+#: (``UNCERTAIN_VIBRATION`` does: docs/results-store.md#quality-flags).
 LOW_SNR_DB = -20.0
+
+#: Default ``UNCERTAIN_VIBRATION`` threshold: the relative standard error of the vibration's
+#: mean square (batch means over sub-segments) at which one standard error below the estimate
+#: is half of it, the RMS 3 dB lower: the segment does not fix the RMS to within 3 dB.
+MAX_VIBRATION_SE = 0.5
 
 
 def flag_names(bits: int) -> str:

@@ -29,7 +29,8 @@ from railldv.fileio import atomic_path, write_text_atomic
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
 from railldv.runs.warning_log import captured_warnings, warning_lines
 
-_ARRAYS = ("rms_vibration", "rms_noise", "failed", "spectra", "dominant_hz", "body_uncovered")
+_ARRAYS = ("rms_vibration", "rms_noise", "vibration_se", "failed", "spectra", "dominant_hz",
+           "body_uncovered")
 
 
 @dataclass(frozen=True, eq=False)

@@ -122,7 +122,8 @@ class SleeperStream:
         while self._next in self._waiting:
             ready = self._waiting.pop(self._next)
             rows = sleeper_rows(self.prep, ready.first_sleeper, ready.rms_vibration,
-                                ready.rms_noise, ready.failed, ready.dominant_hz)
+                                ready.rms_noise, ready.failed, ready.dominant_hz,
+                                vibration_se=ready.vibration_se)
             self.n_ok += int(np.count_nonzero(
                 (rows["flags"].to_numpy() & int(QualityFlag.NO_RESULT)) == 0))
             self.table.write(rows)
