@@ -42,9 +42,17 @@ def vibration_mean_square_se(vibration: np.ndarray, n_batches: int = SE_BATCHES)
     v = np.asarray(vibration, float)
     if n_batches < 2 or v.shape[0] < 2 * n_batches:
         return float("nan")
-    ms = np.array([np.mean(b * b) for b in np.array_split(v, n_batches)])
-    mean = ms.mean()
-    return float(ms.std(ddof=1) / np.sqrt(n_batches) / mean) if mean > 0 else float("nan")
+    # the batches of np.array_split: the first n % n_batches one sample longer
+    size, extra = divmod(v.shape[0], n_batches)
+    counts = np.full(n_batches, size)
+    counts[:extra] += 1
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    ms = np.add.reduceat(v * v, starts) / counts
+    mean = ms.sum() / n_batches
+    if not mean > 0:
+        return float("nan")
+    dev = ms - mean
+    return float(np.sqrt(dev @ dev / (n_batches - 1) / n_batches) / mean)
 
 
 def sleeper_flags(plan: SegmentPlan, *, snr_db: np.ndarray | None = None,
