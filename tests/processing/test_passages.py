@@ -6,11 +6,19 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from railldv.config import load_config
 from railldv.errors import InputSignalError
 from railldv.processing.agreement import compare_passages
-from railldv.processing.passage_kernels import track_beats
+from railldv.processing.passage_kernels import (
+    best_pitch_frequency,
+    frame_features,
+    local_maxima,
+    median_in_place,
+    track_beats,
+)
 from railldv.processing.passages import (
     find_passages,
     smoothed_speeds_m_s,
@@ -154,3 +162,55 @@ def test_dropouts_follow_the_mean_return():
 def test_on_sleeper_marks_the_sleeper_width():
     x = np.array([0.0, 0.109, 0.111, 0.3, 0.6 - 0.109, 1.2 + 0.05])
     assert on_sleeper(x, SPACING, WIDTH).tolist() == [True, True, False, False, True, True]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(-5, 5), min_size=1, max_size=41), st.floats(0.1, 10.0))
+def test_median_in_place_is_numpys_median_with_ties(values, scale):
+    x = np.asarray(values, float) * scale  # few distinct values: many ties
+    buf = x.copy()
+    assert median_in_place(buf, np.empty(x.size), np.empty(x.size)) == np.median(x)
+
+
+def test_median_in_place_of_noise_with_spikes():
+    rng = generator(5, "median")
+    for n in (99, 100):
+        x = rng.standard_normal((300, n))
+        x[rng.random(x.shape) < 0.15] = 1e3  # dropout spikes
+        got = [median_in_place(row.copy(), np.empty(n), np.empty(n)) for row in x]
+        assert np.array_equal(got, np.median(x, axis=1))
+
+
+def test_frame_features_against_a_direct_computation():
+    rng = generator(6, "frames")
+    v = rng.standard_normal(1050).astype(np.float32)
+    level = rng.uniform(0.0, 1.0, 1050).astype(np.float32)
+    level[::7] = 0.0  # clipped to 1e-6 before the log
+    out = frame_features(v, level, 100, 0.5)
+    frames = v[:1000].astype(float).reshape(10, 100)
+    jumps = np.abs(np.diff(np.concatenate([[0.5], v[:1000].astype(float)])))
+    assert np.allclose(out[:, 0], np.log(np.sqrt(jumps).reshape(10, 100).mean(axis=1) + 1e-9))
+    assert np.array_equal(out[:, 1], np.median(frames, axis=1))
+    logs = np.log(np.maximum(level[:1000].astype(float), 1e-6)).reshape(10, 100)
+    assert np.allclose(out[:, 2], logs.mean(axis=1), rtol=0, atol=1e-12)
+    # No sample before the first: the first frame averages its 99 inner jumps only.
+    first = frame_features(v, level, 100, math.nan)[0, 0]
+    assert first == pytest.approx(math.log(np.sqrt(jumps[1:100]).mean() + 1e-9))
+
+
+@pytest.mark.parametrize("period", [37.0, 52.5, 90.0])
+def test_pitch_frequency_of_an_on_off_pattern_not_its_half_or_double(period):
+    duty, window = 0.37, 600
+    frames = np.arange(window)
+    phase = (frames / period) % 1.0
+    s = (phase < duty).astype(float) + 0.1 * generator(7, "pitch").standard_normal(window)
+    n_fft = 2048
+    spectrum = np.abs(np.fft.rfft((s - s.mean()) * np.hanning(window), n_fft))
+    f0 = best_pitch_frequency(spectrum, 1.0 / n_fft, 1.0 / 200, 1.0 / 10, duty)
+    # Within one FFT bin of the fundamental (the harmonic sums take the nearest bins).
+    assert 1.0 / f0 == pytest.approx(period, rel=period / n_fft)
+
+
+def test_local_maxima_take_the_first_frame_of_a_plateau():
+    x = np.array([3.0, 1.0, 2.0, 2.0, 0.0, 5.0, 5.0, 5.0, 1.0, 4.0])
+    assert local_maxima(x).tolist() == [0, 2, 5, 9]

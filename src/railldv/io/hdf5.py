@@ -60,7 +60,9 @@ class LazyDataset:
 
     def __getitem__(self, key: Any) -> np.ndarray:
         try:
-            with h5py.File(self.path, "r") as f:
+            # No chunk cache: each read opens the file anew, so a chunk is read once and a
+            # cache only adds a copy (a third of the time of a whole-channel read).
+            with h5py.File(self.path, "r", rdcc_nbytes=0) as f:
                 return np.asarray(f[self.name][key])
         except OSError as exc:
             raise RecordingError(f"{self.path}: {self.name}: cannot read samples ({exc})") from exc

@@ -24,8 +24,8 @@ sleeper indicator s:
    and double periods), median filtered over the windows;
 2. the sleeper contrast o(t) is the mean of s over the sleeper width
    (d / d_s * P) minus its mean over the pitch around t;
-3. the sleeper centres are the best chain of peaks of o spaced by about P (dynamic
-   programming, Ellis 2007), refined to sub-frame by a parabola through the peak;
+3. the sleeper centres are the best chain of local maxima of o spaced by about P
+   (dynamic programming, Ellis 2007), refined to sub-frame by a parabola through the peak;
    the period is then re-estimated from the chain's own intervals (median of 5)
    and the chain tracked again, three times, which follows accelerating and
    braking trains;
@@ -42,6 +42,10 @@ median of the negated contrast there (``pattern_z``) is below
 centres and d_s (a Savitzky-Golay derivative of the centre times over 9 sleepers,
 :func:`smoothed_speeds_m_s`). The spacing d_s is an input: a wrong d_s scales the
 speeds by the same factor and cannot be told from the signal.
+
+Cost: one fused numba pass over the samples (branch-free median per frame), then
+everything on the 1 kHz frames: two sets of windowed spectra (equal-weight and
+Fisher-weighted indicator) and a beat tracker over the contrast's local maxima only.
 """
 
 from __future__ import annotations
@@ -55,15 +59,28 @@ from scipy.signal import savgol_filter
 from scipy.special import ndtr
 
 from railldv.errors import InputSignalError, InvalidParameterError
-from railldv.processing.passage_kernels import box_mean, frame_features, track_beats
+from railldv.processing.passage_kernels import (
+    best_pitch_frequency,
+    box_mean,
+    frame_features,
+    track_beats,
+)
 from railldv.processing.speed import sleeper_speeds_m_s
 from railldv.recording import SAMPLE_CHUNK_ROWS, Channel
 from railldv.units import KMH_PER_MS
 
+#: Samples read at once: 16 storage chunks (4 MB of float32); each read opens the file.
+READ_ROWS = 16 * SAMPLE_CHUNK_ROWS
 #: Median ballast contrast [noise sigmas] below which the signal has no sleeper pattern.
 MIN_PATTERN_Z = 4.0
 #: Penalty weight of the beat tracker on log(interval / period)^2 (contrast units).
 BEAT_ALPHA = 5.0
+#: Re-estimates of the period from the beat chain's own intervals.
+ROUNDS = 3
+#: FFT length of the windowed spectra over the window's (rounded up to a power of 2): the
+#: harmonic sums take the nearest bin, and twice the window already resolves the pitch
+#: (8 found the same sleepers on the development seeds at twice the cost of the spectra).
+PADDING = 2
 
 
 @dataclass(frozen=True)
@@ -117,7 +134,7 @@ def channel_features(velocity: Channel, level: Channel | None, frame_s: float
                      ) -> tuple[np.ndarray, float]:
     """(n_frames, 3) features of the whole channel, chunk by chunk; and the frame length [s]."""
     frame = max(8, round(frame_s * velocity.fs_hz))
-    rows = max(frame, SAMPLE_CHUNK_ROWS // frame * frame)
+    rows = max(frame, READ_ROWS // frame * frame)
     empty = np.zeros(0, np.float32)
     parts, previous = [], math.nan
     for start in range(0, velocity.n_samples - frame + 1, rows):
@@ -148,42 +165,26 @@ def feature_matrix(features: np.ndarray, has_level: bool) -> np.ndarray:
     return np.column_stack(cols)
 
 
-def _harmonic_score(spectrum: np.ndarray, df: float, f0: np.ndarray, duty: float) -> np.ndarray:
-    """Harmonics of f0 minus the interharmonics (k - 1/2) f0, weighted by the pattern's.
-
-    The interharmonics are empty at the true pitch frequency but hold its
-    fundamental at twice it, which rejects the half period.
-    """
-    score = np.zeros(f0.size)
-    for k in (1, 2, 3):
-        weight = abs(math.sin(math.pi * k * duty) / (math.pi * k))
-        for shift, sign in ((0.0, 1.0), (-0.5, -1.0)):
-            idx = np.rint((k + shift) * f0 / df).astype(np.int64)
-            ok = idx < spectrum.size
-            score[ok] += sign * weight * spectrum[idx[ok]]
-    return score
-
-
 def _windowed_periods(s: np.ndarray, window: int, p_lo: np.ndarray, p_hi: np.ndarray,
                       duty: float) -> tuple[np.ndarray, np.ndarray]:
     """Best harmonic-sum period in windows of ``window`` frames (hop window / 6).
 
-    ``p_lo``, ``p_hi``: the period range searched, per frame (the window's centre).
+    ``p_lo``, ``p_hi``: the period range searched, per frame (the window's centre);
+    the score is :func:`~railldv.processing.passage_kernels.best_pitch_frequency`'s.
     Returns (window centres, periods) [frames].
     """
     hop = max(window // 6, 1)
     starts = np.arange(0, max(len(s) - window, 0) + 1, hop)
-    n_fft = 1 << math.ceil(math.log2(8 * window))
+    n_fft = 1 << math.ceil(math.log2(PADDING * window))
     df = 1.0 / n_fft  # cycles per frame
-    taper = np.hanning(window)
     centres = starts + window // 2
-    periods = np.empty(starts.size)
-    for i, a in enumerate(starts):
-        seg = s[a:a + window]
-        spectrum = np.abs(np.fft.rfft((seg - seg.mean()) * taper, n_fft))
-        c = min(centres[i], len(s) - 1)
-        f0 = np.arange(1.0 / p_hi[c], 1.0 / p_lo[c], df / 2)
-        periods[i] = 1.0 / f0[np.argmax(_harmonic_score(spectrum, df, f0, duty))]
+    segments = s[starts[:, None] + np.arange(window)]
+    segments = (segments - segments.mean(axis=1, keepdims=True)) * np.hanning(window)
+    spectra = np.abs(np.fft.rfft(segments, n_fft, axis=1))
+    c = np.minimum(centres, len(s) - 1)
+    periods = 1.0 / np.array([best_pitch_frequency(spectra[i], df, 1.0 / p_hi[c[i]],
+                                                   1.0 / p_lo[c[i]], duty)
+                              for i in range(starts.size)])
     return centres, median_filter(periods, size=min(5, periods.size | 1), mode="nearest")
 
 
@@ -250,19 +251,20 @@ def period_from_beats(peaks: np.ndarray, n_frames: int, period: np.ndarray) -> n
     return np.interp(np.arange(n_frames), mid[keep], smooth)
 
 
-def _detect(z: np.ndarray, weights: np.ndarray, frame_s: float, spacing_m: float,
-            width_m: float, search: PassageSearch) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                            np.ndarray]:
-    s = z @ weights
-    s = _standardise(s)
-    duty = width_m / spacing_m
-    period = local_period_frames(s, frame_s, spacing_m, width_m, search)
-    for _ in range(3):  # windowed spectra first, then the chain's own intervals
+def _chain(s: np.ndarray, period: np.ndarray, duty: float, rounds: int
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contrast, beat chain and period after ``rounds`` re-estimates from the chain."""
+    for _ in range(rounds):
         o = sleeper_contrast(s, period, duty)
-        peaks = track_beats(o, period, BEAT_ALPHA)
-        period = period_from_beats(peaks, len(s), period)
+        period = period_from_beats(track_beats(o, period, BEAT_ALPHA), len(s), period)
     o = sleeper_contrast(s, period, duty)
-    peaks = track_beats(o, period, BEAT_ALPHA)
+    return o, track_beats(o, period, BEAT_ALPHA), period
+
+
+def _detect(s: np.ndarray, period: np.ndarray, duty: float, rounds: int
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sub-frame centres, detection statistics, period and ballast contrasts of the chain."""
+    o, peaks, period = _chain(s, period, duty, rounds)
     # The contrast's noise: s's frame-to-frame scatter through the two box means.
     noise = 1.4826 * np.median(np.abs(np.diff(s))) / math.sqrt(2)
     p = period[peaks]
@@ -334,15 +336,17 @@ def find_passages(velocity: Channel, sleeper_spacing_m: float, sleeper_width_m: 
         raise InvalidParameterError("need 0 < sleeper_width_m < sleeper_spacing_m")
     features, frame_s = channel_features(velocity, signal_level, search.frame_s)
     has_level = signal_level is not None
+    duty = sleeper_width_m / sleeper_spacing_m
     z = feature_matrix(features, has_level)
     weights = np.array([1.0, 1.0, float(has_level)])
-    centres, stat, period, ballast = _detect(z, weights, frame_s, sleeper_spacing_m,
-                                             sleeper_width_m, search)
+    s = _standardise(z @ weights)
+    period = local_period_frames(s, frame_s, sleeper_spacing_m, sleeper_width_m, search)
+    centres, stat, period, ballast = _detect(s, period, duty, ROUNDS)
     if len(centres) >= 4:
-        weights = _fisher_weights(z, centres, period, sleeper_width_m / sleeper_spacing_m,
-                                  has_level)
-        centres, stat, period, ballast = _detect(z, weights, frame_s, sleeper_spacing_m,
-                                                 sleeper_width_m, search)
+        weights = _fisher_weights(z, centres, period, duty, has_level)
+        s = _standardise(z @ weights)
+        period = local_period_frames(s, frame_s, sleeper_spacing_m, sleeper_width_m, search)
+        centres, stat, period, ballast = _detect(s, period, duty, ROUNDS)
     pattern_z = float(np.median(ballast))
     if len(centres) < 3 or pattern_z < search.min_pattern_z:
         raise InputSignalError(
