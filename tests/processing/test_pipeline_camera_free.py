@@ -112,3 +112,45 @@ def test_no_sleeper_pattern_fails_with_one_line(files, tmp_path):
                            str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
     assert "no sleeper pattern" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_import_mapping_without_camera_processes_camera_free(files, tmp_path):
+    from railldv.io import convert_recording, load_mapping
+
+    free = read_recording(files[1], lazy=False)
+    volts = np.asarray(free.ldv_velocity.data, float) / 5e-3  # 5 mm/s per V
+    level_percent = 100.0 * np.asarray(free.signal_level.data, float)
+    with h5py.File(tmp_path / "daq.h5", "w") as f:
+        f["LDV/volts"] = volts
+        f["LDV/level"] = level_percent
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(
+        '[ldv]\nvelocity = "LDV/volts"\nfs_hz = 100000\nunits = "mm/s"\nscale = 5.0\n'
+        'signal_level = "LDV/level"\nsignal_level_scale = 0.01\n'
+        '[track]\nsleeper_spacing_m = 0.6\nsleeper_width_m = 0.22\n')
+    assert load_mapping(mapping).camera is None
+    rec = convert_recording(tmp_path / "daq.h5", mapping, tmp_path / "imported.h5")
+    assert not rec.has_camera and rec.ldv_reference_times_s is None
+    np.testing.assert_allclose(np.asarray(rec.ldv_velocity.data[:]),
+                               np.asarray(free.ldv_velocity.data), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(rec.signal_level.data[:]),
+                               np.asarray(free.signal_level.data), rtol=1e-6)
+    imported = process_recording(tmp_path / "imported.h5")
+    direct = process_recording(files[1])
+    assert imported.summary.passages.source == "ldv"
+    assert imported.summary.passages.used_signal_level
+    np.testing.assert_allclose(imported.sleepers["time_s"], direct.sleepers["time_s"],
+                               atol=1e-6)
+
+
+def test_import_mapping_with_camera_still_needs_ldv_references(tmp_path):
+    from railldv.errors import ConfigError
+    from railldv.io import load_mapping
+
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(
+        '[ldv]\nvelocity = "v"\nfs_hz = 1000\n'
+        '[camera]\nsleeper_times = "cam"\nreference_times = "refs"\n'
+        '[track]\nsleeper_spacing_m = 0.6\nsleeper_width_m = 0.22\n')
+    with pytest.raises(ConfigError, match="leave \\[camera\\] out for camera-free"):
+        load_mapping(mapping)

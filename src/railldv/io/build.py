@@ -32,6 +32,7 @@ from railldv.provenance import history_entry
 from railldv.recording import (
     ACCELERATION_UNITS,
     ANGLE_UNITS,
+    LEVEL_UNITS,
     VELOCITY_UNITS,
     Channel,
     Encoder,
@@ -163,6 +164,37 @@ def mapped_recording(src: str | os.PathLike, mapping: ImportMapping | str | os.P
         yield _build(src, fmt, mapping, sources, recording_id)
 
 
+def _sleeper_times(m: ImportMapping, sources: _Sources, encoder: Encoder | None,
+                   track: TrackGeometry) -> tuple[np.ndarray | None, ...]:
+    """Camera sleeper times, camera and LDV reference times (None: not in the mapping)."""
+    ldv_refs = None
+    if m.ldv.reference_times is not None:
+        ldv_refs = _times(sources.get(m.ldv.reference_file or m.ldv.file), m.ldv.reference_times,
+                          TIME_FACTORS[m.ldv.reference_units], "ldv.reference_times")
+    if m.camera is None:  # camera-free
+        return None, None, ldv_refs
+    if m.camera.from_encoder:
+        assert encoder is not None
+        sleepers, _ = sleeper_times_from_encoder(encoder.angle, encoder.geometry,
+                                                 track.sleeper_spacing_m)
+        # One clock: the first and last sleepers serve as references (offset 0, drift 0).
+        refs = sleepers[[0, -1]] if len(sleepers) >= 2 else sleepers
+        return sleepers, refs, refs
+    cam = sources.get(m.camera.file)
+    factor = TIME_FACTORS[m.camera.units]
+    return (_times(cam, m.camera.sleeper_times, factor, "camera.sleeper_times"),
+            _times(cam, m.camera.reference_times, factor, "camera.reference_times"), ldv_refs)
+
+
+def _signal_level(sources: _Sources, m: ImportMapping, velocity: Channel) -> Channel | None:
+    """``ldv.signal_level`` on the velocity's samples (same file, rate and start)."""
+    if m.ldv.signal_level is None:
+        return None
+    base = sources.get(m.ldv.file).channel(m.ldv.signal_level, "ldv.signal_level")
+    return Channel(_ScaledView([base], m.ldv.signal_level_scale), velocity.fs_hz,
+                   LEVEL_UNITS, velocity.t0_s)
+
+
 def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
            recording_id: str | None) -> Recording:
     track = TrackGeometry(m.track.sleeper_spacing_m, m.track.sleeper_width_m,
@@ -175,20 +207,7 @@ def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
                          ANGLE_UNITS, "encoder.angle")
         encoder = Encoder(angle, EncoderGeometry(m.encoder.radius_m, m.encoder.laser_offset_m,
                                                  m.encoder.first_sleeper_centre_m))
-    if m.camera.from_encoder:
-        assert encoder is not None
-        sleepers, _ = sleeper_times_from_encoder(encoder.angle, encoder.geometry,
-                                                 track.sleeper_spacing_m)
-        # One clock: the first and last sleepers serve as references (offset 0, drift 0).
-        cam_refs = ldv_refs = sleepers[[0, -1]] if len(sleepers) >= 2 else sleepers
-    else:
-        cam = sources.get(m.camera.file)
-        factor = TIME_FACTORS[m.camera.units]
-        sleepers = _times(cam, m.camera.sleeper_times, factor, "camera.sleeper_times")
-        cam_refs = _times(cam, m.camera.reference_times, factor, "camera.reference_times")
-        ref_source = sources.get(m.ldv.reference_file or m.ldv.file)
-        ldv_refs = _times(ref_source, m.ldv.reference_times,
-                          TIME_FACTORS[m.ldv.reference_units], "ldv.reference_times")
+    sleepers, cam_refs, ldv_refs = _sleeper_times(m, sources, encoder, track)
     body = None
     if m.body_acceleration is not None:
         body = _sampled(sources, m.body_acceleration, m.body_acceleration.channels,
@@ -206,7 +225,7 @@ def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
             )
         trackside = Trackside(acc, np.asarray(m.trackside.sleeper_indices, np.int64))
     chainage = None
-    if m.camera.sleeper_chainage is not None:
+    if m.camera is not None and m.camera.sleeper_chainage is not None:
         chainage = _times(sources.get(m.camera.file), m.camera.sleeper_chainage, 1.0,
                           "camera.sleeper_chainage")
     rec_id = recording_id or m.recording_id or src.stem
@@ -214,8 +233,9 @@ def _build(src: Path, fmt: str, m: ImportMapping, sources: _Sources,
         recording_id=rec_id, ldv_velocity=velocity, track=track,
         camera_sleeper_times_s=sleepers, camera_reference_times_s=cam_refs,
         ldv_reference_times_s=ldv_refs, body_acceleration=body, trackside=trackside,
-        encoder=encoder, camera_source="encoder" if m.camera.from_encoder else "camera",
-        sleeper_chainage_m=chainage,
+        encoder=encoder,
+        camera_source="encoder" if m.camera is not None and m.camera.from_encoder else "camera",
+        sleeper_chainage_m=chainage, signal_level=_signal_level(sources, m, velocity),
         metadata={**m.metadata, "source_file": src.name, "source_format": fmt},
         history=[history_entry("import", source=str(src), format=fmt,
                                mapping=m.model_dump(exclude_none=True))],

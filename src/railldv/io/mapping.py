@@ -18,6 +18,9 @@ Example::
     [track]
     sleeper_spacing_m = 0.6
     sleeper_width_m = 0.22
+
+Without a ``[camera]`` section the recording is camera-free: ``railldv process``
+finds the sleeper passages in the LDV signal (``ldv.signal_level`` helps).
 """
 
 from __future__ import annotations
@@ -78,6 +81,12 @@ class LdvMap(_Sampled):
     )
     reference_file: str | None = Field(None, description="file holding reference_times")
     reference_units: Literal["s", "ms", "us"] = "s"
+    signal_level: str | None = Field(
+        None, description="the detector's signal strength (same file and rate as velocity), "
+        "helps the camera-free sleeper detection"
+    )
+    signal_level_scale: float = Field(1.0, gt=0, description="raw level x scale is the "
+                                      "fraction of full scale (0-1)")
 
 
 class CameraMap(_Strict):
@@ -152,7 +161,8 @@ class ImportMapping(_Strict):
     recording_id: str | None = Field(None, min_length=1, description="default: file stem")
     csv: CsvOptions = CsvOptions()
     ldv: LdvMap
-    camera: CameraMap
+    camera: CameraMap | None = Field(None, description="none: camera-free (sleepers found "
+                                     "in the LDV signal when processed)")
     track: TrackMap
     body_acceleration: AccelerationMap | None = None
     trackside: TracksideMap | None = None
@@ -170,11 +180,12 @@ class ImportMapping(_Strict):
 
     @model_validator(mode="after")
     def _lab(self) -> ImportMapping:
-        if self.camera.from_encoder and self.encoder is None:
+        camera = self.camera
+        if camera is not None and camera.from_encoder and self.encoder is None:
             raise ValueError("camera.from_encoder = true needs an [encoder] section")
-        if not self.camera.from_encoder and self.ldv.reference_times is None:
-            raise ValueError("ldv.reference_times is required (the reference objects in "
-                             "the LDV clock)")
+        if camera is not None and not camera.from_encoder and self.ldv.reference_times is None:
+            raise ValueError("ldv.reference_times is required with a [camera] (the reference "
+                             "objects in the LDV clock); leave [camera] out for camera-free")
         return self
 
 
