@@ -154,3 +154,38 @@ def test_import_mapping_with_camera_still_needs_ldv_references(tmp_path):
         '[track]\nsleeper_spacing_m = 0.6\nsleeper_width_m = 0.22\n')
     with pytest.raises(ConfigError, match="leave \\[camera\\] out for camera-free"):
         load_mapping(mapping)
+
+
+def _with_trackside(path, out, columns=(5, 20)):
+    from railldv.recording import Trackside
+
+    rec = read_recording(path, lazy=False)
+    v = np.asarray(rec.ldv_velocity.data, float)
+    acc = np.gradient(v, 1 / rec.ldv_velocity.fs_hz)
+    rec.trackside = Trackside(Channel(np.column_stack([acc] * len(columns)), 100e3, "m/s^2"),
+                              np.asarray(columns, np.int64))
+    return write_recording(out, rec)
+
+
+def test_trackside_follows_the_camera_sleeper_when_sleepers_come_from_the_ldv(files, tmp_path):
+    path = _with_trackside(files[0], tmp_path / "side.h5")
+    camera = process_recording(path, options={"passage_check": False})
+    free = process_recording(path, options={"sleeper_source": "ldv"})
+    assert free.summary.passages.source == "ldv" and free.summary.trackside.note is None
+    # The LDV finds sleepers past the camera's first one: the rows differ, the times agree.
+    t_cam = camera.sleepers["time_s"].to_numpy()[camera.trackside["sleeper"].to_numpy()]
+    t_free = free.sleepers["time_s"].to_numpy()[free.trackside["sleeper"].to_numpy()]
+    assert list(free.trackside["trackside_column"]) == [0, 1]
+    assert np.all(np.abs(t_free - t_cam) < 5e-3)
+    assert free.trackside["correlation"].notna().all()
+
+
+def test_trackside_without_camera_says_why_it_is_not_compared(files, tmp_path):
+    path = _with_trackside(files[1], tmp_path / "side-free.h5")
+    result = process_recording(path)
+    assert result.trackside is None and result.summary.trackside.sleepers == ()
+    note = result.summary.trackside.note
+    assert note.startswith("2 trackside accelerometer(s) not compared") and "no camera" in note
+    from railldv.report.recording import _clocks
+
+    assert note in _clocks(result)

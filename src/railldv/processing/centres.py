@@ -146,3 +146,46 @@ def sleeper_centres(rec: Recording, path: Path, options: ProcessOptions) -> Slee
             confidence = _matched_confidence(centres, speeds, found)
     return SleeperCentres("encoder" if lab else "camera", centres, speeds, sync, sync_warning,
                           found, agreement, message, confidence, seconds)
+
+
+def trackside_rows(rec: Recording, centres: SleeperCentres
+                   ) -> tuple[dict[int, tuple[int, ...]], str | None]:
+    """Result sleeper (row) -> trackside columns on it; and why columns are not compared.
+
+    ``/trackside/sleeper_indices`` count the camera's sleepers. With the sleepers from the
+    camera (or encoder) they are the rows. With the sleepers from the LDV signal and a
+    camera in the recording, each column goes to the LDV-found sleeper within a quarter
+    pitch of its camera sleeper's time (LDV clock); without a camera nothing ties the
+    indices to the LDV-found sleepers, and the note says so.
+    """
+    if rec.trackside is None:
+        return {}, None
+    indices = np.asarray(rec.trackside.sleeper_indices, np.int64)
+    if centres.source != "ldv":
+        rows, n_rows = indices, rec.n_sleepers
+    elif not rec.has_camera:
+        return {}, (f"{indices.size} trackside accelerometer(s) not compared: "
+                    "/trackside/sleeper_indices count the camera's sleepers and the recording "
+                    "has no camera to tie them to the sleepers found in the LDV signal")
+    else:
+        encoder = rec.camera_source == "encoder" and rec.encoder is not None
+        camera = (lab_centre_times(rec) if encoder else
+                  camera_sync(rec)[0].camera_to_ldv(rec.camera_sleeper_times_s))
+        inside = (indices >= 0) & (indices < camera.size)
+        wanted = camera[indices.clip(0, camera.size - 1)]
+        t = centres.centre_times_s
+        right = np.searchsorted(t, wanted).clip(1, len(t) - 1)
+        nearest = np.where(np.abs(t[right - 1] - wanted) <= np.abs(t[right] - wanted),
+                           right - 1, right)
+        pitch_s = rec.track.sleeper_spacing_m / centres.speeds_m_s[nearest]
+        close = np.abs(t[nearest] - wanted) <= 0.25 * pitch_s
+        rows, n_rows = np.where(inside & close, nearest, -1), len(t)
+    out: dict[int, list[int]] = {}
+    for column, row in enumerate(rows):
+        if 0 <= row < n_rows:
+            out.setdefault(int(row), []).append(column)
+    placed = sum(len(v) for v in out.values())
+    note = (None if placed == indices.size or centres.source != "ldv" else
+            f"{indices.size - placed} trackside accelerometer(s) not compared: their camera "
+            "sleepers have no LDV-found sleeper within a quarter pitch")
+    return {k: tuple(v) for k, v in out.items()}, note

@@ -52,7 +52,7 @@ from railldv.errors import InvalidParameterError, RecordingError
 from railldv.io.native import read_recording
 from railldv.parallel import Execution, run_tasks
 from railldv.processing.blocks import BlockResult, SleeperBlock, process_block
-from railldv.processing.centres import SleeperCentres, sleeper_centres
+from railldv.processing.centres import SleeperCentres, sleeper_centres, trackside_rows
 from railldv.processing.combine import BlockCombiner, BlockTally
 from railldv.processing.options import ProcessOptions, resolve_options
 from railldv.processing.quality import near_reference_mask
@@ -104,6 +104,7 @@ class PreparedRecording:
     low_snr_db: float  # the LOW_SNR flag's threshold (ProcessOptions.low_snr_db)
     centres: SleeperCentres | None = None
     prepare_s: float = 0.0
+    trackside_note: str | None = None  # why trackside accelerometers are not compared
 
     @property
     def recording_id(self) -> str:
@@ -203,6 +204,7 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
         raise RecordingError(f"{path}: process.body_correction = 'on' but the recording has "
                              "no /ldv/body_acceleration")
     f_low = config.separation.f_low_hz
+    side, side_note = trackside_rows(rec, found)
     return PreparedRecording(
         path=path, recording=rec, sync=sync, sync_warning=found.sync_warning,
         centre_times_s=centres, speeds_m_s=speeds, plan=plan,
@@ -211,18 +213,9 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
         speed_jump=interval_outliers(centres), near_reference=near, lab_mode=lab,
         body_correction=body, body_highpass_hz=options.integration_highpass_hz(f_low),
         trackside_highpass_hz=options.integration_highpass_hz(f_low, trackside=True),
-        trackside=_trackside_map(rec), low_snr_db=options.low_snr_db, centres=found,
+        trackside=side, trackside_note=side_note, low_snr_db=options.low_snr_db,
+        centres=found,
         prepare_s=time.perf_counter() - started)
-
-
-def _trackside_map(rec: Recording) -> dict[int, tuple[int, ...]]:
-    if rec.trackside is None or not rec.has_camera:  # indices count the camera's sleepers
-        return {}
-    out: dict[int, list[int]] = {}
-    for column, sleeper in enumerate(np.asarray(rec.trackside.sleeper_indices)):
-        if 0 <= sleeper < rec.n_sleepers:
-            out.setdefault(int(sleeper), []).append(column)
-    return {k: tuple(v) for k, v in out.items()}
 
 
 def block_tasks(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOptions,
@@ -350,7 +343,8 @@ def summary(prep: PreparedRecording, config: RailLdvConfig, options: ProcessOpti
             sleepers_not_fully_covered=uncovered),
         trackside=TracksideSummary(
             sleepers=tuple(sorted(prep.trackside)),
-            highpass_hz=prep.trackside_highpass_hz if prep.trackside else None),
+            highpass_hz=prep.trackside_highpass_hz if prep.trackside else None,
+            note=prep.trackside_note),
         weighting=options.weighting, n_offsets=options.offsets,
         camera_jitter_s=prep.camera_jitter_s,
         separation_failures=blocks.n_failures,

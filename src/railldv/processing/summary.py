@@ -35,10 +35,12 @@ class BodyCorrectionSummary:
 
 @dataclass(frozen=True)
 class TracksideSummary:
-    """The sleepers with a trackside accelerometer and the integration high-pass."""
+    """The sleepers with a trackside accelerometer, the integration high-pass, and ``note``:
+    why accelerometers of the recording are not compared (None: all are, or there are none)."""
 
     sleepers: tuple[int, ...]
     highpass_hz: float | None
+    note: str | None = None
 
 
 @dataclass(frozen=True)

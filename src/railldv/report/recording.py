@@ -111,8 +111,9 @@ def _where(frame: pd.DataFrame) -> str:
 
 def _clocks(result: Any) -> str:
     clocks = ("one clock (no camera)" if result.sync is None else result.sync.summary())
-    passages = result.summary.passages
-    return clocks if passages is None else f"{clocks}; {passages.line()}"
+    passages, side = result.summary.passages, result.summary.trackside.note
+    clocks = clocks if passages is None else f"{clocks}; {passages.line()}"
+    return clocks if side is None else f"{clocks}; {side}"
 
 
 def write_report(result: Any, folder: Path, paths: dict[str, Path],
