@@ -317,6 +317,23 @@ def test_import_command(tmp_path):
     assert not (tmp_path / "new.h5").exists()
 
 
+def test_import_command_without_camera(tmp_path):
+    src = _minimal_csv(tmp_path, level=np.full(100, 40.0))
+    mapping = tmp_path / "free.toml"
+    mapping.write_text(MINIMAL.replace('reference_times = "lref"\n', 'signal_level = "level"\n'
+                                       'signal_level_scale = 0.01\n')
+                       .replace('[camera]\nsleeper_times = "cam"\nreference_times = "cref"\n',
+                                ""))
+    out = tmp_path / "free.h5"
+    ok = _cli("import", str(src), "--mapping", str(mapping), "--out", str(out))
+    assert ok.returncode == 0, ok.stderr
+    assert "no camera (camera-free" in ok.stdout and "with its signal level" in ok.stdout
+    assert "0 reference objects" in ok.stdout and "clock sync" not in ok.stdout
+    rec = read_recording(out, lazy=False)
+    assert not rec.has_camera and rec.ldv_reference_times_s is None
+    np.testing.assert_allclose(np.asarray(rec.signal_level.data), 0.4, rtol=1e-6)
+
+
 @pytest.mark.parametrize("binary", [0, 1], ids=["uff58-text", "uff58b-binary"])
 def test_uff58_round_trip(tmp_path, raw, binary):
     """Universal File Format 58 (written by pyuff, as vibrometer software exports it)."""

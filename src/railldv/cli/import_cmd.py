@@ -43,15 +43,22 @@ def import_recording(
     rec = convert_recording(src, mapping, out, overwrite=force, recording_id=recording_id,
                             compression=compression)
     ldv = rec.ldv_velocity
+    refs = rec.ldv_reference_times_s
+    sleepers = (f"{rec.n_sleepers} sleepers" if rec.has_camera else
+                "no camera (camera-free: the sleepers are found in the LDV signal when "
+                "processed" + ("" if rec.signal_level is None else ", with its signal level")
+                + ")")
     console.print(
         f"wrote {out}: recording {rec.recording_id!r}, LDV {ldv.n_samples} samples at "
-        f"{ldv.fs_hz:g} Hz ({ldv.duration_s:.3f} s), {rec.n_sleepers} sleepers, "
-        f"{len(rec.ldv_reference_times_s)} reference objects",
+        f"{ldv.fs_hz:g} Hz ({ldv.duration_s:.3f} s), {sleepers}, "
+        f"{0 if refs is None else len(refs)} reference objects",
         highlight=False, soft_wrap=True,
     )
+    if not rec.has_camera:
+        return
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SyncWarning)
-        sync = synchronise(rec.camera_reference_times_s, rec.ldv_reference_times_s)
+        sync = synchronise(rec.camera_reference_times_s, refs)
     console.print(f"clock sync {sync.summary()}", highlight=False, soft_wrap=True)
     for warning in caught:
         console.print(styled("warning:", "yellow", warning.message), highlight=False,
