@@ -13,6 +13,7 @@ import pytest
 from _pipeline_data import SHORT, built
 
 from railldv.parallel import Execution
+from railldv.processing import passages
 from railldv.recording import SAMPLE_CHUNK_ROWS
 from railldv.results import query, read_sleepers
 from railldv.runs.outputs import recording_dir
@@ -126,7 +127,9 @@ def test_reads_only_each_sleepers_span(short, monkeypatch):
         return out
 
     monkeypatch.setattr(h5py.Dataset, "__getitem__", spy)
-    # The camera-free check streams the whole channel in format chunks (bounded too).
+    # The camera-free check streams the whole channel in blocks of READ_ROWS samples
+    # (16 format chunks, 4 MB of float32; one chunk here, as this recording is shorter).
+    monkeypatch.setattr(passages, "READ_ROWS", SAMPLE_CHUNK_ROWS)
     process_recording(short, "ballasted")
     assert max(reads["/ldv/velocity"]) <= SAMPLE_CHUNK_ROWS
     reads.clear()
