@@ -112,3 +112,80 @@ def test_no_sleeper_pattern_fails_with_one_line(files, tmp_path):
                            str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
     assert "no sleeper pattern" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_import_mapping_without_camera_processes_camera_free(files, tmp_path):
+    from railldv.io import convert_recording, load_mapping
+
+    free = read_recording(files[1], lazy=False)
+    volts = np.asarray(free.ldv_velocity.data, float) / 5e-3  # 5 mm/s per V
+    level_percent = 100.0 * np.asarray(free.signal_level.data, float)
+    with h5py.File(tmp_path / "daq.h5", "w") as f:
+        f["LDV/volts"] = volts
+        f["LDV/level"] = level_percent
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(
+        '[ldv]\nvelocity = "LDV/volts"\nfs_hz = 100000\nunits = "mm/s"\nscale = 5.0\n'
+        'signal_level = "LDV/level"\nsignal_level_scale = 0.01\n'
+        '[track]\nsleeper_spacing_m = 0.6\nsleeper_width_m = 0.22\n')
+    assert load_mapping(mapping).camera is None
+    rec = convert_recording(tmp_path / "daq.h5", mapping, tmp_path / "imported.h5")
+    assert not rec.has_camera and rec.ldv_reference_times_s is None
+    np.testing.assert_allclose(np.asarray(rec.ldv_velocity.data[:]),
+                               np.asarray(free.ldv_velocity.data), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(rec.signal_level.data[:]),
+                               np.asarray(free.signal_level.data), rtol=1e-6)
+    imported = process_recording(tmp_path / "imported.h5")
+    direct = process_recording(files[1])
+    assert imported.summary.passages.source == "ldv"
+    assert imported.summary.passages.used_signal_level
+    np.testing.assert_allclose(imported.sleepers["time_s"], direct.sleepers["time_s"],
+                               atol=1e-6)
+
+
+def test_import_mapping_with_camera_still_needs_ldv_references(tmp_path):
+    from railldv.errors import ConfigError
+    from railldv.io import load_mapping
+
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(
+        '[ldv]\nvelocity = "v"\nfs_hz = 1000\n'
+        '[camera]\nsleeper_times = "cam"\nreference_times = "refs"\n'
+        '[track]\nsleeper_spacing_m = 0.6\nsleeper_width_m = 0.22\n')
+    with pytest.raises(ConfigError, match="leave \\[camera\\] out for camera-free"):
+        load_mapping(mapping)
+
+
+def _with_trackside(path, out, columns=(5, 20)):
+    from railldv.recording import Trackside
+
+    rec = read_recording(path, lazy=False)
+    v = np.asarray(rec.ldv_velocity.data, float)
+    acc = np.gradient(v, 1 / rec.ldv_velocity.fs_hz)
+    rec.trackside = Trackside(Channel(np.column_stack([acc] * len(columns)), 100e3, "m/s^2"),
+                              np.asarray(columns, np.int64))
+    return write_recording(out, rec)
+
+
+def test_trackside_follows_the_camera_sleeper_when_sleepers_come_from_the_ldv(files, tmp_path):
+    path = _with_trackside(files[0], tmp_path / "side.h5")
+    camera = process_recording(path, options={"passage_check": False})
+    free = process_recording(path, options={"sleeper_source": "ldv"})
+    assert free.summary.passages.source == "ldv" and free.summary.trackside.note is None
+    # The LDV finds sleepers past the camera's first one: the rows differ, the times agree.
+    t_cam = camera.sleepers["time_s"].to_numpy()[camera.trackside["sleeper"].to_numpy()]
+    t_free = free.sleepers["time_s"].to_numpy()[free.trackside["sleeper"].to_numpy()]
+    assert list(free.trackside["trackside_column"]) == [0, 1]
+    assert np.all(np.abs(t_free - t_cam) < 5e-3)
+    assert free.trackside["correlation"].notna().all()
+
+
+def test_trackside_without_camera_says_why_it_is_not_compared(files, tmp_path):
+    path = _with_trackside(files[1], tmp_path / "side-free.h5")
+    result = process_recording(path)
+    assert result.trackside is None and result.summary.trackside.sleepers == ()
+    note = result.summary.trackside.note
+    assert note.startswith("2 trackside accelerometer(s) not compared") and "no camera" in note
+    from railldv.report.recording import _clocks
+
+    assert note in _clocks(result)
