@@ -16,15 +16,23 @@ r_z = p - k_s u~_z - c_s v~_z and w = Sigma D^-1 r_z - p,
     a_q = T^-1 (-Omega u~_q + Zs^T w) + F T^-1 Z(x_{n+1}),
     a_z = D^-1 (r_z + Sigma Zs a_q).
 
-One step is therefore two small matrix-vector products (n_m x (n_m + n_s), then
-Zs) plus O(n) work: the rail at the sleepers (Zs u_q, Zs v_q, Zs a_q) is carried
-along by the same linear Newmark updates instead of being recomputed, and the
-response to a unit contact force, (T^-1 Z, Zs T^-1 Z)(x_{n+1}), is computed for a
-block of steps by one BLAS product (the positions are known in advance). This
-is the textbook Newmark step rearranged, not an approximation; the tests compare
-it with :mod:`railldv.oracles.dynamics` and :mod:`railldv.dynamics.modal`. It
-was measured about twice as fast as the modal recurrence (``railldv bench
-dynamics``), whose per-step projections in and out of modal space cost more.
+The rail modes are then changed to coordinates in which T and Omega are both
+diagonal: T = diag(mu) + beta dt^2 Omega + ... is symmetric positive definite, so a V
+exists with V^T T V = I and V^T Omega V = diag(lambda) (Cholesky of T, then a
+symmetric eigenproblem; :func:`simultaneous_basis`). With q = V eta, G = Zs V and
+zeta(x) = V^T Z(x), multiplying the first line by V^T gives
+
+    a_eta = -lambda eta~ + G^T w + F zeta(x_{n+1}),   Zs a_q = G a_eta,
+
+so each rail coordinate's free acceleration is its own (no n_m x n_m product) and one
+step is two products, G^T w and G a_eta (n_s x n_m each), plus O(n) work. The rail at
+the sleepers (G u, G v, G a) is carried along by the same linear Newmark updates
+instead of being recomputed (re-projected once per block), and zeta at the contact
+positions of a block of steps is one BLAS product (the positions are known in
+advance). The contact point's displacement is zeta . eta, its compliance
+beta dt^2 |zeta|^2. This is the textbook Newmark step rearranged, not an
+approximation; the tests compare it with :mod:`railldv.oracles.dynamics`, the bench's
+dense numba baseline and :mod:`railldv.dynamics.modal`.
 """
 
 from __future__ import annotations
@@ -42,7 +50,7 @@ from railldv.errors import SimulationError
 #: Steps per block of the BLAS stages (measured: 512 beats 1024-4096, the blocks stay in L2).
 BLOCK_STEPS = 512
 #: Track vectors are zero-padded to a multiple of this length (so the loops vectorise).
-PAD_TO = 32
+PAD_TO = 4
 
 ProgressCallback = Callable[[int, int], None]
 
@@ -112,11 +120,13 @@ def padded(n: int) -> int:
 @dataclass(frozen=True)
 class TrackStepOperator:
     """Matrices of the structured Newmark step (see the module docstring), zero-padded:
-    rail modes to ``mp`` and sleepers to ``sp`` entries."""
+    rail coordinates to ``mp`` and sleepers to ``sp`` entries."""
 
-    top: np.ndarray  # (n_m rounded up to 4, mp + sp): (u~_q, w) -> T^-1 (-Omega u~_q + Zs^T w)
-    contact_response: np.ndarray  # (mp, mp + sp): Z -> (T^-1 Z, Zs T^-1 Z), as rows
-    sleeper_shapes: np.ndarray  # Zs (sp, mp)
+    basis: np.ndarray  # V (n_m, n_m): q = V eta, V^T T V = I, V^T Omega V = diag(lam)
+    basis_inverse: np.ndarray  # V^-1 = V^T T (n_m, n_m)
+    lam: np.ndarray  # (mp,)
+    coupling: np.ndarray  # G = Zs V (sp, mp)
+    coupling_t: np.ndarray  # G^T (mp, sp), contiguous for the kernel's second product
     supports: np.ndarray  # (9, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D, unilateral k_s, c_s, gap
     coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt, s_res
     n_modes: int
@@ -124,18 +134,33 @@ class TrackStepOperator:
 
     @property
     def mp(self) -> int:
-        return self.contact_response.shape[0]
+        return self.lam.shape[0]
+
+    @property
+    def sp(self) -> int:
+        return self.supports.shape[1]
 
     def pad_state(self, u: np.ndarray) -> np.ndarray:
-        """Track vector (modes, sleepers) in the padded layout."""
-        out = np.zeros(self.top.shape[1])
-        out[: self.n_modes] = u[: self.n_modes]
+        """Track vector (q, sleepers) as (eta, sleepers) in the padded layout."""
+        out = np.zeros(self.mp + self.sp)
+        out[: self.n_modes] = self.basis_inverse @ u[: self.n_modes]
         out[self.mp : self.mp + self.n_sleepers] = u[self.n_modes :]
         return out
 
 
+def simultaneous_basis(t: np.ndarray, omega2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(V, lam) with V^T T V = I and V^T diag(omega2) V = diag(lam), T symmetric positive.
+
+    With T = L L^T: the eigenvectors W of L^-1 diag(omega2) L^-T give V = L^-T W.
+    """
+    l_inv = np.linalg.inv(np.linalg.cholesky(t))
+    c = (l_inv * omega2[None, :]) @ l_inv.T
+    lam, w = np.linalg.eigh(0.5 * (c + c.T))
+    return l_inv.T @ w, lam
+
+
 def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
-    """Form T^-1 and the step's matrix for this track and time step."""
+    """Form the step's basis V, G = Zs V and the support rows for this track and dt."""
     nm, ns = track.n_modes, track.sleeper_positions_m.size
     mp, sp = padded(nm), padded(ns)
     # Unilateral (voided) supports stay out of the implicit operator: the kernel adds their
@@ -151,16 +176,11 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     omega2 = track.modal_stiffness
     modal_mass = np.ones(nm) if track.modal_mass is None else track.modal_mass
     t = np.diag(modal_mass + cb * omega2) + zs.T @ ((sigma - sigma * sigma / d)[:, None] * zs)
-    t_inv = np.linalg.inv(t)
-    t_inv = 0.5 * (t_inv + t_inv.T)  # T is symmetric: remove round-off asymmetry
-    # product rows only up to a multiple of 4 (the kernel sums four rows at a time)
-    top = np.zeros((-(-nm // 4) * 4, mp + sp))
-    top[:nm, :nm] = -t_inv * omega2[None, :]
-    top[:nm, mp : mp + ns] = t_inv @ zs.T
-    t_pad = np.zeros((mp, mp))
-    t_pad[:nm, :nm] = t_inv
-    zs_pad = np.zeros((sp, mp))
-    zs_pad[:ns, :nm] = zs
+    basis, lam = simultaneous_basis(t, omega2)
+    lam_pad = np.zeros(mp)
+    lam_pad[:nm] = lam
+    coupling = np.zeros((sp, mp))
+    coupling[:ns, :nm] = zs @ basis
     closed = track.supports
     supports = np.zeros((9, sp))
     supports[:6, :ns] = np.vstack([k_r, c_r, k_s, c_s, sigma, 1.0 / d])
@@ -169,15 +189,32 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     if uni.any():
         supports[8, :ns] = np.where(uni, closed.support_gap_m, 0.0)
     return TrackStepOperator(
-        top=top,
-        contact_response=np.ascontiguousarray(np.hstack([t_pad, t_pad @ zs_pad.T])),
-        sleeper_shapes=zs_pad,
+        basis=basis,
+        basis_inverse=basis.T @ t,
+        lam=lam_pad,
+        coupling=coupling,
+        coupling_t=np.ascontiguousarray(coupling.T),
         supports=supports,
         coef=np.array([dt, dt * dt * (0.5 - beta), dt * (1.0 - gamma), cb, cg,
                        track.contact_residual_m_per_n]),
         n_modes=nm,
         n_sleepers=ns,
     )
+
+
+def initial_state(track: TrackModel, step: TrackStepOperator, static: StaticState,
+                  x0: float) -> np.ndarray:
+    """Rows u, v, a of the padded track state at rest in static equilibrium at ``x0``."""
+    nm = track.n_modes
+    f0 = track.load_vector(x0) * static.contact_force_n
+    u0 = static.track_displacement
+    residual = f0 - track.stiffness @ u0
+    if track.supports.unilateral.any():  # closed voided supports push up on their sleepers
+        gap = step.supports[8, : step.n_sleepers]
+        closing = u0[nm:] - gap
+        residual[nm:] -= np.where(closing > 0, step.supports[6, : step.n_sleepers] * closing, 0)
+    return np.vstack([step.pad_state(u0), np.zeros(step.mp + step.sp),
+                      step.pad_state(np.linalg.solve(track.mass, residual))])
 
 
 def integrate(
@@ -198,47 +235,33 @@ def integrate(
     ``irregularity`` is z_e at each position, ``recorded`` the sleepers whose
     response is stored, ``ldv_sleeper`` the sleeper under the LDV spot (-1: none).
     """
-    nm, mp = track.n_modes, step.mp
+    nm, mp, sp = track.n_modes, step.mp, step.sp
     n_t, n_steps = x_contact.size, x_contact.size - 1
     out = empty_integration(n_t, recorded.size)
     record_initial(out, track, static, float(x_contact[0]), recorded, int(ldv_sleeper[0]))
-
-    zs = step.sleeper_shapes
-    zs_rows = zs[: -(-step.n_sleepers // 4) * 4]  # rows of Zs the kernel's product needs
-    f0 = track.load_vector(float(x_contact[0])) * static.contact_force_n
-    u0 = static.track_displacement
-    residual = f0 - track.stiffness @ u0
-    if track.supports.unilateral.any():  # closed voided supports push up on their sleepers
-        gap = step.supports[8, : step.n_sleepers]
-        closing = u0[nm:] - gap
-        residual[nm:] -= np.where(closing > 0, step.supports[6, : step.n_sleepers] * closing, 0)
-    state = np.vstack([
-        step.pad_state(u0),
-        np.zeros(step.top.shape[1]),
-        step.pad_state(np.linalg.solve(track.mass, residual)),
-    ])
-    proj = np.empty((3, zs.shape[0]))
-    xbuf = np.zeros(step.top.shape[1])
-    aq_free, pa_free = np.zeros(mp), np.zeros(zs.shape[0])
+    state = initial_state(track, step, static, float(x_contact[0]))
+    proj = np.empty((3, sp))
+    scratch = [np.zeros(n) for n in (mp, sp, sp, sp)]  # r, w, r_z, pa
     veh_y = np.array([*static.vehicle_displacement, 0.0, 0.0])
 
     nb_max = min(block_steps, max(n_steps, 1))
-    z_block = np.zeros((nb_max + 1, mp))
-    gz = np.empty((nb_max, step.contact_response.shape[1]))
+    z_block = np.empty((nb_max + 1, nm))
+    zeta = np.empty((nb_max, mp))
+    basis_cols = np.zeros((nm, mp))  # V with zero columns up to mp: one BLAS product per block
+    basis_cols[:, :nm] = step.basis
     f_prev, worst = float(static.contact_force_n), 0
     for start in range(0, n_steps, block_steps):
         stop = min(start + block_steps, n_steps)
         nb = stop - start
         zb = z_block[: nb + 1]
         mode_shape_rows(x_contact[start : stop + 1], nm, track.length_m, track.mode_scale, zb)
-        # only the first n_m columns of Z are nonzero (BLAS reads the strided view)
-        np.dot(zb[1:, :nm], step.contact_response[:nm], out=gz[:nb])
+        np.dot(zb[1:], basis_cols, out=zeta[:nb])  # V^T Z(x_{n+1}) as rows
         # re-project the rail onto the sleepers exactly once per block (no drift)
-        np.dot(state[:, :mp], zs.T, out=proj)
+        np.dot(state[:, :mp], step.coupling.T, out=proj)
         sl = slice(start + 1, stop + 1)
         f_prev, w = newmark_block(
-            step.top, zs_rows, step.supports, step.coef, state, proj, xbuf, aq_free, pa_free,
-            zb[1:], gz[:nb], irregularity[sl], ldv_sleeper[sl],
+            step.lam, step.coupling, step.coupling_t, step.supports, step.coef, state, proj,
+            *scratch, zeta[:nb], irregularity[sl], ldv_sleeper[sl],
             vehicle_op.a, vehicle_op.b0, vehicle_op.b1, vehicle_op.gravity, veh_y, f_prev,
             vehicle_op.hertz_coefficient,
             out.contact_force[sl], out.wheel_displacement[sl], out.vehicle_displacement[sl],
