@@ -4,8 +4,11 @@ The same equations as :func:`railldv.oracles.dynamics.integrate_baseline` (the w
 system in one set of dense matrices, the displacement form of Newmark-beta with K_eff
 inverted once, the implicit Hertz contact per step), written the obvious way in numba:
 per step the dense products K u, M (a2 v + a3 a), C (a4 v + a5 a), K_eff^-1 rhs and
-K_eff^-1 b, the load vector's sines, and the same outputs. It uses none of the track's
-structure; ``railldv bench dynamics`` times the production integrator against it.
+K_eff^-1 b, the load vector's sines, and the same outputs. A voided (unilateral) sleeper
+support is the same explicit force as in the production kernel: evaluated at the Newmark
+predictor, k_s (z~ - g) + c_s dz~/dt while z~ > g and positive, applied at n+1. It uses
+none of the track's structure; ``railldv bench dynamics`` times the production
+integrator against it.
 """
 
 from __future__ import annotations
@@ -25,8 +28,10 @@ from railldv.dynamics.solver import Integration, empty_integration, record_initi
 @njit(cache=True, fastmath=_FAST)
 def _dense_newmark(k_eff_inv, m, c, k, gravity, coef, x_contact, irregularity, n_modes,
                    length, scale, g, residual, u, v, acc, sleepers, rail_rows, ldv_sleeper,
-                   force, z_v, z_w, z_r, out_disp, out_vel, out_rail, ldv_vel):
+                   force, z_v, z_w, z_r, out_disp, out_vel, out_rail, ldv_vel,
+                   void_rows, void_k, void_c, void_gap):
     n = u.size
+    pred_u, pred_v = coef[7], coef[8]
     dt, gamma, a0, a2, a3, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     b = np.zeros(n)
     rhs = np.empty(n)
@@ -47,6 +52,12 @@ def _dense_newmark(k_eff_inv, m, c, k, gravity, coef, x_contact, irregularity, n
             for q in range(n):
                 s += -k[r, q] * u[q] + m[r, q] * tmp_m[q] + c[r, q] * tmp_c[q]
             rhs[r] = s
+        for j in range(void_rows.size):  # explicit unilateral support at the predictor
+            r = void_rows[j]
+            u_pred = u[r] + dt * v[r] + pred_u * acc[r]
+            closing = u_pred - void_gap[j]
+            if closing > 0.0:
+                rhs[r] -= max(void_k[j] * closing + void_c[j] * (v[r] + pred_v * acc[r]), 0.0)
         comp = 0.0
         compliance = residual
         for r in range(n):
@@ -103,7 +114,8 @@ def integrate_numba_baseline_pass(setup: Any) -> Integration:
     gravity[:2] = vehicle.gravity_force
     a0, a1 = 1.0 / (beta * dt * dt), gamma / (beta * dt)
     coef = np.array([dt, gamma, a0, 1.0 / (beta * dt), 1.0 / (2.0 * beta) - 1.0,
-                     gamma / beta - 1.0, dt / 2.0 * (gamma / beta - 2.0)])
+                     gamma / beta - 1.0, dt / 2.0 * (gamma / beta - 2.0),
+                     dt * dt * (0.5 - beta), dt * (1.0 - gamma)])
     k_eff_inv = np.linalg.inv(k + a0 * m + a1 * c)
     x, rec = setup.x_contact, setup.recorded
     out = empty_integration(x.size, rec.size)
@@ -112,7 +124,14 @@ def integrate_numba_baseline_pass(setup: Any) -> Integration:
     b0 = np.zeros(n)
     b0[1] = -1.0
     b0[2 : 2 + nm] = track.shapes(x[:1])[0]
-    acc = np.linalg.solve(m, gravity + b0 * setup.static.contact_force_n - k @ u)
+    uni = np.flatnonzero(track.supports.unilateral)
+    void_rows = (2 + nm + uni).astype(np.int64)
+    void_k = track.supports.sleeper_pad_stiffness_n_per_m[uni].astype(float)
+    void_c = track.supports.sleeper_pad_damping_n_s_per_m[uni].astype(float)
+    void_gap = (np.zeros(0) if uni.size == 0 else track.supports.support_gap_m[uni]).astype(float)
+    force0 = gravity + b0 * setup.static.contact_force_n - k @ u
+    force0[void_rows] -= np.maximum(void_k * (u[void_rows] - void_gap), 0.0)  # closed voids
+    acc = np.linalg.solve(m, force0)
     worst = _dense_newmark(
         k_eff_inv, m, c, k, gravity, coef, x, setup.irregularity, nm, track.length_m,
         track.mode_scale, vehicle.hertz_coefficient, track.contact_residual_m_per_n, u,
@@ -120,6 +139,6 @@ def integrate_numba_baseline_pass(setup: Any) -> Integration:
         np.ascontiguousarray(track.sleeper_shapes[rec]), setup.ldv_sleeper,
         out.contact_force, out.vehicle_displacement, out.wheel_displacement,
         out.rail_displacement_contact, out.sleeper_displacement, out.sleeper_velocity,
-        out.rail_displacement, out.ldv_velocity)
+        out.rail_displacement, out.ldv_velocity, void_rows, void_k, void_c, void_gap)
     out.max_contact_iterations = worst
     return out
