@@ -66,6 +66,27 @@ def best_time(fn: Callable[[], object], *, repeat: int = 5, min_total_s: float =
     return best
 
 
+def best_wall_and_cpu(fn: Callable[[], object], *, repeat: int = 5,
+                      min_total_s: float = 0.2) -> tuple[float, float]:
+    """(best wall time, best CPU time of this thread) of ``fn()``, as :func:`best_time`.
+
+    On a shared machine the CPU time is the steadier of the two: it leaves out the
+    time other processes held the core (not their cache and memory traffic).
+    """
+    best_wall = best_cpu = float("inf")
+    total = 0.0
+    runs = 0
+    while runs < repeat or (total < min_total_s and runs < 50 * repeat):
+        start, start_cpu = time.perf_counter(), time.thread_time()
+        fn()
+        elapsed = time.perf_counter() - start
+        best_cpu = min(best_cpu, time.thread_time() - start_cpu)
+        best_wall = min(best_wall, elapsed)
+        total += elapsed
+        runs += 1
+    return best_wall, best_cpu
+
+
 def run_suites(names: list[str] | None = None, *, quick: bool = False) -> list[BenchRow]:
     """Run the named suites (all by default) and return their rows."""
     from railldv.errors import InvalidParameterError

@@ -7,7 +7,8 @@ system in dense matrices, K_eff^-1 once, fastmath like the production kernels), 
 in the same run on the first steps of the same pass: on ``vtrack`` (Table A1, 52 DOF)
 at 2 and 20 km/h and on ``ballasted`` (93 DOF) at 20 and 160 km/h. The modal
 (diagonalised) integrator and the NumPy-per-step reference are shown too. Times are
-the best of several repeats after a warm-up run.
+the best of several repeats after a warm-up run; each row also gives the best CPU
+time of the thread (steadier than wall time on a shared machine) and its ratio.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from __future__ import annotations
 import time
 import warnings
 
-from railldv.bench import BenchRow, best_time
+from railldv.bench import BenchRow, best_wall_and_cpu
 from railldv.config import load_config
 from railldv.dynamics.simulate import prepare_pass, simulate_track
 from railldv.oracles.dynamics import integrate_baseline_pass
@@ -35,17 +36,18 @@ def _baseline_steps_per_s(preset: str, speed_kmh: float, n_steps: int, numpy: bo
     setup = prepare_pass(cfg.with_overrides({"simulation.x_end_m": length}), speed_kmh)
     integrate = integrate_baseline_pass if numpy else integrate_numba_baseline_pass
     integrate(setup)  # warm-up (numba cache load)
-    seconds = best_time(lambda: integrate(setup), repeat=3, min_total_s=0.0)
-    return (setup.x_contact.size - 1) / seconds
+    wall, cpu = best_wall_and_cpu(lambda: integrate(setup), repeat=3, min_total_s=0.0)
+    n_steps = setup.x_contact.size - 1
+    return n_steps / wall, n_steps / cpu
 
 
 def _pass(preset: str, speed_kmh: float, x_end_m: float | None, method: str = "structured"):
     cfg = _config(preset, x_end_m)
     n_steps = prepare_pass(cfg, speed_kmh).x_contact.size - 1
     simulate_track(cfg, speed_kmh, method=method)  # warm-up: numba cache load, first touch
-    seconds = best_time(lambda: simulate_track(cfg, speed_kmh, method=method), repeat=5,
-                        min_total_s=1.0)
-    return n_steps, seconds
+    wall, cpu = best_wall_and_cpu(lambda: simulate_track(cfg, speed_kmh, method=method),
+                                  repeat=5, min_total_s=1.0)
+    return n_steps, wall, cpu
 
 
 def run(quick: bool = False) -> list[BenchRow]:
@@ -61,17 +63,20 @@ def run(quick: bool = False) -> list[BenchRow]:
         warnings.simplefilter("ignore")  # the paper's 25 modes warn once: not news here
         baseline = {(p, v): _baseline_steps_per_s(p, v, base_steps)
                     for p, v in {(c[0], c[1]) for c in cases}}
-        numpy_rate = _baseline_steps_per_s("vtrack", 20.0, base_steps // 8, numpy=True)
+        numpy_rate = _baseline_steps_per_s("vtrack", 20.0, base_steps // 8, numpy=True)[0]
         for preset, speed, x_end, method in cases:
-            n_steps, seconds = _pass(preset, speed, x_end, method)
+            n_steps, seconds, cpu = _pass(preset, speed, x_end, method)
+            base_wall, base_cpu = baseline[preset, speed]
             extent = "full pass" if x_end is None else f"first {x_end} m"
             rows.append(BenchRow(
                 suite=SUITE, name=f"{preset} {method} {speed:g} km/h",
                 throughput=n_steps / seconds, unit="steps/s",
-                baseline=baseline[preset, speed], baseline_name="numba dense",
+                baseline=base_wall, baseline_name="numba dense",
                 seconds=seconds,
-                notes=f"{preset}, {extent}: {n_steps:,} steps, {seconds:.3f} s",
-                extra={"steps": float(n_steps), "numpy_steps_per_s": numpy_rate},
+                notes=(f"{preset}, {extent}: {n_steps:,} steps, {seconds:.3f} s; CPU time "
+                       f"{n_steps / cpu:,.0f} steps/s, {n_steps / cpu / base_cpu:.1f}x"),
+                extra={"steps": float(n_steps), "numpy_steps_per_s": numpy_rate,
+                       "cpu_steps_per_s": n_steps / cpu, "baseline_cpu_steps_per_s": base_cpu},
             ))
     rows[-1].extra["suite_seconds"] = time.perf_counter() - start
     return rows

@@ -120,6 +120,31 @@ def vehicle_predict(veh_a, veh_b0, veh_b1, veh_grav, veh_y, force_prev, pred):
         pred[r] = acc
 
 
+@njit(cache=True, fastmath=_FAST, inline="always")
+def add_matvec_rows4(m, x, y):
+    """y += m @ x, four rows at a time (rows a multiple of 4): four independent sums.
+
+    Measured faster here than the column (axpy) order, whose every update of y waits
+    for the previous store.
+    """
+    n_row, n_col = m.shape
+    for i in range(0, n_row, 4):
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        a3 = 0.0
+        for j in range(n_col):
+            xj = x[j]
+            a0 += m[i, j] * xj
+            a1 += m[i + 1, j] * xj
+            a2 += m[i + 2, j] * xj
+            a3 += m[i + 3, j] * xj
+        y[i] += a0
+        y[i + 1] += a1
+        y[i + 2] += a2
+        y[i + 3] += a3
+
+
 @njit(cache=True, fastmath=_FAST)
 def newmark_block(
     lam, g, gt, supports, coef, state, proj, r, w, r_z, pa,
@@ -134,7 +159,7 @@ def newmark_block(
     coordinate is -lam_j eta~_j plus the pads' pull G^T w (G = Zs V): the coordinates
     update independently and the only products are G^T w and G a_eta, n_s x n_m each.
     Track arrays are zero-padded (rail coordinates to ``mp``, sleepers to ``sp``
-    entries); padded entries have zero coefficients and stay exactly zero. Track
+    entries, multiples of 4); padded entries have zero coefficients and stay exactly zero. Track
     state (in place): ``state`` rows u, v, a over (eta, sleepers); ``proj`` rows
     G u, G v, G a (the rail at the sleepers, carried by the same linear updates).
     ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D and, of unilateral supports
@@ -178,10 +203,7 @@ def newmark_block(
             rz = pad - k_s[i] * u_z[i] - c_s[i] * v_z[i] - push
             r_z[i] = rz
             w[i] = sigma[i] * rz * d_inv[i] - pad
-        for i in range(sp):  # r += G^T w
-            wi = w[i]
-            for j in range(mp):
-                r[j] += g[i, j] * wi
+        add_matvec_rows4(gt, w, r)  # r += G^T w
         zr_free = 0.0
         s_track = 0.0
         for j in range(mp):
@@ -206,10 +228,7 @@ def newmark_block(
             v_q[j] += cg * aj
         for i in range(sp):
             pa[i] = 0.0
-        for j in range(mp):  # pa = G a_eta
-            aj = a_q[j]
-            for i in range(sp):
-                pa[i] += gt[j, i] * aj
+        add_matvec_rows4(g, a_q, pa)  # pa = G a_eta
         for i in range(sp):
             az = (r_z[i] + sigma[i] * pa[i]) * d_inv[i]
             p_a[i] = pa[i]
@@ -231,3 +250,4 @@ def newmark_block(
         z_r[k] = zr_free + s_track * f_new
         f_prev = f_new
     return f_prev, worst
+

@@ -237,5 +237,10 @@ def simulate_track(
     """
     if method not in METHODS:
         raise InvalidParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    setup = prepare_pass(config, speed_kmh, seed, sleepers)
-    return run_from_integration(setup, integrate_pass(setup, method, progress))
+    from threadpoolctl import threadpool_limits
+
+    # one BLAS thread for the small dense set-up too (measured: a 52 x 52 solve took
+    # milliseconds with the BLAS threads contending on a busy machine)
+    with threadpool_limits(limits=1, user_api="blas"):
+        setup = prepare_pass(config, speed_kmh, seed, sleepers)
+        return run_from_integration(setup, _integrate(setup, method, progress))

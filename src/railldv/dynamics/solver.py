@@ -126,7 +126,7 @@ class TrackStepOperator:
     basis_inverse: np.ndarray  # V^-1 = V^T T (n_m, n_m)
     lam: np.ndarray  # (mp,)
     coupling: np.ndarray  # G = Zs V (sp, mp)
-    coupling_t: np.ndarray  # G^T (mp, sp), contiguous for the kernel's second product
+    coupling_t: np.ndarray  # G^T (mp, sp), contiguous rows for the kernel's G^T w
     supports: np.ndarray  # (9, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D, unilateral k_s, c_s, gap
     coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt, s_res
     n_modes: int
