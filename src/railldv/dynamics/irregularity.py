@@ -14,6 +14,7 @@ profile is stationary from x = 0 (no start transient).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -106,6 +107,14 @@ def warmup_samples(sos: np.ndarray) -> int:
     return math.ceil(math.log(WARMUP_DECAY) / math.log(radius))
 
 
+@functools.lru_cache(maxsize=16)
+def _filter_and_warmup(params: IrregularityParams) -> tuple[np.ndarray, int]:
+    """(sos, warm-up samples) of ``params``, designed once per parameter set (frozen)."""
+    sos = design_filter(params)
+    sos.setflags(write=False)
+    return sos, warmup_samples(sos)
+
+
 def generate_profile(params: IrregularityParams, length_m: float, seed: int):
     """The rail irregularity over [0, length_m] (plus margins) for ``seed``.
 
@@ -117,9 +126,8 @@ def generate_profile(params: IrregularityParams, length_m: float, seed: int):
     start = -MARGIN_SAMPLES * dx
     if not params.enabled:
         return IrregularityProfile(start, dx, np.zeros(n_grid))
-    sos = design_filter(params)
-    n_warm = warmup_samples(sos)
+    sos, n_warm = _filter_and_warmup(params)
     noise = generator(seed, "irregularity").standard_normal(n_warm + n_grid)
     noise *= math.sqrt(noise_variance_m2(params))
-    profile = signal.sosfilt(sos, noise)[n_warm:]
+    profile = signal.sosfilt(sos.copy(), noise)[n_warm:]  # sosfilt needs a writable sos
     return IrregularityProfile(start, dx, np.ascontiguousarray(profile))
