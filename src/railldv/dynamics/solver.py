@@ -1,4 +1,4 @@
-"""The production integrator: Newmark-beta in physical coordinates, using the track's structure.
+"""The production integrator: Newmark-beta using the track's structure.
 
 The track's Newmark step in acceleration form is S a_{n+1} = f_{n+1} - K u~ - C v~
 (S = M + gamma dt C + beta dt^2 K; u~, v~ the Newmark predictors). The rail modes
@@ -49,7 +49,8 @@ from railldv.errors import SimulationError
 
 #: Steps per block of the BLAS stages (measured: 512 beats 1024-4096, the blocks stay in L2).
 BLOCK_STEPS = 512
-#: Track vectors are zero-padded to a multiple of this length (so the loops vectorise).
+#: Track vectors are zero-padded to a multiple of this length (the kernel's products take
+#: four rows at a time).
 PAD_TO = 4
 
 ProgressCallback = Callable[[int, int], None]
