@@ -2,8 +2,8 @@
 
 The baseline (:mod:`railldv.oracles.dynamics_numba`) integrates the whole system in dense
 matrices, uses none of the structure the kernel exploits (the rail coordinates that
-diagonalise T and Omega, the pads' products, the carried rail-at-sleeper projection,
-the warm-started contact solve), and is checked itself against the NumPy reference.
+diagonalise T and Omega, the pads' products, the carried rail-at-sleeper projection),
+and is checked itself against the NumPy reference.
 """
 
 from __future__ import annotations

@@ -69,29 +69,16 @@ def solve_contact(compression_free, compliance, g):
     """Hertz contact force F with F = ((d - s F)/G)^(3/2) for d - s F > 0, else F = 0.
 
     ``compression_free`` is d, the compression if F were zero; ``compliance`` s > 0
-    is how much F reduces it. Returns (F, iterations); iterations < 0 if it did not
-    converge. See :func:`solve_contact_from`.
-    """
-    force, iters, _ = solve_contact_from(compression_free, compliance, g, compression_free)
-    return force, iters
-
-
-@njit(cache=True)
-def solve_contact_from(compression_free, compliance, g, delta_start):
-    """:func:`solve_contact` by Newton from the compression ``delta_start`` (> 0).
-
-    With delta = d - s F the equation is phi(delta) = delta + s (delta/G)^(3/2) - d = 0:
-    phi is increasing and convex with phi' >= 1. From delta >= root Newton decreases
-    monotonically to the root, never below it; from 0 < delta < root the tangent lies
-    under phi, so the first step lands in [root, d] and the rest decrease. Any start in
-    (0, d] therefore converges; the time loop starts from the previous step's
-    compression, which the slow contact changes little (fewer iterations than from d).
-    Returns (F, iterations, delta); iterations < 0 if it did not converge.
+    is how much F reduces it. With delta = d - s F the equation is
+    phi(delta) = delta + s (delta/G)^(3/2) - d = 0: phi is increasing and convex,
+    so Newton from delta = d (where phi >= 0) decreases monotonically to the
+    unique root, never leaving (0, d]. Returns (F, iterations); iterations < 0
+    if it did not converge.
     """
     if not compression_free > 0.0:
-        return 0.0, 0, 0.0
+        return 0.0, 0
     inv_g15 = 1.0 / (g * math.sqrt(g))
-    delta = delta_start if 0.0 < delta_start < compression_free else compression_free
+    delta = compression_free
     for it in range(1, MAX_CONTACT_ITERATIONS + 1):
         root = math.sqrt(delta)
         force = delta * root * inv_g15
@@ -103,9 +90,9 @@ def solve_contact_from(compression_free, compliance, g, delta_start):
             delta = 0.5 * (delta + step)
         if abs(step) <= 1e-15 * compression_free:
             root = math.sqrt(delta)
-            return delta * root * inv_g15, it, delta
+            return delta * root * inv_g15, it
     root = math.sqrt(delta)
-    return delta * root * inv_g15, -1, delta
+    return delta * root * inv_g15, -1
 
 
 @njit(cache=True, inline="always")
@@ -182,7 +169,6 @@ def newmark_block(
     pred = np.empty(4)
     s_wheel = veh_b1[1, 1]
     f_prev = force_prev
-    delta = (force_prev * force_prev) ** (1.0 / 3.0) * hertz  # the compression of F_n
     worst = 0
     for k in range(force.shape[0]):
         # Newmark predictors u~, v~ in place (the corrections follow below)
@@ -212,8 +198,7 @@ def newmark_block(
             s_track += zj * zj
         s_track = cb * s_track + s_res
         vehicle_predict(veh_a, veh_b0, veh_b1, veh_grav, veh_y, f_prev, pred)
-        f_new, iters, delta = solve_contact_from(pred[1] - zr_free - z_e[k],
-                                                 s_wheel + s_track, hertz, delta)
+        f_new, iters = solve_contact(pred[1] - zr_free - z_e[k], s_wheel + s_track, hertz)
         if iters < 0:
             worst = -1
         elif worst >= 0 and iters > worst:
