@@ -7,6 +7,10 @@ seeds here (100 and 200) were not used while developing the method (that used se
 Simulations, recordings and processed results are cached in --work (default
 /tmp/railldv-condition-evidence); the tables go to --out as CSV and Markdown.
 
+Each line is assessed with every scoring of :data:`SCORINGS` (the default; the features of
+railldv 0.2 before the passage level, i.e. the previous default; the default plus the
+force-normalised transfer level), from the same processed runs, beside the naive z-score.
+
     PYTHONPATH=src python tools/condition_evidence.py [--work DIR] [--out DIR] [--quick]
 """
 
@@ -21,8 +25,15 @@ import pandas as pd
 
 from railldv.condition.campaign import run_campaign
 from railldv.condition.evaluation import detection_table
-from railldv.condition.settings import CampaignSettings
+from railldv.condition.settings import CampaignSettings, ConditionSettings
 from railldv.config import load_config
+
+#: Scorings compared on the same processed runs (name -> settings).
+SCORINGS = {
+    "default": ConditionSettings(),
+    "previous": ConditionSettings(scored=(), unscored=("passage_db", "transfer_db")),
+    "passage+transfer": ConditionSettings(scored=("passage_db", "transfer_db")),
+}
 
 
 def main() -> None:
@@ -47,10 +58,16 @@ def main() -> None:
     pooled = []
     for name, settings in lines.items():
         t0 = time.process_time()
-        result = run_campaign(config, settings, args.work,
-                              progress=lambda text, n=name: print(f"[{n}] {text}", flush=True))
+        results = {scoring: run_campaign(
+            config, settings, args.work, condition=condition,
+            progress=lambda text, n=name: print(f"[{n}] {text}", flush=True))
+            for scoring, condition in SCORINGS.items()}
         print(f"[{name}] CPU {time.process_time() - t0:.0f} s")
-        det, ff = result.detection, result.false_flags
+        det = pd.concat([_tagged(r.detection, scoring) for scoring, r in results.items()],
+                        ignore_index=True)
+        det = det[(det["scoring"] == "default") | (det["method"] != "naive_rms")]
+        ff = pd.concat([r.false_flags.assign(scoring=scoring)
+                        for scoring, r in results.items()], ignore_index=True)
         det.to_csv(args.out / f"{name}-detection.csv", index=False)
         ff.to_csv(args.out / f"{name}-false-flags.csv", index=False)
         wide = det.pivot_table(index=["kind", "speed_kmh", "n_runs"], columns="method",
@@ -59,9 +76,17 @@ def main() -> None:
         (args.out / f"{name}.md").write_text(text)
         print(text)
         if name.startswith("defects"):
-            pooled.append(result.scores)
+            pooled.append(results["default"].scores)
     if len(pooled) > 1:
         _pool(pd.concat(pooled, ignore_index=True), args.out)
+
+
+def _tagged(detection: pd.DataFrame, scoring: str) -> pd.DataFrame:
+    """The condition rows named after their scoring ("condition[previous]")."""
+    out = detection.assign(scoring=scoring)
+    cond = out["method"] == "condition"
+    out.loc[cond, "method"] = f"condition[{scoring}]"
+    return out
 
 
 def _pool(scores: pd.DataFrame, out: Path) -> None:

@@ -31,6 +31,8 @@ TIME_UNITS = "s"
 ANGLE_UNITS = "rad"
 #: ``/ldv/signal_level``: the detector's signal strength relative to its full scale.
 LEVEL_UNITS = "1"
+#: ``/train/contact_force_n``: a force proxy (the wheel-rail contact force).
+FORCE_UNITS = "N"
 
 #: Rows per HDF5 chunk of a sampled channel (0.66 s at 100 kHz): the unit of lazy reads.
 SAMPLE_CHUNK_ROWS = 65536
@@ -159,6 +161,11 @@ class Recording:
     from the LDV channel itself (:mod:`railldv.processing.passages`), helped by
     ``signal_level`` (``/ldv/signal_level``, the detector's signal strength) where
     present.
+
+    ``contact_force`` (``/train/contact_force_n``, optional) is the wheel-rail contact
+    force [N] on the LDV's samples (a simulator's, or a measured force proxy converted
+    to N): with it, processing estimates each sleeper's force-normalised transfer
+    function (:mod:`railldv.processing.transfer`).
     """
 
     recording_id: str
@@ -178,6 +185,7 @@ class Recording:
     history: list[dict[str, Any]] = field(default_factory=list)
     source: str | None = None
     signal_level: Channel | None = None
+    contact_force: Channel | None = None
 
     @property
     def has_camera(self) -> bool:
@@ -212,6 +220,8 @@ class Recording:
             channels["/ldv/body_acceleration"] = self.body_acceleration
         if self.signal_level is not None:
             channels["/ldv/signal_level"] = self.signal_level
+        if self.contact_force is not None:
+            channels["/train/contact_force_n"] = self.contact_force
         if self.trackside is not None:
             channels["/trackside/acceleration"] = self.trackside.acceleration
         if self.encoder is not None:
@@ -295,7 +305,11 @@ def recording_problems(rec: Recording) -> list[str]:
         problems += channel_problems("/ldv/body_acceleration", rec.body_acceleration,
                                      ACCELERATION_UNITS, 2)
     if rec.signal_level is not None:
-        problems += _signal_level_problems(rec)
+        problems += _same_samples_problems(rec, "/ldv/signal_level", rec.signal_level,
+                                           LEVEL_UNITS)
+    if rec.contact_force is not None:
+        problems += _same_samples_problems(rec, "/train/contact_force_n", rec.contact_force,
+                                           FORCE_UNITS)
     if rec.trackside is not None:
         problems += _trackside_problems(rec.trackside)
     if rec.encoder is not None:
@@ -339,14 +353,15 @@ def _camera_problems(rec: Recording) -> list[str]:
     return problems
 
 
-def _signal_level_problems(rec: Recording) -> list[str]:
-    level, ldv = rec.signal_level, rec.ldv_velocity
-    assert level is not None
-    problems = channel_problems("/ldv/signal_level", level, LEVEL_UNITS, 1)
-    if not problems and (level.fs_hz != ldv.fs_hz or level.t0_s != ldv.t0_s
-                         or level.n_samples != ldv.n_samples):
-        problems.append("/ldv/signal_level: must share /ldv/velocity's samples (fs_hz, "
-                        "t0_s and length)")
+def _same_samples_problems(rec: Recording, name: str, channel: Channel,
+                           units: str) -> list[str]:
+    """A 1-D channel that must be sampled with ``/ldv/velocity`` (fs_hz, t0_s, length)."""
+    ldv = rec.ldv_velocity
+    problems = channel_problems(name, channel, units, 1)
+    if not problems and (channel.fs_hz != ldv.fs_hz or channel.t0_s != ldv.t0_s
+                         or channel.n_samples != ldv.n_samples):
+        problems.append(f"{name}: must share /ldv/velocity's samples (fs_hz, t0_s and "
+                        "length)")
     return problems
 
 

@@ -243,3 +243,24 @@ def test_references_outside_the_ldv_record(tmp_path, recording):
     with pytest.raises(RecordingError, match=r"/ldv/reference_times_s: .* must lie within the "
                        "LDV record"):
         write_recording(tmp_path / "x.h5", recording)
+
+
+def test_contact_force_round_trips_and_is_validated_at_the_boundary(tmp_path, recording):
+    ldv = recording.ldv_velocity
+    force = np.linspace(5e4, 6e4, ldv.n_samples).astype(np.float32)
+    recording.contact_force = Channel(force, ldv.fs_hz, "N", ldv.t0_s)
+    back = read_recording(write_recording(tmp_path / "f.h5", recording), lazy=False)
+    _same(back.contact_force.data, force)
+    assert back.contact_force.units == "N"
+    with h5py.File(tmp_path / "f.h5") as f:
+        assert f["train/contact_force_n"].attrs["units"] == "N"
+    recording.contact_force = Channel(force, ldv.fs_hz, "kN", ldv.t0_s)
+    with pytest.raises(RecordingError, match=r"/train/contact_force_n: units 'kN' must be 'N'"):
+        write_recording(tmp_path / "g.h5", recording)
+    recording.contact_force = Channel(force[:-1], ldv.fs_hz, "N", ldv.t0_s)
+    with pytest.raises(RecordingError, match="must share /ldv/velocity's samples"):
+        write_recording(tmp_path / "h.h5", recording)
+    with h5py.File(tmp_path / "f.h5", "r+") as f:
+        f["train/contact_force_n"].attrs["units"] = "lbf"
+    with pytest.raises(RecordingError, match="contact_force_n"):
+        read_recording(tmp_path / "f.h5")

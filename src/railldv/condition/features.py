@@ -9,7 +9,15 @@ Features (each a number per sleeper where lower or higher may both mean trouble)
     [f_L, f_H] (differences are relative changes: 0.1 = 10 %);
 ``shape_<band>``
     level of each band minus the mean level of the bands [dB]: the spectrum's shape,
-    independent of its level (needs the ``spectral_features`` of ``railldv process``).
+    independent of its level (needs the ``spectral_features`` of ``railldv process``);
+``passage_db``
+    the raw LDV velocity's level over the sleeper's pitch in [f_L, f_H] (Welch PSD,
+    :mod:`railldv.processing.transfer`) [dB]: vibration plus noise, nothing separated
+    (needs the ``passage_features`` of ``railldv process``);
+``transfer_db``
+    where the recording had a force proxy, the sleeper's force-normalised transfer
+    function (:mod:`railldv.processing.transfer`), 10 log10 of its mean |H1|^2 over the
+    bands [dB re 1 (m/s)/N] (``passage_features`` again).
 
 Speed: the vibration grows with speed and the spectrum shifts (Section 5.1). Each
 feature's speed dependence is learnt from the run itself, a robust straight line in
@@ -87,9 +95,20 @@ def raw_features(run: RunResults) -> tuple[tuple[str, ...], np.ndarray]:
             shape = run.band_db - np.nanmean(run.band_db, axis=1, keepdims=True)
             for k, name in enumerate(run.band_names):
                 cols["shape_" + name.removeprefix("band_").removesuffix("_db")] = shape[:, k]
+        for name, levels in (("passage_db", run.ldv_db), ("transfer_db", run.tf_db)):
+            if levels is not None and levels.shape[1] and np.isfinite(levels).any():
+                cols[name] = _mean_level_db(levels)
     names = tuple(cols)
     values = np.column_stack([np.where(np.isfinite(v), v, np.nan) for v in cols.values()])
     return names, values
+
+
+def _mean_level_db(levels_db: np.ndarray) -> np.ndarray:
+    """Per row, 10 log10 of the mean power of the finite band levels (NaN: none)."""
+    power = 10.0 ** (levels_db / 10.0)
+    n_finite = np.isfinite(power).sum(axis=1)
+    mean = np.nansum(power, axis=1) / np.maximum(n_finite, 1)
+    return np.where(n_finite > 0, 10.0 * np.log10(mean), np.nan)
 
 
 def run_features(run: RunResults) -> RunFeatures:

@@ -2,10 +2,11 @@
 
 A *run* is one processed recording. :func:`load_store` reads every recording of a
 results folder (``DIR/railldv.duckdb`` and, per recording, its folder's
-``spectral_features.parquet`` if it has one). Chainage: the ``chainage_m`` column of
-the sleepers table when it has one; otherwise sleeper number x the sleeper spacing of
-the recording's stored configuration (``track.sleeper_spacing_m``), counted from the
-first sleeper the camera saw, which is what ``chainage_source`` then says.
+``spectral_features.parquet`` and ``passage_features.parquet`` if it has them).
+Chainage: the ``chainage_m`` column of the sleepers table when it has one; otherwise
+sleeper number x the sleeper spacing of the recording's stored configuration
+(``track.sleeper_spacing_m``), counted from the first sleeper the camera saw, which is
+what ``chainage_source`` then says.
 """
 
 from __future__ import annotations
@@ -42,6 +43,10 @@ class RunResults:
     sleeper_spacing_m: float
     chainage_source: str  # "chainage_m" or "sleeper x spacing"
     n_dropped: int  # rows left out (unusable flags)
+    #: (n, n_bands) raw LDV levels over the pitch [dB re 1 (m/s)^2/Hz]; (n, 0) without
+    ldv_db: np.ndarray | None = None
+    #: (n, n_bands) force-normalised transfer levels [dB re 1 (m/s)/N]; (n, 0) without
+    tf_db: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -49,14 +54,17 @@ class RunResults:
 
 
 def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
-                    spectral: pd.DataFrame | None = None) -> RunResults:
-    """A :class:`RunResults` from one recording's sleepers table (and spectral features)."""
+                    spectral: pd.DataFrame | None = None,
+                    transfer: pd.DataFrame | None = None) -> RunResults:
+    """A :class:`RunResults` from one recording's sleepers table (and spectral and
+    transfer features)."""
     if sleepers.empty:
         raise StoreError("the recording has no sleeper rows")
     frame = sleepers
-    if spectral is not None and not spectral.empty:
-        keep = [c for c in spectral.columns if c not in ("recording_id",)]
-        frame = frame.merge(spectral[keep], on="sleeper", how="left")
+    for extra in (spectral, transfer):
+        if extra is not None and not extra.empty:
+            keep = [c for c in extra.columns if c not in ("recording_id",)]
+            frame = frame.merge(extra[keep], on="sleeper", how="left")
     flags = frame["flags"].to_numpy(np.int64)
     rms = frame["rms_vibration_m_s"].to_numpy(float)
     ok = ((flags & int(UNUSABLE)) == 0) & np.isfinite(rms) & (rms > 0)
@@ -71,6 +79,12 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
         source = "sleeper x spacing"
     ok &= np.isfinite(chain)
     bands = tuple(c for c in frame.columns if c.startswith("band_") and c.endswith("hz_db"))
+    ldv_bands = [c for c in frame.columns if c.startswith("ldv_") and c.endswith("hz_db")]
+    tf_bands = [c for c in frame.columns if c.startswith("tf_") and c.endswith("hz_db")]
+
+    def stack(names: list[str]) -> np.ndarray:
+        return (np.column_stack([col(b) for b in names]) if names
+                else np.empty((order.size, 0)))
     sub = frame[ok]
     order = np.argsort(chain[ok], kind="stable")
 
@@ -87,7 +101,7 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
         centroid_hz=col("centroid_hz"),
         band_db=np.column_stack([col(b) for b in bands]) if bands else np.empty((order.size, 0)),
         band_names=bands, sleeper_spacing_m=float(spacing_m), chainage_source=source,
-        n_dropped=int((~ok).sum()))
+        n_dropped=int((~ok).sum()), ldv_db=stack(ldv_bands), tf_db=stack(tf_bands))
 
 
 def _spacing(config_toml: str, recording_id: str) -> float:
@@ -113,9 +127,15 @@ def load_store(folder: str | os.PathLike) -> list[RunResults]:
         mine = rows[rows["recording_id"] == rec.recording_id]
         if mine.empty:
             continue
-        spectral_path = folder / str(rec.folder) / "spectral_features.parquet"
-        spectral = pd.read_parquet(spectral_path) if rec.folder and spectral_path.is_file() \
-            else None
         runs.append(run_from_tables(mine, _spacing(rec.config_toml, rec.recording_id),
-                                    spectral))
+                                    _table(folder, rec.folder, "spectral_features"),
+                                    _table(folder, rec.folder, "passage_features")))
     return runs
+
+
+def _table(folder: Path, recording_folder: object, stem: str) -> pd.DataFrame | None:
+    """``folder/<recording folder>/<stem>.parquet`` if the recording has it."""
+    if not recording_folder:
+        return None
+    path = folder / str(recording_folder) / f"{stem}.parquet"
+    return pd.read_parquet(path) if path.is_file() else None

@@ -21,6 +21,10 @@ def feature_label(name: str) -> str:
         return "dominant frequency"
     if name == "centroid_frequency":
         return "spectral centroid"
+    if name == "passage_db":
+        return "LDV level over the sleeper"
+    if name == "transfer_db":
+        return "force-normalised response"
     if name.startswith("shape_"):
         lo, hi = name.removeprefix("shape_").removesuffix("hz").split("_")
         return f"{lo}-{hi} Hz band share"

@@ -291,7 +291,7 @@ def finish_scores(position, names, residual, z, z_pop, scale, run_z, run_snr,
     The score is in sigma: the |z| of a single normal feature with the same two-sided
     p-value, so ``max`` and ``mahalanobis`` read alike.
     """
-    scored = np.array([name not in settings.unscored for name in names], bool)
+    scored = np.array(settings.scored_mask(tuple(names)), bool)
     zs = np.where(scored[None, :], z, np.nan)
     absz = np.abs(zs)
     finite = np.isfinite(absz)

@@ -30,8 +30,21 @@ class ConditionSettings(BaseModel):
         4, ge=1, le=20, description="bins of measurement uncertainty (SNR, runs) over which "
         "the scale of each feature is estimated [-]")
     min_per_bin: int = Field(25, ge=5, description="fewest sleepers in a calibration bin [-]")
+    scored: tuple[str, ...] = Field(
+        ("passage_db",), description="features that make the score (the others are "
+        "reported, with their z, but left out of it); when none of them is in the runs "
+        "(results processed before passage_features existed) every feature is scored. "
+        "The default, the raw LDV level over the sleeper's pitch alone, was chosen on the "
+        "development line (seed 1, 20 km/h): it separates voids and missing pads best, and "
+        "each further feature adds more chance maxima on sound sleepers than it adds "
+        "signal; () scores every feature")
     unscored: tuple[str, ...] = Field(
         (), description="features reported but left out of the score")
+
+    def scored_mask(self, names: tuple[str, ...]) -> list[bool]:
+        """Which of ``names`` make the score (see ``scored`` and ``unscored``)."""
+        chosen = set(self.scored) & set(names)
+        return [(not chosen or n in chosen) and n not in self.unscored for n in names]
     null: Literal["student", "student-fit", "normal"] = Field(
         "student", description="distribution of a sound sleeper's z: student (Student t "
         "with null_dof degrees of freedom: heavier tails than the normal, as rail-"

@@ -243,6 +243,9 @@ def write_recording(path: str | os.PathLike, recording: Recording, *, overwrite:
             _write_channel(ldv, "body_acceleration", recording.body_acceleration, compression)
         if recording.signal_level is not None:
             _write_channel(ldv, "signal_level", recording.signal_level, compression)
+        if recording.contact_force is not None:
+            _write_channel(f.create_group("train"), "contact_force_n", recording.contact_force,
+                           compression)
         track = f.create_group("track")
         track.attrs["sleeper_spacing_m"] = float(recording.track.sleeper_spacing_m)
         track.attrs["sleeper_width_m"] = float(recording.track.sleeper_width_m)

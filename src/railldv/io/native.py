@@ -22,6 +22,7 @@ from railldv.io.storage import storage_problem
 from railldv.recording import (
     ACCELERATION_UNITS,
     ANGLE_UNITS,
+    FORCE_UNITS,
     FORMAT_NAME,
     FORMAT_VERSION,
     LEVEL_UNITS,
@@ -228,6 +229,7 @@ def _parse(r: _Reader) -> Recording | None:
     chainage = _parse_chainage(r) if camera else None
     body = r.channel("/ldv/body_acceleration", ACCELERATION_UNITS, 2, required=False)
     level = r.channel("/ldv/signal_level", LEVEL_UNITS, 1, required=False)
+    force = r.channel("/train/contact_force_n", FORCE_UNITS, 1, required=False)
     trackside = _parse_trackside(r)
     encoder = _parse_encoder(r)
     required = (rec_id, velocity, spacing, width,
@@ -245,7 +247,7 @@ def _parse(r: _Reader) -> Recording | None:
         body_acceleration=body, trackside=trackside, encoder=encoder,
         camera_source=r.attr("/camera", "source", required=False) or "camera",
         metadata=_attrs(r, "/metadata"), truth=truth, truth_attrs=truth_attrs,
-        history=history, signal_level=level,
+        history=history, signal_level=level, contact_force=force,
     )
 
 

@@ -22,7 +22,7 @@ INSPECT_COLUMNS = ("chainage_m", "anomaly_score", "p_value", "n_recordings", "re
 
 def n_scored(condition: Condition) -> int:
     """Features in the score (the threshold depends on their number)."""
-    return sum(n not in condition.settings.unscored for n in condition.scores.feature_names)
+    return sum(condition.settings.scored_mask(tuple(condition.scores.feature_names)))
 
 
 def write_condition(condition: Condition, out_dir: str | os.PathLike,

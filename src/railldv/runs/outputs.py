@@ -7,6 +7,8 @@ the ``folder`` column of the ``recordings`` table.
 ========================== ===========================================================
 ``sleepers.parquet/.csv``  the per-sleeper table (:mod:`railldv.results.store`), ``run.json``
 ``spectral_features.*``     per sleeper: band levels and centroid over [f_L, f_H]
+``passage_features.*``      per sleeper: raw LDV band levels over the pitch, and the
+                           force-normalised transfer function (with a force proxy)
 ``trackside.parquet/.csv`` per instrumented sleeper: LDV-vs-trackside correlation (if any)
 ``speed_spectrum.png``     Fig. 9c-d: speed and spectrum strip of x1 per sleeper
 ``sleeper_details.png``    Fig. 10: lowest- and highest-speed sleepers in detail
@@ -167,6 +169,46 @@ def spectral_table(result: Any) -> Any:
                                   edges, levels, centroid)
 
 
+def passage_table(result: Any) -> Any:
+    """Each sleeper's passage spectra over its pitch (:mod:`railldv.processing.transfer`):
+    the raw LDV's level in the spectral bands and, where the recording has a force proxy
+    (``/train/contact_force_n``), the force-normalised transfer function; None when the
+    result keeps no prepared recording.
+
+    Columns: ``recording_id``, ``sleeper``, ``passage_segments`` and per band
+    ``ldv_<lo>_<hi>hz_db`` (dB re 1 (m/s)^2/Hz), with a force also ``tf_<lo>_<hi>hz_db``
+    (dB re 1 (m/s)/N), ``tf_<lo>_<hi>hz_coherence`` and ``tf_<lo>_<hi>hz_sigma_db`` (the
+    level's 1-sigma from the coherence)."""
+    import pandas as pd
+
+    from railldv.processing.transfer import sleeper_transfer
+
+    prep = getattr(result, "prepared", None)
+    if prep is None or len(prep.centre_times_s) == 0:
+        return None
+    rec = prep.recording
+    sep = result.config.separation
+    edges = feature_band_edges_hz(sep.f_low_hz, sep.f_high_hz)
+    sleeper = result.sleepers["sleeper"].to_numpy(np.int64)
+    ok = (sleeper >= 0) & (sleeper < len(prep.centre_times_s))
+    idx = np.clip(sleeper, 0, len(prep.centre_times_s) - 1)
+    centres = np.where(ok, np.asarray(prep.centre_times_s, float)[idx], np.nan)
+    speeds = np.where(ok, np.asarray(prep.speeds_m_s, float)[idx], np.nan)
+    ldv, force = rec.ldv_velocity, rec.contact_force
+    tf = sleeper_transfer(ldv.data, None if force is None else force.data, ldv.fs_hz,
+                          ldv.t0_s, centres, speeds, rec.track.sleeper_spacing_m, edges)
+    frame = pd.DataFrame({"recording_id": result.recording_id, "sleeper": sleeper,
+                          "passage_segments": tf.n_segments})
+    for b in range(edges.size - 1):
+        band = f"{edges[b]:.0f}_{edges[b + 1]:.0f}hz"
+        frame[f"ldv_{band}_db"] = tf.ldv_db[:, b]
+        if force is not None:
+            frame[f"tf_{band}_db"] = tf.level_db[:, b]
+            frame[f"tf_{band}_coherence"] = tf.coherence[:, b]
+            frame[f"tf_{band}_sigma_db"] = tf.sigma_db[:, b]
+    return frame
+
+
 def write_run_files(result: Any, folder: Path, fingerprint: str | None,
                     extras: ExtraOutputs | None,
                     warnings: Sequence[_warnings.WarningMessage | str]) -> dict[str, str]:
@@ -179,6 +221,10 @@ def write_run_files(result: Any, folder: Path, fingerprint: str | None,
     write_text_atomic(folder / "VERSION", package_version() + "\n")
     write_table(spectral_table(result), folder, "spectral_features")
     names["spectral_features"] = "spectral_features.parquet"
+    passage = passage_table(result)
+    if passage is not None:
+        write_table(passage, folder, "passage_features")
+        names["passage_features"] = "passage_features.parquet"
     if result.trackside is not None:
         write_table(result.trackside, folder, "trackside")
         names["trackside"] = "trackside.parquet"

@@ -26,6 +26,12 @@ the simulated one; the vibration is scaled by it, as ``amplitude_scaling`` does 
 under independent noise. ``/truth`` lists the defect of every sleeper (``defect_code``:
 0 sound, else 1 + the index of its kind in :data:`railldv.config.DEFECT_KINDS`, spelled out
 in the attribute ``defect_codes``) beside the field recording's truth.
+
+A force proxy: ``/train/contact_force_n`` is the simulated wheel-rail contact force over
+each pitch, from the same window and the same elapsed time as its vibration (templates
+from :func:`~railldv.synthetic.field.sleeper_templates` carry it). It is noise-free, as
+a simulator gives it; a measured proxy (a load-calibrated axle-box accelerometer) would
+add its own noise.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import numpy as np
 from railldv.config import DEFECT_KINDS, RailLdvConfig
 from railldv.errors import InvalidParameterError
 from railldv.parallel import Execution, run_tasks
-from railldv.recording import Recording
+from railldv.recording import FORCE_UNITS, Channel, Recording
 from railldv.rng import generator
 from railldv.synthetic.field import (
     LEAD_PITCHES,
@@ -179,18 +185,35 @@ def defect_line_recording(config: RailLdvConfig, line: DefectLine,
     index = np.clip(pitches, 0, line.n_sleepers - 1)
     vib = np.zeros(n)
     noise = np.zeros(n)
+    with_force = all(len(tpl) > 4 for tpl in templates)
+    force = np.zeros(n) if with_force else None
     for p, (a, b) in enumerate(zip(starts, bounds, strict=True)):
         if b <= a:
             continue
         noise[a:b] = pieces[p][: b - a]
+        elapsed = t[a:b] - run.time_at(pitches[p] * d_s)
         vib[a:b] = speed_factor * _pitch_vibration(
-            templates[index[p]], x[a:b] - pitches[p] * d_s,
-            t[a:b] - run.time_at(pitches[p] * d_s), d, d_s, spec.ballast_factor)
+            templates[index[p]], x[a:b] - pitches[p] * d_s, elapsed, d, d_s,
+            spec.ballast_factor)
+        if force is not None:
+            force[a:b] = _pitch_force(templates[index[p]], elapsed, speed_factor)
     rec = _assemble(spec, config, rng, run, t, vib, noise, np.array([simulated_speed_kmh]),
                     np.zeros(pitches.size, np.int64), index, x)
+    if force is not None:
+        rec.contact_force = Channel(force.astype(np.float32), fs, FORCE_UNITS)
     rec.truth["defect_code"] = line.codes()
     rec.truth_attrs["defect_codes"] = ", ".join(
         f"{i + 1}={k}" for i, k in enumerate(DEFECT_KINDS))
     rec.truth_attrs["line_seed"] = line.line_seed
     rec.metadata["synthetic"] = "railldv.synthetic.defects"
     return rec
+
+
+def _pitch_force(template: tuple[np.ndarray, ...], elapsed_s: np.ndarray,
+                 speed_factor: float) -> np.ndarray:
+    """The contact force over one pitch [N]: the template's static part (its median) and
+    its dynamic part scaled by ``speed_factor`` like the vibration, so the sleeper's
+    force-normalised transfer function is the simulated one."""
+    t_rel, force = template[0], template[4].astype(np.float64)
+    static = float(np.median(force))
+    return static + speed_factor * (np.interp(elapsed_s, t_rel, force) - static)

@@ -144,7 +144,9 @@ class TemplateTask:
 
 
 def sleeper_templates(task: TemplateTask) -> dict[int, tuple[np.ndarray, ...]]:
-    """Velocity of sleepers j-1, j, j+1 around the time the spot is on j's centre."""
+    """Velocity of sleepers j-1, j, j+1 around the time the spot is on j's centre, and
+    the wheel-rail contact force at the same times: (t_rel, v_before, v_on, v_after,
+    force_n)."""
     from railldv.dynamics import simulate_track
 
     recorded = (list(range(min(task.sleepers) - 1, max(task.sleepers) + 2))
@@ -156,7 +158,8 @@ def sleeper_templates(task: TemplateTask) -> dict[int, tuple[np.ndarray, ...]]:
         near = np.abs(run.t - t_centre) <= task.half_window_s
         cols = [run.column(k) for k in (j - 1, j, j + 1)]
         out[j] = (run.t[near] - t_centre,
-                  *(run.sleeper_velocity[near, c].astype(np.float32) for c in cols))
+                  *(run.sleeper_velocity[near, c].astype(np.float32) for c in cols),
+                  run.contact_force[near].astype(np.float32))
     return out
 
 
@@ -263,7 +266,7 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
 def _pitch_vibration(template: tuple[np.ndarray, ...], u_m: np.ndarray, elapsed_s: np.ndarray,
                      width_m: float, spacing_m: float, ballast_factor: float) -> np.ndarray:
     """What the LDV sees over one pitch: the sleeper while on it, ballast around it."""
-    t_rel, before, on, after = template
+    t_rel, before, on, after = template[:4]
     v_on = np.interp(elapsed_s, t_rel, on)
     # Past the sleeper's edge the spot is on ballast between it and a neighbour.
     v_next = np.where(u_m >= 0, np.interp(elapsed_s, t_rel, after),
