@@ -101,6 +101,9 @@ def test_per_sleeper_levels_follow_each_window_gain():
                            spacing, edges)
     drop = np.median(out.level_db, axis=0) - out.level_db[5]
     np.testing.assert_allclose(drop, -20 * np.log10(0.05), atol=1.5)
+    # the LDV level over the pitch falls by as much (same force, no noise)
+    ldv_drop = np.median(out.ldv_db, axis=0) - out.ldv_db[5]
+    np.testing.assert_allclose(ldv_drop, -20 * np.log10(0.05), atol=1.5)
     assert np.all(out.n_segments >= 3)
     assert segment_samples(fs, 80.0) == 500
 
@@ -110,3 +113,19 @@ def test_bad_inputs_are_refused():
         h1_transfer(np.zeros(100), np.zeros(99), FS_HZ, 32)
     with pytest.raises(InvalidParameterError, match="nperseg"):
         h1_transfer(np.zeros(100), np.zeros(100), FS_HZ, 200)
+
+
+def test_passage_level_of_white_noise_is_its_one_sided_psd():
+    """White noise of variance s^2 sampled at fs: one-sided PSD 2 s^2 / fs everywhere."""
+    rng = generator(4, "test-transfer-white")
+    fs, spacing, speed, sigma = FS_HZ, 0.6, 2.0, 3e-3
+    n_sleepers = 20
+    pitch = int(spacing / speed * fs)
+    velocity = sigma * rng.standard_normal(pitch * (n_sleepers + 2))
+    centres = (np.arange(n_sleepers) + 1.5) * pitch / fs
+    edges = np.array([80.0, 160.0, 300.0])
+    out = sleeper_transfer(velocity, None, fs, 0.0, centres, np.full(n_sleepers, speed),
+                           spacing, edges)
+    expect_db = 10 * np.log10(2 * sigma**2 / fs)
+    np.testing.assert_allclose(np.median(out.ldv_db, axis=0), expect_db, atol=0.5)
+    assert np.isnan(out.level_db).all()  # no force: no transfer function

@@ -1,0 +1,80 @@
+"""The passage level and transfer features in the assessment: read, scored, explained."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from railldv.condition import ConditionSettings, assess_runs, run_from_tables
+from railldv.condition.features import raw_features
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _runs import BANDS, line_truth, run_table
+
+PASSAGE = ("ldv_80_111hz_db", "ldv_111_155hz_db", "ldv_155_216hz_db", "ldv_216_300hz_db")
+
+
+def _run(frame, passage_db, tf_db=None):
+    spectral = frame[["sleeper", "centroid_hz", *BANDS]]
+    passage = frame[["sleeper"]].copy()
+    for k, name in enumerate(PASSAGE):
+        passage[name] = passage_db[:, k]
+        if tf_db is not None:
+            passage[name.replace("ldv_", "tf_")] = tf_db[:, k]
+    return run_from_tables(frame.drop(columns=["centroid_hz", *BANDS]), 0.6, spectral, passage)
+
+
+def _passage(n, seed, low_at=None, drop_db=0.0):
+    rng = np.random.default_rng([seed, 7])
+    levels = -80.0 + 0.5 * rng.standard_normal((n, len(PASSAGE)))
+    if low_at is not None:
+        levels[low_at] -= drop_db
+    return levels
+
+
+def test_passage_level_is_the_power_mean_of_its_bands():
+    truth = line_truth(40, seed=1)
+    frame = run_table(truth, seed=2)
+    levels = np.tile([-60.0, -70.0, -70.0, np.nan], (40, 1))
+    names, values = raw_features(_run(frame, levels, tf_db=levels - 50.0))
+    expect = 10 * np.log10((1e-6 + 2e-7) / 3)
+    assert values[0, names.index("passage_db")] == pytest.approx(expect, abs=1e-9)
+    assert values[0, names.index("transfer_db")] == pytest.approx(expect - 50.0, abs=1e-9)
+
+
+def test_a_quiet_sleeper_is_flagged_by_its_passage_level_with_a_reason():
+    """A missing pad: its own vibration gone, the LDV level over it 6 dB below the others'."""
+    n = 300
+    truth = line_truth(n, seed=4)
+    runs = [_run(run_table(truth, seed=s), _passage(n, s, low_at=150, drop_db=6.0))
+            for s in (1, 2)]
+    table = assess_runs(runs).table
+    row = table.loc[table["chainage_m"].sub(150 * 0.6).abs().idxmin()]
+    assert row["flagged"]
+    assert table["anomaly_score"].idxmax() == row.name
+    assert "LDV level over the sleeper" in row["reason"] and "below neighbours" in row["reason"]
+    assert row["diff_passage_db"] == pytest.approx(-6.0, abs=0.8)
+    assert table["flagged"].sum() <= 3
+
+
+def test_the_default_scores_the_passage_level_and_falls_back_without_it():
+    settings = ConditionSettings()
+    names = ("vibration_db", "centroid_frequency", "passage_db", "transfer_db")
+    assert settings.scored_mask(names) == [False, False, True, False]
+    assert settings.scored_mask(names[:2]) == [True, True]  # results from before
+    every = ConditionSettings(scored=(), unscored=("transfer_db",))
+    assert every.scored_mask(names) == [True, True, True, False]
+    # a vibration anomaly is unseen by the passage-only default but seen by all features
+    n = 300
+    truth = line_truth(n, seed=4)
+    truth["level_db"][150] += 8.0
+    runs = [_run(run_table(truth, seed=s), _passage(n, s)) for s in (1, 2)]
+    at = 150 * 0.6
+    default = assess_runs(runs).table
+    full = assess_runs(runs, ConditionSettings(scored=())).table
+    pick = (default["chainage_m"] - at).abs().idxmin()
+    assert not default.loc[pick, "flagged"]
+    assert full.loc[(full["chainage_m"] - at).abs().idxmin(), "flagged"]
