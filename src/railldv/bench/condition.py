@@ -6,7 +6,7 @@ end (two results stores read, assessed, the tables, two figures, the report and 
 condition tables written). Baseline: the naive band-RMS z-score of the same runs
 (pandas, per run, then averaged by sleeper), the least any assessment has to do.
 The per-sleeper results are synthetic (a sound line with measurement noise), in the
-store layout ``railldv process`` writes.
+store layout ``railldv process`` writes (spectral and passage features included).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ def _frame(n: int, seed: int) -> pd.DataFrame:
         "centroid_hz": 160 * np.exp(0.05 * rng.standard_normal(n))})
     for k, band in enumerate(BANDS):
         frame[band] = level - 3 * k + rng.standard_normal(n)
+        frame[band.replace("band_", "ldv_")] = level - 20 - 3 * k + rng.standard_normal(n)
     return frame
 
 
@@ -51,6 +52,8 @@ def _write_store(folder: Path, frame: pd.DataFrame) -> None:
     write_sleeper_files(sub, sleepers, run)
     write_table(frame[["recording_id", "sleeper", "centroid_hz", *BANDS]], sub,
                 "spectral_features")
+    write_table(frame[["recording_id", "sleeper",
+                       *(b.replace("band_", "ldv_") for b in BANDS)]], sub, "passage_features")
     store_results(folder / "railldv.duckdb", sleepers, run)
 
 
