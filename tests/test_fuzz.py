@@ -51,8 +51,8 @@ def _separation_invariants(x, out, fs):
     assert_separation_invariants(x, out, fs, SeparationParams())
 
 
-# up to 1e300 (the documented range); a step between +-DBL_MAX overflows in the filters'
-# overshoot (tests/separation/test_method.py, an xfail)
+# up to 1e300, where x0 = x1 + xi1 holds exactly; beyond, a step between +-DBL_MAX
+# saturates at the largest float (tests/separation/test_method.py proves that case)
 SIGNAL_FLOAT = st.one_of(st.floats(-1e300, 1e300, width=64), st.sampled_from([
     math.nan, math.inf, -math.inf]))
 

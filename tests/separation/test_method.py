@@ -258,13 +258,34 @@ def test_any_finite_input_gives_finite_output_property(x):
         assert_separation_invariants(x, sep, FS_HZ, params)
 
 
-@pytest.mark.xfail(strict=True, raises=RuntimeWarning,
-                   reason="known bug: a step between +-DBL_MAX overflows when the filters' "
-                   "overshoot is scaled back (the docstring promises any finite input)")
-def test_a_step_between_the_largest_floats_does_not_overflow():
+@pytest.mark.parametrize("method", ["paper", "robust"])
+def test_a_step_between_the_largest_floats_saturates(method):
+    """The filters overshoot a step by a few per cent: beyond +-DBL_MAX it saturates there
+    (no overflow warning, no inf), and the rest of the step is SciPy's filter."""
     big = np.finfo(float).max
-    sep = railldv.separate(np.r_[np.full(200, big), np.full(200, -big)], FS_HZ)
+    x = np.r_[np.full(200, big), np.full(200, -big)]
+    sep = railldv.separate(x, FS_HZ, {"method": method})
+    for arr in (sep.vibration, sep.noise, sep.imputed, sep.large_spikes, sep.small_spikes):
+        assert np.isfinite(arr).all()
+    unit = railldv.separate(x / big, FS_HZ, {"method": method})
+    inside = np.abs(unit.vibration) < 0.99  # representable after scaling back
+    np.testing.assert_allclose(sep.vibration[inside] / big, unit.vibration[inside],
+                               rtol=1e-12, atol=1e-15)
+    assert np.all(np.abs(sep.vibration[~inside]) >= 0.98 * big)
+
+
+@pytest.mark.parametrize("method", ["paper", "robust"])
+@pytest.mark.parametrize("fs_hz", [20e3, FS_HZ])
+def test_a_detail_162_decades_below_a_spike_stays_finite(method, fs_hz):
+    """Found by hypothesis: zero but for 3.5e175 and 1e14 (1e-162 of it after scaling,
+    so its square underflows) gave an innovation variance of 0 and NaN output."""
+    x = np.zeros(158)
+    x[0], x[44] = 3.5e175, 1e14
+    sep = railldv.separate(x, fs_hz, {"method": method})
     assert np.isfinite(sep.vibration).all() and np.isfinite(sep.noise).all()
+    assert_separation_invariants(x, sep, fs_hz, sep.params)
+    small = railldv.separate(x / 3.5e175, fs_hz, {"method": method})
+    np.testing.assert_allclose(sep.vibration / 3.5e175, small.vibration, atol=1e-12)
 
 
 @settings(max_examples=50, deadline=None)

@@ -61,8 +61,9 @@ def test_wide_spikes_the_haar_labels_miss_are_rejected(seed):
     robust = railldv.separate(x, FS_HZ)
     c_paper = pearson_correlation(paper.vibration, vib)
     c_robust = pearson_correlation(robust.vibration, vib)
-    # bumps wider than a Haar pair: Step 1 labels only their flanks (measured 0.89-0.95)
-    assert c_paper < 0.96 and c_robust > 0.96 and c_robust > c_paper + 0.03
+    # bumps wider than a Haar pair: Step 1 labels only their flanks (measured 0.89-0.95;
+    # the default 0.960-0.982, its median of three giving up a little to the paper's x1)
+    assert c_paper < 0.955 and c_robust > 0.955 and c_robust > c_paper + 0.03
     assert_separation_invariants(x, robust, FS_HZ, robust.params)
 
 
@@ -121,3 +122,22 @@ def test_excess_kurtosis_closed_forms():
 def test_bad_robust_settings(bad):
     with pytest.raises(InvalidParameterError):
         railldv.separate(np.zeros(500), FS_HZ, bad)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_default_is_a_per_sample_median_of_three(seed):
+    """The default's x1 is the per-sample median of the refined fit, the paper's x1 and a
+    running median of x0 over half a period of f_H (25 samples): a median of three lies
+    between any two of them, here the paper's x1 and SciPy's running median."""
+    from scipy import ndimage
+
+    x = _vibration() + _wide_spikes(seed)
+    default = railldv.separate(x, FS_HZ)
+    paper = separate_paper(x, FS_HZ)
+    rm = ndimage.median_filter(x, size=25, mode="nearest")
+    lo, hi = np.minimum(paper.imputed, rm), np.maximum(paper.imputed, rm)
+    tol = 1e-12 * np.max(np.abs(x))
+    assert np.all(default.imputed >= lo - tol) and np.all(default.imputed <= hi + tol)
+    assert not np.array_equal(default.imputed, paper.imputed)  # the refinement ran
+    # the labels are the samples it changed
+    assert np.array_equal(default.labelled, default.imputed != x)

@@ -39,6 +39,12 @@ STATUS_OK = 0
 STATUS_DEGENERATE = 2  # no variation (constant signal): random-walk / mean model
 STATUS_CONSTRAINED = 4  # roots were reflected or shrunk
 STATUS_NO_REFINEMENT = 8  # the Gauss-Newton step did not lower the sum of squares
+#: Floors that keep the model's innovation variance a normal float after scaling back
+#: (separate() works on x / max|x|): differences below 1e-140 of the largest sample
+#: per sample RMS are treated as no variation, and the innovation variance is at least
+#: 1e-20 of the differenced series' (a residual of round-off, or one that underflowed).
+_MIN_POWER_PER_SAMPLE = 1e-280
+_MIN_RELATIVE_SIGMA2 = 1e-20
 
 _FAST = {"reassoc", "contract"}
 
@@ -344,7 +350,7 @@ def fit_arima(x, p, d, q):
     power = 0.0
     for t in range(n):
         power += u[t] * u[t]
-    if not (power > 0 and np.isfinite(power)):
+    if not (power > _MIN_POWER_PER_SAMPLE * n and np.isfinite(power)):
         return np.zeros(p), np.zeros(q), 1.0, mean, STATUS_DEGENERATE
     scale = np.sqrt(power / n)
     u = u / scale  # unit RMS: conditioning of the normal equations
@@ -376,4 +382,7 @@ def fit_arima(x, p, d, q):
         status |= STATUS_CONSTRAINED
     if not (sigma2 > 0 and np.isfinite(sigma2)):
         sigma2 = 1.0
-    return phi, theta, sigma2 * scale * scale, mean, status
+    # an innovation variance below 1e-20 of the series' (a residual of round-off, or one
+    # that underflowed: a 1e-162 detail beside a unit spike) is floored there, so that
+    # the Kalman filter's innovation variance c'Pc + sigma2 never becomes 0
+    return phi, theta, max(sigma2, _MIN_RELATIVE_SIGMA2) * scale * scale, mean, status

@@ -21,7 +21,8 @@ Input rules (all raise :class:`railldv.errors.InputSignalError` otherwise):
 
 The computation is scale invariant: each segment is divided by its largest
 absolute value before processing and the results are scaled back, so any
-finite input (no overflow at 1e300, no underflow at 1e-300) works.
+finite input (no overflow at 1e300, no underflow at 1e-300) works; outputs beyond
+the largest float (a filter's overshoot of a step between +-1.8e308) saturate there.
 """
 
 from __future__ import annotations
@@ -103,19 +104,36 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
         refined, kept = robust.refine(xs, x1s, fs_hz, p.f_high_hz, p.filter_order,
                                       p.robust_threshold, p.robust_iterations,
                                       p.robust_min_kurtosis)
-        if kept is not None:  # the refinement ran: its rejected samples are the labels
-            x1s, labelled = refined, ~kept
+        if kept is not None:  # the refinement ran: the samples it changed are the labels
+            x1s, labelled = refined, ~(refined == xs)  # (NaN != anything: labelled)
     x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
-    imputed = np.where(labelled, x1s * scale, x0)  # unlabelled samples exactly x0
-    return make_result(x0, imputed, x2s * scale, xi2s * scale, labelled, p, fs_hz,
-                       _rescaled(model_f, scale), _rescaled(model_b, scale))
+    imputed = np.where(labelled, _scaled_back(x1s, scale), x0)  # unlabelled: exactly x0
+    return make_result(x0, imputed, _scaled_back(x2s, scale), _scaled_back(xi2s, scale),
+                       labelled, p, fs_hz, _rescaled(model_f, scale), _rescaled(model_b, scale))
+
+
+_LARGEST = np.finfo(np.float64).max
+
+
+def _saturated(a: np.ndarray) -> np.ndarray:
+    """``a`` with +-inf (an overflow) replaced by +-the largest float, in place."""
+    return np.clip(a, -_LARGEST, _LARGEST, out=a)
+
+
+def _scaled_back(a: np.ndarray, scale: float) -> np.ndarray:
+    """``a * scale``, saturating at +-the largest float: the filters overshoot a step by a
+    few per cent, which near +-DBL_MAX is not representable (exact everywhere else)."""
+    with np.errstate(over="ignore"):
+        return _saturated(a * scale)
 
 
 def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
                 arima_forward=None, arima_backward=None) -> Separation:
-    """A read-only :class:`Separation` with xi1 = x0 - x1 and xi = xi1 + xi2."""
-    large = raw - imputed
-    noise = large + small_spikes
+    """A read-only :class:`Separation` with xi1 = x0 - x1 and xi = xi1 + xi2 (saturating
+    at +-the largest float, see :func:`_scaled_back`)."""
+    with np.errstate(over="ignore"):
+        large = _saturated(raw - imputed)
+        noise = _saturated(large + small_spikes)
     raw = raw.copy()
     for arr in (raw, imputed, vibration, small_spikes, large, noise, labelled):
         arr.setflags(write=False)

@@ -1,4 +1,5 @@
-"""The default separation: the paper's Steps 1-2, then band-limited residual despiking.
+"""The default separation: the paper's Steps 1-2, band-limited residual despiking, a median
+of three.
 
 Model: x0 = x + e with the vibration x band-limited to [0, f_H] and the noise e
 heavy-tailed (a background plus spikes of any width). Starting from the paper's
@@ -17,10 +18,21 @@ exactly. The paper's share P % is fixed; here the share adapts: spikes wider tha
 Haar pair, which Step 1 misses at low speed, are rejected, and samples Step 1
 labelled although they fit are given back.
 
-Gate. The refinement only runs when the first residual is heavy-tailed, excess
-kurtosis above ``min_kurtosis`` (a Gaussian residual has 0): on dense, near-Gaussian
-noise (high speed, Appendix B) rejecting its tails loses more vibration than noise
-(measured, docs/separation.md), and the paper's Step 2 result is kept.
+Median of three. The refined x1 is then replaced, per measured sample, by the median of
+three estimates of it: the refined x1, the paper's Step 2 x1 and the running median of x0
+over half a period of f_H (dropouts filled by the refined fit, which alone bridges them).
+Each of the three fails on a different noise (the refinement on dense near-Gaussian
+noise, the paper's fixed P % on spikes wider than a Haar pair, the running median on
+dense narrow spikes), and the median follows the two that agree; a median of three lies
+between any two of them. Measured on the tuning seeds against the refined x1 alone:
+worst -5 dB cell margin over the oracle baseline -0.011 instead of -0.022
+(docs/separation.md).
+
+Gate. The refinement (and the median of three) only runs when the first residual is
+heavy-tailed, excess kurtosis above ``min_kurtosis`` (a Gaussian residual has 0): on
+dense, near-Gaussian noise (high speed, Appendix B) rejecting its tails loses more
+vibration than noise (measured, docs/separation.md), and the paper's Step 2 result is
+kept.
 
 NaN samples (dropouts) are never kept: they take the band-limited fit.
 """
@@ -143,13 +155,39 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
             current[i] = x0[i] if kept[i] else s[i]
         s = sosfiltfilt_odd(sos, zi, current, padlen)
         r = _residual(x0, s, finite)
+    if ran:
+        current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
+                                   finite)
     return current, kept, ran
+
+
+@njit(cache=True)
+def _filled(x0, fit):
+    """x0 with its NaN samples replaced by ``fit``'s values."""
+    out = x0.copy()
+    for i in range(x0.shape[0]):
+        if np.isnan(out[i]):
+            out[i] = fit[i]
+    return out
+
+
+@njit(cache=True)
+def _median_of_three(fit, x1, rm, finite):
+    """Per-sample median of three arrays where ``finite``, ``fit`` elsewhere (a dropout
+    holds no measurement to vote on: the band-limited fit bridges it)."""
+    out = fit.copy()
+    for i in range(fit.shape[0]):
+        if finite[i]:
+            lo, hi = min(fit[i], x1[i]), max(fit[i], x1[i])
+            out[i] = min(max(lo, rm[i]), hi)
+    return out
 
 
 def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order: int,
            threshold: float, iterations: int, min_kurtosis: float
            ) -> tuple[np.ndarray, np.ndarray | None]:
-    """The refinement of the module docstring from the imputed x1: (refined x1, kept).
+    """The refinement and median of three of the module docstring from the imputed x1:
+    (new x1, kept: the samples the last rejection pass kept).
 
     ``x0`` may hold NaN (never kept); ``x1`` is finite. ``x1`` is returned unchanged
     (``kept``: None) with ``iterations = 0``, a residual of round-off size, one not
