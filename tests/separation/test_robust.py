@@ -1,8 +1,8 @@
 """The default (robust) method: what its refinement adds to the paper's Steps 1-2.
 
 Proved here on signals with a known answer: a spike wider than a Haar pair, which
-Step 1 cannot see, is rejected; Gaussian noise leaves the paper's result untouched
-(the kurtosis gate); the result scales with the input; a dropout takes the band-limited
+Step 1 cannot see, is rejected; on Gaussian noise (the kurtosis gate closed) short
+windows vote instead; the result scales with the input; a dropout takes the band-limited
 fit. The held-out accuracy on three noise sources is in tests/studies.
 """
 
@@ -67,15 +67,36 @@ def test_wide_spikes_the_haar_labels_miss_are_rejected(seed):
     assert_separation_invariants(x, robust, FS_HZ, robust.params)
 
 
-def test_gaussian_noise_leaves_the_paper_result():
-    """Excess kurtosis of a Gaussian residual is about 0, below the gate: bit-identical."""
+def _hampel_reference(x, h=3, n_sigmas=3.0):
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    windows = sliding_window_view(np.pad(x, h, mode="reflect"), 2 * h + 1)
+    med = np.median(windows, axis=1)
+    mad = 1.4826 * np.median(np.abs(windows - med[:, None]), axis=1)
+    return np.where(np.abs(x - med) > n_sigmas * mad, med, x)
+
+
+def test_gaussian_noise_takes_the_short_window_vote():
+    """Excess kurtosis of a Gaussian residual is about 0, below the gate: no refinement;
+    x1 is the per-sample median of the paper's x1, a 5-sample running median and a Hampel
+    identifier (+-3 samples, 3 MADs) of x0, here against SciPy / NumPy references."""
+    from scipy import ndimage
+
     vib = _vibration()
     x = vib + 0.3e-3 * generator(3, "robust-gauss").standard_normal(N)
-    assert np.array_equal(railldv.separate(x, FS_HZ).vibration,
-                          separate_paper(x, FS_HZ).vibration)
-    # with the gate open (kurtosis -2 is the minimum) the refinement runs and changes it
+    paper = separate_paper(x, FS_HZ)
+    default = railldv.separate(x, FS_HZ)
+    votes = np.stack([paper.imputed, ndimage.median_filter(x, size=5, mode="nearest"),
+                      _hampel_reference(x)])
+    np.testing.assert_allclose(default.imputed, np.median(votes, axis=0), rtol=1e-12,
+                               atol=1e-15)
+    assert not np.array_equal(default.imputed, paper.imputed)
+    # with the gate open (kurtosis -2 is the minimum) the refinement runs instead
     opened = railldv.separate(x, FS_HZ, {"robust_min_kurtosis": -2.0})
-    assert not np.array_equal(opened.vibration, separate_paper(x, FS_HZ).vibration)
+    assert not np.allclose(opened.imputed, default.imputed)
+    # with no passes, nothing runs: the paper's result bit for bit
+    none = railldv.separate(x, FS_HZ, {"robust_iterations": 0})
+    assert np.array_equal(none.vibration, paper.vibration)
 
 
 def test_scale_invariant():

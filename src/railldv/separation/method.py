@@ -52,7 +52,8 @@ class Separation:
     large_spikes : xi1 = x0 - x1 (Step 2).
     small_spikes : xi2, the high-pass of x1 at f_H (Step 3).
     noise : xi = xi1 + xi2, the speckle noise.
-    labelled : samples labelled as large spikes in Step 1.
+    labelled : samples labelled as large spikes in Step 1 (the robust method: the
+        samples whose x1 differs from x0, and every NaN).
     """
 
     raw: np.ndarray

@@ -28,11 +28,14 @@ between any two of them. Measured on the tuning seeds against the refined x1 alo
 worst -5 dB cell margin over the oracle baseline -0.011 instead of -0.022
 (docs/separation.md).
 
-Gate. The refinement (and the median of three) only runs when the first residual is
+Gate. The refinement (and that median of three) only runs when the first residual is
 heavy-tailed, excess kurtosis above ``min_kurtosis`` (a Gaussian residual has 0): on
-dense, near-Gaussian noise (high speed, Appendix B) rejecting its tails loses more
-vibration than noise (measured, docs/separation.md), and the paper's Step 2 result is
-kept.
+dense, near-Gaussian noise rejecting its tails loses more vibration than noise
+(measured, docs/separation.md). There short windows vote instead: x1 is the per-sample
+median of the paper's x1, a running median of x0 over a tenth of a period of f_H and a
+Hampel identifier of x0 (+-1/16 of a period, 3 scaled MADs): 5 and +-3 samples at 2 kHz,
+100 kHz. (Chosen on the tuning seeds, where only scatterer noise at 12-20 km/h closes
+the gate: margin over the oracle -0.009 to +0.012 at 20 km/h, -0.009 to -0.000 at 12.)
 
 NaN samples (dropouts) are never kept: they take the band-limited fit.
 """
@@ -76,6 +79,39 @@ def _excess_kurtosis(r):
 def median_window(fs_hz: float, f_high_hz: float) -> int:
     """Odd running-median length spanning half a period of f_H (25 samples: 2 kHz, 100 kHz)."""
     return 2 * max(1, round(fs_hz / (4.0 * f_high_hz))) + 1
+
+
+def short_windows(fs_hz: float, f_high_hz: float) -> tuple[int, int]:
+    """(running-median length, Hampel half-window) of the light-tailed vote: a tenth and
+    +-1/16 of a period of f_H (5 and 3 samples at 2 kHz, 100 kHz)."""
+    return (2 * max(1, round(fs_hz / (20.0 * f_high_hz))) + 1,
+            max(1, round(fs_hz / (16.0 * f_high_hz))))
+
+
+@njit(cache=True)
+def hampel(x, half_window, n_sigmas):
+    """Hampel identifier: x[i] replaced by the median of x[i-h..i+h] where it is more than
+    ``n_sigmas`` scaled MADs of that window from it. Edges by reflection (x[-1] = x[1]), as
+    :func:`~railldv.separation.baselines.hampel_filter`: a nearest-value extension would
+    give an end sample a MAD of 0 and keep a spike there, which the zero-phase filter's
+    odd extension then spreads (measured: -0.08 correlation on a scatterer segment)."""
+    n = x.shape[0]
+    k = 2 * half_window + 1
+    out = x.copy()
+    window = np.empty(k)
+    dev = np.empty(k)
+    for i in range(n):
+        for j in range(k):
+            m = abs(i - half_window + j)  # reflect at 0, then at n - 1
+            window[j] = x[m if m < n else max(2 * (n - 1) - m, 0)]
+        window.sort()
+        med = window[half_window]
+        for j in range(k):
+            dev[j] = abs(window[j] - med)
+        dev.sort()
+        if abs(x[i] - med) > n_sigmas * 1.4826 * dev[half_window]:
+            out[i] = med
+    return out
 
 
 @njit(cache=True)
@@ -128,8 +164,9 @@ def _mad_scale(r, finite):
 
 
 @njit(cache=True)
-def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, window):
-    """(refined x1, kept, ran): the loop of :func:`refine`."""
+def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, window,
+                   short_window, hampel_half_window):
+    """(new x1, kept, ran): the loop of :func:`refine`."""
     n = x0.shape[0]
     finite = ~np.isnan(x0)
     kept = finite.copy()
@@ -137,8 +174,11 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
     r = _residual(x0, s, finite)
     if iterations < 1 or not np.max(np.abs(r)) > _ROUNDOFF:
         return x1, kept, False
-    if not _excess_kurtosis(r[finite]) > min_kurtosis:
-        return x1, kept, False
+    if not _excess_kurtosis(r[finite]) > min_kurtosis:  # light tails: short windows vote
+        x0f = _interpolated(x0, finite)  # dropouts vote too: bridged linearly
+        vote = _median_of_three(x1, running_median(x0f, short_window),
+                                hampel(x0f, hampel_half_window, 3.0), np.ones(n, np.bool_))
+        return vote, kept, True
     s = sosfiltfilt_odd(sos, zi, running_median(x1, window), padlen)
     r = _residual(x0, s, finite)
     current = x1
@@ -159,6 +199,24 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
         current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
                                    finite)
     return current, kept, ran
+
+
+@njit(cache=True)
+def _interpolated(x0, finite):
+    """x0 with its NaN samples linearly interpolated (nearest value beyond the ends)."""
+    out = x0.copy()
+    n = x0.shape[0]
+    last = -1
+    for i in range(n):
+        if finite[i]:
+            if last < 0:
+                out[:i] = x0[i]
+            elif i - last > 1:
+                for j in range(last + 1, i):
+                    out[j] = x0[last] + (x0[i] - x0[last]) * (j - last) / (i - last)
+            last = i
+    out[last + 1:] = x0[last]
+    return out
 
 
 @njit(cache=True)
@@ -190,8 +248,8 @@ def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order
     (new x1, kept: the samples the last rejection pass kept).
 
     ``x0`` may hold NaN (never kept); ``x1`` is finite. ``x1`` is returned unchanged
-    (``kept``: None) with ``iterations = 0``, a residual of round-off size, one not
-    heavier-tailed than ``min_kurtosis`` or a residual scale of 0 (more than half the
+    (``kept``: None) with ``iterations = 0``, a residual of round-off size or a residual
+    scale of 0 (more than half the
     residuals exactly 0, e.g. a constant segment). The start, a fit no spike narrower
     than half a period of f_H can pull, is the low-pass of the running median of x1
     (the rejection is not convex; the paper's x1 itself still holds the wide spikes
@@ -202,5 +260,6 @@ def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
     current, kept, ran = _refine_kernel(
         x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
-        int(iterations), float(min_kurtosis), median_window(fs_hz, f_high_hz))
+        int(iterations), float(min_kurtosis), median_window(fs_hz, f_high_hz),
+        *short_windows(fs_hz, f_high_hz))
     return (current, kept) if ran else (x1, None)
