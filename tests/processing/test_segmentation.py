@@ -70,9 +70,10 @@ def test_segment_length_is_the_spot_crossing_time():
     np.testing.assert_array_equal(plan.stop - plan.start, np.repeat(expected[:, None], 9, 1))
     np.testing.assert_allclose(plan.segment_duration_s, WIDTH_M / speeds)
     # Every segment is centred on its own time, centre + offset / v, to half a sample:
-    # [start, stop) / fs spans the spot's crossing, its edges the nearest sample instants.
+    # the centroid of its sample instants, (start + stop - 1) / 2 / fs, is the nearest.
     mid = centres[:, None] + plan.offsets_m[None, :] / speeds[:, None]
-    assert np.all(np.abs((plan.start + plan.stop) / 2 / FS_HZ - mid) <= 0.5 / FS_HZ + 1e-12)
+    assert np.all(np.abs((plan.start + plan.stop - 1) / 2 / FS_HZ - mid)
+                  <= 0.5 / FS_HZ + 1e-12)
     np.testing.assert_allclose(plan.weights.sum(axis=1), 1.0)
 
 
@@ -80,17 +81,17 @@ def test_segment_length_is_the_spot_crossing_time():
 T0_S, V_EXACT = 0.125, 5.5
 
 
-def _crossing(t0_s, fs_hz, mid_s, half_s, n_samples):
-    """The spot enters at mid - half and leaves at mid + half: the window runs from the
-    sample instant nearest the entry to the one nearest the exit (exclusive), found here by
-    brute force on the time axis (the convention of the synthetic recordings too)."""
+def _on_sleeper(t0_s, fs_hz, mid_s, half_s, n_samples):
+    """The sample instants with the spot on the sleeper, mid - half < t < mid + half (Eq. 6,
+    strict; the synthetic recordings' truth uses the same set), found by brute force on the
+    time axis: (first, last + 1)."""
     t = t0_s + np.arange(n_samples) / fs_hz
-    return (int(np.argmin(np.abs(t - (mid_s - half_s)))),
-            int(np.argmin(np.abs(t - (mid_s + half_s)))))
+    on = np.flatnonzero(np.abs(t - mid_s) < half_s)
+    return int(on[0]), int(on[-1]) + 1
 
 
-@pytest.mark.parametrize("frac", [0.3, 0.7, 0.05, 0.95])
-def test_windows_start_and_stop_at_the_spot_crossing(frac):
+@pytest.mark.parametrize("frac", [0.3, 0.7, 0.05, 0.95, 0.5])
+def test_windows_hold_the_samples_with_the_spot_on_the_sleeper(frac):
     """A centre at a known sub-sample time t0 + (k + frac) / fs: exact indices, no tolerance."""
     k = np.array([30_000, 31_234, 40_001])
     centres = T0_S + (k + frac) / FS_HZ
@@ -100,30 +101,18 @@ def test_windows_start_and_stop_at_the_spot_crossing(frac):
     half = WIDTH_M / V_EXACT / 2
     for i, c in enumerate(centres):
         for m, offset in enumerate(plan.offsets_m):
-            expected = _crossing(T0_S, FS_HZ, c + offset / V_EXACT, half, n_samples)
+            expected = _on_sleeper(T0_S, FS_HZ, c + offset / V_EXACT, half, n_samples)
             assert (plan.start[i, m], plan.stop[i, m]) == expected, (i, m)
-    # the centre segment by hand: entry at k + frac - 400 samples, exit at k + frac + 400
-    near = np.rint(k + frac - 400).astype(int)
-    np.testing.assert_array_equal(plan.start[:, 4], near)
-    np.testing.assert_array_equal(plan.stop[:, 4], near + 800)
+    # the centre segment by hand: entry at k + frac - 400 samples, exit at k + frac + 400;
+    # the first instant after the entry is k - 399 for every frac in (0, 1)
+    np.testing.assert_array_equal(plan.start[:, 4], k - 399)
+    np.testing.assert_array_equal(plan.stop[:, 4], k + 401)
     # the centre-only cut (Section 4) is the same window as the centre offset
     centre = plan_centre_segments(centres, [V_EXACT] * 3, fs_hz=FS_HZ, n_samples=n_samples,
                                   sleeper_width_m=WIDTH_M, sleeper_spacing_m=SPACING_M,
                                   t0_s=T0_S)
     np.testing.assert_array_equal(centre.start[:, 0], plan.start[:, 4])
     np.testing.assert_array_equal(centre.stop[:, 0], plan.stop[:, 4])
-
-
-@pytest.mark.xfail(strict=True, reason="known: the window is placed on sample intervals "
-                   "[j, j + 1) / fs, so it is half a sample early against the sample instants "
-                   "with the spot on the sleeper (Eq. 6, as TrackRun.fragment cuts them)")
-def test_windows_hold_the_samples_with_the_spot_on_the_sleeper():
-    centres = T0_S + (np.array([30_000, 31_234]) + 0.3) / FS_HZ
-    plan = _plan(centres, [V_EXACT] * 2, 60_000, t0_s=T0_S)
-    t = T0_S + np.arange(60_000) / FS_HZ
-    for i, c in enumerate(centres):
-        on = np.flatnonzero(np.abs(t - c) < WIDTH_M / V_EXACT / 2)
-        assert (plan.start[i, 4], plan.stop[i, 4]) == (on[0], on[-1] + 1)
 
 
 def test_centre_only_variant():
@@ -222,7 +211,7 @@ def test_iter_segments_reads_lazily_from_disk(tmp_path, make_recording):
         for k, w, seg in got:
             # the samples with the spot on the sleeper at this offset (Eq. 6), found here
             mid = plan.centre_times_s[i] + plan.offsets_m[k] / SPEED_M_S
-            a, b = _crossing(0.0, FS_HZ, mid, WIDTH_M / SPEED_M_S / 2, full.size)
+            a, b = _on_sleeper(0.0, FS_HZ, mid, WIDTH_M / SPEED_M_S / 2, full.size)
             np.testing.assert_array_equal(seg, full[a:b])
             assert w == plan.weights[i, k]
 

@@ -186,7 +186,10 @@ def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: 
     duration = width / speeds
     length = np.maximum(np.rint(duration * fs).astype(np.int64), 1)
     mid = centres[:, None] + offsets[None, :] / speeds[:, None]
-    start = np.rint((mid - t0_s) * fs - length[:, None] / 2.0).astype(np.int64)
+    # The window holds the sample instants with the spot on the sleeper (Eq. 6): their
+    # centroid, start + (length - 1) / 2, is the nearest to mid (an interval [j, j + 1) / fs
+    # per sample would place it half a sample early).
+    start = np.rint((mid - t0_s) * fs - (length[:, None] - 1) / 2.0).astype(np.int64)
     stop = start + length[:, None]
     short = length < min_samples
     if weight_sigma_m is None:
