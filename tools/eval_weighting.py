@@ -84,12 +84,13 @@ def _with_jitter(cache: Path, base: Path, source: str, seed: int, jitter_ms: flo
     return write_recording(path, out)
 
 
-def _run(cache: Path, path: Path, weighting: str, factor: float) -> dict:
-    key = cache / f"{path.stem}-{weighting}-{factor:g}.json"
+def _run(cache: Path, path: Path, weighting: str, factor: float, margin: float) -> dict:
+    key = cache / f"{path.stem}-{weighting}-{factor:g}-m{margin:g}.json"
     if key.exists():
         return json.loads(key.read_text())
     result = process_recording(path, "ballasted", options={
-        "weighting": weighting, "uncertainty_factor": factor})
+        "weighting": weighting, "uncertainty_factor": factor,
+        "window_margin_factor": margin})
     rec = read_recording(path, lazy=False)
     frame = result.sleepers
     out = {"snr_db": frame["snr_db"].tolist(),
@@ -121,7 +122,10 @@ def main() -> None:
     parser.add_argument("--cache", type=Path, default=Path("/tmp/railldv-eval-weighting"))
     parser.add_argument("--tune", action="store_true", help="training seeds: choose the factor")
     parser.add_argument("--factor", type=float, default=1.0)
+    parser.add_argument("--margin-factor", type=float, default=1.0,
+                        help="adaptive: window margin / position uncertainty")
     parser.add_argument("--sources", default="field,simple")
+    parser.add_argument("--weightings", default=",".join(WEIGHTINGS))
     args = parser.parse_args()
     args.cache.mkdir(parents=True, exist_ok=True)
     seeds = TRAIN_SEEDS if args.tune else HELD_OUT_SEEDS
@@ -133,10 +137,11 @@ def main() -> None:
             for jitter in JITTERS_MS:
                 paths[seed, jitter] = _with_jitter(args.cache, base, source, seed, jitter)
         cases = ([("adaptive", f) for f in FACTORS] if args.tune else
-                 [(w, args.factor) for w in WEIGHTINGS])
+                 [(w, args.factor) for w in args.weightings.split(",")])
         for weighting, factor in cases:
             for jitter in JITTERS_MS:
-                runs = [_run(args.cache, paths[s, jitter], weighting, factor) for s in seeds]
+                runs = [_run(args.cache, paths[s, jitter], weighting, factor,
+                             args.margin_factor) for s in seeds]
                 med, bias, rho = _stats(runs, "truth")
                 med_b, bias_b, rho_b = _stats(runs, "truth_band")
                 width = np.nanmedian(np.concatenate([r["weight_width_m"] for r in runs]))
@@ -150,8 +155,8 @@ def main() -> None:
                       f"dB rho_min {rho_b:.3f} | "
                       f"width {width * 1e3:5.1f} mm  segments {nseg:4.2f}  "
                       f"jitter est {jit * 1e3:.2f} ms", flush=True)
-    (args.cache / ("tune.json" if args.tune else "held-out.json")).write_text(
-        json.dumps(rows))
+    name = "tune" if args.tune else f"held-out-{args.sources}-{args.weightings}"
+    (args.cache / f"{name}.json").write_text(json.dumps(rows))
     if not math.isfinite(rows[0][4]):
         raise SystemExit("no result")
 

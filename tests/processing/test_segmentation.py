@@ -115,6 +115,38 @@ def test_windows_hold_the_samples_with_the_spot_on_the_sleeper(frac):
     np.testing.assert_array_equal(centre.stop[:, 0], plan.stop[:, 4])
 
 
+@pytest.mark.parametrize(("margin_m", "kept"), [(0.011, 720), (0.1, 400)])
+def test_a_margin_shortens_the_window_at_both_ends(margin_m, kept):
+    """(d - 2 m) / v = 720 samples for m = 11 mm; m = 100 mm is capped at d / 4 (400)."""
+    centres = T0_S + (np.array([30_000, 31_234]) + 0.3) / FS_HZ
+    plan = _plan(centres, [V_EXACT] * 2, 60_000, t0_s=T0_S, window_margin_m=margin_m)
+    assert np.all(plan.stop - plan.start == kept)
+    half = WIDTH_M / V_EXACT / 2 - min(margin_m, WIDTH_M / 4) / V_EXACT
+    for i, c in enumerate(centres):
+        for m, offset in enumerate(plan.offsets_m):
+            assert (plan.start[i, m], plan.stop[i, m]) == _on_sleeper(
+                T0_S, FS_HZ, c + offset / V_EXACT, half, 60_000)
+    np.testing.assert_allclose(plan.segment_duration_s, kept / FS_HZ)
+    with pytest.raises(InputSignalError, match="window_margin_m"):
+        _plan(centres, [V_EXACT] * 2, 60_000, window_margin_m=-0.01)
+
+
+@settings(max_examples=60, deadline=None)
+@given(error_m=st.floats(-0.03, 0.03), speed=st.floats(1.0, 9.0), frac=st.floats(0, 1))
+def test_a_window_with_the_margin_stays_on_the_sleeper(error_m, speed, frac):
+    """A centre estimated error_m off the true one, a margin of |error_m| (plus the half
+    sample of rounding): every sample instant of the window has the spot on the sleeper."""
+    true_centre = T0_S + (20_000 + frac) / FS_HZ
+    margin = abs(error_m) + speed / FS_HZ
+    plan = _plan([true_centre + error_m / speed], [speed], 60_000, t0_s=T0_S,
+                 window_margin_m=margin, n_offsets=1)
+    t = T0_S + np.arange(plan.start[0, 0], plan.stop[0, 0]) / FS_HZ
+    assert np.all(np.abs(t - true_centre) * speed < WIDTH_M / 2)
+    # and it keeps the whole sleeper but the two margins and its rounding
+    assert (plan.stop[0, 0] - plan.start[0, 0]) / FS_HZ * speed > WIDTH_M - 2 * margin - (
+        2 * speed / FS_HZ)
+
+
 def test_centre_only_variant():
     plan = plan_centre_segments([1.0, 2.0], [5.0, 6.0], fs_hz=FS_HZ, n_samples=60_000,
                                 sleeper_width_m=WIDTH_M, sleeper_spacing_m=SPACING_M)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import statsmodels.api as sm
 
+from railldv.errors import InputSignalError
 from railldv.processing.segmentation import gaussian_sigma_m, plan_segments
 from railldv.processing.sync import synchronise
 from railldv.processing.uncertainty import (
@@ -13,6 +14,7 @@ from railldv.processing.uncertainty import (
     camera_jitter_s,
     centre_position_sigma_m,
     sync_time_sigma_s,
+    window_margin_m,
 )
 from railldv.rng import generator
 from railldv.synthetic.parts import passage
@@ -66,6 +68,16 @@ def test_adaptive_width_tends_to_the_centre_and_to_the_paper():
     assert large == pytest.approx(paper, rel=1e-6)
     assert adaptive_sigma_m(np.array([0.01]), paper, factor=2.0)[0] == pytest.approx(
         0.02 * paper / np.hypot(0.02, paper))
+
+
+def test_window_margin_is_the_scaled_uncertainty():
+    np.testing.assert_allclose(window_margin_m(np.array([0.0, 0.004, 0.02]), 1.5),
+                               [0.0, 0.006, 0.03])
+    np.testing.assert_array_equal(window_margin_m(np.array([0.01]), 0.0), [0.0])
+    with pytest.raises(InputSignalError, match="factor"):
+        window_margin_m(np.array([0.01]), -1.0)
+    with pytest.raises(InputSignalError, match="finite"):
+        window_margin_m(np.array([np.nan]))
 
 
 def test_narrow_weights_cut_fewer_segments_and_are_not_an_edge():

@@ -57,6 +57,12 @@ class ProcessOptions(BaseModel):
         description="adaptive weighting: offset segments whose weight is below this fraction "
         "of the centre's are not cut (fewer separations) [-]",
     )
+    window_margin_factor: float = Field(
+        1.0, ge=0, le=10,
+        description="adaptive weighting: each segment is shortened at both ends by this "
+        "times the centre's position uncertainty, to stay on the sleeper (0: the whole "
+        "d / v; at most d / 4 a side) [-]",
+    )
     body_correction: Literal["auto", "on", "off"] = Field(
         "auto",
         description="subtract the integrated /ldv/body_acceleration from the LDV velocity "

@@ -12,7 +12,8 @@
    :mod:`railldv.processing.centres`); with one, that detection also runs as a
    check and its agreement with the camera is reported;
 3. **speed** per sleeper from successive centres (uniform spacing d_s);
-4. **segment plan**: Gaussian-weighted offset segments of d / v per sleeper
+4. **segment plan**: Gaussian-weighted offset segments of d / v (adaptive: shortened
+   by the uncertainty) per sleeper
    (Section 5.3, Fig. 12) whose width follows each centre's position uncertainty
    (clock fit, camera jitter, speed: :mod:`railldv.processing.uncertainty`;
    ``weighting = "adaptive"``, the default), with the paper's fixed width
@@ -72,7 +73,7 @@ from railldv.processing.summary import (
     TracksideSummary,
 )
 from railldv.processing.sync import ClockSync
-from railldv.processing.uncertainty import adaptive_sigma_m, recording_centre_uncertainty
+from railldv.processing.uncertainty import adaptive_plan_arguments, recording_centre_uncertainty
 from railldv.recording import Recording
 from railldv.units import KMH_PER_MS
 
@@ -184,16 +185,14 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     # camera-free centres, like the encoder's, are on the LDV clock: no clock map
     jitter, position_sigma = recording_centre_uncertainty(
         rec, sync, centres, speeds, lab or sync is None)
-    adaptive = options.weighting == "adaptive"
     plan = plan_segments(
         centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
         sleeper_width_m=rec.track.sleeper_width_m, sleeper_spacing_m=spacing,
         n_offsets=options.offsets, neighbour_ratio=options.neighbour_ratio,
         min_samples=max(DEFAULT_MIN_SAMPLES, minimum_length(config.separation)),
-        weight_sigma_m=adaptive_sigma_m(
-            position_sigma, gaussian_sigma_m(spacing, options.neighbour_ratio),
-            options.uncertainty_factor) if adaptive else None,
-        min_relative_weight=options.min_relative_weight if adaptive else 0.0)
+        **(adaptive_plan_arguments(position_sigma, gaussian_sigma_m(
+            spacing, options.neighbour_ratio), options)
+           if options.weighting == "adaptive" else {}))
     near = (np.zeros(len(centres), bool)
             if lab or rec.ldv_reference_times_s is None else
             near_reference_mask(centres, speeds, rec.ldv_reference_times_s, spacing))

@@ -16,7 +16,10 @@ Gaussian width is set so the weight function at a neighbouring sleeper centre
 given instead (``weight_sigma_m``, the adaptive weighting of
 :mod:`railldv.processing.uncertainty`); segments whose weight function is below
 ``min_relative_weight`` of its peak are then not cut at all. Weights are
-normalised to sum to 1 over the segments that lie inside the record.
+normalised to sum to 1 over the segments that lie inside the record. A margin per
+sleeper (``window_margin_m``, the adaptive weighting's measured uncertainty) shortens
+every segment at both ends, so that its samples stay on the sleeper although the
+centre is not known exactly.
 
 Everything is a pure function on arrays: the processing pipeline reads each
 sleeper's samples (:func:`iter_sleeper_segments`), runs the separation on each
@@ -103,7 +106,7 @@ class SegmentPlan:
     stop: np.ndarray
     valid: np.ndarray
     weights: np.ndarray
-    segment_duration_s: np.ndarray  # (n_sleepers,), d / v
+    segment_duration_s: np.ndarray  # (n_sleepers,), (d - 2 margin) / v
     short: np.ndarray  # (n_sleepers,) segments below min_samples
     fs_hz: float
     weight_sigma_m: np.ndarray  # (n_sleepers,) width of the Gaussian weights (0: centre)
@@ -146,7 +149,8 @@ def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: 
                   t0_s: float = 0.0, n_offsets: int = 9, neighbour_ratio: float = 0.01,
                   min_samples: int = DEFAULT_MIN_SAMPLES,
                   weight_sigma_m: np.ndarray | float | None = None,
-                  min_relative_weight: float = 0.0) -> SegmentPlan:
+                  min_relative_weight: float = 0.0,
+                  window_margin_m: np.ndarray | float | None = None) -> SegmentPlan:
     """Overlapping segments at offsets around each sleeper centre, with Gaussian weights.
 
     Parameters
@@ -171,6 +175,11 @@ def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: 
         weight on the centre segment.
     min_relative_weight
         Segments whose weight function is below this fraction of its peak are not cut.
+    window_margin_m
+        Per sleeper (or one for all) [m]: each segment is shortened by this much at both
+        ends, to ``(d - 2 margin) / v``, so that it stays on the sleeper when the centre is
+        off by up to the margin; at most ``d / 4`` (the window keeps half the sleeper).
+        None or 0: the whole crossing, ``d / v`` (Eq. 6).
     """
     centres = np.asarray(centre_times_s, float)
     speeds = np.asarray(speeds_m_s, float)
@@ -183,7 +192,7 @@ def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: 
     fs = check_positive("fs_hz", fs_hz)
     width = check_positive("sleeper_width_m", sleeper_width_m)
     offsets = segment_offsets_m(sleeper_spacing_m, n_offsets)
-    duration = width / speeds
+    duration = (width - 2.0 * _margins_m(window_margin_m, centres.shape, width)) / speeds
     length = np.maximum(np.rint(duration * fs).astype(np.int64), 1)
     mid = centres[:, None] + offsets[None, :] / speeds[:, None]
     # The window holds the sample instants with the spot on the sleeper (Eq. 6): their
@@ -208,6 +217,17 @@ def plan_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *, fs_hz: 
     weights = np.divide(raw, total, out=np.zeros_like(raw), where=total > 0)
     return SegmentPlan(centres, speeds, offsets, start, stop, valid, weights, duration,
                        short, fs, sigma, wanted)
+
+
+def _margins_m(window_margin_m: np.ndarray | float | None, shape: tuple[int, ...],
+               width_m: float) -> np.ndarray:
+    """The window margins, validated and capped at a quarter of the sleeper width."""
+    if window_margin_m is None:
+        return np.zeros(shape)
+    margin = np.broadcast_to(np.asarray(window_margin_m, float), shape)
+    if not np.all(np.isfinite(margin) & (margin >= 0)):
+        raise InputSignalError("window_margin_m must be finite and >= 0")
+    return np.minimum(margin, width_m / 4.0)
 
 
 def plan_centre_segments(centre_times_s: np.ndarray, speeds_m_s: np.ndarray, *,

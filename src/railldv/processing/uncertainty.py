@@ -23,11 +23,19 @@ the paper's width like two independent precisions,
 ``sigma_w = (1 / (factor sigma_x)^2 + 1 / sigma_paper^2)^(-1/2)``: it tends to 0
 (the centre segment alone) when the centre is known well and to the paper's
 width when it is not.
+
+The segments are also shortened by a margin ``factor_w * sigma_x`` at both ends
+(:func:`window_margin_m`): a full-width window ``d / v`` placed ``e`` off the true
+centre holds ``|e|`` of ballast, a window shortened by the margin stays on the
+sleeper for ``|e| <= margin`` and sees the same surface in the middle of the
+sleeper. Measured (``tools/eval_weighting.py``, training seeds) this beat both
+the full window and several shorter windows averaged over the surely-on span.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -119,3 +127,27 @@ def recording_centre_uncertainty(rec: Recording, sync: ClockSync, centres: np.nd
                                    rec.camera_sleeper_times_s,
                                    drift_fitted=sync.method == "offset+drift")
     return jitter, centre_position_sigma_m(speeds, sync_sigma, jitter)
+
+
+def window_margin_m(position_sigma_m: np.ndarray, factor: float = 1.0) -> np.ndarray:
+    """Margin cut off both ends of each segment, ``factor * sigma_x`` [m] (0: Eq. 6's d)."""
+    if not factor >= 0:
+        raise InputSignalError("the window margin factor must be >= 0")
+    sigma = np.asarray(position_sigma_m, float)
+    if np.any(~np.isfinite(sigma) | (sigma < 0)):
+        raise InputSignalError("position uncertainties must be finite and >= 0")
+    return factor * sigma
+
+
+def adaptive_plan_arguments(position_sigma_m: np.ndarray, paper_sigma_m: float,
+                            options: Any) -> dict[str, Any]:
+    """The adaptive weighting's arguments of :func:`~railldv.processing.plan_segments`.
+
+    ``options``: a :class:`~railldv.processing.options.ProcessOptions` (its
+    ``uncertainty_factor``, ``min_relative_weight`` and ``window_margin_factor``).
+    """
+    return {"weight_sigma_m": adaptive_sigma_m(position_sigma_m, paper_sigma_m,
+                                               options.uncertainty_factor),
+            "min_relative_weight": options.min_relative_weight,
+            "window_margin_m": window_margin_m(position_sigma_m,
+                                               options.window_margin_factor)}
