@@ -9,8 +9,9 @@ minus ``/truth/snr_db_surface`` (Eq. 13 over the samples where the spot is on it
 and minus ``/truth/snr_db_surface_band`` (the same with the true vibration band-passed
 to the separation's [f_L, f_H], the part of the motion the method calls vibration).
 
-Seeds 1-2 choose ``uncertainty_factor`` (``--tune``); seeds 11-13 are held out and are
-the only ones reported. Everything is cached under ``--cache`` (JSON per processed run).
+Seeds 1-2 choose ``uncertainty_factor`` (``--tune``; ``window_margin_factor`` was chosen
+on them with ``tools/eval_windows.py``, ``--margin-factor`` sets it); seeds 11-13 are held
+out and are the only ones reported. Everything is cached under ``--cache`` (JSON per processed run).
 
     PYTHONPATH=src python tools/eval_weighting.py --cache /tmp/i15-eval [--tune]
 """
