@@ -67,11 +67,11 @@ def test_ldv_vibration_correlates_with_trackside_velocity(lab):
     assert list(side["trackside_column"]) == [0, 1, 2]
     # Centre segment, on the sleeper (Fig. 8): measured 0.92-0.97 with seed 0.
     assert (side["correlation"] > 0.85).all()
-    # RMS ratio measured 1.13, 1.39, 1.01 (1.14, 1.23, 1.03 with the whole d / v window:
-    # the adaptive margin, 0.05 mm a side here, moves the second sleeper's x2 by 13 %; the
-    # separation on these 40 mm segments is that sensitive to its window's edges).
+    # RMS ratio measured 1.13, 1.23, 1.02 (the whole d / v window, the default; with
+    # process.window_margin_factor = 1, 0.05 mm a side here, the second sleeper reads 1.39:
+    # the separation on these 40 mm segments is that sensitive to its window's edges).
     ratio = side["rms_vibration_centre"] / side["rms_trackside_velocity"]
-    assert ((ratio > 0.75) & (ratio < 1.45)).all()
+    assert ((ratio > 0.75) & (ratio < 1.3)).all()
     # The encoder places the spot to a fraction of a millimetre: the adaptive weighting
     # (default) keeps the centre segment alone, so its weighted correlation is the centre's.
     assert (result.sleepers["weight_width_m"] < 1e-3).all()

@@ -65,19 +65,19 @@ def test_pipeline_on_the_simulated_recording(synth):
     assert np.max(np.abs(result.sync.camera_to_ldv(cam) - true_map)) < 1e-3
     assert result.summary.body_correction.used is True
     # The default (adaptive) weighting measures the sleeper's surface: its noise follows
-    # the surface truth sleeper by sleeper (measured rho 0.996), its vibration much less
-    # (0.43; 0.60 with the whole d / v window, 0.71 the paper's weighting): at this SNR the
-    # vibration x2 of a sleeper is mostly the speckle noise left in 80-300 Hz, and which
-    # of it a window holds changes with a few millimetres of window.
+    # the surface truth sleeper by sleeper (measured rho 0.96), its vibration less (0.61;
+    # 0.43 with process.window_margin_factor = 1): at this SNR the vibration x2 of a sleeper
+    # is mostly the speckle noise left in 80-300 Hz, and which of it a window holds changes
+    # with a few millimetres of window.
     assert spearmanr(frame["rms_noise_m_s"], truth["rms_noise_surface"]).statistic > 0.9
-    assert spearmanr(frame["rms_vibration_m_s"], truth["rms_vibration_surface"]).statistic > 0.3
+    assert spearmanr(frame["rms_vibration_m_s"], truth["rms_vibration_surface"]).statistic > 0.5
     # The true SNR on the surface is -15 to -11 dB here (the simulated sleeper moves ~1 mm/s
-    # under 4-7 mm/s of speckle noise); the estimate reads 2.1 dB lower (3.1 dB with the
-    # whole window), the motion outside [f_L, f_H] (docs/processing.md, "Measured: SNR
-    # error against the sleeper-surface truth"). The paper's weighting reads another
-    # 2.5 dB lower: its outer segments are on the ballast.
+    # under 4-7 mm/s of speckle noise); the estimate reads 3.3 dB lower, the motion outside
+    # [f_L, f_H] (docs/processing.md, "Measured: SNR error against the sleeper-surface
+    # truth"). The paper's weighting reads another 1.4 dB lower: its outer segments are
+    # on the ballast.
     error = np.median(frame["snr_db"] - truth["snr_db_surface"])
-    assert -4.0 < error < -1.0
+    assert -5.0 < error < -2.0
     paper = process_recording(path, "ballasted", weighting="paper").sleepers
     assert np.median(paper["snr_db"] - truth["snr_db_surface"]) < error - 0.5
     # The camera-free check (track-dynamics recording: an independent generator) agrees.

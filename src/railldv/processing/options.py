@@ -58,7 +58,7 @@ class ProcessOptions(BaseModel):
         "of the centre's are not cut (fewer separations) [-]",
     )
     window_margin_factor: float = Field(
-        1.0, ge=0, le=10,
+        0.0, ge=0, le=10,
         description="adaptive weighting: each segment is shortened at both ends by this "
         "times the centre's position uncertainty, to stay on the sleeper (0: the whole "
         "d / v; at most d / 4 a side) [-]",
