@@ -109,10 +109,13 @@ def test_adaptive_weighting_measures_the_sleeper_surface(field_adaptive, field):
     # 0.2 ms of jitter is 0.3-1.7 mm of track: the weights collapse onto the centre ...
     assert (frame["weight_width_m"] < 0.01).all() and (frame["n_segments"] == 1).all()
     assert field_adaptive.summary.weighting == "adaptive"
-    # ... and each segment is shortened by the uncertainty at both ends: (d - 2 sigma) / v
+    # ... and each segment is the crossing shortened by f sigma at both ends, (d - 2 f sigma)
+    # / v, with f = process.window_margin_factor (0 by default: the whole d / v)
     speed = frame["speed_kmh"] / 3.6
-    np.testing.assert_allclose(frame["segment_duration_s"] * speed,
-                               rec.track.sleeper_width_m - 2 * frame["position_uncertainty_m"])
+    margin_factor = field_adaptive.options.window_margin_factor
+    np.testing.assert_allclose(
+        frame["segment_duration_s"] * speed,
+        rec.track.sleeper_width_m - 2 * margin_factor * frame["position_uncertainty_m"])
     # ... so the SNR is the sleeper's, not an average with the ballast (paper's weights).
     adaptive_error = np.median(np.abs(frame["snr_db"] - truth))
     paper_error = np.median(np.abs(paper.sleepers["snr_db"] - truth))
