@@ -60,8 +60,9 @@ print(json.dumps({"hwm_kib": hwm_kib(), "rows": len(flags),
                   "no_result": int(((flags & 32) != 0).sum())}))
 """
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/status").is_file(),
-                                reason="needs /proc (Linux)")
+pytestmark = [pytest.mark.long,
+              pytest.mark.skipif(not Path("/proc/self/status").is_file(),
+                                 reason="needs /proc (Linux)")]
 
 
 def _many_sleepers(folder: Path, n: int) -> Path:

@@ -103,6 +103,7 @@ def test_sigkill_of_the_main_process_then_rerun_equals_a_clean_run(recordings, c
     _assert_same_as_clean(tmp_path / "railldv.duckdb", clean)
 
 
+@pytest.mark.long
 def test_a_worker_killed_once_is_replaced_and_the_batch_completes(recordings, clean,
                                                                   tmp_path, monkeypatch):
     from railldv.runs import checkpoint
@@ -116,6 +117,7 @@ def test_a_worker_killed_once_is_replaced_and_the_batch_completes(recordings, cl
     _assert_same_as_clean(tmp_path / "railldv.duckdb", clean)
 
 
+@pytest.mark.long
 def test_worker_deaths_beyond_the_retries_are_reported_and_a_rerun_completes(
         recordings, clean, tmp_path, monkeypatch):
     from railldv.runs import checkpoint

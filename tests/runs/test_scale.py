@@ -65,6 +65,7 @@ def _peak_kib(mode: str, path: Path, out: Path) -> int:
     return json.loads(proc.stdout.strip().splitlines()[-1])["hwm_kib"]
 
 
+@pytest.mark.long
 @pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="needs /proc (Linux)")
 def test_peak_memory_does_not_grow_with_recording_length(long_pair, tmp_path):
     with h5py.File(long_pair[1], "r") as f:
