@@ -61,9 +61,21 @@ class TransferEstimate:
         return 20.0 / np.log(10.0) * eps
 
 
+def _welch_kwargs(fs_hz: float, nperseg: int) -> dict:
+    """Hann segments, half overlapping, each segment's mean removed."""
+    return {"fs": fs_hz, "window": "hann", "nperseg": nperseg, "noverlap": nperseg // 2,
+            "detrend": "constant"}
+
+
+def _n_segments(n_samples: int, nperseg: int) -> int:
+    """Half-overlapping segments of ``nperseg`` in ``n_samples``."""
+    return 1 + (n_samples - nperseg) // (nperseg - nperseg // 2)
+
+
 def h1_transfer(response: np.ndarray, force: np.ndarray, fs_hz: float,
-                nperseg: int) -> TransferEstimate:
-    """H1 estimate of the transfer from ``force`` to ``response`` (same samples)."""
+                nperseg: int, *, response_psd: np.ndarray | None = None) -> TransferEstimate:
+    """H1 estimate of the transfer from ``force`` to ``response`` (same samples);
+    ``response_psd`` is the response's Welch PSD with these settings, when already known."""
     x = np.asarray(response, float)
     f = np.asarray(force, float)
     if x.shape != f.shape or x.ndim != 1:
@@ -71,16 +83,14 @@ def h1_transfer(response: np.ndarray, force: np.ndarray, fs_hz: float,
                                     "and of one length")
     if not 8 <= nperseg <= x.size:
         raise InvalidParameterError(f"nperseg must lie in 8..{x.size}, got {nperseg}")
-    kw = {"fs": fs_hz, "window": "hann", "nperseg": nperseg, "noverlap": nperseg // 2,
-          "detrend": "constant"}
+    kw = _welch_kwargs(fs_hz, nperseg)
     freq, s_ff = welch(f, **kw)
-    _, s_xx = welch(x, **kw)
+    s_xx = welch(x, **kw)[1] if response_psd is None else response_psd
     _, s_fx = csd(f, x, **kw)  # scipy: E[conj(F) X]
     with np.errstate(divide="ignore", invalid="ignore"):
         h1 = s_fx / s_ff
         coherence = np.clip(np.abs(s_fx) ** 2 / (s_ff * s_xx), 0.0, 1.0)
-    n_segments = 1 + (x.size - nperseg) // (nperseg - nperseg // 2)
-    return TransferEstimate(freq, h1, coherence, int(n_segments))
+    return TransferEstimate(freq, h1, coherence, _n_segments(x.size, nperseg))
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,8 +128,8 @@ def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: floa
     out = {k: np.full((n, n_bands), np.nan) for k in ("ldv", "level", "coh", "sigma")}
     n_seg = np.zeros(n, np.int64)
     nperseg = segment_samples(fs_hz, edges[0])
-    kw = {"fs": fs_hz, "window": "hann", "nperseg": nperseg, "noverlap": nperseg // 2,
-          "detrend": "constant"}
+    kw = _welch_kwargs(fs_hz, nperseg)
+    bands: list[np.ndarray] | None = None  # the same bins for every sleeper (one nperseg)
     total = int(velocity.shape[0])
     for i, (tc, v) in enumerate(zip(centre_times_s, speeds_m_s, strict=True)):
         if not (np.isfinite(tc) and np.isfinite(v) and v > 0):
@@ -131,14 +141,15 @@ def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: floa
             continue
         x = np.asarray(velocity[a:b], float)
         freq, s_xx = welch(x, **kw)
-        bands = [(freq >= lo) & (freq <= hi) for lo, hi in itertools.pairwise(edges)]
+        if bands is None:
+            bands = [(freq >= lo) & (freq <= hi) for lo, hi in itertools.pairwise(edges)]
         with np.errstate(divide="ignore"):
             out["ldv"][i] = [10.0 * np.log10(s_xx[m].mean()) if m.any() else np.nan
                              for m in bands]
-        n_seg[i] = 1 + (b - a - nperseg) // (nperseg - nperseg // 2)
+        n_seg[i] = _n_segments(b - a, nperseg)
         if force is not None:
-            _band_transfer(h1_transfer(x, np.asarray(force[a:b]), fs_hz, nperseg), bands,
-                           out, i)
+            est = h1_transfer(x, np.asarray(force[a:b]), fs_hz, nperseg, response_psd=s_xx)
+            _band_transfer(est, bands, out, i)
     return SleeperTransfer(edges, out["ldv"], out["level"], out["coh"], out["sigma"], n_seg)
 
 
