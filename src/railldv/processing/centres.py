@@ -98,12 +98,26 @@ def _detect(rec: Recording) -> tuple[SleeperPassages | None, str | None, float]:
 def _matched_confidence(centres: np.ndarray, speeds: np.ndarray,
                         found: SleeperPassages) -> np.ndarray:
     """Confidence of the LDV passage within a quarter pitch of each centre (else NaN)."""
-    t = found.centre_times_s
-    right = np.searchsorted(t, centres).clip(1, len(t) - 1)
-    nearest = np.where(np.abs(t[right - 1] - centres) <= np.abs(t[right] - centres),
-                       right - 1, right)
-    close = np.abs(t[nearest] - centres) <= 0.25 * np.gradient(centres)
+    nearest, distance_s = _nearest(found.centre_times_s, centres)
+    close = distance_s <= 0.25 * np.gradient(centres)
     return np.where(close, found.confidence[nearest], np.nan)
+
+
+def _nearest(t: np.ndarray, wanted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index in the increasing ``t`` nearest to each of ``wanted``, and the distance [s]."""
+    right = np.searchsorted(t, wanted).clip(1, len(t) - 1)
+    nearest = np.where(np.abs(t[right - 1] - wanted) <= np.abs(t[right] - wanted),
+                       right - 1, right)
+    return nearest, np.abs(t[nearest] - wanted)
+
+
+def _camera_centres(rec: Recording) -> tuple[np.ndarray, ClockSync, str | None, bool]:
+    """The camera's (or encoder's) sleeper centres on the LDV clock, the clock sync, its
+    warning, and whether the recording is a lab (encoder) one."""
+    lab = rec.camera_source == "encoder" and rec.encoder is not None
+    sync, sync_warning = camera_sync(rec)
+    centres = lab_centre_times(rec) if lab else sync.camera_to_ldv(rec.camera_sleeper_times_s)
+    return centres, sync, sync_warning, lab
 
 
 def sleeper_centres(rec: Recording, path: Path, options: ProcessOptions) -> SleeperCentres:
@@ -128,9 +142,7 @@ def sleeper_centres(rec: Recording, path: Path, options: ProcessOptions) -> Slee
             raise RecordingError(f"{path}: camera-free mode: {message}")
         return SleeperCentres("ldv", found.centre_times_s, found.speeds_m_s, None, None,
                               found, None, None, found.confidence, seconds)
-    lab = rec.camera_source == "encoder" and rec.encoder is not None
-    sync, sync_warning = camera_sync(rec)
-    centres = lab_centre_times(rec) if lab else sync.camera_to_ldv(rec.camera_sleeper_times_s)
+    centres, sync, sync_warning, lab = _camera_centres(rec)
     if np.any(np.diff(centres) <= 0):
         raise RecordingError(f"{path}: sleeper centre times do not increase in the LDV clock")
     speeds = sleeper_speeds_m_s(centres, spacing)
@@ -168,18 +180,13 @@ def trackside_rows(rec: Recording, centres: SleeperCentres
                     "/trackside/sleeper_indices count the camera's sleepers and the recording "
                     "has no camera to tie them to the sleepers found in the LDV signal")
     else:
-        encoder = rec.camera_source == "encoder" and rec.encoder is not None
-        camera = (lab_centre_times(rec) if encoder else
-                  camera_sync(rec)[0].camera_to_ldv(rec.camera_sleeper_times_s))
+        camera = _camera_centres(rec)[0]
         inside = (indices >= 0) & (indices < camera.size)
         wanted = camera[indices.clip(0, camera.size - 1)]
-        t = centres.centre_times_s
-        right = np.searchsorted(t, wanted).clip(1, len(t) - 1)
-        nearest = np.where(np.abs(t[right - 1] - wanted) <= np.abs(t[right] - wanted),
-                           right - 1, right)
+        nearest, distance_s = _nearest(centres.centre_times_s, wanted)
         pitch_s = rec.track.sleeper_spacing_m / centres.speeds_m_s[nearest]
-        close = np.abs(t[nearest] - wanted) <= 0.25 * pitch_s
-        rows, n_rows = np.where(inside & close, nearest, -1), len(t)
+        close = distance_s <= 0.25 * pitch_s
+        rows, n_rows = np.where(inside & close, nearest, -1), len(centres.centre_times_s)
     out: dict[int, list[int]] = {}
     for column, row in enumerate(rows):
         if 0 <= row < n_rows:
