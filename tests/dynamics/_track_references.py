@@ -2,10 +2,10 @@
 
 - the continuous two-layer Euler-Bernoulli track (textbook closed form: a beam on
   a pad layer, a distributed sleeper mass and a ballast layer, all smeared over d_s);
-- a discretely supported Euler-Bernoulli rail of exact beam elements (the dynamic
-  stiffness of a beam segment) with the supports' exact dynamic stiffness at every
-  sleeper; over hundreds of bays it stands for the infinite rail (its ends' reflections
-  are damped out).
+- a discretely supported rail of exact beam elements (the dynamic stiffness of an
+  Euler-Bernoulli or a Timoshenko segment) with the supports' exact dynamic stiffness at
+  every sleeper; over hundreds of bays it stands for the infinite rail (its ends'
+  reflections are damped out).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg import expm, solve_banded
 
 
 def continuous_receptance(config, f_hz):
@@ -51,20 +51,53 @@ def beam_element(ei, m, length, omega):
     return force @ np.linalg.inv(disp)
 
 
+def timoshenko_element(ei, m, kga, rho_i, length, omega):
+    """Exact dynamic stiffness of a Timoshenko segment on (w1, psi1, w2, psi2).
+
+    The state y = (w, psi, M, Q), M = EI psi', Q = kGA (w' - psi), obeys y' = A y
+    (Q' = -m omega^2 w, M' = -Q - rho I omega^2 psi, the harmonic Timoshenko equations),
+    so y(L) = expm(A L) y(0); the end forces follow from the end displacements through
+    the transfer matrix's blocks. Nodal (force, moment) are -(Q, M) at the left end and
+    +(Q, M) at the right (the Euler-Bernoulli element's convention: checked in the tests).
+    """
+    a = np.zeros((4, 4), complex)
+    a[0, 1], a[0, 3] = 1.0, 1.0 / kga
+    a[1, 2] = 1.0 / ei
+    a[2, 1], a[2, 3] = -rho_i * omega**2, -1.0
+    a[3, 0] = -m * omega**2
+    t = expm(a * length)
+    t11, t12, t21, t22 = t[:2, :2], t[:2, 2:], t[2:, :2], t[2:, 2:]
+    inv12 = np.linalg.inv(t12)
+    left = np.hstack([-inv12 @ t11, inv12])  # (M, Q) at x = 0
+    right = np.hstack([t21 - t22 @ inv12 @ t11, t22 @ inv12])  # (M, Q) at x = L
+    return np.vstack([-left[::-1], right[::-1]])
+
+
+def rail_element(rail, length, omega):
+    """The exact element of the configured beam theory."""
+    ei, m = rail.bending_stiffness_n_m2, rail.mass_per_length_kg_per_m
+    if rail.beam_theory == "timoshenko":
+        kga = rail.shear_coefficient * rail.shear_modulus_pa * m / rail.density_kg_per_m3
+        rho_i = rail.density_kg_per_m3 * rail.second_moment_of_area_m4
+        return timoshenko_element(ei, m, kga, rho_i, length, omega)
+    return beam_element(ei, m, length, omega)
+
+
 def discrete_rail_receptance(config, f_hz, n_bays, load_half_bays, response_half_bays):
     """Receptance of a pinned rail over ``n_bays`` (odd) sleepers, nodes every d_s / 2.
 
     Positions are in half bays from the middle sleeper (0: on it, 1: the next mid-bay).
+    The rail's elements follow ``config.rail.beam_theory``.
     """
     r, t = config.rail, config.track
-    ei, m, ds = r.bending_stiffness_n_m2, r.mass_per_length_kg_per_m, t.sleeper_spacing_m
+    ds = t.sleeper_spacing_m
     n_nodes = 2 * n_bays + 1  # node j at x = j d_s / 2: sleepers at odd j
     n_dof = 2 * n_nodes
     centre = n_bays
     out = np.empty((len(f_hz), len(response_half_bays)), complex)
     for i, f in enumerate(f_hz):
         omega = 2 * np.pi * f
-        ke = beam_element(ei, m, ds / 2, omega)
+        ke = rail_element(r, ds / 2, omega)
         kr = t.rail_pad_stiffness_n_per_m + 1j * omega * t.rail_pad_damping_n_s_per_m
         below = (t.sleeper_pad_stiffness_n_per_m + 1j * omega * t.sleeper_pad_damping_n_s_per_m
                  - omega**2 * t.sleeper_mass_kg)
