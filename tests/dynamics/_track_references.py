@@ -103,10 +103,10 @@ def discrete_rail_receptance(config, f_hz, n_bays, load_half_bays, response_half
                  - omega**2 * t.sleeper_mass_kg)
         k_support = kr * below / (kr + below)
         band = np.zeros((7, n_dof), complex)  # banded storage, 3 diagonals each side
-        for e in range(n_nodes - 1):
-            for a in range(4):
-                for b in range(4):
-                    band[3 + (2 * e + a) - (2 * e + b), 2 * e + b] += ke[a, b]
+        starts = 2 * np.arange(n_nodes - 1)  # every element is the same: add ke at each
+        for a in range(4):
+            for b in range(4):
+                np.add.at(band[3 + a - b], starts + b, ke[a, b])
         band[3, 2 * np.arange(1, n_nodes, 2)] += k_support
         for j in (0, n_nodes - 1):  # pinned ends: w = 0
             d = 2 * j
