@@ -42,8 +42,13 @@ WEIGHTINGS = ("adaptive", "paper", "centre")
 FACTORS = (0.5, 1.0, 2.0, 3.0)
 
 
-def _base(cache: Path, source: str, seed: int) -> Path:
-    path = cache / f"{source}-{seed}-base.h5"
+def _source_name(source: str, noise_scale: float) -> str:
+    """``field`` at the simulators' speckle level, ``field-n0.25`` at a quarter of it."""
+    return source if noise_scale == 1 else f"{source}-n{noise_scale:g}"
+
+
+def _base(cache: Path, source: str, seed: int, noise_scale: float = 1.0) -> Path:
+    path = cache / f"{_source_name(source, noise_scale)}-{seed}-base.h5"
     if path.exists():
         return path
     cfg = load_config("ballasted")
@@ -52,7 +57,9 @@ def _base(cache: Path, source: str, seed: int) -> Path:
 
         rec = synthetic_recording(cfg, SynthSpec(
             n_sleepers=N_SLEEPERS, speed_min_kmh=SPEEDS_KMH[0], speed_max_kmh=SPEEDS_KMH[1],
-            seed=seed, recording_id=f"{source}-{seed}"))
+            seed=seed, recording_id=f"{source}-{seed}", noise_scale=noise_scale))
+    elif noise_scale != 1:
+        raise SystemExit("--noise-scales applies to the field source only")
     else:
         from railldv.synthetic.simple import SimpleFieldSpec, simple_field_recording
 
@@ -127,20 +134,27 @@ def main() -> None:
                         help="adaptive: window margin / position uncertainty")
     parser.add_argument("--sources", default="field,simple")
     parser.add_argument("--weightings", default=",".join(WEIGHTINGS))
+    parser.add_argument("--jitters", default=",".join(f"{j:g}" for j in JITTERS_MS),
+                        help="camera jitter [ms], comma-separated")
+    parser.add_argument("--noise-scales", default="1",
+                        help="field: speckle noise times these (SynthSpec.noise_scale)")
     args = parser.parse_args()
     args.cache.mkdir(parents=True, exist_ok=True)
     seeds = TRAIN_SEEDS if args.tune else HELD_OUT_SEEDS
+    jitters = tuple(float(j) for j in args.jitters.split(","))
     rows = []
-    for source in args.sources.split(","):
+    for source, scale in [(s, float(k)) for s in args.sources.split(",")
+                          for k in args.noise_scales.split(",")]:
         paths = {}
         for seed in seeds:
-            base = _base(args.cache, source, seed)
-            for jitter in JITTERS_MS:
-                paths[seed, jitter] = _with_jitter(args.cache, base, source, seed, jitter)
+            base = _base(args.cache, source, seed, scale)
+            for jitter in jitters:
+                paths[seed, jitter] = _with_jitter(args.cache, base, _source_name(source, scale),
+                                                   seed, jitter)
         cases = ([("adaptive", f) for f in FACTORS] if args.tune else
                  [(w, args.factor) for w in args.weightings.split(",")])
         for weighting, factor in cases:
-            for jitter in JITTERS_MS:
+            for jitter in jitters:
                 runs = [_run(args.cache, paths[s, jitter], weighting, factor,
                              args.margin_factor) for s in seeds]
                 med, bias, rho = _stats(runs, "truth")
@@ -148,15 +162,17 @@ def main() -> None:
                 width = np.nanmedian(np.concatenate([r["weight_width_m"] for r in runs]))
                 nseg = np.mean(np.concatenate([r["n_segments"] for r in runs]))
                 jit = np.mean([r["camera_jitter_s"] for r in runs])
-                rows.append((source, weighting, factor, jitter, med, bias, rho, med_b, bias_b,
+                name = _source_name(source, scale)
+                rows.append((name, weighting, factor, jitter, med, bias, rho, med_b, bias_b,
                              rho_b, width, nseg, jit))
-                print(f"{source:6s} {weighting:8s} c={factor:<4g} J={jitter:<4g} ms  "
+                print(f"{name:6s} {weighting:8s} c={factor:<4g} J={jitter:<4g} ms  "
                       f"full band: median|err| {med:5.2f} dB bias {bias:+5.2f} dB rho_min "
                       f"{rho:.3f} | in band: median|err| {med_b:5.2f} dB bias {bias_b:+5.2f} "
                       f"dB rho_min {rho_b:.3f} | "
                       f"width {width * 1e3:5.1f} mm  segments {nseg:4.2f}  "
                       f"jitter est {jit * 1e3:.2f} ms", flush=True)
-    name = "tune" if args.tune else f"held-out-{args.sources}-{args.weightings}"
+    name = "tune" if args.tune else (f"held-out-{args.sources}-{args.weightings}"
+                                      f"-n{args.noise_scales}-j{args.jitters}")
     (args.cache / f"{name}.json").write_text(json.dumps(rows))
     if not math.isfinite(rows[0][4]):
         raise SystemExit("no result")

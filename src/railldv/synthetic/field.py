@@ -34,7 +34,9 @@ Ingredients, each from railldv's own models:
   more light than ballast, so the detector's signal level is higher and its
   dropouts (random phase steps, velocity spikes) rarer while the spot is on a
   sleeper (:mod:`railldv.speckle.surface`); the spikes are added to the noise and
-  the level is written as ``/ldv/signal_level`` (``signal_level``);
+  the level is written as ``/ldv/signal_level`` (``signal_level``); ``noise_scale``
+  multiplies the speckle noise and the spikes (1: the simulators' level; the true SNR
+  moves by exactly ``-20 log10(noise_scale)`` dB, a surface that returns more or less light);
 - **LDV body vibration**: sinusoids of 11, 47 and 135 Hz added to the LDV
   velocity, with two ``/ldv/body_acceleration`` columns reading their exact
   derivative plus sensor noise;
@@ -108,11 +110,16 @@ class SynthSpec:
     signal_level: bool = True
     camera: bool = True
     speed_profile: str = "smooth"  # or "ramp" (parts.speed_profile_m_s)
+    noise_scale: float = 1.0  # times the simulated speckle noise and spikes
+
 
     def check(self) -> None:
         if self.speed_profile not in ("smooth", "ramp"):
             raise InvalidParameterError(
                 f"speed_profile must be 'smooth' or 'ramp', got {self.speed_profile!r}")
+        if not (np.isfinite(self.noise_scale) and self.noise_scale > 0):
+            raise InvalidParameterError(
+                f"noise_scale must be finite and > 0, got {self.noise_scale}")
         if self.n_sleepers < 8:
             raise InvalidParameterError(f"n_sleepers must be >= 8, got {self.n_sleepers}")
         if not 0 < self.speed_min_kmh <= self.speed_max_kmh:
@@ -257,6 +264,7 @@ def synthetic_recording(config: RailLdvConfig, spec: SynthSpec | None = None, *,
                                      spec.scattering, spec.seed, "synth-recording")
         noise += surface.spikes_m_s
         level = surface.level if spec.signal_level else None
+    noise *= spec.noise_scale
     rec = _assemble(spec, config, rng, run, t, vib, noise, sim, nearest, templates, x)
     if level is not None:
         rec.signal_level = Channel(level, fs, LEVEL_UNITS)
@@ -310,7 +318,8 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
                      "reference_jitter_s": spec.reference_jitter_s, "seed": spec.seed,
                      "simulated_speeds_kmh": ", ".join(f"{v:g}" for v in sim),
                      "ballast_factor": spec.ballast_factor,
-                     "amplitude_scaling": spec.amplitude_scaling},
+                     "amplitude_scaling": spec.amplitude_scaling,
+                     "noise_scale": spec.noise_scale},
     )
     if spec.body_vibration:
         body_v, body_a = body_vibration(rng, t)
