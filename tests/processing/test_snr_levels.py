@@ -26,11 +26,11 @@ SCALE = 0.25
 def pair():
     cfg = load_config("ballasted")
     spec = SynthSpec(n_sleepers=10, speed_min_kmh=12.0, speed_max_kmh=24.0,
-                     n_simulated_speeds=2, seed=5, body_vibration=False)
+                     n_simulated_speeds=2, seed=5, body_vibration=False, truth_series=True)
     one = Execution(workers=1)
     base = synthetic_recording(cfg, spec, execution=one)
-    scaled = synthetic_recording(cfg, SynthSpec(**{**spec.__dict__, "noise_scale": SCALE}),
-                                 execution=one)
+    scaled = synthetic_recording(cfg, SynthSpec(**{**spec.__dict__, "noise_scale": SCALE,
+                                                    "truth_series": False}), execution=one)
     return base, scaled
 
 
@@ -63,6 +63,21 @@ def test_noise_scale_scales_the_recorded_noise_spikes_included(pair):
                       base.ldv_velocity.fs_hz)
     np.testing.assert_allclose(rms, base.truth["rms_noise"], rtol=1e-4)
     assert np.all(rms > 3 * np.asarray(base.truth["rms_vibration"]))
+
+
+@pytest.mark.slow
+def test_truth_series_are_the_recorded_signal_and_its_truth(pair):
+    base, _ = pair
+    vib, noise = (np.asarray(base.truth[k], float) for k in ("vibration_m_s", "noise_m_s"))
+    x = np.asarray(base.ldv_velocity.data, float)
+    np.testing.assert_allclose(vib + noise, x, atol=1e-6 * np.abs(x).max())
+    centre_t = np.asarray(base.truth["ldv_sleeper_times_s"])
+    centre_v = np.asarray(base.truth["speed_kmh"]) / KMH_PER_MS
+    d, fs = base.track.sleeper_width_m, base.ldv_velocity.fs_hz
+    np.testing.assert_allclose(segment_rms(noise, centre_t, centre_v, d, fs),
+                               base.truth["rms_noise"], rtol=1e-4)
+    np.testing.assert_allclose(segment_rms(vib, centre_t, centre_v, d, fs),
+                               base.truth["rms_vibration"], rtol=1e-4)
 
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf")])

@@ -52,7 +52,9 @@ the same combined over Section 5.3's nine offset segments (``*_weighted``), and
 over the samples where the spot is on the sleeper's surface (``*_surface``: the
 truth of "how well was this sleeper measured"). ``camera_jitter_s`` and
 ``reference_jitter_s`` set the clock jitter; ``chainage_start_m`` and
-``direction`` place the run on the line (``/track`` attrs).
+``direction`` place the run on the line (``/track`` attrs). ``truth_series`` also keeps
+the true vibration and noise sample by sample (``/truth/vibration_m_s``, ``noise_m_s``,
+float32; what the SNR's error is made of, ``tools/decompose_snr.py``).
 """
 
 from __future__ import annotations
@@ -111,6 +113,8 @@ class SynthSpec:
     camera: bool = True
     speed_profile: str = "smooth"  # or "ramp" (parts.speed_profile_m_s)
     noise_scale: float = 1.0  # times the simulated speckle noise and spikes
+    #: also write the true vibration and noise series (/truth/vibration_m_s, noise_m_s)
+    truth_series: bool = False
 
 
     def check(self) -> None:
@@ -300,6 +304,8 @@ def _assemble(spec: SynthSpec, config: RailLdvConfig, rng: np.random.Generator, 
                          reference_jitter_s=spec.reference_jitter_s)
     truth = sleeper_truth(vib, noise, centre_t, centre_v, d_s, d, fs)
     truth.update(surface_truth(vib, noise, x, spec.n_sleepers, d_s, d, config.separation, fs))
+    if spec.truth_series:
+        truth.update(vibration_m_s=vib.astype(np.float32), noise_m_s=noise.astype(np.float32))
     ldv = vib + noise
     rec = Recording(
         recording_id=spec.recording_id or f"synth-{spec.seed}",
