@@ -84,3 +84,20 @@ def test_truth_series_are_the_recorded_signal_and_its_truth(pair):
 def test_noise_scale_must_be_positive_and_finite(bad):
     with pytest.raises(InvalidParameterError, match="noise_scale"):
         SynthSpec(noise_scale=bad).check()
+
+
+def test_cli_rejects_a_noise_scale_of_zero_in_one_line(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path / "x.h5"
+    src = str(Path(__file__).resolve().parents[2] / "src")  # this checkout's railldv
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    bad = subprocess.run([sys.executable, "-m", "railldv", "synth-recording", "--out", str(out),
+                          "--noise-scale", "0"], capture_output=True, text=True, timeout=300,
+                         env=env)
+    assert bad.returncode == 2, bad.stderr
+    assert "noise_scale must be finite and > 0" in bad.stderr
+    assert "Traceback" not in bad.stderr and not out.exists()

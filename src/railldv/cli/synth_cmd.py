@@ -83,6 +83,9 @@ def synth_recording(
         "dropouts): the speckle noise alone.")] = False,
     no_signal_level: Annotated[bool, typer.Option(
         "--no-signal-level", help="Do not write /ldv/signal_level.")] = False,
+    noise_scale: Annotated[float, typer.Option(
+        "--noise-scale", help="Speckle noise (and its spikes) times this: the true SNR moves "
+        "by -20 log10 of it \\[dB].")] = 1.0,
     workers: WorkersOption = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output.")] = False,
 ) -> None:
@@ -105,7 +108,7 @@ def synth_recording(
                      chainage_start_m=chainage_start_m, direction=direction,
                      camera=not no_camera, speed_profile=profile,
                      scattering=None if no_scattering else SurfaceScattering(),
-                     signal_level=not no_signal_level)
+                     signal_level=not no_signal_level, noise_scale=noise_scale)
     spec.check()
     execution = execution_from(workers)
     with work_bar("simulating track and speckle", None) as update:
