@@ -16,7 +16,8 @@ surface truth splits exactly into
 and the pipeline's own estimate (weighting, clock sync and speeds at camera jitter J) minus
 the true-centre one is (e) alignment. Against the in-band truth (a) drops out. ``oracle``
 subtracts the exact in-band noise power, P_x2 - P_leak with leak = x2 - v_b: what any
-estimator that removes the noise power left in x2 could at best reach.
+estimator that removes the noise power left in x2 could at best reach; ``flat correction``
+subtracts x1's power density in [f_H, 2 f_H] taken flat over [f_L, f_H].
 
 Speckle levels: the recording's noise times k (``--noise-scales``), x + (k - 1) n, which is
 ``SynthSpec.noise_scale = k`` (tests/processing/test_snr_levels.py). Seeds 1-2 are the
@@ -40,7 +41,7 @@ from railldv.io import write_recording
 from railldv.processing.blocks import RecordingReader
 from railldv.processing.segmentation import plan_centre_segments
 from railldv.separation import separate
-from railldv.separation.filters import split_bands
+from railldv.separation.filters import band_pass, split_bands
 from railldv.units import KMH_PER_MS
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -74,8 +75,10 @@ def _segment_powers(reader: RecordingReader, a: int, b: int, vib: np.ndarray,
     sep = separate(x0, fs, sep_params)
     vb, _ = split_bands(v, fs, sep_params.f_low_hz, sep_params.f_high_hz,
                         sep_params.filter_order)
+    above = band_pass(sep.imputed, fs, sep_params.f_high_hz, 2 * sep_params.f_high_hz,
+                      sep_params.filter_order)
     return {"x2": _ms(sep.vibration), "xi": _ms(sep.noise), "v": _ms(v), "vb": _ms(vb),
-            "n": k * k * _ms(n), "leak": _ms(sep.vibration - vb)}
+            "n": k * k * _ms(n), "leak": _ms(sep.vibration - vb), "above": _ms(above)}
 
 
 def decompose(path: Path, k: float) -> dict[str, np.ndarray]:
@@ -105,10 +108,13 @@ def decompose(path: Path, k: float) -> dict[str, np.ndarray]:
         return 10 * np.log10(a / b)
 
     oracle = p["x2"] - p["leak"]
+    f_lo, f_hi = sep_params.f_low_hz, sep_params.f_high_hz
+    flat = p["x2"] - p["above"] * (f_hi - f_lo) / f_hi  # x1's [f_H, 2 f_H] density, flat
     return {"a_definition": db(p["vb"], p["v"]), "b_speckle_in_x2": db(p["x2"], p["vb"]),
             "c_noise_estimate": db(p["n"], p["xi"]), "d_window": db(p["v"], p["n"]) - surface,
             "estimate_db": db(p["x2"], p["xi"]),
             "oracle_db": np.where(oracle > 0, db(np.maximum(oracle, 1e-300), p["xi"]), np.nan),
+            "flat_db": np.where(flat > 0, db(np.maximum(flat, 1e-300), p["xi"]), np.nan),
             "truth_db": surface, "truth_band_db": band, "speed_kmh": truth["speed_kmh"]}
 
 
@@ -129,12 +135,14 @@ def _line(label: str, parts: dict[str, np.ndarray]) -> str:
     full = parts["estimate_db"] - parts["truth_db"]
     band = parts["estimate_db"] - parts["truth_band_db"]
     oracle_band = parts["oracle_db"] - parts["truth_band_db"]
+    flat_full, flat_band = (parts["flat_db"] - parts[t] for t in ("truth_db", "truth_band_db"))
     cells = " ".join(med(parts[name]) for name in PARTS)
     return (f"{label:24s} true SNR {np.median(parts['truth_db']):+6.1f} "
             f"(band {np.median(parts['truth_band_db']):+6.1f}) dB | (a)-(d) {cells} | "
             f"error full {med(full)} (|{np.nanmedian(np.abs(full)):.2f}|) band {med(band)} "
             f"(|{np.nanmedian(np.abs(band)):.2f}|) | oracle band "
-            f"|{np.nanmedian(np.abs(oracle_band)):.2f}| | (e) J=1,4 ms "
+            f"|{np.nanmedian(np.abs(oracle_band)):.2f}| | flat correction full {med(flat_full)} "
+            f"band {med(flat_band)} | (e) J=1,4 ms "
             f"{med(parts['e_alignment_1ms'])} {med(parts['e_alignment_4ms'])}")
 
 
