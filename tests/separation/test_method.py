@@ -305,3 +305,18 @@ def test_any_orders_and_percentages_property(data, p, d, q, percent):
     # share P %: round-half-up of P N / 100, so within half a sample of it
     assert abs(sep.labelled.sum() - percent * n / 100) <= 0.5
     assert_separation_invariants(x, sep, FS_HZ, params)
+
+
+@pytest.mark.parametrize("d", [1, 2])
+@pytest.mark.parametrize("percent", [0.0, 10.0, 25.0, 33.4, 50.0, 55.0, 60.0])
+def test_minimum_length_leaves_a_run_to_start_the_imputation(d, percent):
+    # the worst labelling for Step 2: a constant segment, every R_d tied, so the first
+    # k samples are labelled; at the minimum length (and beyond) d unlabelled samples
+    # in a row remain and the separation succeeds
+    params = SeparationParams(ar_order=0, diff_order=d, ma_order=0, spike_percent=percent,
+                              method="paper")
+    for n in range(minimum_length(params), minimum_length(params) + 4):
+        sep = railldv.separate(np.zeros(n), FS_HZ, params)
+        assert np.isfinite(sep.vibration).all()
+        free = ~sep.labelled
+        assert any(free[i : i + d].all() for i in range(n - d + 1)), n

@@ -37,7 +37,7 @@ from railldv.config import SeparationParams
 from railldv.separation import arima, robust
 from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params
 from railldv.separation.filters import split_bands
-from railldv.separation.spikes import label_spikes
+from railldv.separation.spikes import label_spikes, spike_count
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,9 +87,21 @@ class Separation:
 
 
 def minimum_length(params: SeparationParams | None = None) -> int:
-    """Shortest accepted segment for ``params`` (130 samples with the defaults)."""
+    """Shortest accepted segment for ``params`` (129 samples with the defaults).
+
+    Besides the ARIMA fit's rows, Step 2 needs a run of d unlabelled samples to start
+    its Kalman filters. Step 1 labels whole Haar pairs (at most ceil(k / 2) of the
+    N // 2 pairs for k labels; ties go by index), so one pair left unlabelled is such a
+    run for d <= 2: a short segment with a large share P % (3 samples at P = 50 %)
+    would otherwise be accepted and then fail to impute.
+    """
     p = resolve_params(params)
-    return max(2, arima.minimum_length(p.ar_order, p.diff_order, p.ma_order))
+    n = max(2, arima.minimum_length(p.ar_order, p.diff_order, p.ma_order))
+    if p.diff_order == 0:
+        return n
+    while n // 2 - (spike_count(n, p.spike_percent) + 1) // 2 < 1:
+        n += 1
+    return n
 
 
 def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separation:
