@@ -72,3 +72,15 @@ def test_a_machine_format_keeps_the_row_note_off_standard_output(db):
 def test_an_unknown_format_is_refused(db):
     result = CliRunner().invoke(app, ["query", "SELECT 1", "--db", str(db), "--format", "xml"])
     assert result.exit_code != 0 and "--format 'xml'" in str(result.exception)
+
+
+def test_the_table_follows_the_terminal_width_at_call_time(db, monkeypatch):
+    # the shared console fixes its width when it is created (COLUMNS then, e.g. another
+    # test's or the shell's at import); the table must follow COLUMNS when it is printed
+    from rich.console import Console
+
+    import railldv.cli.query_cmd as query_cmd
+
+    monkeypatch.setattr(query_cmd, "console", Console(markup=False, width=60))
+    out = _run("SELECT * FROM recordings", "--db", str(db))
+    assert LONG_SOURCE in out

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Console
 from rich.table import Table
 
 from railldv.cli._common import console
@@ -20,28 +22,35 @@ def _cell(value: object) -> str:
     return "" if value is None else str(value)
 
 
+def _table_console() -> Console:
+    """A console as wide as the terminal is now (COLUMNS first): the shared console fixed
+    its width when it was created, perhaps in another environment."""
+    return Console(markup=False, width=shutil.get_terminal_size((console.width, 24)).columns)
+
+
 def _natural_width(frame) -> int:
     widths = [max([len(str(c)), *(max(map(len, _cell(v).splitlines() or [""]))
                                   for v in frame[c])]) for c in frame.columns]
     return sum(widths) + 3 * len(widths) + 1
 
 
-def _print_records(frame, title: str) -> None:
+def _print_records(frame, title: str, out: Console) -> None:
     """One two-column block per row (column, value): a row too wide for the terminal stays
     readable, each value on its own line, wrapped only when longer than the terminal."""
-    console.print(title)
+    out.print(title)
     for number, row in enumerate(frame.itertuples(index=False), 1):
         table = Table(title=f"row {number}", show_header=False, title_justify="left")
         table.add_column("column", style="bold", no_wrap=True)
         table.add_column("value", overflow="fold")
         for col, value in zip(frame.columns, row, strict=True):
             table.add_row(str(col), _cell(value))
-        console.print(table)
+        out.print(table)
 
 
 def _print_table(frame, title: str) -> None:
-    if len(frame.columns) > 1 and _natural_width(frame) > console.width:
-        _print_records(frame, title)
+    out = _table_console()
+    if len(frame.columns) > 1 and _natural_width(frame) > out.width:
+        _print_records(frame, title, out)
         return
     table = Table(title=title)
     for col in frame.columns:
@@ -50,7 +59,7 @@ def _print_table(frame, title: str) -> None:
         table.add_column(str(col), justify="right" if numeric else "left", overflow="fold")
     for row in frame.itertuples(index=False):
         table.add_row(*(_cell(v) for v in row))
-    console.print(table)
+    out.print(table)
 
 
 def _markdown(frame) -> str:
