@@ -1,8 +1,10 @@
 """Numba kernels: mode shapes, the implicit Hertz contact solve, the Newmark step loops.
 
-:func:`newmark_block` is the production loop (the structured Newmark of
-:mod:`railldv.dynamics.solver`); :func:`vehicle_predict` is shared with the modal
-kernel of :mod:`railldv.dynamics.modal`.
+:func:`newmark_pass` is the production loop (the structured Newmark of
+:mod:`railldv.dynamics.solver`): it runs :func:`newmark_block` over the blocks of a
+pass with the per-block mode shapes and products in the same compiled call, so no
+Python runs between blocks. :func:`vehicle_predict` is shared with the modal kernel of
+:mod:`railldv.dynamics.modal`.
 """
 
 from __future__ import annotations
@@ -236,3 +238,70 @@ def newmark_block(
         f_prev = f_new
     return f_prev, worst
 
+
+
+#: newmark_pass failure codes (0: none)
+CONTACT_FAILED = 1
+NON_FINITE = 2
+
+
+@njit(cache=True)
+def _all_finite(state):
+    for r in range(state.shape[0]):
+        for j in range(state.shape[1]):
+            if not math.isfinite(state[r, j]):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _project(g, state, proj):
+    """proj[r] = G state[r, :mp] for the rows u, v, a (the rail at the sleepers)."""
+    sp, mp = g.shape
+    for r in range(3):
+        for i in range(sp):
+            acc = 0.0
+            for j in range(mp):
+                acc += g[i, j] * state[r, j]
+            proj[r, i] = acc
+
+
+@njit(cache=True)
+def newmark_pass(
+    x_contact, first, last, block_steps, n_modes, length, scale, basis_cols, z_block, zeta,
+    lam, g, gt, supports, coef, state, proj, r, w, r_z, pa, z_e, ldv_idx,
+    veh_a, veh_b0, veh_b1, veh_grav, veh_y, force_prev, hertz,
+    force, z_w, z_v, z_r, rec, out_disp, out_vel, out_rail, ldv_vel,
+):
+    """Steps ``first`` -> ``last`` of a pass, in blocks of ``block_steps`` (outputs: rows n).
+
+    Per block: the mode shapes Z(x_{n+1}) (:func:`mode_shape_rows` into ``z_block``),
+    zeta = Z V as one BLAS product (``basis_cols`` is V with zero columns up to mp), the
+    rail re-projected onto the sleepers exactly (no drift of the carried G u, G v, G a),
+    then :func:`newmark_block`. The per-step arrays (``z_e``, ``ldv_idx`` and the outputs)
+    are indexed by step n over the whole pass. Stops after the first block whose contact
+    solve failed or whose state is not finite. Returns (last force, worst contact
+    iterations, the step reached, failure code: 0, CONTACT_FAILED or NON_FINITE).
+    """
+    f_prev = force_prev
+    worst = 0
+    for start in range(first, last, block_steps):
+        stop = min(start + block_steps, last)
+        nb = stop - start
+        mode_shape_rows(x_contact[start : stop + 1], n_modes, length, scale, z_block[: nb + 1])
+        np.dot(z_block[1 : nb + 1], basis_cols, zeta[:nb])
+        _project(g, state, proj)
+        lo, hi = start + 1, stop + 1
+        f_prev, iters = newmark_block(
+            lam, g, gt, supports, coef, state, proj, r, w, r_z, pa,
+            zeta[:nb], z_e[lo:hi], ldv_idx[lo:hi],
+            veh_a, veh_b0, veh_b1, veh_grav, veh_y, f_prev, hertz,
+            force[lo:hi], z_w[lo:hi], z_v[lo:hi], z_r[lo:hi], rec, out_disp[lo:hi],
+            out_vel[lo:hi], out_rail[lo:hi], ldv_vel[lo:hi],
+        )
+        if iters < 0:
+            return f_prev, worst, stop, CONTACT_FAILED
+        worst = max(worst, iters)
+        if not (math.isfinite(f_prev) and _all_finite(state)):
+            return f_prev, worst, stop, NON_FINITE
+    return f_prev, worst, last, 0

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from railldv.config import RailLdvConfig, load_config
+from railldv.dynamics.blas import one_blas_thread
 from railldv.dynamics.convergence import check_resolution, check_time_step
 from railldv.dynamics.irregularity import IrregularityProfile, generate_profile
 from railldv.dynamics.model import (
@@ -173,9 +174,7 @@ def integrate_pass(setup: PassSetup, method: str = "structured",
     BLAS is held to one thread: the per-block products are small, and extra BLAS
     threads only contend for the cores (measured several times slower on a busy machine).
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         return _integrate(setup, method, progress)
 
 
@@ -237,10 +236,8 @@ def simulate_track(
     """
     if method not in METHODS:
         raise InvalidParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    from threadpoolctl import threadpool_limits
-
     # one BLAS thread for the small dense set-up too (measured: a 52 x 52 solve took
     # milliseconds with the BLAS threads contending on a busy machine)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         setup = prepare_pass(config, speed_kmh, seed, sleepers)
         return run_from_integration(setup, _integrate(setup, method, progress))

@@ -29,10 +29,11 @@ step is two products, G^T w and G a_eta (n_s x n_m each), plus O(n) work. The ra
 the sleepers (G u, G v, G a) is carried along by the same linear Newmark updates
 instead of being recomputed (re-projected once per block), and zeta at the contact
 positions of a block of steps is one BLAS product (the positions are known in
-advance). The contact point's displacement is zeta . eta, its compliance
-beta dt^2 |zeta|^2. This is the textbook Newmark step rearranged, not an
-approximation; the tests compare it with :mod:`railldv.oracles.dynamics`, the bench's
-dense numba baseline and :mod:`railldv.dynamics.modal`.
+advance), made inside the same compiled loop over the blocks. The contact point's
+displacement is zeta . eta, its compliance beta dt^2 |zeta|^2. This is the textbook
+Newmark step rearranged, not an approximation; the tests compare it with
+:mod:`railldv.oracles.dynamics`, the bench's dense numba baseline and
+:mod:`railldv.dynamics.modal`.
 """
 
 from __future__ import annotations
@@ -42,13 +43,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from railldv.dynamics.kernels import mode_shape_rows, newmark_block
+from railldv.dynamics.kernels import CONTACT_FAILED, newmark_pass
 from railldv.dynamics.model import StaticState, TrackModel, VehicleModel
 from railldv.dynamics.newmark import newmark_affine
 from railldv.errors import SimulationError
 
 #: Steps per block of the BLAS stages (measured: 512 beats 1024-4096, the blocks stay in L2).
 BLOCK_STEPS = 512
+#: With a progress callback, blocks per compiled call (the callback runs between calls).
+PROGRESS_BLOCKS = 8
 #: Track vectors are zero-padded to a multiple of this length (the kernel's products take
 #: four rows at a time).
 PAD_TO = 4
@@ -235,44 +238,39 @@ def integrate(
 
     ``irregularity`` is z_e at each position, ``recorded`` the sleepers whose
     response is stored, ``ldv_sleeper`` the sleeper under the LDV spot (-1: none).
+    Without ``progress`` the whole pass is one compiled call; with it, one call per
+    :data:`PROGRESS_BLOCKS` blocks, reported after each.
     """
     nm, mp, sp = track.n_modes, step.mp, step.sp
     n_t, n_steps = x_contact.size, x_contact.size - 1
     out = empty_integration(n_t, recorded.size)
     record_initial(out, track, static, float(x_contact[0]), recorded, int(ldv_sleeper[0]))
     state = initial_state(track, step, static, float(x_contact[0]))
-    proj = np.empty((3, sp))
-    scratch = [np.zeros(n) for n in (mp, sp, sp, sp)]  # r, w, r_z, pa
-    veh_y = np.array([*static.vehicle_displacement, 0.0, 0.0])
-
     nb_max = min(block_steps, max(n_steps, 1))
-    z_block = np.empty((nb_max + 1, nm))
-    zeta = np.empty((nb_max, mp))
     basis_cols = np.zeros((nm, mp))  # V with zero columns up to mp: one BLAS product per block
     basis_cols[:, :nm] = step.basis
+    work = (np.empty((nb_max + 1, nm)), np.empty((nb_max, mp)), step.lam, step.coupling,
+            step.coupling_t, step.supports, step.coef, state, np.empty((3, sp)),
+            *(np.zeros(n) for n in (mp, sp, sp, sp)))  # z_block, zeta, ..., r, w, r_z, pa
+    veh_y = np.array([*static.vehicle_displacement, 0.0, 0.0])
+    outputs = (out.contact_force, out.wheel_displacement, out.vehicle_displacement,
+               out.rail_displacement_contact, recorded, out.sleeper_displacement,
+               out.sleeper_velocity, out.rail_displacement, out.ldv_velocity)
+    chunk = n_steps if progress is None else PROGRESS_BLOCKS * block_steps
     f_prev, worst = float(static.contact_force_n), 0
-    for start in range(0, n_steps, block_steps):
-        stop = min(start + block_steps, n_steps)
-        nb = stop - start
-        zb = z_block[: nb + 1]
-        mode_shape_rows(x_contact[start : stop + 1], nm, track.length_m, track.mode_scale, zb)
-        np.dot(zb[1:], basis_cols, out=zeta[:nb])  # V^T Z(x_{n+1}) as rows
-        # re-project the rail onto the sleepers exactly once per block (no drift)
-        np.dot(state[:, :mp], step.coupling.T, out=proj)
-        sl = slice(start + 1, stop + 1)
-        f_prev, w = newmark_block(
-            step.lam, step.coupling, step.coupling_t, step.supports, step.coef, state, proj,
-            *scratch, zeta[:nb], irregularity[sl], ldv_sleeper[sl],
+    for first in range(0, n_steps, max(chunk, 1)):
+        last = min(first + chunk, n_steps)
+        f_prev, iters, reached, failure = newmark_pass(
+            x_contact, first, last, block_steps, nm, track.length_m, track.mode_scale,
+            basis_cols, *work, irregularity, ldv_sleeper,
             vehicle_op.a, vehicle_op.b0, vehicle_op.b1, vehicle_op.gravity, veh_y, f_prev,
-            vehicle_op.hertz_coefficient,
-            out.contact_force[sl], out.wheel_displacement[sl], out.vehicle_displacement[sl],
-            out.rail_displacement_contact[sl], recorded, out.sleeper_displacement[sl],
-            out.sleeper_velocity[sl], out.rail_displacement[sl], out.ldv_velocity[sl],
+            vehicle_op.hertz_coefficient, *outputs,
         )
-        check_block(w, f_prev, state, x_contact[stop])
-        worst = max(worst, w)
+        worst = max(worst, iters)
+        check_block(-1 if failure == CONTACT_FAILED else worst, f_prev, state,
+                    x_contact[reached])
         if progress is not None:
-            progress(stop, n_steps)
+            progress(last, n_steps)
     out.max_contact_iterations = worst
     return out
 
