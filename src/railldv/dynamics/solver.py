@@ -130,7 +130,6 @@ class TrackStepOperator:
     basis_inverse: np.ndarray  # V^-1 = V^T T (n_m, n_m)
     lam: np.ndarray  # (mp,)
     coupling: np.ndarray  # G = Zs V (sp, mp)
-    coupling_t: np.ndarray  # G^T (mp, sp), contiguous rows for the kernel's G^T w
     supports: np.ndarray  # (9, sp) rows k_r, c_r, k_s, c_s, sigma, 1/D, unilateral k_s, c_s, gap
     coef: np.ndarray  # dt, dt^2 (1/2 - beta), dt (1 - gamma), beta dt^2, gamma dt, s_res
     n_modes: int
@@ -197,7 +196,6 @@ def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
         basis_inverse=basis.T @ t,
         lam=lam_pad,
         coupling=coupling,
-        coupling_t=np.ascontiguousarray(coupling.T),
         supports=supports,
         coef=np.array([dt, dt * dt * (0.5 - beta), dt * (1.0 - gamma), cb, cg,
                        track.contact_residual_m_per_n]),
@@ -250,7 +248,7 @@ def integrate(
     basis_cols = np.zeros((nm, mp))  # V with zero columns up to mp: one BLAS product per block
     basis_cols[:, :nm] = step.basis
     work = (np.empty((nb_max + 1, nm)), np.empty((nb_max, mp)), step.lam, step.coupling,
-            step.coupling_t, step.supports, step.coef, state, np.empty((3, sp)),
+            step.supports, step.coef, state, np.empty((3, sp)),
             *(np.zeros(n) for n in (mp, sp, sp, sp)))  # z_block, zeta, ..., r, w, r_z, pa
     veh_y = np.array([*static.vehicle_displacement, 0.0, 0.0])
     outputs = (out.contact_force, out.wheel_displacement, out.vehicle_displacement,
