@@ -131,3 +131,13 @@ def test_spectrum_does_not_depend_on_the_numerical_grid():
         levels.append(psd[band].mean() / designed_psd(p, kk[band]).mean())
     assert levels == pytest.approx([1.0, 1.0], abs=0.1)
     assert PARAMS.reference_spacing_m == pytest.approx(PARAMS.stopband_wavelength_m / 2)
+
+
+def test_a_kept_profile_is_read_only_and_the_same_draw_as_a_fresh_one():
+    from railldv.dynamics.irregularity import _draw_profile
+
+    kept = generate_profile(PARAMS, 0.5, seed=4)
+    assert generate_profile(PARAMS, 0.5, seed=4) is kept
+    assert not kept.z_m.flags.writeable
+    np.testing.assert_array_equal(kept.z_m, _draw_profile(PARAMS, 0.5, 4).z_m)
+    assert not np.array_equal(generate_profile(PARAMS, 0.5, seed=5).z_m, kept.z_m)

@@ -119,8 +119,21 @@ def generate_profile(params: IrregularityParams, length_m: float, seed: int):
     """The rail irregularity over [0, length_m] (plus margins) for ``seed``.
 
     With ``params.enabled`` false the rail is smooth (z_e = 0). The draws come
-    from ``railldv.rng.generator(seed, "irregularity")``.
+    from ``railldv.rng.generator(seed, "irregularity")``. One seed is one track at
+    every speed, so the last few profiles are kept (read-only; measured 1.7 ms of a
+    ``vtrack`` pass at 20 km/h, 2.6 ms on ``ballasted``).
     """
+    return _cached_profile(params, float(length_m), int(seed))
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_profile(params: IrregularityParams, length_m: float, seed: int):
+    profile = _draw_profile(params, length_m, seed)
+    profile.z_m.setflags(write=False)
+    return profile
+
+
+def _draw_profile(params: IrregularityParams, length_m: float, seed: int):
     dx = params.grid_spacing_m
     n_grid = math.ceil(length_m / dx) + 1 + 2 * MARGIN_SAMPLES
     start = -MARGIN_SAMPLES * dx

@@ -67,6 +67,21 @@ def mode_shape_rows(x, n_modes, length, scale, out):
 
 
 @njit(cache=True)
+def sleeper_under_spot(x_contact, offset, spacing, width, n_sleepers, out):
+    """out[k] = the sleeper i with |x_k + offset - x_si| < width / 2, else -1 (one pass).
+
+    The nearest sleeper centre x_si = (i + 1/2) spacing is rint(spot / spacing - 1/2),
+    as the NumPy expression it replaces (measured 6.5 ms of a ``ballasted`` pass).
+    """
+    for k in range(x_contact.shape[0]):
+        spot = x_contact[k] + offset
+        nearest = int(np.rint(spot / spacing - 0.5))
+        inside = 0 <= nearest < n_sleepers
+        centre = (min(max(nearest, 0), n_sleepers - 1) + 0.5) * spacing
+        out[k] = nearest if inside and abs(spot - centre) < width / 2 else -1
+
+
+@njit(cache=True)
 def solve_contact(compression_free, compliance, g):
     """Hertz contact force F with F = ((d - s F)/G)^(3/2) for d - s F > 0, else F = 0.
 

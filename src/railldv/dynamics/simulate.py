@@ -13,6 +13,7 @@ from railldv.config import RailLdvConfig, load_config
 from railldv.dynamics.blas import one_blas_thread
 from railldv.dynamics.convergence import check_resolution, check_time_step
 from railldv.dynamics.irregularity import IrregularityProfile, generate_profile
+from railldv.dynamics.kernels import sleeper_under_spot
 from railldv.dynamics.model import (
     StaticState,
     Supports,
@@ -104,12 +105,10 @@ def _recorded(config: RailLdvConfig, sleepers: Sequence[int] | None) -> np.ndarr
 def ldv_sleeper_index(config: RailLdvConfig, x_contact: np.ndarray) -> np.ndarray:
     """Sleeper under the LDV spot x_c + Delta x (Eq. 6: |spot - x_si| < d/2), else -1."""
     track = config.track
-    spot = x_contact + config.ldv.laser_wheel_offset_m
-    nearest = np.rint(spot / track.sleeper_spacing_m - 0.5).astype(np.int64)
-    inside = (nearest >= 0) & (nearest < track.n_sleepers)
-    centre = (np.clip(nearest, 0, track.n_sleepers - 1) + 0.5) * track.sleeper_spacing_m
-    on = inside & (np.abs(spot - centre) < track.sleeper_width_m / 2)
-    return np.where(on, nearest, -1)
+    out = np.empty(np.shape(x_contact), np.int64)
+    sleeper_under_spot(np.asarray(x_contact, float), config.ldv.laser_wheel_offset_m,
+                       track.sleeper_spacing_m, track.sleeper_width_m, track.n_sleepers, out)
+    return out
 
 
 def prepare_pass(
