@@ -77,3 +77,41 @@ def test_rail_coordinates_diagonalise_the_step_matrix_and_the_stiffness(preset):
                                atol=1e-14)
     np.testing.assert_allclose(step.basis_inverse @ v, np.eye(nm), atol=1e-10)
     assert not step.lam[nm:].any() and not step.coupling[ns:].any()  # padding stays zero
+
+
+def _structured_args(setup, track=None):
+    from railldv.dynamics.solver import build_vehicle_operator
+
+    track = setup.track if track is None else track
+    sim = setup.config.simulation
+    dt, gamma, beta = sim.time_step_s, sim.newmark_gamma, sim.newmark_beta
+    return (track, build_track_step(track, dt, gamma, beta),
+            build_vehicle_operator(setup.vehicle, dt, gamma, beta))
+
+
+def test_the_compiled_pass_stops_at_the_first_failed_block_and_says_where():
+    """A non-finite state and a failed contact solve raise, at the end of the first block."""
+    from dataclasses import replace
+
+    from railldv.dynamics.solver import BLOCK_STEPS, integrate
+    from railldv.errors import SimulationError
+
+    setup = prepare_pass(load_config("vtrack", {"simulation.x_end_m": 0.2}), 20.0)
+    x_stop = setup.x_contact[BLOCK_STEPS]
+    rest = (setup.x_contact, setup.irregularity, setup.recorded, setup.ldv_sleeper)
+    u = setup.static.track_displacement.copy()
+    u[setup.track.n_modes + 3] = np.nan
+    broken = replace(setup.static, track_displacement=u)
+    with pytest.raises(SimulationError, match=f"non-finite near x = {x_stop:.6g} m"):
+        integrate(*_structured_args(setup), broken, *rest)
+    no_compliance = replace(setup.track, contact_residual_m_per_n=np.nan)
+    with pytest.raises(SimulationError, match=f"did not converge near x = {x_stop:.6g} m"):
+        integrate(*_structured_args(setup, no_compliance), setup.static, *rest)
+    # with progress the pass is split into calls of several blocks: the same arithmetic
+    whole = integrate(*_structured_args(setup), setup.static, *rest, block_steps=64)
+    calls = []
+    split = integrate(*_structured_args(setup), setup.static, *rest,
+                      progress=lambda done, total: calls.append(done), block_steps=64)
+    assert len(calls) > 1 and calls[-1] == setup.x_contact.size - 1
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(split, name), getattr(whole, name), err_msg=name)
