@@ -68,6 +68,7 @@ def test_recording_fewer_sleepers_changes_nothing_else(run):
     few = simulate_track(run.config, 15.0, seed=3, sleepers=[12, 4])
     np.testing.assert_array_equal(few.recorded_sleepers, [12, 4])
     np.testing.assert_array_equal(few.sleeper_velocity, run.sleeper_velocity[:, [12, 4]])
+    np.testing.assert_array_equal(few.sleeper_displacement, run.sleeper_displacement[:, [12, 4]])
     np.testing.assert_array_equal(few.rail_displacement, run.rail_displacement[:, [12, 4]])
     np.testing.assert_array_equal(few.contact_force, run.contact_force)
     np.testing.assert_array_equal(few.ldv_velocity, run.ldv_velocity)

@@ -188,7 +188,7 @@ def newmark_block(
     (zero elsewhere), k_s, c_s, gap; ``coef`` = (dt, dt^2 (1/2 - beta), dt (1 - gamma),
     beta dt^2, gamma dt, s_res), s_res the rail's residual flexibility under the wheel.
     ``r``, ``w``, ``r_z``, ``pa`` are scratch. Per local step k (n -> n+1):
-    zeta[k] = V^T Z(x_{n+1}) (the contact point in eta: load and displacement);
+    zeta[k, :mp] = V^T Z(x_{n+1}) (the contact point in eta: load and displacement);
     z_e[k] the irregularity at x_{n+1}; ldv_idx[k] the sleeper under the LDV spot (-1:
     none). Returns (last force, worst contact iterations, or -1 if a solve failed).
     """
@@ -205,6 +205,10 @@ def newmark_block(
     s_wheel = veh_b1[1, 1]
     f_prev = force_prev
     worst = 0
+    n_rec = rec.shape[0]
+    all_recorded = True
+    for c in range(n_rec):
+        all_recorded = all_recorded and rec[c] == c
     for k in range(force.shape[0]):
         # Newmark predictors u~, v~ in place (the corrections follow below)
         for j in range(mp):
@@ -257,11 +261,17 @@ def newmark_block(
             a_z[i] = az
             u_z[i] += cb * az
             v_z[i] += cg * az
-        for c in range(rec.shape[0]):
-            i = rec[c]
-            out_disp[k, c] = u_z[i]
-            out_vel[k, c] = v_z[i]
-            out_rail[k, c] = p_u[i]
+        if all_recorded:  # the default: plain row copies, which vectorise
+            for i in range(n_rec):
+                out_disp[k, i] = u_z[i]
+                out_vel[k, i] = v_z[i]
+                out_rail[k, i] = p_u[i]
+        else:
+            for c in range(n_rec):
+                i = rec[c]
+                out_disp[k, c] = u_z[i]
+                out_vel[k, c] = v_z[i]
+                out_rail[k, c] = p_u[i]
         spot = ldv_idx[k]
         ldv_vel[k] = v_z[spot] if spot >= 0 else np.nan
         force[k] = f_new

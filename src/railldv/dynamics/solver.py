@@ -245,9 +245,12 @@ def integrate(
     record_initial(out, track, static, float(x_contact[0]), recorded, int(ldv_sleeper[0]))
     state = initial_state(track, step, static, float(x_contact[0]))
     nb_max = min(block_steps, max(n_steps, 1))
-    basis_cols = np.zeros((nm, mp))  # V with zero columns up to mp: one BLAS product per block
+    # V with zero columns up to a multiple of 8: one BLAS product per block (OpenBLAS
+    # measured 25 % faster per row at 32 columns than at 28; the kernel reads mp of them)
+    width = -(-mp // 8) * 8
+    basis_cols = np.zeros((nm, width))
     basis_cols[:, :nm] = step.basis
-    work = (np.empty((nb_max + 1, nm)), np.empty((nb_max, mp)), step.lam, step.coupling,
+    work = (np.empty((nb_max + 1, nm)), np.empty((nb_max, width)), step.lam, step.coupling,
             step.supports, step.coef, state, np.empty((3, sp)),
             *(np.zeros(n) for n in (mp, sp, sp, sp)))  # z_block, zeta, ..., r, w, r_z, pa
     veh_y = np.array([*static.vehicle_displacement, 0.0, 0.0])
