@@ -1,8 +1,10 @@
 """Numba kernels: mode shapes, the implicit Hertz contact solve, the Newmark step loops.
 
-:func:`newmark_block` is the production loop (the structured Newmark of
-:mod:`railldv.dynamics.solver`); :func:`vehicle_predict` is shared with the modal
-kernel of :mod:`railldv.dynamics.modal`.
+:func:`newmark_pass` is the production loop (the structured Newmark of
+:mod:`railldv.dynamics.solver`): it runs :func:`newmark_block` over the blocks of a
+pass with the per-block mode shapes and products in the same compiled call, so no
+Python runs between blocks. :func:`vehicle_predict` is shared with the modal kernel of
+:mod:`railldv.dynamics.modal`.
 """
 
 from __future__ import annotations
@@ -62,6 +64,21 @@ def mode_shape_rows(x, n_modes, length, scale, out):
                 sin_h[h] = s * step_c[h] + c * step_s[h]
         for h in range(n_modes):
             out[k, h] = scale * sin_h[h]
+
+
+@njit(cache=True)
+def sleeper_under_spot(x_contact, offset, spacing, width, n_sleepers, out):
+    """out[k] = the sleeper i with |x_k + offset - x_si| < width / 2, else -1 (one pass).
+
+    The nearest sleeper centre x_si = (i + 1/2) spacing is rint(spot / spacing - 1/2),
+    as the NumPy expression it replaces (measured 6.5 ms of a ``ballasted`` pass).
+    """
+    for k in range(x_contact.shape[0]):
+        spot = x_contact[k] + offset
+        nearest = int(np.rint(spot / spacing - 0.5))
+        inside = 0 <= nearest < n_sleepers
+        centre = (min(max(nearest, 0), n_sleepers - 1) + 0.5) * spacing
+        out[k] = nearest if inside and abs(spot - centre) < width / 2 else -1
 
 
 @njit(cache=True)
@@ -132,9 +149,27 @@ def add_matvec_rows4(m, x, y):
         y[i + 3] += a3
 
 
+@njit(cache=True, fastmath=_FAST, inline="always")
+def add_matvec_t_rows4(m, x, y):
+    """y += m.T @ x, four rows of m per pass over y (rows a multiple of 4).
+
+    Reads the same row-major m as :func:`add_matvec_rows4`, so the two products of a
+    step share one matrix in L1 (measured 10-15 % faster per step than a second,
+    transposed copy); four rows per pass make one store of y per four products.
+    """
+    n_row, n_col = m.shape
+    for i in range(0, n_row, 4):
+        x0 = x[i]
+        x1 = x[i + 1]
+        x2 = x[i + 2]
+        x3 = x[i + 3]
+        for j in range(n_col):
+            y[j] += (m[i, j] * x0 + m[i + 1, j] * x1) + (m[i + 2, j] * x2 + m[i + 3, j] * x3)
+
+
 @njit(cache=True, fastmath=_FAST)
 def newmark_block(
-    lam, g, gt, supports, coef, state, proj, r, w, r_z, pa,
+    lam, g, supports, coef, state, proj, r, w, r_z, pa,
     zeta, z_e, ldv_idx,
     veh_a, veh_b0, veh_b1, veh_grav, veh_y, force_prev, hertz,
     force, z_w, z_v, z_r, rec, out_disp, out_vel, out_rail, ldv_vel,
@@ -153,7 +188,7 @@ def newmark_block(
     (zero elsewhere), k_s, c_s, gap; ``coef`` = (dt, dt^2 (1/2 - beta), dt (1 - gamma),
     beta dt^2, gamma dt, s_res), s_res the rail's residual flexibility under the wheel.
     ``r``, ``w``, ``r_z``, ``pa`` are scratch. Per local step k (n -> n+1):
-    zeta[k] = V^T Z(x_{n+1}) (the contact point in eta: load and displacement);
+    zeta[k, :mp] = V^T Z(x_{n+1}) (the contact point in eta: load and displacement);
     z_e[k] the irregularity at x_{n+1}; ldv_idx[k] the sleeper under the LDV spot (-1:
     none). Returns (last force, worst contact iterations, or -1 if a solve failed).
     """
@@ -170,6 +205,10 @@ def newmark_block(
     s_wheel = veh_b1[1, 1]
     f_prev = force_prev
     worst = 0
+    n_rec = rec.shape[0]
+    all_recorded = True
+    for c in range(n_rec):
+        all_recorded = all_recorded and rec[c] == c
     for k in range(force.shape[0]):
         # Newmark predictors u~, v~ in place (the corrections follow below)
         for j in range(mp):
@@ -189,7 +228,7 @@ def newmark_block(
             rz = pad - k_s[i] * u_z[i] - c_s[i] * v_z[i] - push
             r_z[i] = rz
             w[i] = sigma[i] * rz * d_inv[i] - pad
-        add_matvec_rows4(gt, w, r)  # r += G^T w
+        add_matvec_t_rows4(g, w, r)  # r += G^T w
         zr_free = 0.0
         s_track = 0.0
         for j in range(mp):
@@ -222,11 +261,17 @@ def newmark_block(
             a_z[i] = az
             u_z[i] += cb * az
             v_z[i] += cg * az
-        for c in range(rec.shape[0]):
-            i = rec[c]
-            out_disp[k, c] = u_z[i]
-            out_vel[k, c] = v_z[i]
-            out_rail[k, c] = p_u[i]
+        if all_recorded:  # the default: plain row copies, which vectorise
+            for i in range(n_rec):
+                out_disp[k, i] = u_z[i]
+                out_vel[k, i] = v_z[i]
+                out_rail[k, i] = p_u[i]
+        else:
+            for c in range(n_rec):
+                i = rec[c]
+                out_disp[k, c] = u_z[i]
+                out_vel[k, c] = v_z[i]
+                out_rail[k, c] = p_u[i]
         spot = ldv_idx[k]
         ldv_vel[k] = v_z[spot] if spot >= 0 else np.nan
         force[k] = f_new
@@ -236,3 +281,70 @@ def newmark_block(
         f_prev = f_new
     return f_prev, worst
 
+
+
+#: newmark_pass failure codes (0: none)
+CONTACT_FAILED = 1
+NON_FINITE = 2
+
+
+@njit(cache=True)
+def _all_finite(state):
+    for r in range(state.shape[0]):
+        for j in range(state.shape[1]):
+            if not math.isfinite(state[r, j]):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _project(g, state, proj):
+    """proj[r] = G state[r, :mp] for the rows u, v, a (the rail at the sleepers)."""
+    sp, mp = g.shape
+    for r in range(3):
+        for i in range(sp):
+            acc = 0.0
+            for j in range(mp):
+                acc += g[i, j] * state[r, j]
+            proj[r, i] = acc
+
+
+@njit(cache=True)
+def newmark_pass(
+    x_contact, first, last, block_steps, n_modes, length, scale, basis_cols, z_block, zeta,
+    lam, g, supports, coef, state, proj, r, w, r_z, pa, z_e, ldv_idx,
+    veh_a, veh_b0, veh_b1, veh_grav, veh_y, force_prev, hertz,
+    force, z_w, z_v, z_r, rec, out_disp, out_vel, out_rail, ldv_vel,
+):
+    """Steps ``first`` -> ``last`` of a pass, in blocks of ``block_steps`` (outputs: rows n).
+
+    Per block: the mode shapes Z(x_{n+1}) (:func:`mode_shape_rows` into ``z_block``),
+    zeta = Z V as one BLAS product (``basis_cols`` is V with zero columns up to mp), the
+    rail re-projected onto the sleepers exactly (no drift of the carried G u, G v, G a),
+    then :func:`newmark_block`. The per-step arrays (``z_e``, ``ldv_idx`` and the outputs)
+    are indexed by step n over the whole pass. Stops after the first block whose contact
+    solve failed or whose state is not finite. Returns (last force, worst contact
+    iterations, the step reached, failure code: 0, CONTACT_FAILED or NON_FINITE).
+    """
+    f_prev = force_prev
+    worst = 0
+    for start in range(first, last, block_steps):
+        stop = min(start + block_steps, last)
+        nb = stop - start
+        mode_shape_rows(x_contact[start : stop + 1], n_modes, length, scale, z_block[: nb + 1])
+        np.dot(z_block[1 : nb + 1], basis_cols, zeta[:nb])
+        _project(g, state, proj)
+        lo, hi = start + 1, stop + 1
+        f_prev, iters = newmark_block(
+            lam, g, supports, coef, state, proj, r, w, r_z, pa,
+            zeta[:nb], z_e[lo:hi], ldv_idx[lo:hi],
+            veh_a, veh_b0, veh_b1, veh_grav, veh_y, f_prev, hertz,
+            force[lo:hi], z_w[lo:hi], z_v[lo:hi], z_r[lo:hi], rec, out_disp[lo:hi],
+            out_vel[lo:hi], out_rail[lo:hi], ldv_vel[lo:hi],
+        )
+        if iters < 0:
+            return f_prev, worst, stop, CONTACT_FAILED
+        worst = max(worst, iters)
+        if not (math.isfinite(f_prev) and _all_finite(state)):
+            return f_prev, worst, stop, NON_FINITE
+    return f_prev, worst, last, 0
