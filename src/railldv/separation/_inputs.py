@@ -3,19 +3,27 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import cache
 from typing import Any
 
 import numpy as np
+from numba import njit
 from pydantic import ValidationError
 
 from railldv.config import RailLdvConfig, SeparationParams
 from railldv.errors import InputSignalError, InvalidParameterError, format_validation_error
 
 
+@cache
+def _default_params() -> SeparationParams:
+    # frozen, so one shared instance is safe; validating a new one costs about 10 us a call
+    return SeparationParams()
+
+
 def resolve_params(params: Any = None) -> SeparationParams:
     """SeparationParams from None (defaults), a SeparationParams, a RailLdvConfig or a dict."""
     if params is None:
-        return SeparationParams()
+        return _default_params()
     if isinstance(params, SeparationParams):
         return params
     if isinstance(params, RailLdvConfig):
@@ -48,17 +56,35 @@ def as_segment(x: Any, name: str = "x") -> np.ndarray:
     return np.array(arr, dtype=np.float64, order="C")
 
 
+@njit(cache=True)
+def scan_segment(x):
+    """(index of the first +-inf or -1, number of finite samples, largest finite |x| or 0)
+    of a 1-D float64 array, in one pass."""
+    first_inf = -1
+    n_finite = 0
+    largest = 0.0
+    for i in range(x.shape[0]):
+        v = x[i]
+        if np.isfinite(v):
+            n_finite += 1
+            a = abs(v)
+            if a > largest:
+                largest = a
+        elif first_inf < 0 and not np.isnan(v):
+            first_inf = i
+    return first_inf, n_finite, largest
+
+
 def check_segment(x: np.ndarray, n_min: int, name: str) -> None:
     n = x.shape[0]
     if n == 0:
         raise InputSignalError(f"{name} is empty")
-    if np.isinf(x).any():
-        first = int(np.flatnonzero(np.isinf(x))[0])
+    first, n_finite, _ = scan_segment(x)
+    if first >= 0:
         raise InputSignalError(
             f"{name} has an infinite value at sample {first}; replace it by NaN to have it "
             "imputed as a dropout"
         )
-    n_finite = int(np.isfinite(x).sum())
     if n < n_min or n_finite < n_min:
         raise InputSignalError(
             f"{name} has {n} samples ({n_finite} finite); the separation needs at least "

@@ -27,15 +27,15 @@ the largest float (a filter's overshoot of a step between +-1.8e308) saturate th
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from railldv.config import SeparationParams
 from railldv.separation import arima, robust
-from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params
+from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params, scan_segment
 from railldv.separation.filters import split_bands
 from railldv.separation.spikes import label_spikes
 
@@ -93,8 +93,7 @@ def minimum_length(params: SeparationParams | None = None) -> int:
 
 
 def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separation:
-    finite = np.isfinite(x0)
-    scale = float(np.max(np.abs(x0[finite]))) if finite.any() else 0.0
+    scale = scan_segment(x0)[2]  # the largest finite |x0|
     if not scale > 0:
         scale = 1.0
     xs = x0 / scale
@@ -108,34 +107,68 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled = refined, ~(refined == xs)  # (NaN != anything: labelled)
     x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
-    imputed = np.where(labelled, _scaled_back(x1s, scale), x0)  # unlabelled: exactly x0
-    return make_result(x0, imputed, _scaled_back(x2s, scale), _scaled_back(xi2s, scale),
-                       labelled, p, fs_hz, _rescaled(model_f, scale), _rescaled(model_b, scale))
+    parts = _scaled_parts(x0, np.ascontiguousarray(x1s), x2s, xi2s, labelled, scale)
+    return _frozen_result(x0, *parts, labelled, p, fs_hz, _rescaled(model_f, scale),
+                          _rescaled(model_b, scale))
 
 
 _LARGEST = np.finfo(np.float64).max
 
 
-def _saturated(a: np.ndarray) -> np.ndarray:
-    """``a`` with +-inf (an overflow) replaced by +-the largest float, in place."""
-    return np.clip(a, -_LARGEST, _LARGEST, out=a)
+@njit(cache=True, inline="always")
+def _saturated(v):
+    """``v`` with +-inf (an overflow) replaced by +-the largest float (NaN stays NaN)."""
+    if v > _LARGEST:
+        return _LARGEST
+    if v < -_LARGEST:
+        return -_LARGEST
+    return v
 
 
-def _scaled_back(a: np.ndarray, scale: float) -> np.ndarray:
-    """``a * scale``, saturating at +-the largest float: the filters overshoot a step by a
-    few per cent, which near +-DBL_MAX is not representable (exact everywhere else)."""
-    with np.errstate(over="ignore"):
-        return _saturated(a * scale)
+@njit(cache=True)
+def _scaled_parts(x0, x1s, x2s, xi2s, labelled, scale):
+    """(imputed, vibration, small spikes, large spikes, noise) of a segment separated at
+    ``x0 / scale``: x1, x2 and xi2 times ``scale``, saturating at +-the largest float
+    (the filters overshoot a step by a few per cent, which near +-DBL_MAX is not
+    representable; exact everywhere else); imputed is exactly x0 where unlabelled;
+    xi1 = x0 - x1 and xi = xi1 + xi2 (saturating too). One pass, no temporaries."""
+    n = x0.shape[0]
+    imputed, vibration, small = np.empty(n), np.empty(n), np.empty(n)
+    large, noise = np.empty(n), np.empty(n)
+    for i in range(n):
+        imputed[i] = _saturated(x1s[i] * scale) if labelled[i] else x0[i]
+        vibration[i] = _saturated(x2s[i] * scale)
+        small[i] = _saturated(xi2s[i] * scale)
+        large[i] = _saturated(x0[i] - imputed[i])
+        noise[i] = _saturated(large[i] + small[i])
+    return imputed, vibration, small, large, noise
+
+
+@njit(cache=True)
+def _noise_parts(raw, imputed, small):
+    """(xi1 = raw - imputed, xi = xi1 + small), saturating as :func:`_scaled_parts`."""
+    n = raw.shape[0]
+    large, noise = np.empty(n), np.empty(n)
+    for i in range(n):
+        large[i] = _saturated(raw[i] - imputed[i])
+        noise[i] = _saturated(large[i] + small[i])
+    return large, noise
 
 
 def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
                 arima_forward=None, arima_backward=None) -> Separation:
     """A read-only :class:`Separation` with xi1 = x0 - x1 and xi = xi1 + xi2 (saturating
-    at +-the largest float, see :func:`_scaled_back`)."""
-    with np.errstate(over="ignore"):
-        large = _saturated(raw - imputed)
-        noise = _saturated(large + small_spikes)
-    raw = raw.copy()
+    at +-the largest float, see :func:`_scaled_parts`)."""
+    f64 = np.float64
+    large, noise = _noise_parts(np.ascontiguousarray(raw, f64), np.ascontiguousarray(imputed, f64),
+                                np.ascontiguousarray(small_spikes, f64))
+    return _frozen_result(raw.copy(), imputed, vibration, small_spikes, large, noise, labelled,
+                          params, fs_hz, arima_forward, arima_backward)
+
+
+def _frozen_result(raw, imputed, vibration, small_spikes, large, noise, labelled, params,
+                   fs_hz, arima_forward, arima_backward) -> Separation:
+    """The :class:`Separation` of these arrays, made read-only (``raw`` is not copied)."""
     for arr in (raw, imputed, vibration, small_spikes, large, noise, labelled):
         arr.setflags(write=False)
     return Separation(raw, imputed, vibration, large, small_spikes, noise, labelled, params,
@@ -143,7 +176,9 @@ def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
 
 
 def _rescaled(model: arima.ArimaModel, scale: float) -> arima.ArimaModel:
-    return dataclasses.replace(model, scale=scale)
+    # the constructor, not dataclasses.replace (which costs about 10 us a call)
+    return arima.ArimaModel(model.ar, model.ma, model.diff_order, model.sigma2, model.mean,
+                            model.status, scale)
 
 
 def separate(x: Any, fs_hz: float, params: Any = None) -> Separation:

@@ -88,28 +88,73 @@ def short_windows(fs_hz: float, f_high_hz: float) -> tuple[int, int]:
             max(1, round(fs_hz / (16.0 * f_high_hz))))
 
 
+@njit(cache=True, inline="always")
+def _reflected(m, n):
+    """Index m of a signal of n samples reflected at 0, then at n - 1 (x[-1] = x[1])."""
+    m = abs(m)
+    return m if m < n else max(2 * (n - 1) - m, 0)
+
+
+@njit(cache=True, inline="always")
+def _replace_sorted(window, old, new):
+    """Replace one copy of ``old`` by ``new`` in the sorted ``window``, in place, leaving
+    the values where a removal of the leftmost copy of ``old``, then an insertion of
+    ``new`` after the values equal to it, would; only the values between the two
+    positions move (once, not twice)."""
+    k = window.shape[0]
+    lo, hi = 0, k  # binary search: the first index with window[j] >= old
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if window[mid] < old:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo
+    if new >= old:
+        while j + 1 < k and window[j + 1] <= new:
+            window[j] = window[j + 1]
+            j += 1
+    else:
+        while j > 0 and window[j - 1] > new:
+            window[j] = window[j - 1]
+            j -= 1
+    window[j] = new
+
+
 @njit(cache=True)
 def hampel(x, half_window, n_sigmas):
     """Hampel identifier: x[i] replaced by the median of x[i-h..i+h] where it is more than
     ``n_sigmas`` scaled MADs of that window from it. Edges by reflection (x[-1] = x[1]), as
     :func:`~railldv.separation.baselines.hampel_filter`: a nearest-value extension would
     give an end sample a MAD of 0 and keep a spike there, which the zero-phase filter's
-    odd extension then spreads (measured: -0.08 correlation on a scatterer segment)."""
+    odd extension then spreads (measured: -0.08 correlation on a scatterer segment).
+
+    ``x`` finite. The window is kept sorted from sample to sample (one value out, one
+    in); its MAD is the h-th smallest distance to the median, found by merging the
+    distances below and above the median, which are sorted already: O(h) per sample.
+    """
     n = x.shape[0]
-    k = 2 * half_window + 1
+    h = half_window
+    k = 2 * h + 1
     out = x.copy()
     window = np.empty(k)
-    dev = np.empty(k)
+    for j in range(k):
+        window[j] = x[_reflected(j - h, n)]
+    window.sort()
     for i in range(n):
-        for j in range(k):
-            m = abs(i - half_window + j)  # reflect at 0, then at n - 1
-            window[j] = x[m if m < n else max(2 * (n - 1) - m, 0)]
-        window.sort()
-        med = window[half_window]
-        for j in range(k):
-            dev[j] = abs(window[j] - med)
-        dev.sort()
-        if abs(x[i] - med) > n_sigmas * 1.4826 * dev[half_window]:
+        if i > 0:
+            _replace_sorted(window, x[_reflected(i - 1 - h, n)], x[_reflected(i + h, n)])
+        med = window[h]
+        below, above = h - 1, h + 1  # distance 0 (the median itself) is the smallest
+        mad = 0.0
+        for _ in range(h):
+            if above >= k or (below >= 0 and med - window[below] <= window[above] - med):
+                mad = med - window[below]
+                below -= 1
+            else:
+                mad = window[above] - med
+                above += 1
+        if abs(x[i] - med) > n_sigmas * 1.4826 * mad:
             out[i] = med
     return out
 
@@ -117,8 +162,8 @@ def hampel(x, half_window, n_sigmas):
 @njit(cache=True)
 def running_median(x, k):
     """Running median over ``k`` (odd) samples, edges by nearest-value extension; equal to
-    ``scipy.ndimage.median_filter(x, size=k, mode="nearest")``. A sorted window updated
-    by one removal and one insertion per sample: O(N k)."""
+    ``scipy.ndimage.median_filter(x, size=k, mode="nearest")`` (``x`` finite). A sorted
+    window updated by one replacement per sample (:func:`_replace_sorted`): O(N k)."""
     n = x.shape[0]
     h = k // 2
     out = np.empty(n)
@@ -128,17 +173,7 @@ def running_median(x, k):
     window.sort()
     out[0] = window[h]
     for i in range(1, n):
-        old = x[min(max(i - 1 - h, 0), n - 1)]
-        new = x[min(i + h, n - 1)]
-        j = np.searchsorted(window, old)  # remove one copy of old
-        while j < k - 1:
-            window[j] = window[j + 1]
-            j += 1
-        j = k - 1  # insert new into the first k - 1 (sorted) values
-        while j > 0 and window[j - 1] > new:
-            window[j] = window[j - 1]
-            j -= 1
-        window[j] = new
+        _replace_sorted(window, x[min(max(i - 1 - h, 0), n - 1)], x[min(i + h, n - 1)])
         out[i] = window[h]
     return out
 
@@ -153,14 +188,63 @@ def _residual(x0, s, finite):
 
 
 @njit(cache=True)
-def _mad_scale(r, finite):
-    a = np.empty(int(finite.sum()))
+def _mad_scale(r, finite, work):
+    """1.4826 median |r| over ``finite``; ``work`` is scratch of r's length."""
     m = 0
     for i in range(r.shape[0]):
         if finite[i]:
-            a[m] = abs(r[i])
+            work[m] = abs(r[i])
             m += 1
-    return 1.4826 * np.median(a)
+    return 1.4826 * median_in_place(work[:m])
+
+
+@njit(cache=True)
+def _select(a, k):
+    """a[k] after a partial sort of ``a`` in place (Hoare's quickselect, median-of-three
+    pivot): a[:k] <= a[k] <= a[k+1:]. ``a`` without NaN."""
+    lo, hi = 0, a.shape[0] - 1
+    while hi > lo:
+        mid = (lo + hi) >> 1
+        if a[mid] < a[lo]:
+            a[mid], a[lo] = a[lo], a[mid]
+        if a[hi] < a[lo]:
+            a[hi], a[lo] = a[lo], a[hi]
+        if a[hi] < a[mid]:
+            a[hi], a[mid] = a[mid], a[hi]
+        pivot = a[mid]
+        i, j = lo, hi
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return a[k]
+
+
+@njit(cache=True)
+def median_in_place(a):
+    """``np.median(a)`` (the same value: the mean of the two middle values computed as
+    (lo + hi) / 2) of a non-empty array without NaN, reordering ``a``."""
+    n = a.shape[0]
+    half = n >> 1
+    hi = _select(a, half)
+    if n & 1:
+        return hi
+    lo = a[0]
+    for i in range(1, half):  # a[:half] <= a[half]: its largest is the lower middle
+        if a[i] > lo:
+            lo = a[i]
+    return (lo + hi) / 2
 
 
 @njit(cache=True)
@@ -183,8 +267,9 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
     r = _residual(x0, s, finite)
     current = x1
     ran = False
+    work = np.empty(n)
     for _ in range(iterations):
-        sigma = _mad_scale(r, finite)
+        sigma = _mad_scale(r, finite, work)
         if not sigma > 0:
             break
         ran = True
