@@ -84,11 +84,7 @@ def _solve_spd(mat, rhs):
             continue
         d = np.sqrt(acc)
         low[j, j] = d
-        for i in range(j + 1, n):
-            acc2 = mat[i, j]
-            for k in range(j):
-                acc2 -= low[i, k] * low[j, k]
-            low[i, j] = acc2 / d
+        _cholesky_column(mat, low, j, d)
     y = np.zeros(n)
     for i in range(n):
         if low[i, i] == 0.0:
@@ -105,6 +101,35 @@ def _solve_spd(mat, rhs):
             acc -= low[k, i] * x[k]
         x[i] = acc / low[i, i]
     return x
+
+
+@njit(cache=True)
+def _cholesky_column(mat, low, j, d):
+    """low[i, j] = (mat[i, j] - sum_{k<j} low[i, k] low[j, k]) / d for i > j.
+
+    Each sum is a chain of dependent subtractions (their order fixed, so the result is
+    that of one row at a time); four rows at once give the CPU four chains to overlap.
+    """
+    n = mat.shape[0]
+    lj = low[j, :j]  # row views indexed from 0: no negative-index checks in the loops
+    i = j + 1
+    while i + 4 <= n:
+        r0, r1, r2, r3 = low[i, :j], low[i + 1, :j], low[i + 2, :j], low[i + 3, :j]
+        a0, a1, a2, a3 = mat[i, j], mat[i + 1, j], mat[i + 2, j], mat[i + 3, j]
+        for k in range(j):
+            c = lj[k]
+            a0 -= r0[k] * c
+            a1 -= r1[k] * c
+            a2 -= r2[k] * c
+            a3 -= r3[k] * c
+        low[i, j], low[i + 1, j], low[i + 2, j], low[i + 3, j] = a0 / d, a1 / d, a2 / d, a3 / d
+        i += 4
+    for r in range(i, n):
+        row = low[r, :j]
+        acc = mat[r, j]
+        for k in range(j):
+            acc -= row[k] * lj[k]
+        low[r, j] = acc / d
 
 
 @njit(cache=True, fastmath=_FAST, inline="always")
