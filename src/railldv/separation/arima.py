@@ -45,7 +45,7 @@ import numpy as np
 from railldv.errors import InputSignalError, InvalidParameterError
 from railldv.separation import _estimate, _kalman
 
-_NO_RUN_MESSAGE = (
+NO_RUN_MESSAGE = (
     "cannot impute: the segment has no run of diff_order consecutive unlabelled finite "
     "samples; lower spike_percent or diff_order"
 )
@@ -133,7 +133,7 @@ def combine(x, labelled, forward, forward_ok, backward, backward_ok) -> np.ndarr
     both = forward_ok & backward_ok
     value = np.where(both, 0.5 * (forward + backward), np.where(forward_ok, forward, backward))
     if np.any(labelled & ~(forward_ok | backward_ok)):
-        raise InputSignalError(_NO_RUN_MESSAGE)
+        raise InputSignalError(NO_RUN_MESSAGE)
     return np.where(labelled, value, x)
 
 
@@ -149,7 +149,7 @@ def impute_numba(x: np.ndarray, labelled: np.ndarray, ar_order: int, diff_order:
         backward.ar, backward.ma, backward.sigma2, diff_order, forward.mean, x1,
     )
     if n_lost:
-        raise InputSignalError(_NO_RUN_MESSAGE)
+        raise InputSignalError(NO_RUN_MESSAGE)
     return x1, forward, backward
 
 

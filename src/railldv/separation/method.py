@@ -31,13 +31,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from railldv.config import SeparationParams
-from railldv.separation import arima, robust
+from railldv.errors import InputSignalError
+from railldv.separation import _fused, arima, robust
 from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params, scan_segment
 from railldv.separation.filters import split_bands
-from railldv.separation.spikes import label_spikes
+from railldv.separation.spikes import label_spikes, spike_count
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,9 +93,34 @@ def minimum_length(params: SeparationParams | None = None) -> int:
 
 
 def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separation:
-    scale = scan_segment(x0)[2]  # the largest finite |x0|
+    _, n_finite, scale = scan_segment(x0)  # scale: the largest finite |x0|
     if not scale > 0:
         scale = 1.0
+    n = x0.shape[0]
+    if p.arima_backend == "numba" and n_finite == n:
+        n_labels = spike_count(n, p.spike_percent)
+        if n_labels >= 1:
+            return _separate_fused(x0, fs_hz, p, scale, n_labels)
+    return _separate_stepwise(x0, fs_hz, p, scale)
+
+
+def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: float,
+                    n_labels: int) -> Separation:
+    """:func:`_separate_stepwise` in one numba call (no NaN, the numba backend, P > 0)."""
+    parts, labelled, coefs, forward, backward, n_lost = _fused.separate_kernel(
+        x0, scale, n_labels, *_fused.kernel_settings(p, fs_hz, x0.shape[0]))
+    if n_lost:
+        raise InputSignalError(arima.NO_RUN_MESSAGE)
+    ar, ma = p.ar_order, p.ma_order
+    models = [arima.ArimaModel(coefs[lo : lo + ar], coefs[lo + ar : lo + ar + ma], p.diff_order,
+                               float(sigma2), float(mean), int(status), scale)
+              for lo, (sigma2, mean, status) in ((0, forward), (ar + ma, backward))]
+    return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
+
+
+def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
+                       scale: float) -> Separation:
+    """Steps 1-3 (and the refinement) one module at a time: every case."""
     xs = x0 / scale
     labelled = label_spikes(xs, p.spike_percent)
     impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
@@ -107,61 +132,19 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled = refined, ~(refined == xs)  # (NaN != anything: labelled)
     x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
-    parts = _scaled_parts(x0, np.ascontiguousarray(x1s), x2s, xi2s, labelled, scale)
+    parts = _fused.scaled_parts(x0, np.ascontiguousarray(x1s), x2s, xi2s, labelled, scale)
     return _frozen_result(x0, *parts, labelled, p, fs_hz, _rescaled(model_f, scale),
                           _rescaled(model_b, scale))
-
-
-_LARGEST = np.finfo(np.float64).max
-
-
-@njit(cache=True, inline="always")
-def _saturated(v):
-    """``v`` with +-inf (an overflow) replaced by +-the largest float (NaN stays NaN)."""
-    if v > _LARGEST:
-        return _LARGEST
-    if v < -_LARGEST:
-        return -_LARGEST
-    return v
-
-
-@njit(cache=True)
-def _scaled_parts(x0, x1s, x2s, xi2s, labelled, scale):
-    """(imputed, vibration, small spikes, large spikes, noise) of a segment separated at
-    ``x0 / scale``: x1, x2 and xi2 times ``scale``, saturating at +-the largest float
-    (the filters overshoot a step by a few per cent, which near +-DBL_MAX is not
-    representable; exact everywhere else); imputed is exactly x0 where unlabelled;
-    xi1 = x0 - x1 and xi = xi1 + xi2 (saturating too). One pass, no temporaries."""
-    n = x0.shape[0]
-    imputed, vibration, small = np.empty(n), np.empty(n), np.empty(n)
-    large, noise = np.empty(n), np.empty(n)
-    for i in range(n):
-        imputed[i] = _saturated(x1s[i] * scale) if labelled[i] else x0[i]
-        vibration[i] = _saturated(x2s[i] * scale)
-        small[i] = _saturated(xi2s[i] * scale)
-        large[i] = _saturated(x0[i] - imputed[i])
-        noise[i] = _saturated(large[i] + small[i])
-    return imputed, vibration, small, large, noise
-
-
-@njit(cache=True)
-def _noise_parts(raw, imputed, small):
-    """(xi1 = raw - imputed, xi = xi1 + small), saturating as :func:`_scaled_parts`."""
-    n = raw.shape[0]
-    large, noise = np.empty(n), np.empty(n)
-    for i in range(n):
-        large[i] = _saturated(raw[i] - imputed[i])
-        noise[i] = _saturated(large[i] + small[i])
-    return large, noise
 
 
 def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
                 arima_forward=None, arima_backward=None) -> Separation:
     """A read-only :class:`Separation` with xi1 = x0 - x1 and xi = xi1 + xi2 (saturating
-    at +-the largest float, see :func:`_scaled_parts`)."""
+    at +-the largest float, see :func:`~railldv.separation._fused.scaled_parts`)."""
     f64 = np.float64
-    large, noise = _noise_parts(np.ascontiguousarray(raw, f64), np.ascontiguousarray(imputed, f64),
-                                np.ascontiguousarray(small_spikes, f64))
+    large, noise = _fused.noise_parts(np.ascontiguousarray(raw, f64),
+                                      np.ascontiguousarray(imputed, f64),
+                                      np.ascontiguousarray(small_spikes, f64))
     return _frozen_result(raw.copy(), imputed, vibration, small_spikes, large, noise, labelled,
                           params, fs_hz, arima_forward, arima_backward)
 

@@ -1,0 +1,123 @@
+"""Steps 1-3 (and the default's refinement) of one segment in one numba call.
+
+:func:`~railldv.separation.method.separate` on a 720-sample segment spent about a sixth
+of its time between its kernels (wrappers, checks, boxing a dozen arrays out of numba).
+For the common case, the numba ARIMA backend and a segment without dropouts, the same
+kernels run here back to back in one call; the result is bit for bit that of the
+step-by-step path (``method._separate_stepwise``, tests/separation/test_fused.py),
+which still serves every other case (dropouts, the statsmodels backend, P = 0).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from numba import njit
+
+from railldv.separation import robust
+from railldv.separation._estimate import fit_arima
+from railldv.separation._kalman import impute_bidirectional
+from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd, sosfiltfilt_odd_two
+from railldv.separation.spikes import _label_complete
+
+_LARGEST = np.finfo(np.float64).max
+
+
+@njit(cache=True, inline="always")
+def _saturated(v):
+    """``v`` with +-inf (an overflow) replaced by +-the largest float (NaN stays NaN)."""
+    if v > _LARGEST:
+        return _LARGEST
+    if v < -_LARGEST:
+        return -_LARGEST
+    return v
+
+
+@njit(cache=True)
+def scaled_parts(x0, x1s, x2s, xi2s, labelled, scale):
+    """Rows (imputed, vibration, small spikes, large spikes, noise) of a segment separated
+    at ``x0 / scale``: x1, x2 and xi2 times ``scale``, saturating at +-the largest float
+    (the filters overshoot a step by a few per cent, which near +-DBL_MAX is not
+    representable; exact everywhere else); imputed is exactly x0 where unlabelled;
+    xi1 = x0 - x1 and xi = xi1 + xi2 (saturating too). One pass, one array out."""
+    n = x0.shape[0]
+    out = np.empty((5, n))
+    for i in range(n):
+        imputed = _saturated(x1s[i] * scale) if labelled[i] else x0[i]
+        small = _saturated(xi2s[i] * scale)
+        large = _saturated(x0[i] - imputed)
+        out[0, i] = imputed
+        out[1, i] = _saturated(x2s[i] * scale)
+        out[2, i] = small
+        out[3, i] = large
+        out[4, i] = _saturated(large + small)
+    return out
+
+
+@njit(cache=True)
+def noise_parts(raw, imputed, small):
+    """(xi1 = raw - imputed, xi = xi1 + small), saturating as :func:`scaled_parts`."""
+    n = raw.shape[0]
+    large, noise = np.empty(n), np.empty(n)
+    for i in range(n):
+        large[i] = _saturated(raw[i] - imputed[i])
+        noise[i] = _saturated(large[i] + small[i])
+    return large, noise
+
+
+@lru_cache(maxsize=64)
+def kernel_settings(p, fs_hz: float, n: int) -> tuple:
+    """The arguments of :func:`separate_kernel` after ``(x0, scale, n_labels)`` for
+    :class:`~railldv.config.SeparationParams` ``p`` (frozen, so hashable)."""
+    order = int(p.filter_order)
+    low, low_zi = butterworth(order, float(p.f_high_hz), float(fs_hz), "lowpass")
+    high, high_zi = butterworth(order, float(p.f_high_hz), float(fs_hz), "highpass")
+    band_low = p.f_low_hz > 0
+    if band_low:
+        cut, cut_zi = butterworth(order, float(p.f_low_hz), float(fs_hz), "highpass")
+        cut_pad = pad_length(n, p.f_low_hz, fs_hz)
+    else:  # unused
+        cut, cut_zi, cut_pad = low, low_zi, 0
+    return (p.ar_order, p.diff_order, p.ma_order, p.method == "robust", low, low_zi, high,
+            high_zi, pad_length(n, p.f_high_hz, fs_hz), float(p.robust_threshold),
+            int(p.robust_iterations), float(p.robust_min_kurtosis),
+            robust.median_window(fs_hz, p.f_high_hz), *robust.short_windows(fs_hz, p.f_high_hz),
+            band_low, cut, cut_zi, cut_pad)
+
+
+@njit(cache=True)
+def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, high_zi, pad,
+                    threshold, iterations, min_kurtosis, window, short_window, hampel_half,
+                    band_low, cut, cut_zi, cut_pad):
+    """One segment without NaN, 1 <= n_labels <= N: (rows of :func:`scaled_parts`,
+    labelled, the models' coefficients (forward AR, MA, backward AR, MA), forward
+    (sigma2, mean, status), backward (sigma2, mean, status), samples left unpredicted).
+
+    The step-by-step path's kernels in its order: labels, ARIMA fits forwards and
+    backwards, the bidirectional imputation, the refinement (``refine``), Step 3."""
+    n = x0.shape[0]
+    xs = x0 / scale
+    labelled = _label_complete(xs, n_labels)
+    phi_f, theta_f, s2_f, mean_f, st_f = fit_arima(xs, ar, d, ma)
+    phi_b, theta_b, s2_b, mean_b, st_b = fit_arima(xs[::-1].copy(), ar, d, ma)
+    x1 = np.empty(n)
+    n_lost = impute_bidirectional(xs, labelled, phi_f, theta_f, s2_f, phi_b, theta_b, s2_b,
+                                  d, mean_f, x1)
+    coefs = np.concatenate((phi_f, theta_f, phi_b, theta_b))
+    forward = (s2_f, mean_f, st_f)
+    backward = (s2_b, mean_b, st_b)
+    if n_lost:
+        return np.empty((5, 0)), labelled, coefs, forward, backward, n_lost
+    if refine:
+        current, _, ran = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
+                                                iterations, min_kurtosis, window,
+                                                short_window, hampel_half)
+        if ran:  # the samples the refinement changed are the labels
+            x1 = current
+            for i in range(n):
+                labelled[i] = not (current[i] == xs[i])
+    x2, xi2 = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x1, pad)
+    if band_low:
+        x2 = sosfiltfilt_odd(cut, cut_zi, x2, cut_pad)
+    return scaled_parts(x0, x1, x2, xi2, labelled, scale), labelled, coefs, forward, backward, 0
