@@ -7,7 +7,9 @@ Both run on the same synthetic sleeper-like segments (damped 260 Hz / 720 Hz /
 background at 100 kHz), one core, and both are scored by their correlation
 with the known vibration and noise, so speed is compared at visible accuracy.
 The baseline is timed once per segment (it takes seconds to minutes); each method
-is the best of several repeats after a warm-up call.
+is the best of several repeats after a warm-up call, in wall time (the rows'
+throughput) and in CPU time of the thread (the notes and ``extra``: steadier on a
+shared machine, as it leaves out the time other processes held the core).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import warnings
 
 import numpy as np
 
-from railldv.bench import BenchRow, best_time
+from railldv.bench import BenchRow, best_wall_and_cpu
 from railldv.metrics import pearson_correlation
 from railldv.rng import generator
 
@@ -114,33 +116,41 @@ def _case(n: int, n_segments: int, n_baseline: int) -> list[BenchRow]:
     baseline = None
     ref_notes = "not timed (--quick)"
     ref_extra: dict[str, float] = {}
+    baseline_cpu = None
     if n_baseline:
-        elapsed, estimates = [], []
+        elapsed, cpu, estimates = [], [], []
         for i in range(n_baseline):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             estimates.append(reference_separation(signals[i], FS_HZ))
             elapsed.append(time.perf_counter() - t0)
+            cpu.append(time.thread_time() - c0)
         baseline = n / float(np.mean(elapsed))
+        baseline_cpu = n / float(np.mean(cpu))
         vib_c, noise_c = _scores(estimates, segments)
-        ref_extra = {"baseline_s": float(np.mean(elapsed)), "baseline_vibration_corr": vib_c,
-                     "baseline_noise_corr": noise_c}
+        ref_extra = {"baseline_s": float(np.mean(elapsed)), "baseline_cpu_s": float(np.mean(cpu)),
+                     "baseline_vibration_corr": vib_c, "baseline_noise_corr": noise_c}
         ref_notes = f"{vib_c:.3f}/{noise_c:.3f} (on {n_baseline} segment(s))"
     rows = []
     for name, fn in _methods().items():
         start = time.perf_counter()
         fn(signals[0], FS_HZ)  # warm-up (numba cache load or compilation)
         warm_s = time.perf_counter() - start
-        per_batch = best_time(lambda fn=fn: [fn(x, FS_HZ) for x in signals], repeat=5)
-        seconds = per_batch / n_segments
+        wall, cpu = best_wall_and_cpu(lambda fn=fn: [fn(x, FS_HZ) for x in signals], repeat=5)
+        seconds, cpu_rate = wall / n_segments, n * n_segments / cpu
         results = [fn(x, FS_HZ) for x in signals]
         vib_c, noise_c = _scores([(r.vibration, r.noise) for r in results], segments)
+        cpu_extra = {"cpu_throughput": cpu_rate}
+        cpu_notes = f"CPU time: {cpu_rate / 1e6:.3g} M samples/s"
+        if baseline_cpu:
+            cpu_extra["cpu_ratio"] = cpu_rate / baseline_cpu
+            cpu_notes += f", {cpu_rate / baseline_cpu:.0f}x"
         rows.append(BenchRow(
             suite="separation", name=f"{name}, {n} samples", throughput=n / seconds,
             unit="samples/s", baseline=baseline, baseline_name=BASELINE_NAME, seconds=seconds,
             notes=f"corr vib/noise {vib_c:.3f}/{noise_c:.3f} on {n_segments} segments; "
-                  f"statsmodels {ref_notes}",
+                  f"{cpu_notes}; statsmodels {ref_notes}",
             extra={"vibration_corr": vib_c, "noise_corr": noise_c, "first_call_s": warm_s,
-                   **ref_extra}))
+                   **cpu_extra, **ref_extra}))
     if baseline is not None:
         rows.append(BenchRow(
             suite="separation", name=f"{BASELINE_NAME} (the paper's Steps 1-3), {n} samples",
