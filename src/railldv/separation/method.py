@@ -27,15 +27,15 @@ the largest float (a filter's overshoot of a step between +-1.8e308) saturate th
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from railldv.config import SeparationParams
-from railldv.separation import arima, robust
-from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params
+from railldv.errors import InputSignalError
+from railldv.separation import _fused, arima, robust
+from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params, scan_segment
 from railldv.separation.filters import split_bands
 from railldv.separation.spikes import label_spikes, spike_count
 
@@ -105,10 +105,34 @@ def minimum_length(params: SeparationParams | None = None) -> int:
 
 
 def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separation:
-    finite = np.isfinite(x0)
-    scale = float(np.max(np.abs(x0[finite]))) if finite.any() else 0.0
+    _, n_finite, scale = scan_segment(x0)  # scale: the largest finite |x0|
     if not scale > 0:
         scale = 1.0
+    n = x0.shape[0]
+    if p.arima_backend == "numba" and n_finite == n:
+        n_labels = spike_count(n, p.spike_percent)
+        if n_labels >= 1:
+            return _separate_fused(x0, fs_hz, p, scale, n_labels)
+    return _separate_stepwise(x0, fs_hz, p, scale)
+
+
+def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: float,
+                    n_labels: int) -> Separation:
+    """:func:`_separate_stepwise` in one numba call (no NaN, the numba backend, P > 0)."""
+    parts, labelled, coefs, forward, backward, n_lost = _fused.separate_kernel(
+        x0, scale, n_labels, *_fused.kernel_settings(p, fs_hz, x0.shape[0]))
+    if n_lost:
+        raise InputSignalError(arima.NO_RUN_MESSAGE)
+    ar, ma = p.ar_order, p.ma_order
+    models = [arima.ArimaModel(coefs[lo : lo + ar], coefs[lo + ar : lo + ar + ma], p.diff_order,
+                               float(sigma2), float(mean), int(status), scale)
+              for lo, (sigma2, mean, status) in ((0, forward), (ar + ma, backward))]
+    return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
+
+
+def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
+                       scale: float) -> Separation:
+    """Steps 1-3 (and the refinement) one module at a time: every case."""
     xs = x0 / scale
     labelled = label_spikes(xs, p.spike_percent)
     impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
@@ -120,34 +144,26 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled = refined, ~(refined == xs)  # (NaN != anything: labelled)
     x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
-    imputed = np.where(labelled, _scaled_back(x1s, scale), x0)  # unlabelled: exactly x0
-    return make_result(x0, imputed, _scaled_back(x2s, scale), _scaled_back(xi2s, scale),
-                       labelled, p, fs_hz, _rescaled(model_f, scale), _rescaled(model_b, scale))
-
-
-_LARGEST = np.finfo(np.float64).max
-
-
-def _saturated(a: np.ndarray) -> np.ndarray:
-    """``a`` with +-inf (an overflow) replaced by +-the largest float, in place."""
-    return np.clip(a, -_LARGEST, _LARGEST, out=a)
-
-
-def _scaled_back(a: np.ndarray, scale: float) -> np.ndarray:
-    """``a * scale``, saturating at +-the largest float: the filters overshoot a step by a
-    few per cent, which near +-DBL_MAX is not representable (exact everywhere else)."""
-    with np.errstate(over="ignore"):
-        return _saturated(a * scale)
+    parts = _fused.scaled_parts(x0, np.ascontiguousarray(x1s), x2s, xi2s, labelled, scale)
+    return _frozen_result(x0, *parts, labelled, p, fs_hz, _rescaled(model_f, scale),
+                          _rescaled(model_b, scale))
 
 
 def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
                 arima_forward=None, arima_backward=None) -> Separation:
     """A read-only :class:`Separation` with xi1 = x0 - x1 and xi = xi1 + xi2 (saturating
-    at +-the largest float, see :func:`_scaled_back`)."""
-    with np.errstate(over="ignore"):
-        large = _saturated(raw - imputed)
-        noise = _saturated(large + small_spikes)
-    raw = raw.copy()
+    at +-the largest float, see :func:`~railldv.separation._fused.scaled_parts`)."""
+    f64 = np.float64
+    large, noise = _fused.noise_parts(np.ascontiguousarray(raw, f64),
+                                      np.ascontiguousarray(imputed, f64),
+                                      np.ascontiguousarray(small_spikes, f64))
+    return _frozen_result(raw.copy(), imputed, vibration, small_spikes, large, noise, labelled,
+                          params, fs_hz, arima_forward, arima_backward)
+
+
+def _frozen_result(raw, imputed, vibration, small_spikes, large, noise, labelled, params,
+                   fs_hz, arima_forward, arima_backward) -> Separation:
+    """The :class:`Separation` of these arrays, made read-only (``raw`` is not copied)."""
     for arr in (raw, imputed, vibration, small_spikes, large, noise, labelled):
         arr.setflags(write=False)
     return Separation(raw, imputed, vibration, large, small_spikes, noise, labelled, params,
@@ -155,7 +171,9 @@ def make_result(raw, imputed, vibration, small_spikes, labelled, params, fs_hz,
 
 
 def _rescaled(model: arima.ArimaModel, scale: float) -> arima.ArimaModel:
-    return dataclasses.replace(model, scale=scale)
+    # the constructor, not dataclasses.replace (which costs about 10 us a call)
+    return arima.ArimaModel(model.ar, model.ma, model.diff_order, model.sigma2, model.mean,
+                            model.status, scale)
 
 
 def separate(x: Any, fs_hz: float, params: Any = None) -> Separation:
