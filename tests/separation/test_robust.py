@@ -20,12 +20,7 @@ from railldv.errors import InvalidParameterError
 from railldv.metrics import pearson_correlation
 from railldv.rng import generator
 from railldv.separation import METHODS, separate_paper
-from railldv.separation.robust import (
-    excess_kurtosis,
-    refine,
-    running_median,
-    running_median_mirrored,
-)
+from railldv.separation.robust import excess_kurtosis, refine
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _invariants import assert_separation_invariants
@@ -91,7 +86,7 @@ def test_gaussian_noise_takes_the_short_window_vote():
     x = vib + 0.3e-3 * generator(3, "robust-gauss").standard_normal(N)
     paper = separate_paper(x, FS_HZ)
     default = railldv.separate(x, FS_HZ)
-    votes = np.stack([paper.imputed, ndimage.median_filter(x, size=5, mode="mirror"),
+    votes = np.stack([paper.imputed, ndimage.median_filter(x, size=5, mode="nearest"),
                       _hampel_reference(x)])
     np.testing.assert_allclose(default.imputed, np.median(votes, axis=0), rtol=1e-12,
                                atol=1e-15)
@@ -160,25 +155,10 @@ def test_default_is_a_per_sample_median_of_three(seed):
     x = _vibration() + _wide_spikes(seed)
     default = railldv.separate(x, FS_HZ)
     paper = separate_paper(x, FS_HZ)
-    rm = ndimage.median_filter(x, size=25, mode="mirror")
+    rm = ndimage.median_filter(x, size=25, mode="nearest")
     lo, hi = np.minimum(paper.imputed, rm), np.maximum(paper.imputed, rm)
     tol = 1e-12 * np.max(np.abs(x))
     assert np.all(default.imputed >= lo - tol) and np.all(default.imputed <= hi + tol)
     assert not np.array_equal(default.imputed, paper.imputed)  # the refinement ran
     # the labels are the samples it changed
     assert np.array_equal(default.labelled, default.imputed != x)
-
-
-@pytest.mark.parametrize("n, k", [(1000, 25), (301, 5), (130, 35), (7, 25)])
-def test_running_medians_match_scipy(n, k):
-    """Nearest-value edges are SciPy's mode "nearest"; mirrored edges (x[-1] = x[1]) its
-    mode "mirror" (a segment no longer than k // 2 falls back to the nearest value)."""
-    from scipy import ndimage
-
-    x = generator(8, "running-median").standard_t(2, n)
-    np.testing.assert_array_equal(running_median(x, k),
-                                  ndimage.median_filter(x, size=k, mode="nearest"))
-    mode = "mirror" if n > k // 2 else "nearest"
-    np.testing.assert_array_equal(running_median_mirrored(x, k),
-                                  ndimage.median_filter(x, size=k, mode=mode))
-

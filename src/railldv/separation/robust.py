@@ -37,14 +37,6 @@ Hampel identifier of x0 (+-1/16 of a period, 3 scaled MADs): 5 and +-3 samples a
 100 kHz. (Chosen on the tuning seeds, where only scatterer noise at 12-20 km/h closes
 the gate: margin over the oracle -0.009 to +0.012 at 20 km/h, -0.009 to -0.000 at 12.)
 
-Edges. Every running median here (the start, the median-of-three candidate, the short
-vote) extends the segment by reflection (x[-1] = x[1]), as the Hampel identifier does. A
-nearest-value extension repeats the end sample over half the window, so the median of the
-first window is that sample whatever it is: an end spike survived the vote, and Step 3's
-odd extension pivots on the end sample (with f_L = 50 Hz the high-pass rings for about
-1/(2 pi f_L); the lab guide's sleeper 12 read 0.76 against its trackside sensor, 0.89 with
-mirrored edges, the paper's method 0.88).
-
 NaN samples (dropouts) are never kept: they take the band-limited fit.
 """
 
@@ -152,26 +144,6 @@ def running_median(x, k):
 
 
 @njit(cache=True)
-def running_median_mirrored(x, k):
-    """Running median over ``k`` (odd) samples, edges by reflection (x[-1] = x[1]); equal to
-    ``scipy.ndimage.median_filter(x, size=k, mode="mirror")`` when the segment is longer
-    than k // 2 (else :func:`running_median`). Why not the nearest value: it repeats the
-    end sample k // 2 times, so the median of the first window is that sample whatever it
-    is, and an end spike survives every vote and pivots Step 3's odd extension (measured:
-    the lab guide's sleeper 12, correlation 0.76 instead of 0.89)."""
-    n = x.shape[0]
-    h = k // 2
-    if n <= h:
-        return running_median(x, k)
-    padded = np.empty(n + 2 * h)
-    for j in range(h):
-        padded[j] = x[h - j]
-        padded[n + h + j] = x[n - 2 - j]
-    padded[h:h + n] = x
-    return running_median(padded, k)[h:h + n]
-
-
-@njit(cache=True)
 def _residual(x0, s, finite):
     r = np.zeros(x0.shape[0])
     for i in range(x0.shape[0]):
@@ -204,10 +176,10 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
         return x1, kept, False
     if not _excess_kurtosis(r[finite]) > min_kurtosis:  # light tails: short windows vote
         x0f = _interpolated(x0, finite)  # dropouts vote too: bridged linearly
-        vote = _median_of_three(x1, running_median_mirrored(x0f, short_window),
+        vote = _median_of_three(x1, running_median(x0f, short_window),
                                 hampel(x0f, hampel_half_window, 3.0), np.ones(n, np.bool_))
         return vote, kept, True
-    s = sosfiltfilt_odd(sos, zi, running_median_mirrored(x1, window), padlen)
+    s = sosfiltfilt_odd(sos, zi, running_median(x1, window), padlen)
     r = _residual(x0, s, finite)
     current = x1
     ran = False
@@ -224,8 +196,8 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
         s = sosfiltfilt_odd(sos, zi, current, padlen)
         r = _residual(x0, s, finite)
     if ran:
-        current = _median_of_three(current, x1,
-                                   running_median_mirrored(_filled(x0, current), window), finite)
+        current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
+                                   finite)
     return current, kept, ran
 
 
