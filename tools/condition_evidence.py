@@ -31,8 +31,9 @@ from railldv.config import load_config
 #: Scorings compared on the same processed runs (name -> settings).
 SCORINGS = {
     "default": ConditionSettings(),
-    "previous": ConditionSettings(scored=(), unscored=("passage_db", "transfer_db")),
-    "passage+transfer": ConditionSettings(scored=("passage_db", "transfer_db")),
+    "passage": ConditionSettings(scored=("passage_db",)),
+    "previous": ConditionSettings(scored=(), unscored=("passage_db", "transfer_db",
+                                                       "sleeper_db")),
 }
 
 
@@ -53,6 +54,8 @@ def main() -> None:
                                           speeds_kmh=(20.0,)),
             "sound": CampaignSettings(n_sleepers=240, speeds_kmh=(20.0,), defects_per_kind=1,
                                       kinds=("void",), line_seed=200),
+            "defects-c": CampaignSettings(n_sleepers=240, defects_per_kind=5, line_seed=500,
+                                          speeds_kmh=(20.0,)),
         }
     args.out.mkdir(parents=True, exist_ok=True)
     pooled = []

@@ -14,6 +14,11 @@ Features (each a number per sleeper where lower or higher may both mean trouble)
     the raw LDV velocity's level over the sleeper's pitch in [f_L, f_H] (Welch PSD,
     :mod:`railldv.processing.transfer`) [dB]: vibration plus noise, nothing separated
     (needs the ``passage_features`` of ``railldv process``);
+``sleeper_db``
+    the raw LDV level while the spot is on the sleeper only (the Eq. 6 window,
+    :mod:`railldv.processing.sleeper_levels`), its bands weighted by what they say about
+    the sleeper's vibration (:func:`snr_weighted_level_db`) [dB]: the samples where the
+    sleeper's own vibration is seen, without the ballast between sleepers;
 ``transfer_db``
     where the recording had a force proxy, the sleeper's force-normalised transfer
     function (:mod:`railldv.processing.transfer`), 10 log10 of its mean |H1|^2 over the
@@ -28,6 +33,7 @@ so every sleeper reads as at the run's median speed. A run at one speed (less th
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,6 +104,10 @@ def raw_features(run: RunResults) -> tuple[tuple[str, ...], np.ndarray]:
         for name, levels in (("passage_db", run.ldv_db), ("transfer_db", run.tf_db)):
             if levels is not None and levels.shape[1] and np.isfinite(levels).any():
                 cols[name] = _mean_level_db(levels)
+        on, off = run.on_db, run.off_db
+        if (on is not None and off is not None and on.shape[1] and on.shape == off.shape
+                and np.isfinite(on).any()):
+            cols["sleeper_db"] = snr_weighted_level_db(on, off)
     names = tuple(cols)
     values = np.column_stack([np.where(np.isfinite(v), v, np.nan) for v in cols.values()])
     return names, values
@@ -109,6 +119,36 @@ def _mean_level_db(levels_db: np.ndarray) -> np.ndarray:
     n_finite = np.isfinite(power).sum(axis=1)
     mean = np.nansum(power, axis=1) / np.maximum(n_finite, 1)
     return np.where(n_finite > 0, 10.0 * np.log10(mean), np.nan)
+
+
+def snr_weighted_level_db(on_db: np.ndarray, off_db: np.ndarray) -> np.ndarray:
+    """Per row, 10 log10 of sum_b w_b P_b over the bands of the on-sleeper levels P_b,
+    with the weights of the likelihood-ratio detector of a Gaussian signal of PSD S_b in
+    noise of PSD N_b, w_b = S_b / (N_b (S_b + N_b)) (normalised to sum 1).
+
+    Why weights: in the bands where the sleepers barely rise above the noise (at
+    20 km/h, 216-300 Hz: 13 dB below it on the development line) a plain power sum is
+    mostly noise, and its scatter hides a sleeper that stopped moving. Both spectra are
+    learnt from the run: N_b, the median over the sleepers of the ballast level (where
+    the spot sees 0.3 of the sleepers' motion: mostly noise), and S_b, the median
+    on-sleeper level less N_b (0 when not above it). Falls back to the plain mean when
+    no band rises above its noise.
+    """
+    power, noise = 10.0 ** (on_db / 10.0), 10.0 ** (off_db / 10.0)
+    with warnings.catch_warnings():  # all-NaN bands give NaN, weighted 0 below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        n_b = np.nanmedian(noise, axis=0)
+        s_b = np.maximum(np.nanmedian(power, axis=0) - n_b, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = np.nan_to_num(s_b / (n_b * (s_b + n_b)))
+    if not w.sum() > 0:
+        return _mean_level_db(on_db)
+    w = w / w.sum()
+    finite = np.isfinite(power)
+    weight = np.where(finite, w[None, :], 0.0).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        level = np.where(finite, power, 0.0) @ w / weight
+        return np.where(weight > 0, 10.0 * np.log10(level), np.nan)
 
 
 def run_features(run: RunResults) -> RunFeatures:

@@ -47,6 +47,10 @@ class RunResults:
     ldv_db: np.ndarray | None = None
     #: (n, n_bands) force-normalised transfer levels [dB re 1 (m/s)/N]; (n, 0) without
     tf_db: np.ndarray | None = None
+    #: (n, n_bands) raw LDV levels while the spot is on the sleeper, and on the ballast of
+    #: its pitch [dB re 1 (m/s)^2/Hz]; (n, 0) without
+    on_db: np.ndarray | None = None
+    off_db: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -81,6 +85,8 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
     bands = tuple(c for c in frame.columns if c.startswith("band_") and c.endswith("hz_db"))
     ldv_bands = [c for c in frame.columns if c.startswith("ldv_") and c.endswith("hz_db")]
     tf_bands = [c for c in frame.columns if c.startswith("tf_") and c.endswith("hz_db")]
+    on_bands = [c for c in frame.columns if c.startswith("on_") and c.endswith("hz_db")]
+    off_bands = [c for c in frame.columns if c.startswith("off_") and c.endswith("hz_db")]
 
     def stack(names: list[str]) -> np.ndarray:
         return (np.column_stack([col(b) for b in names]) if names
@@ -101,7 +107,8 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
         centroid_hz=col("centroid_hz"),
         band_db=np.column_stack([col(b) for b in bands]) if bands else np.empty((order.size, 0)),
         band_names=bands, sleeper_spacing_m=float(spacing_m), chainage_source=source,
-        n_dropped=int((~ok).sum()), ldv_db=stack(ldv_bands), tf_db=stack(tf_bands))
+        n_dropped=int((~ok).sum()), ldv_db=stack(ldv_bands), tf_db=stack(tf_bands),
+        on_db=stack(on_bands), off_db=stack(off_bands))
 
 
 def _spacing(config_toml: str, recording_id: str) -> float:

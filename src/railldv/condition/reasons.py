@@ -22,7 +22,9 @@ def feature_label(name: str) -> str:
     if name == "centroid_frequency":
         return "spectral centroid"
     if name == "passage_db":
-        return "LDV level over the sleeper"
+        return "LDV level over the pitch"
+    if name == "sleeper_db":
+        return "LDV level on the sleeper"
     if name == "transfer_db":
         return "force-normalised response"
     if name.startswith("shape_"):

@@ -176,11 +176,16 @@ def passage_table(result: Any) -> Any:
     result keeps no prepared recording.
 
     Columns: ``recording_id``, ``sleeper``, ``passage_segments`` and per band
-    ``ldv_<lo>_<hi>hz_db`` (dB re 1 (m/s)^2/Hz), with a force also ``tf_<lo>_<hi>hz_db``
-    (dB re 1 (m/s)/N), ``tf_<lo>_<hi>hz_coherence`` and ``tf_<lo>_<hi>hz_sigma_db`` (the
-    level's 1-sigma from the coherence)."""
+    ``ldv_<lo>_<hi>hz_db`` (dB re 1 (m/s)^2/Hz), ``on_<lo>_<hi>hz_db`` and
+    ``off_<lo>_<hi>hz_db`` (the same quantity while the spot is on the sleeper, and on
+    the ballast of its pitch, :mod:`railldv.processing.sleeper_levels`), with a force
+    also ``tf_<lo>_<hi>hz_db`` (dB re 1 (m/s)/N), ``tf_<lo>_<hi>hz_coherence`` and
+    ``tf_<lo>_<hi>hz_sigma_db`` (the level's 1-sigma from the coherence) and
+    ``force_on_<lo>_<hi>hz_db`` (the force's level while the spot is on the sleeper,
+    dB re 1 N^2/Hz)."""
     import pandas as pd
 
+    from railldv.processing.sleeper_levels import window_levels
     from railldv.processing.transfer import sleeper_transfer
 
     prep = getattr(result, "prepared", None)
@@ -197,15 +202,23 @@ def passage_table(result: Any) -> Any:
     ldv, force = rec.ldv_velocity, rec.contact_force
     tf = sleeper_transfer(ldv.data, None if force is None else force.data, ldv.fs_hz,
                           ldv.t0_s, centres, speeds, rec.track.sleeper_spacing_m, edges)
+    geometry = (rec.track.sleeper_width_m, rec.track.sleeper_spacing_m, edges)
+    on, off = window_levels(ldv.data, ldv.fs_hz, ldv.t0_s, centres, speeds, *geometry)
+    if force is not None:
+        force_on = window_levels(force.data, force.fs_hz, force.t0_s, centres, speeds,
+                                 *geometry)[0]
     frame = pd.DataFrame({"recording_id": result.recording_id, "sleeper": sleeper,
                           "passage_segments": tf.n_segments})
     for b in range(edges.size - 1):
         band = f"{edges[b]:.0f}_{edges[b + 1]:.0f}hz"
         frame[f"ldv_{band}_db"] = tf.ldv_db[:, b]
+        frame[f"on_{band}_db"] = on[:, b]
+        frame[f"off_{band}_db"] = off[:, b]
         if force is not None:
             frame[f"tf_{band}_db"] = tf.level_db[:, b]
             frame[f"tf_{band}_coherence"] = tf.coherence[:, b]
             frame[f"tf_{band}_sigma_db"] = tf.sigma_db[:, b]
+            frame[f"force_on_{band}_db"] = force_on[:, b]
     return frame
 
 

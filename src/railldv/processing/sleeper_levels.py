@@ -1,0 +1,98 @@
+"""The raw LDV level while the spot is on each sleeper, per band (the Eq. 6 windows).
+
+The passage level of :mod:`railldv.processing.transfer` averages the LDV velocity's PSD
+over the whole pitch (one sleeper spacing). The sleeper's own vibration is seen only
+while the spot is on its top surface, the width d of a spacing d_s (0.22 of 0.6 m for
+the ``ballasted`` preset); between sleepers the spot is on ballast, which moves much
+less, while the speckle noise is the same everywhere. So over the pitch about two
+thirds of the samples are noise with little vibration, and they dilute exactly the
+difference that marks a missing rail pad: a sleeper that barely moves (measured in
+the simulator at 20 km/h, in the sleeper windows of a development line: in 80-111 Hz
+the sound sleepers' vibration stands 2.6 dB above the noise and a missing pad's 20 dB
+below its neighbours').
+
+Here each band's level is the mean square of the band-passed LDV velocity over the
+sleeper window only, |t - t_c| <= d / (2 v) (Eq. 6's window of the sleeper), as a mean
+PSD over the band (mean square / the filter's noise bandwidth, so white noise reads its
+PSD) so it reads like the passage bands [dB re 1 (m/s)^2/Hz]. The band-pass is a
+4th-order Butterworth run forwards and backwards (zero phase, so the window is not
+shifted), over the sleeper's pitch with one
+more pitch on each side, so that the filter's start-up has died out inside the window.
+A mean square rather than a Welch PSD: the window is only about two periods of the
+lowest band edge long (40 ms at 20 km/h), too short to average segments.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.signal import butter, sosfiltfilt, sosfreqz
+
+#: Order of the Butterworth band-passes (forwards and backwards: twice this, zero phase).
+BAND_ORDER = 4
+#: Fewest samples of a sleeper window for a level [samples].
+MIN_WINDOW_SAMPLES = 16
+
+
+def band_filters(fs_hz: float, edges_hz: np.ndarray) -> list[np.ndarray]:
+    """Second-order sections of each band's Butterworth band-pass."""
+    return [butter(BAND_ORDER, [lo, hi], "bandpass", fs=fs_hz, output="sos")
+            for lo, hi in itertools.pairwise(np.asarray(edges_hz, float))]
+
+
+def equivalent_bandwidth_hz(sos: np.ndarray, fs_hz: float) -> float:
+    """Noise bandwidth of ``sos`` run forwards and backwards: the integral of |H(f)|^4
+    over 0..fs/2 [Hz] (white noise of PSD S comes out with mean square S x this)."""
+    freq, h = sosfreqz(sos, worN=1 << 16, fs=fs_hz)
+    return float(np.trapezoid(np.abs(h) ** 4, freq))
+
+
+def sleeper_window_levels(velocity: np.ndarray, fs_hz: float, t0_s: float,
+                          centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
+                          width_m: float, spacing_m: float,
+                          edges_hz: np.ndarray) -> np.ndarray:
+    """Per sleeper (rows) and band (columns): the signal's mean PSD over the band while
+    the spot is on the sleeper [dB re 1 unit^2/Hz]; NaN where the window is outside the
+    record, too short, or the centre or speed is unknown.
+
+    ``velocity`` is the recording's samples (a numpy array or a lazy view that slices);
+    ``centre_times_s`` and ``speeds_m_s`` each sleeper's centre time on its clock and
+    speed; ``width_m`` the sleeper's top width d, ``spacing_m`` d_s.
+    """
+    return window_levels(velocity, fs_hz, t0_s, centre_times_s, speeds_m_s, width_m,
+                         spacing_m, edges_hz)[0]
+
+
+def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
+                  centre_times_s: np.ndarray, speeds_m_s: np.ndarray, width_m: float,
+                  spacing_m: float, edges_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The band levels of :func:`sleeper_window_levels` on the sleeper, and over the
+    ballast of the same pitch (d / 2 < |x - x_c| <= d_s / 2), each (n, n_bands)."""
+    edges = np.asarray(edges_hz, float)
+    sos = band_filters(fs_hz, edges)
+    width_hz = [equivalent_bandwidth_hz(sections, fs_hz) for sections in sos]
+    on = np.full((len(centre_times_s), edges.size - 1), np.nan)
+    off = on.copy()
+    total = int(signal.shape[0])
+    for i, (tc, v) in enumerate(zip(centre_times_s, speeds_m_s, strict=True)):
+        if not (np.isfinite(tc) and np.isfinite(v) and v > 0):
+            continue
+        centre = (tc - t0_s) * fs_hz
+        half_on = width_m / 2.0 / v * fs_hz
+        half_pitch = spacing_m / 2.0 / v * fs_hz
+        reach = 1.5 * spacing_m / v * fs_hz  # the pitch and one more on each side
+        lo, hi = int(np.floor(centre - reach)), int(np.ceil(centre + reach))
+        a, b = int(np.ceil(centre - half_on)), int(np.floor(centre + half_on)) + 1
+        pa, pb = int(np.ceil(centre - half_pitch)), int(np.floor(centre + half_pitch)) + 1
+        if lo < 0 or hi > total or b - a < MIN_WINDOW_SAMPLES:
+            continue
+        x = np.asarray(signal[lo:hi], float)
+        x = x - x.mean()
+        for k, sections in enumerate(sos):
+            y2 = sosfiltfilt(sections, x) ** 2
+            ballast = np.concatenate([y2[pa - lo:a - lo], y2[b - lo:pb - lo]])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                on[i, k] = 10.0 * np.log10(np.mean(y2[a - lo:b - lo]) / width_hz[k])
+                off[i, k] = 10.0 * np.log10(np.mean(ballast) / width_hz[k])
+    return on, off
