@@ -2,14 +2,17 @@
 
 Runs the campaign study (:func:`railldv.condition.campaign.run_campaign`) on the
 ``ballasted`` preset: a line of 240 sleepers with 5 defects of each kind, recorded twice at
-10, 20 and 30 km/h, and a line of the same length without defects (false flags). The line
-seeds here (100 and 200) were not used while developing the method (that used seed 1).
+10, 20 and 30 km/h (seed 100), two more at 20 km/h (seeds 300 and 500), and a line of the
+same length without defects but one void (seed 200: false flags). None of these seeds was
+used while developing the method (that used seeds 1, 2 and 4); 500 was first run for the
+evidence of the on-sleeper level, after its choice.
 Simulations, recordings and processed results are cached in --work (default
 /tmp/railldv-condition-evidence); the tables go to --out as CSV and Markdown.
 
-Each line is assessed with every scoring of :data:`SCORINGS` (the default; the features of
-railldv 0.2 before the passage level, i.e. the previous default; the default plus the
-force-normalised transfer level), from the same processed runs, beside the naive z-score.
+Each line is assessed with every scoring of :data:`SCORINGS` (the default: the passage level
+and the on-sleeper level; the passage level alone, the default before; every feature but
+those two and the transfer level, the default before that), from the same processed runs,
+beside the naive z-score.
 
     PYTHONPATH=src python tools/condition_evidence.py [--work DIR] [--out DIR] [--quick]
 """
@@ -58,7 +61,7 @@ def main() -> None:
                                           speeds_kmh=(20.0,)),
         }
     args.out.mkdir(parents=True, exist_ok=True)
-    pooled = []
+    pooled: dict[str, list[pd.DataFrame]] = {scoring: [] for scoring in SCORINGS}
     for name, settings in lines.items():
         t0 = time.process_time()
         results = {scoring: run_campaign(
@@ -79,9 +82,16 @@ def main() -> None:
         (args.out / f"{name}.md").write_text(text)
         print(text)
         if name.startswith("defects"):
-            pooled.append(results["default"].scores)
-    if len(pooled) > 1:
-        _pool(pd.concat(pooled, ignore_index=True), args.out)
+            for scoring, result in results.items():
+                pooled[scoring].append(result.scores)
+    for scoring, frames in pooled.items():
+        if len(frames) < 2 or scoring == "previous":
+            continue
+        tag = "" if scoring == "default" else f"-{scoring}"
+        _pool(pd.concat(frames, ignore_index=True), args.out, f"pooled{tag}")
+        seen = [f for f in frames if f["line_seed"].iloc[0] in (100, 300)]
+        if len(seen) == 2:
+            _pool(pd.concat(seen, ignore_index=True), args.out, f"pooled-100-300{tag}")
 
 
 def _tagged(detection: pd.DataFrame, scoring: str) -> pd.DataFrame:
@@ -92,7 +102,7 @@ def _tagged(detection: pd.DataFrame, scoring: str) -> pd.DataFrame:
     return out
 
 
-def _pool(scores: pd.DataFrame, out: Path) -> None:
+def _pool(scores: pd.DataFrame, out: Path, name: str) -> None:
     """Detection at the speeds every defect line has, the lines' positions pooled."""
     common = set.intersection(*(set(g["speed_kmh"]) for _, g in scores.groupby("line_seed")))
     rows = []
@@ -107,12 +117,12 @@ def _pool(scores: pd.DataFrame, out: Path) -> None:
                 rows.append({"speed_kmh": speed, "n_runs": n_runs,
                                  "method": method.removesuffix("_score"), **row})
     table = pd.DataFrame(rows)
-    table.to_csv(out / "pooled-detection.csv", index=False)
+    table.to_csv(out / f"{name}-detection.csv", index=False)
     wide = table.pivot_table(index=["kind", "speed_kmh", "n_runs"], columns="method",
                              values=["n_defects", "auc", "top_k_recall",
                                      "kind_top_k_recall"]).round(3)
-    (out / "pooled.md").write_text(wide.to_string() + "\n")
-    print("pooled over the defect lines\n" + wide.to_string())
+    (out / f"{name}.md").write_text(wide.to_string() + "\n")
+    print(f"{name}: the defect lines pooled\n" + wide.to_string())
 
 
 def _mask_adjacent(kinds: np.ndarray) -> np.ndarray:

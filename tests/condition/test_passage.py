@@ -55,7 +55,7 @@ def test_a_quiet_sleeper_is_flagged_by_its_passage_level_with_a_reason():
     row = table.loc[table["chainage_m"].sub(150 * 0.6).abs().idxmin()]
     assert row["flagged"]
     assert table["anomaly_score"].idxmax() == row.name
-    assert "LDV level over the sleeper" in row["reason"] and "below neighbours" in row["reason"]
+    assert "LDV level over the pitch" in row["reason"] and "below neighbours" in row["reason"]
     assert row["diff_passage_db"] == pytest.approx(-6.0, abs=0.8)
     assert table["flagged"].sum() <= 3
 
@@ -78,3 +78,47 @@ def test_the_default_scores_the_passage_level_and_falls_back_without_it():
     pick = (default["chainage_m"] - at).abs().idxmin()
     assert not default.loc[pick, "flagged"]
     assert full.loc[(full["chainage_m"] - at).abs().idxmin(), "flagged"]
+
+
+def _on_run(frame, on_db, off_db):
+    """A run with on-sleeper and ballast levels (and no pitch levels)."""
+    passage = frame[["sleeper"]].copy()
+    for k, name in enumerate(PASSAGE):
+        passage[name.replace("ldv_", "on_")] = on_db[:, k]
+        passage[name.replace("ldv_", "off_")] = off_db[:, k]
+    spectral = frame[["sleeper", "centroid_hz", *BANDS]]
+    return run_from_tables(frame.drop(columns=["centroid_hz", *BANDS]), 0.6, spectral, passage)
+
+
+def test_the_sleeper_level_weights_the_bands_where_the_sleepers_rise_above_the_noise():
+    # noise -80 dB in every band (the ballast); the sleepers 3 dB above it in bands 0 and
+    # 2 (S = N: weight 1 / 2N each), at it in bands 1 and 3 (S = 0: weight 0), so the level
+    # is the mean power of bands 0 and 2 only (a plain mean of the four would not be)
+    n = 40
+    frame = run_table(line_truth(n, seed=1), seed=2)
+    rng = np.random.default_rng(5)
+    on = np.tile([-80 + 10 * np.log10(2), -80.0, -80 + 10 * np.log10(2), -80.0], (n, 1))
+    on = on + 0.3 * rng.standard_normal(on.shape)
+    names, values = raw_features(_on_run(frame, on, np.full_like(on, -80.0)))
+    expect = 10 * np.log10(np.mean(10 ** (on[:, [0, 2]] / 10), axis=1))
+    assert values[:, names.index("sleeper_db")] == pytest.approx(expect, abs=0.05)
+    assert "passage_db" not in names
+
+
+def test_a_still_sleeper_is_flagged_by_its_level_on_the_sleeper():
+    """A missing pad seen only in the sleeper window: 5 dB below the others there."""
+    n = 300
+    truth = line_truth(n, seed=4)
+    runs = []
+    for s in (1, 2):
+        rng = np.random.default_rng([s, 9])
+        off = -82.0 + 0.5 * rng.standard_normal((n, len(PASSAGE)))
+        on = -78.0 + 0.5 * rng.standard_normal((n, len(PASSAGE)))
+        on[150] -= 5.0
+        runs.append(_on_run(run_table(truth, seed=s), on, off))
+    assert ConditionSettings().scored_mask(("passage_db", "sleeper_db")) == [True, True]
+    table = assess_runs(runs).table
+    row = table.loc[table["chainage_m"].sub(150 * 0.6).abs().idxmin()]
+    assert row["flagged"] and table["anomaly_score"].idxmax() == row.name
+    assert "LDV level on the sleeper" in row["reason"] and "below neighbours" in row["reason"]
+    assert table["flagged"].sum() <= 3

@@ -36,6 +36,8 @@ def _frame(n: int, seed: int) -> pd.DataFrame:
     for k, band in enumerate(BANDS):
         frame[band] = level - 3 * k + rng.standard_normal(n)
         frame[band.replace("band_", "ldv_")] = level - 20 - 3 * k + rng.standard_normal(n)
+        frame[band.replace("band_", "on_")] = level - 18 - 3 * k + rng.standard_normal(n)
+        frame[band.replace("band_", "off_")] = level - 22 - 3 * k + rng.standard_normal(n)
     return frame
 
 
@@ -53,7 +55,8 @@ def _write_store(folder: Path, frame: pd.DataFrame) -> None:
     write_table(frame[["recording_id", "sleeper", "centroid_hz", *BANDS]], sub,
                 "spectral_features")
     write_table(frame[["recording_id", "sleeper",
-                       *(b.replace("band_", "ldv_") for b in BANDS)]], sub, "passage_features")
+                       *(b.replace("band_", p) for b in BANDS for p in ("ldv_", "on_", "off_"))]],
+                sub, "passage_features")
     store_results(folder / "railldv.duckdb", sleepers, run)
 
 
