@@ -7,8 +7,9 @@ the ``folder`` column of the ``recordings`` table.
 ========================== ===========================================================
 ``sleepers.parquet/.csv``  the per-sleeper table (:mod:`railldv.results.store`), ``run.json``
 ``spectral_features.*``     per sleeper: band levels and centroid over [f_L, f_H]
-``passage_features.*``      per sleeper: raw LDV band levels over the pitch, and the
-                           force-normalised transfer function (with a force proxy)
+``passage_features.*``      per sleeper: raw LDV band levels over the pitch, on the sleeper
+                           and on the ballast, and the force-normalised transfer function
+                           (with a force proxy)
 ``trackside.parquet/.csv`` per instrumented sleeper: LDV-vs-trackside correlation (if any)
 ``speed_spectrum.png``     Fig. 9c-d: speed and spectrum strip of x1 per sleeper
 ``sleeper_details.png``    Fig. 10: lowest- and highest-speed sleepers in detail
