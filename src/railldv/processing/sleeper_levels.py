@@ -17,7 +17,8 @@ PSD over the band (mean square / the filter's noise bandwidth, so white noise re
 PSD) so it reads like the passage bands [dB re 1 (m/s)^2/Hz]. The band-pass is a
 4th-order Butterworth run forwards and backwards (zero phase, so the window is not
 shifted), over the sleeper's pitch with one
-more pitch on each side, so that the filter's start-up has died out inside the window.
+more pitch on each side (at least 0.1 s), so that the filter's start-up has died out
+inside the window.
 A mean square rather than a Welch PSD: the window is only about two periods of the
 lowest band edge long (40 ms at 20 km/h), too short to average segments.
 """
@@ -33,6 +34,10 @@ from scipy.signal import butter, sosfiltfilt, sosfreqz
 BAND_ORDER = 4
 #: Fewest samples of a sleeper window for a level [samples].
 MIN_WINDOW_SAMPLES = 16
+#: Least signal filtered on each side of a window [s]: about ten decay times of the
+#: narrowest band's filter (1 / (pi x 31 Hz) = 10 ms for 80-111 Hz), so that at high
+#: speed, where one pitch is shorter than that, the start-up still dies out first.
+SETTLE_S = 0.1
 
 
 def band_filters(fs_hz: float, edges_hz: np.ndarray) -> list[np.ndarray]:
@@ -81,7 +86,8 @@ def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
         centre = (tc - t0_s) * fs_hz
         half_on = width_m / 2.0 / v * fs_hz
         half_pitch = spacing_m / 2.0 / v * fs_hz
-        reach = 1.5 * spacing_m / v * fs_hz  # the pitch and one more on each side
+        # the pitch and one more on each side, and at least SETTLE_S
+        reach = max(1.5 * spacing_m / v, SETTLE_S) * fs_hz
         lo, hi = int(np.floor(centre - reach)), int(np.ceil(centre + reach))
         a, b = int(np.ceil(centre - half_on)), int(np.floor(centre + half_on)) + 1
         pa, pb = int(np.ceil(centre - half_pitch)), int(np.floor(centre + half_pitch)) + 1
