@@ -34,9 +34,11 @@ from scipy.signal import butter, sosfiltfilt, sosfreqz
 BAND_ORDER = 4
 #: Fewest samples of a sleeper window for a level [samples].
 MIN_WINDOW_SAMPLES = 16
-#: Least signal filtered on each side of a window [s]: about ten decay times of the
-#: narrowest band's filter (1 / (pi x 31 Hz) = 10 ms for 80-111 Hz), so that at high
-#: speed, where one pitch is shorter than that, the start-up still dies out first.
+#: Least signal filtered on each side of a window [s], so that at high speed, where a
+#: pitch is short, the filters' start-up still has time to die out. Not complete in the
+#: narrowest band: against filtering a whole run of sleepers at once, the 80-111 Hz
+#: level differed by 0.014 dB (median), 0.08 dB (95 %), 0.44 dB (worst of 240) on a
+#: development recording at 20 km/h; the other bands by < 0.007 dB (95 %).
 SETTLE_S = 0.1
 
 
