@@ -71,3 +71,14 @@ def test_windows_outside_the_record_or_without_speed_are_nan():
     levels = sleeper_window_levels(x, FS, 0.0, cen, speeds, WIDTH, SPACING, EDGES)
     assert np.isnan(levels[[0, 2]]).all()
     assert np.isfinite(levels[[1, 3]]).all()
+
+
+def test_zero_phase_is_scipys_sosfiltfilt():
+    from scipy.signal import sosfilt_zi, sosfiltfilt
+
+    from railldv.processing.sleeper_levels import zero_phase
+
+    x = generator(5, "white").standard_normal(3000).cumsum()
+    for sos in band_filters(FS, EDGES):
+        np.testing.assert_allclose(zero_phase(sos, sosfilt_zi(sos), x), sosfiltfilt(sos, x),
+                                   rtol=0, atol=1e-12 * np.abs(x).max())

@@ -21,6 +21,15 @@ more pitch on each side (at least 0.1 s), so that the filter's start-up has died
 inside the window.
 A mean square rather than a Welch PSD: the window is only about two periods of the
 lowest band edge long (40 ms at 20 km/h), too short to average segments.
+
+The bands end far below an LDV's sampling rate (300 Hz of 100 kHz on ``ballasted``), so
+each sleeper's stretch is first decimated by an integer factor q to at least
+:data:`DECIMATED_RATE_FACTOR` times the top band edge (a zero-phase polyphase FIR,
+``resample_poly``, flat in the bands), and the band-passes run at fs / q. The window's
+mean square is then over every q-th sample of a signal band-limited far below the
+decimated Nyquist frequency. On the bench recording (580 sleepers, 100 kHz) this made
+the levels 6x cheaper (4.0 s to 0.6 s of CPU), so that ``railldv process`` no longer
+doubles its time for them.
 """
 
 from __future__ import annotations
@@ -28,7 +37,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt, sosfreqz
+from scipy.signal import butter, firwin, resample_poly, sosfilt, sosfilt_zi, sosfreqz
 
 #: Order of the Butterworth band-passes (forwards and backwards: twice this, zero phase).
 BAND_ORDER = 4
@@ -40,12 +49,37 @@ MIN_WINDOW_SAMPLES = 16
 #: level differed by 0.014 dB (median), 0.08 dB (95 %), 0.44 dB (worst of 240) on a
 #: development recording at 20 km/h; the other bands by < 0.007 dB (95 %).
 SETTLE_S = 0.1
+#: The band-passes run at a rate of at least this multiple of the top band edge [-].
+DECIMATED_RATE_FACTOR = 10.0
+
+
+def decimation_factor(fs_hz: float, top_edge_hz: float) -> int:
+    """The integer q with fs / q >= DECIMATED_RATE_FACTOR x the top band edge (1: none)."""
+    return max(1, int(fs_hz // (DECIMATED_RATE_FACTOR * top_edge_hz)))
+
+
+def decimation_filter(q: int) -> np.ndarray:
+    """``resample_poly``'s own anti-alias FIR for a factor q (Kaiser, beta 5, 20 q + 1
+    taps), designed once instead of at every sleeper."""
+    return firwin(20 * q + 1, 1.0 / q, window=("kaiser", 5.0))
 
 
 def band_filters(fs_hz: float, edges_hz: np.ndarray) -> list[np.ndarray]:
     """Second-order sections of each band's Butterworth band-pass."""
     return [butter(BAND_ORDER, [lo, hi], "bandpass", fs=fs_hz, output="sos")
             for lo, hi in itertools.pairwise(np.asarray(edges_hz, float))]
+
+
+def zero_phase(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(sos, x)`` (odd extension of 3 (2 n_sections + 1)
+    samples, steady-state start), with its start state ``zi = sosfilt_zi(sos)`` computed
+    once per band rather than at every sleeper."""
+    edge = 3 * (2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
+                                            int((sos[:, 5] == 0).sum())))
+    ext = np.concatenate([2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2:-(edge + 2):-1]])
+    y = sosfilt(sos, ext, zi=zi * ext[0])[0][::-1]
+    y = sosfilt(sos, y, zi=zi * y[0])[0][::-1]
+    return y[edge:-edge]
 
 
 def equivalent_bandwidth_hz(sos: np.ndarray, fs_hz: float) -> float:
@@ -77,8 +111,11 @@ def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
     """The band levels of :func:`sleeper_window_levels` on the sleeper, and over the
     ballast of the same pitch (d / 2 < |x - x_c| <= d_s / 2), each (n, n_bands)."""
     edges = np.asarray(edges_hz, float)
-    sos = band_filters(fs_hz, edges)
-    width_hz = [equivalent_bandwidth_hz(sections, fs_hz) for sections in sos]
+    q = decimation_factor(fs_hz, float(edges[-1]))
+    sos = band_filters(fs_hz / q, edges)
+    fir = decimation_filter(q) if q > 1 else None
+    starts = [sosfilt_zi(sections) for sections in sos]
+    width_hz = [equivalent_bandwidth_hz(sections, fs_hz / q) for sections in sos]
     on = np.full((len(centre_times_s), edges.size - 1), np.nan)
     off = on.copy()
     total = int(signal.shape[0])
@@ -97,10 +134,16 @@ def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
             continue
         x = np.asarray(signal[lo:hi], float)
         x = x - x.mean()
+        if q > 1:  # sample j of the decimated stretch is sample lo + j q
+            x = resample_poly(x, 1, q, window=fir)
+        # the windows' samples on the decimated grid (the first at or after each start)
+        on_at = slice(-(-(a - lo) // q), -(-(b - lo) // q))
+        ballast_at = np.r_[-(-(pa - lo) // q):on_at.start, on_at.stop:-(-(pb - lo) // q)]
+        if x.size <= 3 * (2 * sos[0].shape[0] + 1):
+            continue  # shorter than the filters' edge (an LDV far below 10x the band)
         for k, sections in enumerate(sos):
-            y2 = sosfiltfilt(sections, x) ** 2
-            ballast = np.concatenate([y2[pa - lo:a - lo], y2[b - lo:pb - lo]])
+            y2 = zero_phase(sections, starts[k], x) ** 2
             with np.errstate(divide="ignore", invalid="ignore"):
-                on[i, k] = 10.0 * np.log10(np.mean(y2[a - lo:b - lo]) / width_hz[k])
-                off[i, k] = 10.0 * np.log10(np.mean(ballast) / width_hz[k])
+                on[i, k] = 10.0 * np.log10(np.mean(y2[on_at]) / width_hz[k])
+                off[i, k] = 10.0 * np.log10(np.mean(y2[ballast_at]) / width_hz[k])
     return on, off
