@@ -103,7 +103,9 @@ def test_1e5_empty_sleepers_stay_under_a_fixed_peak(peaks):
 
 
 def test_each_sleeper_costs_the_driver_under_1_kb(peaks):
-    # Over the 200 s run's peak: 14.6 kB, then 1.8 kB per sleeper; streamed rows: 0.5-0.6 kB.
+    # Over the 200 s run's peak: 14.6 kB, then 1.8 kB per sleeper; streamed rows: 0.5-0.6 kB;
+    # 0.90-0.91 kB with the passage features (measured with a warm numba cache: a cold one
+    # compiles inside the 1850-sleeper run, raising its peak by ~50 MiB and hiding the slope).
     per_sleeper_kb = (peaks[100_000] - peaks[1850]) * 1024 * 1.024 / (100_000 - 1850)
     print(f"{per_sleeper_kb:.2f} kB per sleeper")
     assert per_sleeper_kb < 1.0

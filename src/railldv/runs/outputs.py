@@ -208,19 +208,21 @@ def passage_table(result: Any) -> Any:
     if force is not None:
         force_on = window_levels(force.data, force.fs_hz, force.t0_s, centres, speeds,
                                  *geometry)[0]
-    frame = pd.DataFrame({"recording_id": result.recording_id, "sleeper": sleeper,
-                          "passage_segments": tf.n_segments})
+    columns = {"recording_id": result.recording_id, "sleeper": sleeper,
+               "passage_segments": tf.n_segments}
     for b in range(edges.size - 1):
         band = f"{edges[b]:.0f}_{edges[b + 1]:.0f}hz"
-        frame[f"ldv_{band}_db"] = tf.ldv_db[:, b]
-        frame[f"on_{band}_db"] = on[:, b]
-        frame[f"off_{band}_db"] = off[:, b]
+        columns[f"ldv_{band}_db"] = tf.ldv_db[:, b]
+        columns[f"on_{band}_db"] = on[:, b]
+        columns[f"off_{band}_db"] = off[:, b]
         if force is not None:
-            frame[f"tf_{band}_db"] = tf.level_db[:, b]
-            frame[f"tf_{band}_coherence"] = tf.coherence[:, b]
-            frame[f"tf_{band}_sigma_db"] = tf.sigma_db[:, b]
-            frame[f"force_on_{band}_db"] = force_on[:, b]
-    return frame
+            columns[f"tf_{band}_db"] = tf.level_db[:, b]
+            columns[f"tf_{band}_coherence"] = tf.coherence[:, b]
+            columns[f"tf_{band}_sigma_db"] = tf.sigma_db[:, b]
+            columns[f"force_on_{band}_db"] = force_on[:, b]
+    # one frame from all the columns: inserting them one by one copies the frame's blocks
+    # (a driver's memory per sleeper, tests/runs/test_driver_memory.py)
+    return pd.DataFrame(columns)
 
 
 def write_run_files(result: Any, folder: Path, fingerprint: str | None,
