@@ -30,17 +30,3 @@ def table_b1() -> pd.DataFrame:
 @pytest.fixture(scope="session")
 def table_1() -> pd.DataFrame:
     return _paper_table("table1-separation-performance.csv")
-
-
-def pytest_collection_modifyitems(config, items):
-    """Tests marked ``long`` (peak-memory runs of long recordings, worker deaths: minutes
-    each) run only with ``RAILLDV_LONG_TESTS=1``, to keep CI under its 20 minutes;
-    docs/developing.md says when to run them."""
-    import os
-
-    if os.environ.get("RAILLDV_LONG_TESTS") == "1":
-        return
-    skip = pytest.mark.skip(reason="long: set RAILLDV_LONG_TESTS=1 (docs/developing.md)")
-    for item in items:
-        if "long" in item.keywords:
-            item.add_marker(skip)
