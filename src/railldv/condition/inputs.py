@@ -82,17 +82,17 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
         chain = frame["sleeper"].to_numpy(float) * spacing_m
         source = "sleeper x spacing"
     ok &= np.isfinite(chain)
-    bands = tuple(c for c in frame.columns if c.startswith("band_") and c.endswith("hz_db"))
-    ldv_bands = [c for c in frame.columns if c.startswith("ldv_") and c.endswith("hz_db")]
-    tf_bands = [c for c in frame.columns if c.startswith("tf_") and c.endswith("hz_db")]
-    on_bands = [c for c in frame.columns if c.startswith("on_") and c.endswith("hz_db")]
-    off_bands = [c for c in frame.columns if c.startswith("off_") and c.endswith("hz_db")]
 
-    def stack(names: list[str]) -> np.ndarray:
-        return (np.column_stack([col(b) for b in names]) if names
-                else np.empty((order.size, 0)))
+    def bands(prefix: str) -> tuple[str, ...]:
+        """The per-band level columns ``<prefix>_<lo>_<hi>hz_db``."""
+        return tuple(c for c in frame.columns if c.startswith(prefix) and c.endswith("hz_db"))
+
     sub = frame[ok]
     order = np.argsort(chain[ok], kind="stable")
+
+    def stack(names: tuple[str, ...]) -> np.ndarray:
+        return (np.column_stack([col(b) for b in names]) if names
+                else np.empty((order.size, 0)))
 
     def col(name: str) -> np.ndarray:
         if name not in sub.columns:
@@ -105,10 +105,10 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
         speed_kmh=col("speed_kmh"), rms_vibration_m_s=col("rms_vibration_m_s"),
         snr_db=col("snr_db"), dominant_frequency_hz=col("dominant_frequency_hz"),
         centroid_hz=col("centroid_hz"),
-        band_db=np.column_stack([col(b) for b in bands]) if bands else np.empty((order.size, 0)),
-        band_names=bands, sleeper_spacing_m=float(spacing_m), chainage_source=source,
-        n_dropped=int((~ok).sum()), ldv_db=stack(ldv_bands), tf_db=stack(tf_bands),
-        on_db=stack(on_bands), off_db=stack(off_bands))
+        band_db=stack(bands("band_")), band_names=bands("band_"),
+        sleeper_spacing_m=float(spacing_m), chainage_source=source,
+        n_dropped=int((~ok).sum()), ldv_db=stack(bands("ldv_")), tf_db=stack(bands("tf_")),
+        on_db=stack(bands("on_")), off_db=stack(bands("off_")))
 
 
 def _spacing(config_toml: str, recording_id: str) -> float:

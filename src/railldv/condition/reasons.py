@@ -13,20 +13,21 @@ LIST_Z = 2.0
 MAX_LISTED = 3
 
 
+#: Labels of the features named by a fixed name (``shape_*`` are labelled by their band).
+LABELS = {
+    "vibration_db": "vibration",
+    "dominant_frequency": "dominant frequency",
+    "centroid_frequency": "spectral centroid",
+    "passage_db": "LDV level over the pitch",
+    "sleeper_db": "LDV level on the sleeper",
+    "transfer_db": "force-normalised response",
+}
+
+
 def feature_label(name: str) -> str:
     """``vibration``, ``dominant frequency``, ``spectral centroid``, ``80-111 Hz band share``."""
-    if name == "vibration_db":
-        return "vibration"
-    if name == "dominant_frequency":
-        return "dominant frequency"
-    if name == "centroid_frequency":
-        return "spectral centroid"
-    if name == "passage_db":
-        return "LDV level over the pitch"
-    if name == "sleeper_db":
-        return "LDV level on the sleeper"
-    if name == "transfer_db":
-        return "force-normalised response"
+    if name in LABELS:
+        return LABELS[name]
     if name.startswith("shape_"):
         lo, hi = name.removeprefix("shape_").removesuffix("hz").split("_")
         return f"{lo}-{hi} Hz band share"

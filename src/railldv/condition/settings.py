@@ -40,11 +40,6 @@ class ConditionSettings(BaseModel):
         "maxima on sound sleepers than it adds signal; () scores every feature")
     unscored: tuple[str, ...] = Field(
         (), description="features reported but left out of the score")
-
-    def scored_mask(self, names: tuple[str, ...]) -> list[bool]:
-        """Which of ``names`` make the score (see ``scored`` and ``unscored``)."""
-        chosen = set(self.scored) & set(names)
-        return [(not chosen or n in chosen) and n not in self.unscored for n in names]
     null: Literal["student", "student-fit", "normal"] = Field(
         "student", description="distribution of a sound sleeper's z: student (Student t "
         "with null_dof degrees of freedom: heavier tails than the normal, as rail-"
@@ -60,6 +55,11 @@ class ConditionSettings(BaseModel):
         "with R their robust correlation, chi-square p-value: defects move several features "
         "at once; its chi-square p-values proved too optimistic on the heavy tails of "
         "real features) or max (largest |z|, Sidak p-value; the default)")
+
+    def scored_mask(self, names: tuple[str, ...]) -> list[bool]:
+        """Which of ``names`` make the score (see ``scored`` and ``unscored``)."""
+        chosen = set(self.scored) & set(names)
+        return [(not chosen or n in chosen) and n not in self.unscored for n in names]
 
 
 class CampaignSettings(BaseModel):

@@ -70,12 +70,18 @@ def band_filters(fs_hz: float, edges_hz: np.ndarray) -> list[np.ndarray]:
             for lo, hi in itertools.pairwise(np.asarray(edges_hz, float))]
 
 
+def _edge(sos: np.ndarray) -> int:
+    """sosfiltfilt's default odd extension: 3 x its taps (2 n_sections + 1, less the
+    zero coefficients at the sections' ends) [samples]."""
+    return 3 * (2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
+                                           int((sos[:, 5] == 0).sum())))
+
+
 def zero_phase(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``scipy.signal.sosfiltfilt(sos, x)`` (odd extension of 3 (2 n_sections + 1)
     samples, steady-state start), with its start state ``zi = sosfilt_zi(sos)`` computed
     once per band rather than at every sleeper."""
-    edge = 3 * (2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
-                                            int((sos[:, 5] == 0).sum())))
+    edge = _edge(sos)
     ext = np.concatenate([2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2:-(edge + 2):-1]])
     y = sosfilt(sos, ext, zi=zi * ext[0])[0][::-1]
     y = sosfilt(sos, y, zi=zi * y[0])[0][::-1]
@@ -139,7 +145,7 @@ def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
         # the windows' samples on the decimated grid (the first at or after each start)
         on_at = slice(-(-(a - lo) // q), -(-(b - lo) // q))
         ballast_at = np.r_[-(-(pa - lo) // q):on_at.start, on_at.stop:-(-(pb - lo) // q)]
-        if x.size <= 3 * (2 * sos[0].shape[0] + 1):
+        if x.size <= max(_edge(sections) for sections in sos):
             continue  # shorter than the filters' edge (an LDV far below 10x the band)
         for k, sections in enumerate(sos):
             y2 = zero_phase(sections, starts[k], x) ** 2
