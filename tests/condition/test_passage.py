@@ -122,3 +122,31 @@ def test_a_still_sleeper_is_flagged_by_its_level_on_the_sleeper():
     assert row["flagged"] and table["anomaly_score"].idxmax() == row.name
     assert "LDV level on the sleeper" in row["reason"] and "below neighbours" in row["reason"]
     assert table["flagged"].sum() <= 3
+
+
+def _quasi_static_run(frame, mean_m_s):
+    """A run with the on-sleeper mean velocity (and no band levels)."""
+    passage = frame[["sleeper"]].assign(on_mean_velocity_m_s=mean_m_s)
+    spectral = frame[["sleeper", "centroid_hz", *BANDS]]
+    return run_from_tables(frame.drop(columns=["centroid_hz", *BANDS]), 0.6, spectral, passage)
+
+
+def test_a_sleeper_that_stops_moving_is_flagged_by_its_quasi_static_velocity():
+    """A missing pad: 0.1 mm/s where its neighbours move at 1.2 +- 0.2 mm/s."""
+    n = 300
+    truth = line_truth(n, seed=4)
+    runs = []
+    for s in (1, 2):
+        rng = np.random.default_rng([s, 11])
+        mean = 1.2e-3 + 0.2e-3 * rng.standard_normal(n)
+        mean[150] = 1e-4
+        runs.append(_quasi_static_run(run_table(truth, seed=s), mean))
+    names, values = raw_features(runs[0])
+    assert values[150, names.index("quasi_static_m_s")] == pytest.approx(1e-4)
+    table = assess_runs(runs, ConditionSettings(scored=("quasi_static_m_s",))).table
+    row = table.loc[table["chainage_m"].sub(150 * 0.6).abs().idxmin()]
+    assert row["flagged"] and table["anomaly_score"].idxmax() == row.name
+    assert "quasi-static velocity on the sleeper 1.1" in row["reason"]
+    assert "mm/s below neighbours" in row["reason"]
+    assert row["diff_quasi_static_m_s"] == pytest.approx(-1.1e-3, abs=0.2e-3)
+    assert table["flagged"].sum() <= 3

@@ -129,3 +129,39 @@ def test_passage_level_of_white_noise_is_its_one_sided_psd():
     expect_db = 10 * np.log10(2 * sigma**2 / fs)
     np.testing.assert_allclose(np.median(out.ldv_db, axis=0), expect_db, atol=0.5)
     assert np.isnan(out.level_db).all()  # no force: no transfer function
+
+
+def test_decimated_spectra_are_the_full_rate_welch_in_every_band():
+    """The pitch is decimated before its Welch PSD and H1 (q divides the segment length,
+    so the bins are the same): a coloured response and its force read as scipy's Welch
+    and CSD at the full rate, within 0.05 dB."""
+    rng = generator(5, "test-transfer-decimated")
+    fs, spacing, speed = 100_000.0, 0.6, 20.0 / 3.6
+    n_sleepers = 6
+    pitch = int(spacing / speed * fs)
+    force = 1e3 * rng.standard_normal(pitch * (n_sleepers + 2))
+    lowpass = signal.butter(2, 400.0, fs=fs, output="sos")
+    force = signal.sosfilt(lowpass, force)  # the contact force of the simulator: low-pass
+    b, a = signal.butter(2, [100.0, 200.0], "bandpass", fs=fs)
+    velocity = signal.lfilter(b, a, force) + 1e-3 * signal.sosfilt(
+        lowpass, rng.standard_normal(force.size))
+    centres = (np.arange(n_sleepers) + 1.5) * pitch / fs
+    edges = np.array([80.0, 111.0, 155.0, 216.0, 300.0])
+    out = sleeper_transfer(velocity, force, fs, 0.0, centres, np.full(n_sleepers, speed),
+                           spacing, edges)
+    nperseg = segment_samples(fs, edges[0])
+    kw = {"fs": fs, "window": "hann", "nperseg": nperseg, "noverlap": nperseg // 2,
+          "detrend": "constant"}
+    for i, tc in enumerate(centres):
+        lo = int(np.ceil((tc - spacing / 2 / speed) * fs))
+        hi = int(np.floor((tc + spacing / 2 / speed) * fs))
+        freq, s_xx = signal.welch(velocity[lo:hi], **kw)
+        _, s_ff = signal.welch(force[lo:hi], **kw)
+        _, s_fx = signal.csd(force[lo:hi], velocity[lo:hi], **kw)
+        for k in range(edges.size - 1):
+            inside = (freq >= edges[k]) & (freq <= edges[k + 1])
+            ldv_db = 10 * np.log10(s_xx[inside].mean())
+            tf_db = 10 * np.log10(np.mean(np.abs(s_fx[inside] / s_ff[inside]) ** 2))
+            assert out.ldv_db[i, k] == pytest.approx(ldv_db, abs=0.05)
+            assert out.level_db[i, k] == pytest.approx(tf_db, abs=0.05)
+    assert np.all(out.n_segments == 7)  # 108 ms of 25 ms segments, half overlapping

@@ -19,6 +19,11 @@ Features (each a number per sleeper where lower or higher may both mean trouble)
     :mod:`railldv.processing.sleeper_levels`), its bands weighted by what they say about
     the sleeper's vibration (:func:`snr_weighted_level_db`) [dB]: the samples where the
     sleeper's own vibration is seen, without the ballast between sleepers;
+``quasi_static_m_s``
+    the LDV's mean velocity while the spot is on the sleeper, the body's motion
+    subtracted (:mod:`railldv.processing.quasi_static`) [m/s]: how fast the passing
+    wheel's deflection bowl presses the sleeper down, below f_L, where most of its
+    motion is (a missing pad: hardly at all; a void: more than its neighbours);
 ``transfer_db``
     where the recording had a force proxy, the sleeper's force-normalised transfer
     function (:mod:`railldv.processing.transfer`), 10 log10 of its mean |H1|^2 over the
@@ -49,7 +54,7 @@ MIN_LOG_SPEED_SPREAD = 0.02
 
 #: Feature name -> how a difference reads: "dB" (level difference) or "ratio" (log ratio).
 FEATURE_UNITS = {"vibration_db": "dB", "dominant_frequency": "ratio",
-                 "centroid_frequency": "ratio"}
+                 "centroid_frequency": "ratio", "quasi_static_m_s": "m/s"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +113,8 @@ def raw_features(run: RunResults) -> tuple[tuple[str, ...], np.ndarray]:
         if (on is not None and off is not None and on.shape[1] and on.shape == off.shape
                 and np.isfinite(on).any()):
             cols["sleeper_db"] = snr_weighted_level_db(on, off)
+        if run.on_mean_m_s is not None and np.isfinite(run.on_mean_m_s).any():
+            cols["quasi_static_m_s"] = run.on_mean_m_s
     names = tuple(cols)
     values = np.column_stack([np.where(np.isfinite(v), v, np.nan) for v in cols.values()])
     return names, values
@@ -168,5 +175,5 @@ def run_features(run: RunResults) -> RunFeatures:
 
 
 def feature_unit(name: str) -> str:
-    """"dB" or "ratio": how a difference of feature ``name`` reads."""
+    """"dB", "ratio" or "m/s": how a difference of feature ``name`` reads."""
     return FEATURE_UNITS.get(name, "dB")

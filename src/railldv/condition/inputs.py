@@ -51,6 +51,9 @@ class RunResults:
     #: its pitch [dB re 1 (m/s)^2/Hz]; (n, 0) without
     on_db: np.ndarray | None = None
     off_db: np.ndarray | None = None
+    #: (n,) the LDV's mean velocity while the spot is on the sleeper (body-corrected) [m/s];
+    #: None without
+    on_mean_m_s: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -108,7 +111,9 @@ def run_from_tables(sleepers: pd.DataFrame, spacing_m: float,
         band_db=stack(bands("band_")), band_names=bands("band_"),
         sleeper_spacing_m=float(spacing_m), chainage_source=source,
         n_dropped=int((~ok).sum()), ldv_db=stack(bands("ldv_")), tf_db=stack(bands("tf_")),
-        on_db=stack(bands("on_")), off_db=stack(bands("off_")))
+        on_db=stack(bands("on_")), off_db=stack(bands("off_")),
+        on_mean_m_s=(col("on_mean_velocity_m_s") if "on_mean_velocity_m_s" in sub.columns
+                     else None))
 
 
 def _spacing(config_toml: str, recording_id: str) -> float:

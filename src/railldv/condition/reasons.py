@@ -21,6 +21,7 @@ LABELS = {
     "passage_db": "LDV level over the pitch",
     "sleeper_db": "LDV level on the sleeper",
     "transfer_db": "force-normalised response",
+    "quasi_static_m_s": "quasi-static velocity on the sleeper",
 }
 
 
@@ -40,6 +41,9 @@ def describe(name: str, difference: float) -> str:
     if feature_unit(name) == "ratio":
         pct = 100.0 * math.expm1(difference)
         return f"{label} {abs(pct):.0f} % {'higher' if pct >= 0 else 'lower'} than neighbours"
+    if feature_unit(name) == "m/s":
+        side = "above" if difference >= 0 else "below"
+        return f"{label} {1e3 * abs(difference):.2f} mm/s {side} neighbours"
     return f"{label} {abs(difference):.1f} dB {'above' if difference >= 0 else 'below'} neighbours"
 
 

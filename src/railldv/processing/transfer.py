@@ -27,6 +27,13 @@ Per sleeper and band (the spectral features' bands over [f_L, f_H]): the level
 coherence, and the level's uncertainty [dB]. A sleeper whose pad is missing is nearly
 decoupled from the rail: the force reaches it through a spring 50 times softer, so its
 level drops by tens of dB whatever the wheel load does.
+
+Decimation. The bands end far below an LDV's sampling rate (300 Hz of 100 kHz on
+``ballasted``), so each pitch (with the anti-alias filter's half length on each side)
+is first decimated by an integer q, as :mod:`railldv.processing.sleeper_levels` does,
+to at least ``DECIMATED_RATE_FACTOR`` times the top band edge, and the spectra are
+estimated at fs / q. q divides the full-rate segment length, so the segments last as
+long and the frequency bins are the same as at the full rate.
 """
 
 from __future__ import annotations
@@ -35,9 +42,10 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import csd, welch
+from scipy.signal import csd, resample_poly, welch
 
 from railldv.errors import InvalidParameterError
+from railldv.processing.sleeper_levels import decimation_factor, decimation_filter
 
 #: Segments last this many periods of the band's lowest frequency (bin spacing f_lo / 2).
 SEGMENT_PERIODS = 2.0
@@ -113,6 +121,27 @@ def segment_samples(fs_hz: float, f_low_hz: float) -> int:
     return max(8, round(SEGMENT_PERIODS * fs_hz / f_low_hz))
 
 
+def welch_decimation(fs_hz: float, nperseg: int, top_edge_hz: float) -> int:
+    """The largest divisor q of the full-rate segment length ``nperseg`` with fs / q at
+    least the rate :func:`decimation_factor` allows for ``top_edge_hz`` (1: none), and
+    at least 8 samples a segment."""
+    limit = min(decimation_factor(fs_hz, top_edge_hz), nperseg // 8)
+    return max(q for q in range(1, max(limit, 1) + 1) if nperseg % q == 0)
+
+
+def _decimated(signal: np.ndarray, a: int, b: int, q: int,
+               fir: np.ndarray | None) -> np.ndarray:
+    """Samples a:b of ``signal``, decimated by q: sample j is the filtered sample a + j q
+    (the filter's half length read on each side, where the record has it)."""
+    if fir is None:
+        return np.asarray(signal[a:b], float)
+    half = fir.size // 2
+    lo, hi = max(a - half, 0), min(b + half, int(signal.shape[0]))
+    x = resample_poly(np.asarray(signal[lo:hi], float), 1, q, window=fir)
+    first = -(-(a - lo) // q)  # the first decimated sample at or after a
+    return x[first: first + (b - a) // q]
+
+
 def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: float,
                      t0_s: float, centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
                      spacing_m: float, edges_hz: np.ndarray) -> SleeperTransfer:
@@ -128,7 +157,9 @@ def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: floa
     out = {k: np.full((n, n_bands), np.nan) for k in ("ldv", "level", "coh", "sigma")}
     n_seg = np.zeros(n, np.int64)
     nperseg = segment_samples(fs_hz, edges[0])
-    kw = _welch_kwargs(fs_hz, nperseg)
+    q = welch_decimation(fs_hz, nperseg, float(edges[-1]))
+    fir = decimation_filter(q) if q > 1 else None
+    kw = _welch_kwargs(fs_hz / q, nperseg // q)
     bands: list[np.ndarray] | None = None  # the same bins for every sleeper (one nperseg)
     total = int(velocity.shape[0])
     for i, (tc, v) in enumerate(zip(centre_times_s, speeds_m_s, strict=True)):
@@ -139,16 +170,17 @@ def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: floa
         b = int(np.floor((tc + half - t0_s) * fs_hz))
         if a < 0 or b > total or b - a < nperseg * (MIN_SEGMENTS + 1) // 2:
             continue
-        x = np.asarray(velocity[a:b], float)
+        x = _decimated(velocity, a, b, q, fir)
         freq, s_xx = welch(x, **kw)
         if bands is None:
             bands = [(freq >= lo) & (freq <= hi) for lo, hi in itertools.pairwise(edges)]
         with np.errstate(divide="ignore"):
             out["ldv"][i] = [10.0 * np.log10(s_xx[m].mean()) if m.any() else np.nan
                              for m in bands]
-        n_seg[i] = _n_segments(b - a, nperseg)
+        n_seg[i] = _n_segments(x.size, nperseg // q)
         if force is not None:
-            est = h1_transfer(x, np.asarray(force[a:b]), fs_hz, nperseg, response_psd=s_xx)
+            est = h1_transfer(x, _decimated(force, a, b, q, fir), fs_hz / q, nperseg // q,
+                              response_psd=s_xx)
             _band_transfer(est, bands, out, i)
     return SleeperTransfer(edges, out["ldv"], out["level"], out["coh"], out["sigma"], n_seg)
 

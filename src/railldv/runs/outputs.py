@@ -186,6 +186,7 @@ def passage_table(result: Any) -> Any:
     dB re 1 N^2/Hz)."""
     import pandas as pd
 
+    from railldv.processing.quasi_static import body_velocity, sleeper_mean_velocity
     from railldv.processing.sleeper_levels import window_levels
     from railldv.processing.transfer import sleeper_transfer
 
@@ -208,8 +209,13 @@ def passage_table(result: Any) -> Any:
     if force is not None:
         force_on = window_levels(force.data, force.fs_hz, force.t0_s, centres, speeds,
                                  *geometry)[0]
+    body = rec.body_acceleration if prep.body_correction else None
+    body_grid = None if body is None else (*body_velocity(body.data, body.fs_hz), body.t0_s)
     columns = {"recording_id": result.recording_id, "sleeper": sleeper,
-               "passage_segments": tf.n_segments}
+               "passage_segments": tf.n_segments,
+               "on_mean_velocity_m_s": sleeper_mean_velocity(
+                   ldv.data, ldv.fs_hz, ldv.t0_s, centres, speeds, rec.track.sleeper_width_m,
+                   body_grid)}
     for b in range(edges.size - 1):
         band = f"{edges[b]:.0f}_{edges[b + 1]:.0f}hz"
         columns[f"ldv_{band}_db"] = tf.ldv_db[:, b]
