@@ -2,17 +2,17 @@
 
 Runs the campaign study (:func:`railldv.condition.campaign.run_campaign`) on the
 ``ballasted`` preset: a line of 240 sleepers with 5 defects of each kind, recorded twice at
-10, 20 and 30 km/h (seed 100), two more at 20 km/h (seeds 300 and 500), and a line of the
-same length without defects but one void (seed 200: false flags). None of these seeds was
-used while developing the method (that used seeds 1, 2 and 4); 500 was first run for the
-evidence of the on-sleeper level, after its choice.
+10, 20 and 30 km/h (seed 100), three more at 20 km/h (seeds 300, 500 and 700), and a line
+of the same length without defects but one void (seed 200: false flags). None of these
+seeds was used while developing the method (that used seeds 1, 2 and 4); 500 was first run
+for the evidence of the on-sleeper level, after its choice, 700 for the evidence of the
+quasi-static velocity, after its choice.
 Simulations, recordings and processed results are cached in --work (default
 /tmp/railldv-condition-evidence); the tables go to --out as CSV and Markdown.
 
-Each line is assessed with every scoring of :data:`SCORINGS` (the default: the passage level
-and the on-sleeper level; the passage level alone, the default before; every feature but
-those two and the transfer level, the default before that), from the same processed runs,
-beside the naive z-score.
+Each line is assessed with every scoring of :data:`SCORINGS` (the default; the passage
+and on-sleeper levels, the default before), from the same processed runs, beside the
+naive z-score.
 
     PYTHONPATH=src python tools/condition_evidence.py [--work DIR] [--out DIR] [--quick]
 """
@@ -34,9 +34,7 @@ from railldv.config import load_config
 #: Scorings compared on the same processed runs (name -> settings).
 SCORINGS = {
     "default": ConditionSettings(),
-    "passage": ConditionSettings(scored=("passage_db",)),
-    "previous": ConditionSettings(scored=(), unscored=("passage_db", "transfer_db",
-                                                       "sleeper_db")),
+    "levels": ConditionSettings(scored=("passage_db", "sleeper_db")),
 }
 
 
@@ -58,6 +56,8 @@ def main() -> None:
             "sound": CampaignSettings(n_sleepers=240, speeds_kmh=(20.0,), defects_per_kind=1,
                                       kinds=("void",), line_seed=200),
             "defects-c": CampaignSettings(n_sleepers=240, defects_per_kind=5, line_seed=500,
+                                          speeds_kmh=(20.0,)),
+            "defects-d": CampaignSettings(n_sleepers=240, defects_per_kind=5, line_seed=700,
                                           speeds_kmh=(20.0,)),
         }
     args.out.mkdir(parents=True, exist_ok=True)
@@ -85,7 +85,7 @@ def main() -> None:
             for scoring, result in results.items():
                 pooled[scoring].append(result.scores)
     for scoring, frames in pooled.items():
-        if len(frames) < 2 or scoring == "previous":
+        if len(frames) < 2:
             continue
         tag = "" if scoring == "default" else f"-{scoring}"
         _pool(pd.concat(frames, ignore_index=True), args.out, f"pooled{tag}")

@@ -64,6 +64,8 @@ def test_the_default_scores_the_passage_level_and_falls_back_without_it():
     settings = ConditionSettings()
     names = ("vibration_db", "centroid_frequency", "passage_db", "transfer_db")
     assert settings.scored_mask(names) == [False, False, True, False]
+    assert settings.scored_mask((*names, "quasi_static_m_s")) == [False, False, True, False,
+                                                                  True]
     assert settings.scored_mask(names[:2]) == [True, True]  # results from before
     every = ConditionSettings(scored=(), unscored=("transfer_db",))
     assert every.scored_mask(names) == [True, True, True, False]
@@ -117,6 +119,7 @@ def test_a_still_sleeper_is_flagged_by_its_level_on_the_sleeper():
         on[150] -= 5.0
         runs.append(_on_run(run_table(truth, seed=s), on, off))
     assert ConditionSettings().scored_mask(("passage_db", "sleeper_db")) == [True, True]
+    assert ConditionSettings().scored_mask(("sleeper_db", "quasi_static_m_s")) == [True, True]
     table = assess_runs(runs).table
     row = table.loc[table["chainage_m"].sub(150 * 0.6).abs().idxmin()]
     assert row["flagged"] and table["anomaly_score"].idxmax() == row.name
@@ -143,7 +146,7 @@ def test_a_sleeper_that_stops_moving_is_flagged_by_its_quasi_static_velocity():
         runs.append(_quasi_static_run(run_table(truth, seed=s), mean))
     names, values = raw_features(runs[0])
     assert values[150, names.index("quasi_static_m_s")] == pytest.approx(1e-4)
-    table = assess_runs(runs, ConditionSettings(scored=("quasi_static_m_s",))).table
+    table = assess_runs(runs).table  # the default scores it
     row = table.loc[table["chainage_m"].sub(150 * 0.6).abs().idxmin()]
     assert row["flagged"] and table["anomaly_score"].idxmax() == row.name
     assert "quasi-static velocity on the sleeper 1.1" in row["reason"]

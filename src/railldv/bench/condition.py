@@ -38,6 +38,7 @@ def _frame(n: int, seed: int) -> pd.DataFrame:
         frame[band.replace("band_", "ldv_")] = level - 20 - 3 * k + rng.standard_normal(n)
         frame[band.replace("band_", "on_")] = level - 18 - 3 * k + rng.standard_normal(n)
         frame[band.replace("band_", "off_")] = level - 22 - 3 * k + rng.standard_normal(n)
+    frame["on_mean_velocity_m_s"] = 1.2e-3 + 0.2e-3 * rng.standard_normal(n)
     return frame
 
 
@@ -55,7 +56,8 @@ def _write_store(folder: Path, frame: pd.DataFrame) -> None:
     write_table(frame[["recording_id", "sleeper", "centroid_hz", *BANDS]], sub,
                 "spectral_features")
     write_table(frame[["recording_id", "sleeper",
-                       *(b.replace("band_", p) for b in BANDS for p in ("ldv_", "on_", "off_"))]],
+                       *(b.replace("band_", p) for b in BANDS for p in ("ldv_", "on_", "off_")),
+                       "on_mean_velocity_m_s"]],
                 sub, "passage_features")
     store_results(folder / "railldv.duckdb", sleepers, run)
 

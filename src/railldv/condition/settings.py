@@ -31,13 +31,15 @@ class ConditionSettings(BaseModel):
         "the scale of each feature is estimated [-]")
     min_per_bin: int = Field(25, ge=5, description="fewest sleepers in a calibration bin [-]")
     scored: tuple[str, ...] = Field(
-        ("passage_db", "sleeper_db"), description="features that make the score (the "
-        "others are reported, with their z, but left out of it); when none of them is in "
-        "the runs (results processed before passage_features existed) every feature is "
-        "scored. The default, the raw LDV level over the sleeper's pitch and on the sleeper "
-        "alone, was chosen on development lines (seeds 1, 2 and 4, 20 km/h): these two "
-        "separate voids and missing pads best, and each further feature adds more chance "
-        "maxima on sound sleepers than it adds signal; () scores every feature")
+        ("passage_db", "sleeper_db", "quasi_static_m_s"), description="features that make "
+        "the score (the others are reported, with their z, but left out of it); when none "
+        "of them is in the runs (results processed before passage_features existed) every "
+        "feature is scored. The default, the raw LDV level over the sleeper's pitch and on "
+        "the sleeper alone, and the quasi-static velocity on the sleeper, was chosen on "
+        "development lines (seeds 1, 2 and 4, 20 km/h): the quasi-static velocity separates "
+        "missing pads and voids (AUC 1.0 there, one run or two), the two levels keep the "
+        "default of before for results without it, and each further feature adds more "
+        "chance maxima on sound sleepers than it adds signal; () scores every feature")
     unscored: tuple[str, ...] = Field(
         (), description="features reported but left out of the score")
     null: Literal["student", "student-fit", "normal"] = Field(
