@@ -165,3 +165,15 @@ def test_decimated_spectra_are_the_full_rate_welch_in_every_band():
             assert out.ldv_db[i, k] == pytest.approx(ldv_db, abs=0.05)
             assert out.level_db[i, k] == pytest.approx(tf_db, abs=0.05)
     assert np.all(out.n_segments == 7)  # 108 ms of 25 ms segments, half overlapping
+
+
+@pytest.mark.parametrize("nperseg", [100, 75, 8])
+def test_welch_psd_is_scipys_welch(nperseg):
+    rng = generator(6, "test-transfer-welch")
+    x = np.cumsum(rng.standard_normal(10 * nperseg + 3))  # red noise with a mean and drift
+    from railldv.processing.transfer import _welch_kwargs, welch_psd
+
+    freq, psd = welch_psd(x, 4000.0, nperseg)
+    ref_freq, ref = signal.welch(x, **_welch_kwargs(4000.0, nperseg))
+    np.testing.assert_allclose(freq, ref_freq, rtol=1e-12)
+    np.testing.assert_allclose(psd, ref, rtol=1e-9)

@@ -42,7 +42,7 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import csd, resample_poly, welch
+from scipy.signal import csd, get_window, resample_poly, welch
 
 from railldv.errors import InvalidParameterError
 from railldv.processing.sleeper_levels import decimation_factor, decimation_filter
@@ -129,6 +129,21 @@ def welch_decimation(fs_hz: float, nperseg: int, top_edge_hz: float) -> int:
     return max(q for q in range(1, max(limit, 1) + 1) if nperseg % q == 0)
 
 
+def welch_psd(x: np.ndarray, fs_hz: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.signal.welch(x, **_welch_kwargs(fs_hz, nperseg))`` (one-sided density,
+    Hann segments half overlapping, each segment's mean removed) in a few numpy calls:
+    on a pitch of about a hundred decimated samples scipy's general machinery cost
+    more than the spectrum itself."""
+    window = get_window("hann", nperseg)
+    step = nperseg - nperseg // 2
+    segments = np.lib.stride_tricks.sliding_window_view(x, nperseg)[::step]
+    segments = segments - segments.mean(axis=1, keepdims=True)
+    psd = np.mean(np.abs(np.fft.rfft(segments * window, axis=1)) ** 2, axis=0)
+    psd /= fs_hz * float(window @ window)
+    psd[1: None if nperseg % 2 else -1] *= 2.0  # one-sided: not DC, not an even Nyquist
+    return np.fft.rfftfreq(nperseg, 1.0 / fs_hz), psd
+
+
 def _decimated(signal: np.ndarray, a: int, b: int, q: int,
                fir: np.ndarray | None) -> np.ndarray:
     """Samples a:b of ``signal``, decimated by q: sample j is the filtered sample a + j q
@@ -159,7 +174,6 @@ def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: floa
     nperseg = segment_samples(fs_hz, edges[0])
     q = welch_decimation(fs_hz, nperseg, float(edges[-1]))
     fir = decimation_filter(q) if q > 1 else None
-    kw = _welch_kwargs(fs_hz / q, nperseg // q)
     bands: list[np.ndarray] | None = None  # the same bins for every sleeper (one nperseg)
     total = int(velocity.shape[0])
     for i, (tc, v) in enumerate(zip(centre_times_s, speeds_m_s, strict=True)):
@@ -171,7 +185,7 @@ def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: floa
         if a < 0 or b > total or b - a < nperseg * (MIN_SEGMENTS + 1) // 2:
             continue
         x = _decimated(velocity, a, b, q, fir)
-        freq, s_xx = welch(x, **kw)
+        freq, s_xx = welch_psd(x, fs_hz / q, nperseg // q)
         if bands is None:
             bands = [(freq >= lo) & (freq <= hi) for lo, hi in itertools.pairwise(edges)]
         with np.errstate(divide="ignore"):
