@@ -108,3 +108,35 @@ def test_read_attrs_keeps_the_batch_fingerprint_of_earlier_releases(tmp_path):
     (tmp_path / "junk.h5").write_bytes(b"junk")
     assert recording_fingerprint(tmp_path / "junk.h5") is None
     assert recording_fingerprint(tmp_path / "none.h5") is None
+
+
+def test_held_open_reads_the_lazy_views_slices_with_one_open(tmp_path, monkeypatch):
+    import h5py
+
+    from railldv.io import LazyDataset, held_open
+
+    path = tmp_path / "x.h5"
+    data = np.arange(1000.0) ** 1.5
+    write_datasets(path, {"ldv/velocity": data})
+    lazy = LazyDataset(path, "ldv/velocity", data.shape, data.dtype)
+    opens = []
+    real_file = h5py.File
+    monkeypatch.setattr(h5py, "File", lambda *a, **k: opens.append(a) or real_file(*a, **k))
+    with held_open(lazy) as held:
+        slices = [held[a:b] for a, b in ((0, 7), (3, 500), (990, 1000), (999, 1200))]
+        assert (held.shape, len(held), held.ndim) == (data.shape, 1000, 1)
+    assert len(opens) == 1
+    for got, (a, b) in zip(slices, ((0, 7), (3, 500), (990, 1000), (999, 1200)), strict=True):
+        np.testing.assert_array_equal(got, lazy[a:b])
+        np.testing.assert_array_equal(got, data[a:b])
+    array = np.ones(5)
+    with held_open(array) as same:  # anything but a LazyDataset passes through
+        assert same is array
+
+
+def test_held_open_names_the_file_when_it_is_gone(tmp_path):
+    from railldv.io import LazyDataset, held_open
+
+    lazy = LazyDataset(tmp_path / "gone.h5", "ldv/velocity", (10,), np.float64)
+    with pytest.raises(RecordingError, match=r"gone\.h5"), held_open(lazy):
+        pass

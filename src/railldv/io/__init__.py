@@ -22,6 +22,7 @@ from railldv.io.build import (
 from railldv.io.hdf5 import (
     Hdf5File,
     LazyDataset,
+    held_open,
     read_attrs,
     read_ldv_chunk,
     read_signal_dataset,
@@ -51,6 +52,7 @@ __all__ = [
     "convert_recording",
     "format_of",
     "formats",
+    "held_open",
     "import_recording",
     "load_mapping",
     "mapped_recording",

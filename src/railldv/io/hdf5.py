@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Iterator, Mapping
@@ -73,6 +74,44 @@ class LazyDataset:
 
     def __repr__(self) -> str:
         return f"LazyDataset({str(self.path)!r}, {self.name!r}, shape={self.shape})"
+
+
+class _HeldDataset:
+    """A dataset of a file held open by :func:`held_open`: slices read on demand, read
+    failures a :class:`RecordingError` naming the file, like :class:`LazyDataset`."""
+
+    def __init__(self, dataset: h5py.Dataset, path: Path) -> None:
+        self._dataset = dataset
+        self.path = path
+        self.shape = tuple(dataset.shape)
+        self.dtype = dataset.dtype
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, key: Any) -> np.ndarray:
+        try:
+            return np.asarray(self._dataset[key])
+        except OSError as exc:
+            raise RecordingError(f"{self.path}: {self._dataset.name}: cannot read samples "
+                                 f"({exc})") from exc
+
+
+@contextlib.contextmanager
+def held_open(data: Any) -> Iterator[Any]:
+    """``data`` ready for many small reads: a :class:`LazyDataset` becomes its dataset in
+    a file opened once for the block (a LazyDataset opens the file for every slice, which
+    cost more than the reads themselves for per-sleeper stretches: 1 750 opens, about
+    1.5 s, of a 580-sleeper recording's passage features); anything else as it is."""
+    if not isinstance(data, LazyDataset):
+        yield data
+        return
+    with Hdf5File(data.path) as f:
+        yield _HeldDataset(f.dataset(data.name), data.path)
 
 
 # ----------------------------------------------------------------------------- any file

@@ -38,8 +38,9 @@ import re
 import unicodedata
 import warnings as _warnings
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -59,6 +60,9 @@ from railldv.results import (
 from railldv.results.schema import spectral_feature_table
 from railldv.runs.publish import publish, recover, staged
 from railldv.runs.warning_log import warning_lines
+
+if TYPE_CHECKING:
+    from railldv.processing.transfer import SleeperTransfer
 
 ExtraOutputs = Callable[[Any, Path], dict[str, Path]]
 """``extras(result, folder) -> {name: path}``: more files (figures, a report) written into
@@ -186,10 +190,6 @@ def passage_table(result: Any) -> Any:
     dB re 1 N^2/Hz)."""
     import pandas as pd
 
-    from railldv.processing.quasi_static import body_velocity, sleeper_mean_velocity
-    from railldv.processing.sleeper_levels import window_levels
-    from railldv.processing.transfer import sleeper_transfer
-
     prep = getattr(result, "prepared", None)
     if prep is None or len(prep.centre_times_s) == 0:
         return None
@@ -201,27 +201,17 @@ def passage_table(result: Any) -> Any:
     idx = np.clip(sleeper, 0, len(prep.centre_times_s) - 1)
     centres = np.where(ok, np.asarray(prep.centre_times_s, float)[idx], np.nan)
     speeds = np.where(ok, np.asarray(prep.speeds_m_s, float)[idx], np.nan)
-    ldv, force = rec.ldv_velocity, rec.contact_force
-    tf = sleeper_transfer(ldv.data, None if force is None else force.data, ldv.fs_hz,
-                          ldv.t0_s, centres, speeds, rec.track.sleeper_spacing_m, edges)
-    geometry = (rec.track.sleeper_width_m, rec.track.sleeper_spacing_m, edges)
-    on, off = window_levels(ldv.data, ldv.fs_hz, ldv.t0_s, centres, speeds, *geometry)
-    if force is not None:
-        force_on = window_levels(force.data, force.fs_hz, force.t0_s, centres, speeds,
-                                 *geometry)[0]
-    body = rec.body_acceleration if prep.body_correction else None
-    body_grid = None if body is None else (*body_velocity(body.data, body.fs_hz), body.t0_s)
+    levels = _passage_levels(rec, prep.body_correction, centres, speeds, edges)
+    tf, on, off, force_on = levels.transfer, levels.on_db, levels.off_db, levels.force_on_db
     columns = {"recording_id": result.recording_id, "sleeper": sleeper,
                "passage_segments": tf.n_segments,
-               "on_mean_velocity_m_s": sleeper_mean_velocity(
-                   ldv.data, ldv.fs_hz, ldv.t0_s, centres, speeds, rec.track.sleeper_width_m,
-                   body_grid)}
+               "on_mean_velocity_m_s": levels.on_mean_m_s}
     for b in range(edges.size - 1):
         band = f"{edges[b]:.0f}_{edges[b + 1]:.0f}hz"
         columns[f"ldv_{band}_db"] = tf.ldv_db[:, b]
         columns[f"on_{band}_db"] = on[:, b]
         columns[f"off_{band}_db"] = off[:, b]
-        if force is not None:
+        if force_on is not None:
             columns[f"tf_{band}_db"] = tf.level_db[:, b]
             columns[f"tf_{band}_coherence"] = tf.coherence[:, b]
             columns[f"tf_{band}_sigma_db"] = tf.sigma_db[:, b]
@@ -229,6 +219,44 @@ def passage_table(result: Any) -> Any:
     # one frame from all the columns: inserting them one by one copies the frame's blocks
     # (a driver's memory per sleeper, tests/runs/test_driver_memory.py)
     return pd.DataFrame(columns)
+
+
+@dataclass(frozen=True)
+class _PassageLevels:
+    """The per-sleeper passage features read from a recording's channels."""
+
+    transfer: SleeperTransfer
+    on_db: np.ndarray
+    off_db: np.ndarray
+    force_on_db: np.ndarray | None
+    on_mean_m_s: np.ndarray
+
+
+def _passage_levels(rec: Any, body_correction: bool, centres: np.ndarray,
+                    speeds: np.ndarray, edges: np.ndarray) -> _PassageLevels:
+    """The pitch spectra, the on-sleeper and ballast levels and the quasi-static velocity,
+    each channel's file held open for all its per-sleeper reads (:func:`held_open`)."""
+    from railldv.io import held_open
+    from railldv.processing.quasi_static import body_velocity, sleeper_mean_velocity
+    from railldv.processing.sleeper_levels import window_levels
+    from railldv.processing.transfer import sleeper_transfer
+
+    ldv, force = rec.ldv_velocity, rec.contact_force
+    body = rec.body_acceleration if body_correction else None
+    geometry = (rec.track.sleeper_width_m, rec.track.sleeper_spacing_m, edges)
+    with contextlib.ExitStack() as stack:
+        x = stack.enter_context(held_open(ldv.data))
+        f = None if force is None else stack.enter_context(held_open(force.data))
+        tf = sleeper_transfer(x, f, ldv.fs_hz, ldv.t0_s, centres, speeds,
+                              rec.track.sleeper_spacing_m, edges)
+        on, off = window_levels(x, ldv.fs_hz, ldv.t0_s, centres, speeds, *geometry)
+        force_on = (None if f is None else
+                    window_levels(f, force.fs_hz, force.t0_s, centres, speeds, *geometry)[0])
+        body_grid = (None if body is None else
+                     (*body_velocity(body.data, body.fs_hz), body.t0_s))
+        on_mean = sleeper_mean_velocity(x, ldv.fs_hz, ldv.t0_s, centres, speeds,
+                                        rec.track.sleeper_width_m, body_grid)
+    return _PassageLevels(tf, on, off, force_on, on_mean)
 
 
 def write_run_files(result: Any, folder: Path, fingerprint: str | None,
