@@ -14,6 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
+from railldv.dynamics.taylor import block_end, block_shapes
+
 # Reassociation/contraction only: NaN and inf keep their IEEE meaning.
 _FAST = {"nsz", "arcp", "contract", "reassoc"}
 
@@ -311,15 +313,16 @@ def _project(g, state, proj):
 
 @njit(cache=True)
 def newmark_pass(
-    x_contact, first, last, block_steps, n_modes, length, scale, basis_cols, z_block, zeta,
-    lam, g, supports, coef, state, proj, r, w, r_z, pa, z_e, ldv_idx,
+    x_contact, first, last, block_steps, n_modes, length, scale, basis, coeff, powers,
+    zeta, lam, g, supports, coef, state, proj, r, w, r_z, pa, z_e, ldv_idx,
     veh_a, veh_b0, veh_b1, veh_grav, veh_y, force_prev, hertz,
     force, z_w, z_v, z_r, rec, out_disp, out_vel, out_rail, ldv_vel,
 ):
     """Steps ``first`` -> ``last`` of a pass, in blocks of ``block_steps`` (outputs: rows n).
 
-    Per block: the mode shapes Z(x_{n+1}) (:func:`mode_shape_rows` into ``z_block``),
-    zeta = Z V as one BLAS product (``basis_cols`` is V with zero columns up to mp), the
+    Per block: zeta = V^T Z(x_{n+1}) at its contact positions (``basis`` is V with zero
+    columns up to mp; :func:`railldv.dynamics.taylor.block_shapes`, which needs a block
+    short enough in radians of the top mode, so fast passes take shorter blocks), the
     rail re-projected onto the sleepers exactly (no drift of the carried G u, G v, G a),
     then :func:`newmark_block`. The per-step arrays (``z_e``, ``ldv_idx`` and the outputs)
     are indexed by step n over the whole pass. Stops after the first block whose contact
@@ -328,11 +331,12 @@ def newmark_pass(
     """
     f_prev = force_prev
     worst = 0
-    for start in range(first, last, block_steps):
-        stop = min(start + block_steps, last)
+    start = first
+    while start < last:
+        stop = block_end(x_contact, start, min(start + block_steps, last), n_modes, length)
         nb = stop - start
-        mode_shape_rows(x_contact[start : stop + 1], n_modes, length, scale, z_block[: nb + 1])
-        np.dot(z_block[1 : nb + 1], basis_cols, zeta[:nb])
+        block_shapes(x_contact[start + 1 : stop + 1], n_modes, length, scale, basis, coeff,
+                     powers, zeta[:nb])
         _project(g, state, proj)
         lo, hi = start + 1, stop + 1
         f_prev, iters = newmark_block(
@@ -347,4 +351,5 @@ def newmark_pass(
         worst = max(worst, iters)
         if not (math.isfinite(f_prev) and _all_finite(state)):
             return f_prev, worst, stop, NON_FINITE
+        start = stop
     return f_prev, worst, last, 0

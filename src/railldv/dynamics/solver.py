@@ -28,8 +28,9 @@ so each rail coordinate's free acceleration is its own (no n_m x n_m product) an
 step is two products, G^T w and G a_eta (n_s x n_m each), plus O(n) work. The rail at
 the sleepers (G u, G v, G a) is carried along by the same linear Newmark updates
 instead of being recomputed (re-projected once per block), and zeta at the contact
-positions of a block of steps is one BLAS product (the positions are known in
-advance), made inside the same compiled loop over the blocks. The contact point's
+positions of a block of steps (known in advance) is a Taylor series about the block's
+centre, cut below round-off (:mod:`railldv.dynamics.taylor`), evaluated as one small
+BLAS product inside the same compiled loop over the blocks. The contact point's
 displacement is zeta . eta, its compliance beta dt^2 |zeta|^2. This is the textbook
 Newmark step rearranged, not an approximation; the tests compare it with
 :mod:`railldv.oracles.dynamics`, the bench's dense numba baseline and
@@ -46,6 +47,7 @@ import numpy as np
 from railldv.dynamics.kernels import CONTACT_FAILED, newmark_pass
 from railldv.dynamics.model import StaticState, TrackModel, VehicleModel
 from railldv.dynamics.newmark import newmark_affine
+from railldv.dynamics.taylor import MAX_TERMS
 from railldv.errors import SimulationError
 
 #: Steps per block of the BLAS stages (measured: 512 beats 1024-4096, the blocks stay in L2).
@@ -245,14 +247,13 @@ def integrate(
     record_initial(out, track, static, float(x_contact[0]), recorded, int(ldv_sleeper[0]))
     state = initial_state(track, step, static, float(x_contact[0]))
     nb_max = min(block_steps, max(n_steps, 1))
-    # V with zero columns up to a multiple of 8: one BLAS product per block (OpenBLAS
-    # measured 25 % faster per row at 32 columns than at 28; the kernel reads mp of them)
-    width = -(-mp // 8) * 8
-    basis_cols = np.zeros((nm, width))
+    basis_cols = np.zeros((nm, mp))  # V with zero columns up to mp
     basis_cols[:, :nm] = step.basis
-    work = (np.empty((nb_max + 1, nm)), np.empty((nb_max, width)), step.lam, step.coupling,
-            step.supports, step.coef, state, np.empty((3, sp)),
-            *(np.zeros(n) for n in (mp, sp, sp, sp)))  # z_block, zeta, ..., r, w, r_z, pa
+    # scratch of the block's Taylor coefficients, powers and contact shapes zeta, then
+    # the step's matrices and state, proj and the vectors r, w, r_z, pa
+    work = (np.empty((MAX_TERMS, mp)), np.empty((nb_max, MAX_TERMS)), np.empty((nb_max, mp)),
+            step.lam, step.coupling, step.supports, step.coef, state, np.empty((3, sp)),
+            *(np.zeros(n) for n in (mp, sp, sp, sp)))
     veh_y = np.array([*static.vehicle_displacement, 0.0, 0.0])
     outputs = (out.contact_force, out.wheel_displacement, out.vehicle_displacement,
                out.rail_displacement_contact, recorded, out.sleeper_displacement,
