@@ -2,8 +2,9 @@
 
 :func:`newmark_pass` is the production loop (the structured Newmark of
 :mod:`railldv.dynamics.solver`): it runs :func:`newmark_block` over the blocks of a
-pass with the per-block mode shapes and products in the same compiled call, so no
-Python runs between blocks. :func:`vehicle_predict` is shared with the modal kernel of
+pass with each block's contact shapes (:mod:`railldv.dynamics.taylor`) in the same
+compiled call, so no Python runs between blocks. :func:`mode_shape_rows`,
+:func:`solve_contact` and :func:`vehicle_predict` are shared with the modal kernel of
 :mod:`railldv.dynamics.modal`.
 """
 

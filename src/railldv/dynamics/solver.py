@@ -50,7 +50,8 @@ from railldv.dynamics.newmark import newmark_affine
 from railldv.dynamics.taylor import MAX_TERMS
 from railldv.errors import SimulationError
 
-#: Steps per block of the BLAS stages (measured: 512 beats 1024-4096, the blocks stay in L2).
+#: Steps per block at most (measured with the former per-row shapes: 512 beat 1024-4096, the
+#: blocks stay in L2); a fast pass takes shorter blocks (railldv.dynamics.taylor.block_end).
 BLOCK_STEPS = 512
 #: With a progress callback, blocks per compiled call (the callback runs between calls).
 PROGRESS_BLOCKS = 8
