@@ -38,7 +38,8 @@ TRAIN_SEEDS = (1, 2)
 HELD_OUT_SEEDS = (11, 12, 13)
 N_SLEEPERS = 120
 SPEEDS_KMH = (5.0, 30.0)
-WEIGHTINGS = ("adaptive", "paper", "centre")
+WEIGHTINGS = ("adaptive", "adaptive-camera", "paper", "centre")
+SPEED_BINS_KMH = ((5.0, 10.0), (10.0, 20.0), (20.0, 30.01))
 FACTORS = (0.5, 1.0, 2.0, 3.0)
 
 
@@ -96,12 +97,16 @@ def _run(cache: Path, path: Path, weighting: str, factor: float, margin: float) 
     key = cache / f"{path.stem}-{weighting}-{factor:g}-m{margin:g}.json"
     if key.exists():
         return json.loads(key.read_text())
+    # adaptive-camera: the adaptive weighting on the camera centres alone (no fusion)
     result = process_recording(path, "ballasted", options={
-        "weighting": weighting, "uncertainty_factor": factor,
-        "window_margin_factor": margin})
+        "weighting": weighting.removesuffix("-camera"), "uncertainty_factor": factor,
+        "window_margin_factor": margin, "fuse_passages": weighting == "adaptive"})
     rec = read_recording(path, lazy=False)
     frame = result.sleepers
     out = {"snr_db": frame["snr_db"].tolist(),
+           "time_s": frame["time_s"].tolist(),
+           "truth_time_s": np.asarray(rec.truth["ldv_sleeper_times_s"]).tolist(),
+           "true_speed_kmh": _true_speeds_kmh(rec).tolist(),
            "truth": np.asarray(rec.truth["snr_db_surface"]).tolist(),
            "truth_band": np.asarray(rec.truth["snr_db_surface_band"]).tolist(),
            "weight_width_m": frame["weight_width_m"].tolist(),
@@ -113,16 +118,51 @@ def _run(cache: Path, path: Path, weighting: str, factor: float, margin: float) 
     return out
 
 
-def _stats(runs: list[dict], key: str) -> tuple[float, float, float]:
-    """(median |error| dB, median signed error dB, lowest Spearman rho over the runs)."""
+def _true_speeds_kmh(rec) -> np.ndarray:
+    """The true speed at each sleeper centre (d_s over the true centre times) [km/h]."""
+    t = np.asarray(rec.truth["ldv_sleeper_times_s"], float)
+    return 3.6 * np.gradient(np.arange(t.size) * rec.track.sleeper_spacing_m, t)
+
+
+def _stats(runs: list[dict], key: str, speed_bin: tuple[float, float] | None = None
+           ) -> tuple[float, float, float]:
+    """(median |error| dB, median signed error dB, lowest Spearman rho over the runs),
+    over the sleepers whose true speed is in ``speed_bin`` [km/h] (all: None)."""
     err, rho = [], []
     for r in runs:
         est, truth = np.asarray(r["snr_db"]), np.asarray(r[key])
         ok = np.isfinite(est) & np.isfinite(truth)
+        if speed_bin is not None:
+            v = np.asarray(r["true_speed_kmh"])
+            ok &= (v >= speed_bin[0]) & (v < speed_bin[1])
         err.append(est[ok] - truth[ok])
         rho.append(spearmanr(est[ok], truth[ok]).statistic)
     e = np.concatenate(err)
     return float(np.median(np.abs(e))), float(np.median(e)), float(min(rho))
+
+
+def _centre_error_mm(runs: list[dict], speed_bin: tuple[float, float] | None = None) -> float:
+    """Median |centre used - true centre| along the track [mm] (speed-binned as _stats)."""
+    err = []
+    for r in runs:
+        v = np.asarray(r["true_speed_kmh"])
+        e = np.abs(np.asarray(r["time_s"]) - np.asarray(r["truth_time_s"])) * v / 3.6
+        if speed_bin is not None:
+            e = e[(v >= speed_bin[0]) & (v < speed_bin[1])]
+        err.append(e)
+    return float(np.median(np.concatenate(err)) * 1e3)
+
+
+def _print_bins(name: str, weighting: str, jitter: float, runs: list[dict]) -> list[tuple]:
+    rows = []
+    for speed_bin in SPEED_BINS_KMH:
+        med_b, bias_b, rho_b = _stats(runs, "truth_band", speed_bin)
+        centre_mm = _centre_error_mm(runs, speed_bin)
+        rows.append((name, weighting, jitter, speed_bin, med_b, bias_b, rho_b, centre_mm))
+        print(f"    {speed_bin[0]:g}-{speed_bin[1]:g} km/h: in band median|err| {med_b:5.2f} dB "
+              f"bias {bias_b:+5.2f} dB rho_min {rho_b:.3f} | centre error {centre_mm:5.2f} mm",
+              flush=True)
+    return rows
 
 
 def main() -> None:
@@ -142,7 +182,7 @@ def main() -> None:
     args.cache.mkdir(parents=True, exist_ok=True)
     seeds = TRAIN_SEEDS if args.tune else HELD_OUT_SEEDS
     jitters = tuple(float(j) for j in args.jitters.split(","))
-    rows = []
+    rows, binned = [], []
     for source, scale in [(s, float(k)) for s in args.sources.split(",")
                           for k in args.noise_scales.split(",")]:
         paths = {}
@@ -170,10 +210,12 @@ def main() -> None:
                       f"{rho:.3f} | in band: median|err| {med_b:5.2f} dB bias {bias_b:+5.2f} "
                       f"dB rho_min {rho_b:.3f} | "
                       f"width {width * 1e3:5.1f} mm  segments {nseg:4.2f}  "
-                      f"jitter est {jit * 1e3:.2f} ms", flush=True)
+                      f"jitter est {jit * 1e3:.2f} ms | centre error "
+                      f"{_centre_error_mm(runs):5.2f} mm", flush=True)
+                binned.extend(_print_bins(name, weighting, jitter, runs))
     name = "tune" if args.tune else (f"held-out-{args.sources}-{args.weightings}"
                                       f"-n{args.noise_scales}-j{args.jitters}")
-    (args.cache / f"{name}.json").write_text(json.dumps(rows))
+    (args.cache / f"{name}.json").write_text(json.dumps({"rows": rows, "by_speed": binned}))
     if not math.isfinite(rows[0][4]):
         raise SystemExit("no result")
 

@@ -13,6 +13,8 @@ from railldv.processing.uncertainty import (
     adaptive_sigma_m,
     camera_jitter_s,
     centre_position_sigma_m,
+    fuse_centre_times,
+    sequence_outliers,
     sync_time_sigma_s,
     window_margin_m,
 )
@@ -97,3 +99,69 @@ def test_narrow_weights_cut_fewer_segments_and_are_not_an_edge():
     paper = plan_segments(centres, speeds, **kw)
     assert paper.truncated[0] and paper.valid[0].sum() < 9
     np.testing.assert_allclose(paper.weight_sigma_m, gaussian_sigma_m(0.6))
+
+
+def test_fused_centre_is_the_inverse_variance_combination():
+    camera, ldv = np.array([10.0, 20.0]), np.array([10.003, 19.999])
+    s_c, s_l = np.array([4e-3, 1e-3]), 1e-3
+    got = fuse_centre_times(camera, s_c, ldv, s_l)
+    w_c, w_l = 1 / s_c ** 2, 1 / s_l ** 2
+    np.testing.assert_allclose(got.centre_times_s, (camera * w_c + ldv * w_l) / (w_c + w_l),
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.sigma_s, (w_c + w_l) ** -0.5)
+    assert got.fused.all()
+    # equal precision: the midpoint, sigma / sqrt(2)
+    assert got.centre_times_s[1] == pytest.approx(19.9995, abs=1e-12)
+    assert got.sigma_s[1] == pytest.approx(1e-3 / np.sqrt(2))
+
+
+def test_fused_centre_errors_have_the_variance_it_reports():
+    # Monte Carlo: camera jitter 4 ms, LDV 0.7 ms. Weighting by sigma instead of the
+    # variance (or moving the wrong way) gives an error sd far from the reported one.
+    rng = generator(21, "fusion")
+    truth = np.arange(20_000) * 0.1
+    s_c, s_l = 4e-3, 0.7e-3
+    camera = truth + s_c * rng.standard_normal(truth.size)
+    ldv = truth + s_l * rng.standard_normal(truth.size)
+    got = fuse_centre_times(camera, np.full(truth.size, s_c), ldv, s_l, gate=10.0)
+    expected = (s_c ** -2 + s_l ** -2) ** -0.5
+    np.testing.assert_allclose(got.sigma_s, expected)
+    assert np.std(got.centre_times_s - truth) == pytest.approx(expected, rel=0.03)
+
+
+def test_fusion_keeps_the_camera_where_the_ldv_disagrees_or_is_missing():
+    camera = np.array([1.0, 2.0, 3.0, 4.0])
+    ldv = np.array([1.0 + 2.9 * 5e-3, 2.0 + 3.1 * 5e-3, np.nan, 4.001])
+    got = fuse_centre_times(camera, np.array([3e-3, 3e-3, 3e-3, 0.0]), ldv, 4e-3)
+    # sqrt(3^2 + 4^2) = 5 ms: 2.9 sigma is fused, 3.1 sigma is not; NaN is not;
+    # an exact camera centre (sigma 0) does not move
+    np.testing.assert_array_equal(got.fused, [True, False, False, True])
+    np.testing.assert_array_equal(got.centre_times_s[1:], camera[1:])
+    np.testing.assert_allclose(got.sigma_s[1:], [3e-3, 3e-3, 0.0])
+    with pytest.raises(InputSignalError, match="finite"):
+        fuse_centre_times(camera, np.full(4, -1e-3), ldv, 1e-3)
+    with pytest.raises(InputSignalError, match="equal"):
+        fuse_centre_times(camera, np.full(3, 1e-3), ldv, 1e-3)
+
+
+def test_a_slipped_detection_is_an_outlier_of_its_sequence():
+    # a smooth accelerating passage with 0.5 ms of jitter: no outlier but the unverifiable ends
+    rng = generator(22, "sequence")
+    run = passage(5.0, 30.0, 200, 0.6)
+    t = run.time_at(np.arange(200) * 0.6) + 5e-4 * rng.standard_normal(200)
+    out = sequence_outliers(t, 5e-4)
+    np.testing.assert_array_equal(np.flatnonzero(out), [0, 1, 198, 199])
+    # 6 ms off at sleeper 100: its residual is 6 ms, 3 sigma is 3 sqrt(70/36) 0.5 ms = 2.1 ms;
+    # its neighbours see -4/6 of it (4 ms) and those two further 1/6 (1 ms, kept)
+    t[100] += 6e-3
+    np.testing.assert_array_equal(np.flatnonzero(sequence_outliers(t, 5e-4))[2:-2],
+                                  [99, 100, 101])
+
+
+def test_fusion_with_neighbours_drops_the_edges_of_a_rejected_run():
+    camera = np.arange(8.0)
+    ldv = camera + np.array([0, 0, 0, 0.1, 0, 0, 0, 0])  # sleeper 3 far outside the gate
+    alone = fuse_centre_times(camera, np.full(8, 1e-3), ldv, 1e-3)
+    linked = fuse_centre_times(camera, np.full(8, 1e-3), ldv, 1e-3, with_neighbours=True)
+    np.testing.assert_array_equal(np.flatnonzero(~alone.fused), [3])
+    np.testing.assert_array_equal(np.flatnonzero(~linked.fused), [2, 3, 4])

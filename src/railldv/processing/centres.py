@@ -10,7 +10,11 @@
 ``process.sleeper_source = "auto"`` uses the camera when the recording has one
 and the LDV signal otherwise. With a camera and ``process.passage_check`` the
 camera-free detection runs as well and :class:`SleeperCentres` carries its
-agreement with the camera (both are reported).
+agreement with the camera (both are reported). With the adaptive weighting
+(``process.fuse_passages``, the default) each camera centre is then combined
+with its LDV-found passage by inverse variance (:func:`fused_with_passages`):
+at 4 ms of camera jitter the detector's centres (about 0.7 ms) are the better
+estimate, and the fused uncertainty sets the weight width.
 """
 
 from __future__ import annotations
@@ -33,6 +37,13 @@ from railldv.processing.passages import (
 from railldv.processing.speed import sleeper_speeds_m_s
 from railldv.processing.summary import PassageSummary
 from railldv.processing.sync import ClockSync, SyncWarning, synchronise
+from railldv.processing.uncertainty import (
+    FusedCentres,
+    camera_jitter_s,
+    camera_time_sigma_s,
+    fuse_centre_times,
+    sequence_outliers,
+)
 from railldv.recording import Recording
 
 
@@ -55,6 +66,8 @@ class SleeperCentres:
     passage_message: str | None
     passage_confidence: np.ndarray
     detection_s: float
+    time_sigma_s: np.ndarray | None = None  # of each centre, set when fused with the LDV's
+    n_fused: int = 0  # camera centres combined with an LDV-found passage
 
     def summary(self) -> PassageSummary:
         p, a = self.passages, self.agreement
@@ -156,8 +169,43 @@ def sleeper_centres(rec: Recording, path: Path, options: ProcessOptions) -> Slee
             agreement = compare_passages(found.centre_times_s, found.speeds_m_s, centres,
                                          speeds)
             confidence = _matched_confidence(centres, speeds, found)
+    fused = None
+    if found is not None and options.weighting == "adaptive" and options.fuse_passages:
+        fused = fused_with_passages(rec, sync, centres, found)
+        centres, speeds = fused.centre_times_s, sleeper_speeds_m_s(fused.centre_times_s,
+                                                                   spacing)
     return SleeperCentres("encoder" if lab else "camera", centres, speeds, sync, sync_warning,
-                          found, agreement, message, confidence, seconds)
+                          found, agreement, message, confidence, seconds,
+                          None if fused is None else fused.sigma_s,
+                          0 if fused is None else int(np.count_nonzero(fused.fused)))
+
+
+def fused_with_passages(rec: Recording, sync: ClockSync, centres: np.ndarray,
+                        found: SleeperPassages) -> FusedCentres:
+    """The camera centres combined with the LDV-found passages by inverse variance.
+
+    Each camera centre (time sigma from the clock map and the camera jitter,
+    :func:`~railldv.processing.uncertainty.camera_time_sigma_s`) is paired with the
+    LDV passage within a quarter pitch of it, whose time sigma is the jitter the
+    LDV-found sequence itself shows (the same fourth-difference estimate as the
+    camera's, on the detector's centre times). A passage that disagrees with its
+    neighbours in that sequence (:func:`~railldv.processing.uncertainty.sequence_outliers`:
+    the detector slipped there) or with the camera beyond the gate is not used, nor
+    is one whose neighbour's is not (the detector's errors come in runs). If the fused
+    centres do not increase (two camera centres pulled onto one passage) the camera
+    centres are kept.
+    """
+    _, camera_sigma = camera_time_sigma_s(rec, sync)
+    ldv_sigma = camera_jitter_s(found.centre_times_s)
+    nearest, distance_s = _nearest(found.centre_times_s, centres)
+    usable = ((distance_s <= 0.25 * np.gradient(centres))
+              & ~sequence_outliers(found.centre_times_s, ldv_sigma)[nearest])
+    ldv_times = np.where(usable, found.centre_times_s[nearest], np.nan)
+    fused = fuse_centre_times(centres, camera_sigma, ldv_times, ldv_sigma,
+                              with_neighbours=True)
+    if np.any(np.diff(fused.centre_times_s) <= 0):
+        return FusedCentres(centres, camera_sigma, np.zeros(len(centres), bool))
+    return fused
 
 
 def trackside_rows(rec: Recording, centres: SleeperCentres

@@ -107,6 +107,12 @@ class ProcessOptions(BaseModel):
         description="with a camera: also find the sleepers in the LDV signal and report how "
         "they agree with the camera's",
     )
+    fuse_passages: bool = Field(
+        True,
+        description="adaptive weighting with a camera and passage_check: combine each camera "
+        "centre with the sleeper passage found in the LDV signal by inverse variance, so the "
+        "centres, speeds and weight widths follow the fused uncertainty",
+    )
     block_sleepers: int = Field(
         64, ge=1, le=100_000,
         description="sleepers per parallel task (work split only; results do not depend on it)",

@@ -186,7 +186,7 @@ def prepare_recording(path: str | os.PathLike, config: RailLdvConfig,
     spacing = rec.track.sleeper_spacing_m
     # camera-free centres, like the encoder's, are on the LDV clock: no clock map
     jitter, position_sigma = recording_centre_uncertainty(
-        rec, sync, centres, speeds, lab or sync is None)
+        rec, sync, centres, speeds, lab or sync is None, found.time_sigma_s)
     plan = plan_segments(
         centres, speeds, fs_hz=ldv.fs_hz, n_samples=ldv.n_samples, t0_s=ldv.t0_s,
         sleeper_width_m=rec.track.sleeper_width_m, sleeper_spacing_m=spacing,

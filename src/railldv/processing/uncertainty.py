@@ -35,6 +35,7 @@ the full window and several shorter windows averaged over the surely-on span.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,8 @@ _MAD_TO_SIGMA = 1.482602218505602
 #: Order of the differences, and their variance gain on white noise (1 + 16 + 36 + 16 + 1).
 _DIFFERENCE_ORDER = 4
 _DIFFERENCE_GAIN = 70.0
+#: Differences beyond this many standard deviations are not fused (a ~0.3 % chance for noise).
+FUSION_GATE = 3.0
 
 
 def camera_jitter_s(sleeper_times_s: np.ndarray) -> float:
@@ -63,6 +66,26 @@ def camera_jitter_s(sleeper_times_s: np.ndarray) -> float:
         return 0.0
     diff = np.diff(t, n=_DIFFERENCE_ORDER)
     return float(_MAD_TO_SIGMA * np.median(np.abs(diff)) / math.sqrt(_DIFFERENCE_GAIN))
+
+
+def sequence_outliers(times_s: np.ndarray, sigma_s: float, *, gate: float = FUSION_GATE
+                      ) -> np.ndarray:
+    """Times that disagree with their neighbours' smooth passage (bool per time).
+
+    Each time is compared with the cubic through the two before and the two after it,
+    ``(-t[i-2] + 4 t[i-1] + 4 t[i+1] - t[i+2]) / 6``; the difference is a sixth of the
+    fourth difference at ``i``, with variance ``70 / 36 sigma^2`` under white jitter
+    ``sigma``. Beyond ``gate`` of its standard deviations the time is an outlier (a
+    detector that slipped, or a missed neighbour); the two times at each end, which
+    cannot be checked, count as outliers.
+    """
+    t = np.asarray(times_s, float)
+    out = np.ones(t.shape, bool)
+    if t.size > _DIFFERENCE_ORDER:
+        residual = np.diff(t, n=_DIFFERENCE_ORDER) / 6.0
+        limit = gate * float(sigma_s) * math.sqrt(_DIFFERENCE_GAIN / 36.0)
+        out[2:-2] = np.abs(residual) > limit
+    return out
 
 
 def sync_time_sigma_s(camera_reference_times_s: np.ndarray, residuals_s: np.ndarray,
@@ -97,6 +120,55 @@ def centre_position_sigma_m(speeds_m_s: np.ndarray, sync_sigma_s: np.ndarray,
     return np.asarray(speeds_m_s, float) * np.sqrt(sync * sync + float(jitter_s) ** 2)
 
 
+@dataclass(frozen=True, eq=False)
+class FusedCentres:
+    """Centre times [s] after the fusion, their standard deviations [s], and which were fused."""
+
+    centre_times_s: np.ndarray
+    sigma_s: np.ndarray
+    fused: np.ndarray  # bool: an LDV passage was combined (else the camera centre alone)
+
+
+def fuse_centre_times(camera_times_s: np.ndarray, camera_sigma_s: np.ndarray,
+                      ldv_times_s: np.ndarray, ldv_sigma_s: float | np.ndarray, *,
+                      gate: float = FUSION_GATE, with_neighbours: bool = False
+                      ) -> FusedCentres:
+    """Inverse-variance combination of two independent estimates of each centre time.
+
+    ``t = (t_c / s_c^2 + t_l / s_l^2) / (1 / s_c^2 + 1 / s_l^2)`` with variance
+    ``(1 / s_c^2 + 1 / s_l^2)^-1``. A sleeper keeps the camera centre alone where its
+    LDV time is NaN (no passage matched) or disagrees by more than ``gate`` standard
+    deviations of the difference, ``sqrt(s_c^2 + s_l^2)`` (a wrong match or a detector
+    outlier, not noise of the assumed size). ``with_neighbours``: a sleeper is fused only
+    if the sleepers before and after it pass too (a detector's errors come in runs: one
+    that follows a wrong chain of maxima is wrong over several sleepers, and its
+    members in the middle of the run can happen to fall inside the gate).
+    """
+    t_c, s_c = np.asarray(camera_times_s, float), np.asarray(camera_sigma_s, float)
+    t_l = np.asarray(ldv_times_s, float)
+    s_l = np.broadcast_to(np.asarray(ldv_sigma_s, float), t_l.shape)
+    if not (t_c.shape == s_c.shape == t_l.shape) or t_c.ndim != 1:
+        raise InputSignalError("camera times, their sigmas and the LDV times must be equal "
+                               "1-D arrays")
+    if np.any(~np.isfinite(s_c) | (s_c < 0)) or np.any(~np.isfinite(s_l) | (s_l < 0)):
+        raise InputSignalError("centre time uncertainties must be finite and >= 0")
+    if not gate > 0:
+        raise InputSignalError("the fusion gate must be > 0")
+    v_c, v_l = s_c * s_c, s_l * s_l
+    total = v_c + v_l
+    with np.errstate(invalid="ignore"):
+        fused = (np.isfinite(t_l) & (total > 0)
+                 & (np.abs(t_l - t_c) <= gate * np.sqrt(total)))
+    if with_neighbours and fused.size > 1:
+        fused = fused & np.r_[fused[1], fused[:-1]] & np.r_[fused[1:], fused[-2]]
+    # camera gain v_c / (v_c + v_l): the share of the difference the LDV time moves it by
+    gain = np.divide(v_c, total, out=np.zeros_like(total), where=fused)
+    times = np.where(fused, t_c + gain * np.where(fused, t_l - t_c, 0.0), t_c)
+    sigma = np.where(fused, np.sqrt(np.divide(v_c * v_l, total, out=np.zeros_like(total),
+                                              where=fused)), s_c)
+    return FusedCentres(times, sigma, fused)
+
+
 def adaptive_sigma_m(position_sigma_m: np.ndarray, paper_sigma_m: float,
                      factor: float = 1.0) -> np.ndarray:
     """Weight width from the position uncertainty, capped smoothly by the paper's [m].
@@ -112,21 +184,37 @@ def adaptive_sigma_m(position_sigma_m: np.ndarray, paper_sigma_m: float,
     return scaled * paper_sigma_m / np.sqrt(scaled * scaled + paper_sigma_m ** 2)
 
 
-def recording_centre_uncertainty(rec: Recording, sync: ClockSync, centres: np.ndarray,
-                                 speeds: np.ndarray, lab: bool) -> tuple[float, np.ndarray]:
-    """(camera jitter [s], position uncertainty of each centre [m]) of a recording.
+def camera_time_sigma_s(rec: Recording, sync: ClockSync) -> tuple[float, np.ndarray]:
+    """(camera jitter [s], time uncertainty of each camera centre on the LDV clock [s]).
 
-    ``centres`` and ``speeds`` are the LDV-clock centre times and speeds; ``lab``: the
-    centres come from the encoder on the LDV clock (no clock map, jitter of those times).
+    ``sqrt(sigma_sync^2 + sigma_cam^2)``: the clock map's error at the sleeper's camera
+    time and the detection jitter of the camera's sleeper times, independent.
     """
-    if lab:
-        return camera_jitter_s(centres), centre_position_sigma_m(
-            speeds, np.zeros_like(centres), camera_jitter_s(centres))
     jitter = camera_jitter_s(rec.camera_sleeper_times_s)
     sync_sigma = sync_time_sigma_s(rec.camera_reference_times_s, sync.residuals_s,
                                    rec.camera_sleeper_times_s,
                                    drift_fitted=sync.method == "offset+drift")
-    return jitter, centre_position_sigma_m(speeds, sync_sigma, jitter)
+    return jitter, np.sqrt(sync_sigma * sync_sigma + jitter * jitter)
+
+
+def recording_centre_uncertainty(rec: Recording, sync: ClockSync, centres: np.ndarray,
+                                 speeds: np.ndarray, lab: bool,
+                                 time_sigma_s: np.ndarray | None = None
+                                 ) -> tuple[float, np.ndarray]:
+    """(camera jitter [s], position uncertainty of each centre [m]) of a recording.
+
+    ``centres`` and ``speeds`` are the LDV-clock centre times and speeds; ``lab``: the
+    centres come from the encoder on the LDV clock (no clock map, jitter of those times).
+    ``time_sigma_s``: the time uncertainty of each centre when it is already known (the
+    camera centres fused with the LDV-found passages, :func:`fuse_centre_times`); the
+    position uncertainty is then ``v time_sigma_s``.
+    """
+    if lab:
+        return camera_jitter_s(centres), centre_position_sigma_m(
+            speeds, np.zeros_like(centres), camera_jitter_s(centres))
+    jitter, camera_sigma = camera_time_sigma_s(rec, sync)
+    sigma_t = camera_sigma if time_sigma_s is None else np.asarray(time_sigma_s, float)
+    return jitter, np.asarray(speeds, float) * sigma_t
 
 
 def window_margin_m(position_sigma_m: np.ndarray, factor: float = 1.0) -> np.ndarray:
