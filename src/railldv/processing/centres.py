@@ -53,7 +53,9 @@ class SleeperCentres:
 
     ``passage_confidence`` is, per sleeper used, the confidence of the LDV-found
     passage (matched to the camera's sleeper with a camera; NaN where none matched
-    or the detection did not run).
+    or the detection did not run). ``time_sigma_s`` is set when the camera centres
+    were fused with the LDV-found passages (:func:`fused_with_passages`): the time
+    uncertainty of each centre used, ``n_fused`` of which combine both.
     """
 
     source: str  # "camera", "encoder" or "ldv"
