@@ -32,12 +32,18 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 from scipy import fft as sp_fft
 
 from railldv.errors import InputSignalError
 from railldv.units import check_positive
+
+#: Longest FFT whose integration gain is kept for reuse (16 MiB of gain at most per entry):
+#: the windows of :class:`WindowedIntegrator` share a few lengths; a whole long record
+#: integrated once would only fill the cache.
+MAX_CACHED_FFT = 1 << 21
 
 
 def highpass_magnitude(freq_hz: np.ndarray, cutoff_hz: float, order: int = 4) -> np.ndarray:
@@ -74,18 +80,74 @@ def integrate_acceleration(acceleration: np.ndarray, fs_hz: float, highpass_hz: 
     fs = check_positive("fs_hz", fs_hz)
     fc = check_positive("highpass_hz", highpass_hz)
     n = a.shape[0]
-    t = np.arange(n, dtype=float)
-    t -= t.mean()
+    t, tt = _centred_ramp(n)
     shape = (n,) + (1,) * (a.ndim - 1)
-    slope = (t.reshape(shape) * a).sum(axis=0) / float(t @ t)
+    slope = (t.reshape(shape) * a).sum(axis=0) / tt
     a = a - a.mean(axis=0) - slope * t.reshape(shape)
     n_fft = sp_fft.next_fast_len(max(n, math.ceil(pad_factor * n)), real=True)
     spectrum = sp_fft.rfft(a, n_fft, axis=0)
-    freq = sp_fft.rfftfreq(n_fft, 1.0 / fs)
-    gain = np.zeros(freq.shape, complex)
-    gain[1:] = highpass_magnitude(freq[1:], fc, order) / (2j * np.pi * freq[1:])
-    spectrum *= gain.reshape((-1,) + (1,) * (a.ndim - 1))
+    spectrum *= _integration_gain(n_fft, fs, fc, order).reshape((-1,) + (1,) * (a.ndim - 1))
     return sp_fft.irfft(spectrum, n_fft, axis=0)[:n]
+
+
+def _centred_ramp(n: int) -> tuple[np.ndarray, float]:
+    """``t = 0 ... n - 1`` minus its mean, and ``t @ t`` (the detrend's regressor)."""
+    if n <= MAX_CACHED_FFT:
+        return _cached_ramp(n)
+    t = np.arange(n, dtype=float)
+    t -= t.mean()
+    return t, float(t @ t)
+
+
+@lru_cache(maxsize=4)
+def _cached_ramp(n: int) -> tuple[np.ndarray, float]:
+    t = np.arange(n, dtype=float)
+    t -= t.mean()
+    t.setflags(write=False)
+    return t, float(t @ t)
+
+
+def _integration_gain(n_fft: int, fs_hz: float, highpass_hz: float,
+                      order: int) -> np.ndarray:
+    """``|H(f)| / (i 2 pi f)`` on the rfft grid of ``n_fft`` (0 at DC).
+
+    Designed once per (length, rate, cut-off, order): the windows of a channel share it,
+    and computing it cost as much as the forward FFT.
+    """
+    if n_fft <= MAX_CACHED_FFT:
+        return _cached_gain(n_fft, fs_hz, highpass_hz, order)
+    return _design_gain(n_fft, fs_hz, highpass_hz, order)
+
+
+@lru_cache(maxsize=4)
+def _cached_gain(n_fft: int, fs_hz: float, highpass_hz: float, order: int) -> np.ndarray:
+    gain = _design_gain(n_fft, fs_hz, highpass_hz, order)
+    gain.setflags(write=False)
+    return gain
+
+
+def _design_gain(n_fft: int, fs_hz: float, highpass_hz: float, order: int) -> np.ndarray:
+    freq = sp_fft.rfftfreq(n_fft, 1.0 / fs_hz)
+    gain = np.zeros(freq.shape, complex)
+    gain[1:] = highpass_magnitude(freq[1:], highpass_hz, order) / (2j * np.pi * freq[1:])
+    return gain
+
+
+def column_mean(a: np.ndarray) -> np.ndarray:
+    """``a.mean(axis=1)`` of an (n, k) float64 array, to the bit.
+
+    numpy sums a short row in order (its pairwise sum unrolls by 8), so for k < 8 adding
+    the columns one by one gives the same bits, and does not pay numpy's ~20 ns per row
+    of a reduction along the contiguous axis (3.7 ms of a 16 ms integration window).
+    """
+    k = a.shape[1]
+    if not 0 < k < 8 or a.dtype != np.float64:
+        return a.mean(axis=1)
+    out = a[:, 0].copy()
+    for j in range(1, k):
+        out += a[:, j]
+    out /= k
+    return out
 
 
 def default_margin_samples(fs_hz: float, highpass_hz: float) -> int:
@@ -124,7 +186,7 @@ class WindowedIntegrator:
         hi = min(self.n_samples, core_hi + self.margin)
         acc = np.asarray(self._read(lo, hi), float)
         if acc.ndim == 2:
-            acc = acc.mean(axis=1)
+            acc = column_mean(acc)
         if hi - lo < 2:
             vel = np.zeros(core_hi - core_lo)
         else:

@@ -31,7 +31,6 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.signal import ZoomFFT
-from scipy.signal.windows import hann
 
 #: Segments are zero-padded to a multiple of this length before the zoom FFT.
 PAD_QUANTUM = 512
@@ -49,9 +48,21 @@ def _zoom(n_padded: int, f_max_hz: float, points: int, fs_hz: float) -> ZoomFFT:
 
 @lru_cache(maxsize=256)
 def _window(n: int) -> np.ndarray:
-    w = hann(n, sym=False) if n > 1 else np.ones(1)
+    w = periodic_hann(n) if n > 1 else np.ones(1)
     w.setflags(write=False)
     return w
+
+
+def periodic_hann(n: int) -> np.ndarray:
+    """``scipy.signal.windows.hann(n, sym=False)``, to the bit, at half its cost.
+
+    scipy sums ``0.5 cos(0 x) + 0.5 cos(x)`` over ``x = linspace(-pi, pi, n + 1)`` and
+    drops the last point; the first term is exactly 0.5, so one cosine gives the same
+    bits. Segments of a sleeper at a new speed have a new length: the window is rarely
+    reused, and scipy's took a third of the spectrum's time.
+    """
+    fac = np.linspace(-np.pi, np.pi, n + 1)[:-1]
+    return 0.5 + 0.5 * np.cos(fac)
 
 
 def _detrend(x: np.ndarray) -> np.ndarray:

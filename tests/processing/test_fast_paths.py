@@ -1,0 +1,95 @@
+"""The pipeline's fast paths give the bits of the straightforward code they replace.
+
+Each fast path exists for speed only (``railldv bench recordings``); the results of
+``railldv process`` must not move by one bit, so each is compared here with the plain
+numpy/scipy expression it stands for, on inputs that reach the edge cases.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+from scipy.signal.windows import hann
+
+from railldv.processing import integrate
+from railldv.processing.integrate import (
+    WindowedIntegrator,
+    column_mean,
+    highpass_magnitude,
+    integrate_acceleration,
+)
+from railldv.processing.spectrum import periodic_hann
+
+FS = 100e3
+
+_finite = st.floats(-1e12, 1e12, allow_nan=False, allow_infinity=False, width=64)
+
+
+def _bits(x: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(x).view(np.uint64)
+
+
+@settings(max_examples=60, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(1, 300), st.integers(1, 10)),
+                  elements=_finite))
+def test_column_mean_is_numpys_row_mean_to_the_bit(a):
+    np.testing.assert_array_equal(_bits(column_mean(a)), _bits(a.mean(axis=1)))
+
+
+def test_column_mean_on_large_magnitudes_and_many_columns():
+    # Spread magnitudes make the order of the additions visible in the last bits.
+    rng = np.random.default_rng(3)
+    for k in range(1, 12):
+        a = rng.standard_normal((20_001, k)) * 10.0 ** rng.integers(-8, 8, (20_001, k))
+        np.testing.assert_array_equal(_bits(column_mean(a)), _bits(a.mean(axis=1)))
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(2, 40_000))
+def test_periodic_hann_is_scipys_to_the_bit(n):
+    np.testing.assert_array_equal(_bits(periodic_hann(n)), _bits(hann(n, sym=False)))
+
+
+def _integrate_uncached(acc: np.ndarray, fs_hz: float, highpass_hz: float,
+                        pad_factor: float = 2.0) -> np.ndarray:
+    """The integration as written before the gain and ramp were kept for reuse."""
+    a = np.asarray(acc, float)
+    n = a.shape[0]
+    t = np.arange(n, dtype=float)
+    t -= t.mean()
+    slope = (t * a).sum(axis=0) / float(t @ t)
+    a = a - a.mean(axis=0) - slope * t
+    from scipy import fft as sp_fft
+
+    n_fft = sp_fft.next_fast_len(max(n, int(np.ceil(pad_factor * n))), real=True)
+    spectrum = sp_fft.rfft(a, n_fft)
+    freq = sp_fft.rfftfreq(n_fft, 1.0 / fs_hz)
+    gain = np.zeros(freq.shape, complex)
+    gain[1:] = highpass_magnitude(freq[1:], highpass_hz, 4) / (2j * np.pi * freq[1:])
+    return sp_fft.irfft(spectrum * gain, n_fft)[:n]
+
+
+def test_cached_integration_gain_gives_the_bits_of_a_fresh_design():
+    rng = np.random.default_rng(5)
+    integrate._cached_gain.cache_clear()
+    integrate._cached_ramp.cache_clear()
+    for n, fc in ((50_000, 20.0), (50_000, 20.0), (50_000, 7.5), (31_337, 20.0)):
+        acc = rng.standard_normal(n) + 0.3
+        np.testing.assert_array_equal(_bits(integrate_acceleration(acc, FS, fc)),
+                                      _bits(_integrate_uncached(acc, FS, fc)))
+    # the cache is shared: whoever holds a cached gain must not be able to change it
+    assert not integrate._cached_gain(1024, FS, 20.0, 4).flags.writeable
+
+
+def test_windowed_integrator_averages_columns_as_numpy_does():
+    rng = np.random.default_rng(6)
+    n = 70_000
+    acc = rng.standard_normal((n, 3)) * np.array([1.0, 1e-6, 1e6])
+    integrator = WindowedIntegrator(lambda a, b: acc[a:b], n, FS, 20.0, window=1 << 15)
+    margin = integrator.margin
+    hi = min(n, (1 << 15) + margin)
+    direct = _integrate_uncached(acc[:hi].mean(axis=1), FS, 20.0, pad_factor=1.0)
+    np.testing.assert_array_equal(_bits(integrator.velocity(0, 1 << 15)),
+                                  _bits(direct[: 1 << 15]))
