@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.signal.windows import hann
 
+from railldv.metrics import nan_rms
 from railldv.processing import integrate
 from railldv.processing.integrate import (
     WindowedIntegrator,
@@ -20,6 +21,8 @@ from railldv.processing.integrate import (
     highpass_magnitude,
     integrate_acceleration,
 )
+from railldv.processing.quality import vibration_mean_square_se
+from railldv.processing.segment_metrics import segment_metrics
 from railldv.processing.spectrum import periodic_hann
 
 FS = 100e3
@@ -93,3 +96,29 @@ def test_windowed_integrator_averages_columns_as_numpy_does():
     direct = _integrate_uncached(acc[:hi].mean(axis=1), FS, 20.0, pad_factor=1.0)
     np.testing.assert_array_equal(_bits(integrator.velocity(0, 1 << 15)),
                                   _bits(direct[: 1 << 15]))
+
+
+_with_gaps = st.one_of(_finite, st.just(float("nan")), st.floats(-1e200, 1e200, width=64))
+
+
+@settings(max_examples=80, deadline=None)
+@given(hnp.arrays(np.float64, st.integers(0, 400), elements=_with_gaps),
+       hnp.arrays(np.float64, st.integers(0, 400), elements=_with_gaps))
+def test_segment_metrics_are_the_plain_metrics_to_the_bit(vibration, noise):
+    with np.errstate(over="ignore", invalid="ignore"):  # squares of 1e200 overflow in both
+        fast = segment_metrics(vibration, noise)
+        plain = (nan_rms(vibration), nan_rms(noise), vibration_mean_square_se(vibration))
+    np.testing.assert_array_equal(_bits(np.array(fast)), _bits(np.array(plain)))
+
+
+def test_segment_metrics_on_a_separation_with_dropouts():
+    rng = np.random.default_rng(8)
+    vibration = 1e-4 * rng.standard_normal(9_001)
+    noise = 1e-3 * rng.standard_normal(9_001)
+    noise[rng.random(9_001) < 0.02] = np.nan  # dropouts
+    fast = segment_metrics(vibration, noise)
+    plain = (nan_rms(vibration), nan_rms(noise), vibration_mean_square_se(vibration))
+    np.testing.assert_array_equal(_bits(np.array(fast)), _bits(np.array(plain)))
+    # float32 input keeps the plain path (nan_rms keeps float32 precision)
+    assert segment_metrics(vibration.astype(np.float32), noise)[0] == nan_rms(
+        vibration.astype(np.float32))

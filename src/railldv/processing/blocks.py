@@ -33,18 +33,19 @@ from __future__ import annotations
 
 import math
 import os
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import h5py
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from railldv.config import SeparationParams
 from railldv.errors import RailLdvError, RecordingError
 from railldv.metrics import nan_pearson_correlation, nan_rms
 from railldv.processing.integrate import WindowedIntegrator
-from railldv.processing.quality import vibration_mean_square_se
+from railldv.processing.segment_metrics import segment_metrics
 from railldv.processing.spectrum import dominant_frequency, segment_power, weighted_amplitude
 
 #: Core length of an integration window [samples of the accelerometer channel].
@@ -175,6 +176,21 @@ class RecordingReader:
         return integrator.velocity_at(t0, self.ldv_times(lo, hi))
 
 
+@lru_cache(maxsize=1)
+def _thread_controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    import railldv.separation  # noqa: F401  (every library a task calls is loaded first)
+
+    return ThreadpoolController()
+
+
+def one_thread() -> AbstractContextManager:
+    """``threadpool_limits(limits=1)`` without finding the libraries anew on every call
+    (5 ms a block: 1 % of the pipeline)."""
+    return _thread_controller().limit(limits=1)
+
+
 def _separate_segments(segments: list[np.ndarray], fs_hz: float, params: SeparationParams,
                        messages: list[str]) -> list[Any]:
     """Separation of each segment, None where it fails (batch first, then one by one)."""
@@ -211,7 +227,7 @@ def process_block(block: SleeperBlock, *, whole_channel: bool = False) -> BlockR
     params = block.separation
     freq = np.linspace(0.0, block.spectrum_max_hz, block.spectrum_points)
     # One BLAS/FFT thread per task: parallelism comes from running tasks side by side.
-    with threadpool_limits(limits=1), RecordingReader(block.path,
+    with one_thread(), RecordingReader(block.path,
                          body_highpass_hz=block.body_highpass_hz if block.body_correction
                          else None,
                          trackside_highpass_hz=block.trackside_highpass_hz,
@@ -240,13 +256,13 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
         if sep is None:
             result.failed[row, k] = True
             continue
-        vib, noise = nan_rms(sep.vibration), nan_rms(sep.noise)
+        vib, noise, vib_se = segment_metrics(sep.vibration, sep.noise)
         if not (math.isfinite(vib) and math.isfinite(noise)):
             result.failed[row, k] = True
             continue
         result.rms_vibration[row, k] = vib
         result.rms_noise[row, k] = noise
-        result.vibration_se[row, k] = vibration_mean_square_se(sep.vibration)
+        result.vibration_se[row, k] = vib_se
         weights.append(block.weights[row, k])
         used.append((k, sep))
     if used:
@@ -303,7 +319,7 @@ def separate_segment(block: SleeperBlock, row: int, k: int) -> tuple[Any, np.nda
     from railldv.separation import separate
 
     lo, hi = int(block.start[row, k]), int(block.stop[row, k])
-    with threadpool_limits(limits=1), RecordingReader(
+    with one_thread(), RecordingReader(
             block.path, body_highpass_hz=block.body_highpass_hz if block.body_correction
             else None) as reader:
         x, _ = reader.ldv_span(lo, hi, body_correction=block.body_correction)

@@ -40,10 +40,10 @@ from scipy import fft as sp_fft
 from railldv.errors import InputSignalError
 from railldv.units import check_positive
 
-#: Longest FFT whose integration gain is kept for reuse (16 MiB of gain at most per entry):
+#: Longest FFT whose integration gain is kept for reuse (8 MiB of gain at most per entry):
 #: the windows of :class:`WindowedIntegrator` share a few lengths; a whole long record
 #: integrated once would only fill the cache.
-MAX_CACHED_FFT = 1 << 21
+MAX_CACHED_FFT = 1 << 20
 
 
 def highpass_magnitude(freq_hz: np.ndarray, cutoff_hz: float, order: int = 4) -> np.ndarray:

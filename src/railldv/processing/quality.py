@@ -40,14 +40,20 @@ def vibration_mean_square_se(vibration: np.ndarray, n_batches: int = SE_BATCHES)
     or a zero vibration.
     """
     v = np.asarray(vibration, float)
-    if n_batches < 2 or v.shape[0] < 2 * n_batches:
+    return mean_square_se_of_squares(v * v, n_batches)
+
+
+def mean_square_se_of_squares(squares: np.ndarray, n_batches: int = SE_BATCHES) -> float:
+    """:func:`vibration_mean_square_se` from the squared samples (computed once by a caller
+    that also needs their sum, :mod:`railldv.processing.segment_metrics`)."""
+    if n_batches < 2 or squares.shape[0] < 2 * n_batches:
         return float("nan")
     # the batches of np.array_split: the first n % n_batches one sample longer
-    size, extra = divmod(v.shape[0], n_batches)
+    size, extra = divmod(squares.shape[0], n_batches)
     counts = np.full(n_batches, size)
     counts[:extra] += 1
     starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    ms = np.add.reduceat(v * v, starts) / counts
+    ms = np.add.reduceat(squares, starts) / counts
     mean = ms.sum() / n_batches
     if not mean > 0:
         return float("nan")
