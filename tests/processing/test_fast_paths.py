@@ -16,6 +16,7 @@ from scipy.signal.windows import hann
 from railldv.metrics import nan_rms
 from railldv.processing import integrate
 from railldv.processing.integrate import (
+    RecentWindows,
     WindowedIntegrator,
     column_mean,
     highpass_magnitude,
@@ -122,3 +123,52 @@ def test_segment_metrics_on_a_separation_with_dropouts():
     # float32 input keeps the plain path (nan_rms keeps float32 precision)
     assert segment_metrics(vibration.astype(np.float32), noise)[0] == nan_rms(
         vibration.astype(np.float32))
+
+
+def test_shared_windows_are_reused_only_for_the_same_channel():
+    rng = np.random.default_rng(9)
+    n = 100_000
+    acc = rng.standard_normal(n)
+    reads = []
+
+    def read(a, b):
+        reads.append((a, b))
+        return acc[a:b]
+
+    shared = RecentWindows(8)
+    first = WindowedIntegrator(read, n, FS, 20.0, window=1 << 15, shared=shared, channel="a")
+    v1 = first.velocity(30_000, 40_000)  # windows 0 and 1
+    n_reads = len(reads)
+    second = WindowedIntegrator(read, n, FS, 20.0, window=1 << 15, shared=shared, channel="a")
+    np.testing.assert_array_equal(second.velocity(30_000, 40_000), v1)
+    assert len(reads) == n_reads  # both windows came from the first integrator
+    other = WindowedIntegrator(read, n, FS, 7.5, window=1 << 15, shared=shared, channel="a")
+    other.velocity(30_000, 40_000)  # another cut-off: integrated anew
+    assert len(reads) == n_reads + 2
+    alone = WindowedIntegrator(lambda a, b: acc[a:b], n, FS, 20.0, window=1 << 15)
+    np.testing.assert_array_equal(_bits(alone.velocity(30_000, 40_000)), _bits(v1))
+
+
+def test_a_rewritten_file_is_not_read_from_the_shared_windows(tmp_path, make_recording):
+    from railldv.io import write_recording
+    from railldv.processing.pipeline import process_recording
+    from railldv.recording import Channel
+
+    def with_body(seed: int):
+        rec = make_recording()
+        rng = np.random.default_rng(seed)
+        rec.body_acceleration = Channel(rng.standard_normal((rec.ldv_velocity.n_samples, 2)),
+                                        rec.ldv_velocity.fs_hz, "m/s^2")
+        return rec
+
+    opts = {"block_sleepers": 4, "passage_check": False}
+    path = tmp_path / "run.h5"
+    write_recording(path, with_body(1))
+    first = process_recording(path, options=opts).sleepers
+    write_recording(path, with_body(2))  # same path, same shapes, another body motion
+    again = process_recording(path, options=opts).sleepers
+    fresh = process_recording(write_recording(tmp_path / "fresh.h5", with_body(2)),
+                              options=opts).sleepers
+    np.testing.assert_array_equal(again["rms_vibration_m_s"], fresh["rms_vibration_m_s"])
+    assert not np.array_equal(first["rms_vibration_m_s"], fresh["rms_vibration_m_s"],
+                              equal_nan=True)

@@ -17,13 +17,17 @@ one BLAS thread):
 - camera-free detection (:func:`railldv.processing.passages.find_passages`):
   the pipeline with the default camera-free check beside the pipeline without
   it (goal: detection adds < 10 %), and the camera-free pipeline (sleepers
-  from the LDV signal) beside the camera pipeline, best of two interleaved runs
+  from the LDV signal) beside the camera pipeline, best of three interleaved runs
   each, and the detection alone (best of three);
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
   velocity integrated by one FFT over the whole record, every segment
   separated by its own call, the x1 spectrum by a zero-padded FFT at 1 Hz
   resolution.
+
+Every time is the CPU time of this thread (:func:`railldv.bench.best_wall_and_cpu`),
+the best of :data:`REPEAT` runs (one for the paper's weighting, the slow baseline): on a
+shared machine wall time also counts the time other processes held the core.
 """
 
 from __future__ import annotations
@@ -34,11 +38,17 @@ from pathlib import Path
 
 import numpy as np
 
-from railldv.bench import BenchRow, best_time
+from railldv.bench import BenchRow, best_wall_and_cpu
 from railldv.config import PROCESS_PRESET, load_config
 from railldv.metrics import nan_rms
 
 BASELINE_SLEEPERS = 60
+#: Runs of each timed pipeline (best CPU time kept); the paper's weighting runs once.
+REPEAT = 3
+
+
+def _cpu_s(fn, repeat: int = REPEAT) -> float:
+    return best_wall_and_cpu(fn, repeat=repeat, min_total_s=0.0)[1]
 
 
 def _recording(folder: Path, n_sleepers: int) -> Path:
@@ -108,16 +118,14 @@ def run(quick: bool = False) -> list[BenchRow]:
         process_recording(path, cfg, execution=serial, options={"block_sleepers": 1})  # warm
         results = {}
         for weighting in ("adaptive", "paper", "centre"):
-            seconds = best_time(lambda w=weighting: process_recording(
-                path, cfg, execution=serial, weighting=w), repeat=1, min_total_s=0.0)
-            results[weighting] = seconds
-        sep_s = best_time(lambda: _separation_only(path, cfg, prep), repeat=1, min_total_s=0.0)
+            results[weighting] = _cpu_s(lambda w=weighting: process_recording(
+                path, cfg, execution=serial, weighting=w), 1 if weighting == "paper" else REPEAT)
+        sep_s = _cpu_s(lambda: _separation_only(path, cfg, prep), 1)
         passages = _check_times(path, cfg, serial)
-        detect_s = best_time(lambda: _detect(path), repeat=3, min_total_s=0.0)
+        detect_s = _cpu_s(lambda: _detect(path))
         subset = range(n_sleepers // 2 - BASELINE_SLEEPERS // 2,
                        n_sleepers // 2 + BASELINE_SLEEPERS // 2)
-        base_s = best_time(lambda: _baseline(path, cfg, prep, subset), repeat=1,
-                           min_total_s=0.0)
+        base_s = _cpu_s(lambda: _baseline(path, cfg, prep, subset), 1)
     speeds = prep.speeds_m_s * 3.6
     common = (f"{n_sleepers} sleepers, {speeds.min():.0f}-{speeds.max():.0f} km/h, "
               f"{duration_s:.1f} s at {ldv.fs_hz / 1e3:g} kHz")
@@ -139,7 +147,7 @@ def run(quick: bool = False) -> list[BenchRow]:
             baseline_name=("pipeline with the paper's weighting" if weighting == "adaptive"
                            else f"whole-channel, per-segment calls ({len(subset)} sleepers)"),
             seconds=seconds,
-            notes=f"{common}; {realtime:.1f}x real time{goal}; "
+            notes=f"{common}; {realtime:.1f}x real time (CPU time){goal}; "
                   f"{n_samples / seconds / 1e6:.2f} M LDV samples/s; "
                   f"60 s of recording in {per_60:.1f} s{extra_note}",
             extra={"ldv_samples_per_s": n_samples / seconds, "seconds_per_60s": per_60,
@@ -156,16 +164,17 @@ def run(quick: bool = False) -> list[BenchRow]:
 
 
 def _check_times(path: Path, cfg, serial) -> dict[str, float]:
-    """Best of two interleaved runs each: without the check, with it, camera-free [s]."""
+    """Best CPU time of :data:`REPEAT` interleaved runs each: without the check, with it,
+    camera-free [s]."""
     from railldv.processing.pipeline import process_recording
 
     runs: dict[str, list[float]] = {"no check": [], "check": [], "camera-free": []}
-    for _ in range(2):  # interleaved, so a burst of machine load hits all three alike
+    for _ in range(REPEAT):  # interleaved, so a burst of machine load hits all three alike
         for name, opts in (("no check", {"passage_check": False}), ("check", {}),
                            ("camera-free", {"sleeper_source": "ldv"})):
-            start = time.perf_counter()
+            start = time.thread_time()
             process_recording(path, cfg, execution=serial, options=opts)
-            runs[name].append(time.perf_counter() - start)
+            runs[name].append(time.thread_time() - start)
     return {name: min(times) for name, times in runs.items()}
 
 

@@ -44,12 +44,16 @@ import numpy as np
 from railldv.config import SeparationParams
 from railldv.errors import RailLdvError, RecordingError
 from railldv.metrics import nan_pearson_correlation, nan_rms
-from railldv.processing.integrate import WindowedIntegrator
+from railldv.processing.integrate import RecentWindows, WindowedIntegrator
 from railldv.processing.segment_metrics import segment_metrics
 from railldv.processing.spectrum import dominant_frequency, segment_power, weighted_amplitude
 
 #: Core length of an integration window [samples of the accelerometer channel].
 INTEGRATION_WINDOW = 1 << 17
+#: Integrated body/trackside windows kept in this process for the next block task: the
+#: first window of a block is usually the last of the block before (8 of 88 windows of
+#: the bench recording were integrated twice). 8 windows: about 10 MB.
+_RECENT_WINDOWS = RecentWindows(8)
 #: Failure messages kept per block (the count is always exact).
 MAX_MESSAGES = 5
 #: What a failing segment may raise (bad input, or a numerical failure of the ARIMA fit);
@@ -119,6 +123,11 @@ class RecordingReader:
         except (OSError, KeyError) as exc:
             raise RecordingError(f"{self.path}: cannot open /ldv/velocity ({exc})") from exc
         self.ldv_attrs = dict(self.ldv.attrs)
+        stat = os.stat(self.path)
+        # names this file's contents for the windows shared between tasks (a rewritten
+        # file has a new size or modification time)
+        self.identity = (os.path.realpath(self.path), stat.st_dev, stat.st_ino, stat.st_size,
+                         stat.st_mtime_ns)
         if whole:
             self.ldv = self.ldv[()]
         self.ldv_fs = float(self.ldv_attrs["fs_hz"])
@@ -148,8 +157,11 @@ class RecordingReader:
         def read(lo: int, hi: int) -> np.ndarray:
             return ds[lo:hi] if column is None else ds[lo:hi, column]
 
+        # The monolithic reference keeps its own windows: it checks the blocked path.
         return (WindowedIntegrator(read, ds.shape[0], fs, highpass_hz,
-                                   window=INTEGRATION_WINDOW), t0)
+                                   window=INTEGRATION_WINDOW,
+                                   shared=None if self.whole else _RECENT_WINDOWS,
+                                   channel=(self.identity, name, column)), t0)
 
     def ldv_times(self, lo: int, hi: int) -> np.ndarray:
         return self.ldv_t0 + np.arange(lo, hi) / self.ldv_fs

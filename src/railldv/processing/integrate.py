@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from functools import lru_cache
 
 import numpy as np
@@ -150,6 +150,26 @@ def column_mean(a: np.ndarray) -> np.ndarray:
     return out
 
 
+class RecentWindows:
+    """The ``size`` most recently used integrated windows, by key (least recent dropped)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = int(size)
+        self._items: OrderedDict[Hashable, np.ndarray] = OrderedDict()
+
+    def get(self, key: Hashable) -> np.ndarray | None:
+        found = self._items.get(key)
+        if found is not None:
+            self._items.move_to_end(key)
+        return found
+
+    def put(self, key: Hashable, value: np.ndarray) -> None:
+        self._items[key] = value
+        self._items.move_to_end(key)
+        while len(self._items) > self.size:
+            self._items.popitem(last=False)
+
+
 def default_margin_samples(fs_hz: float, highpass_hz: float) -> int:
     """Samples dropped on each side of an integration window: 3 periods of f_c."""
     return math.ceil(3.0 * fs_hz / highpass_hz)
@@ -161,12 +181,16 @@ class WindowedIntegrator:
     ``read(start, stop)`` must return acceleration rows ``start:stop`` as an
     (m,) or (m, k) array; columns are averaged (several sensors on one body).
     The last two windows are cached, since successive sleepers fall in the same
-    window.
+    window. With ``shared`` (a :class:`RecentWindows`) and ``channel`` (a key naming
+    the channel's data, e.g. file identity and dataset) the windows are kept there
+    instead, so the next integrator of the same channel (the next block task in this
+    process) starts with the window the last one ended in.
     """
 
     def __init__(self, read: Callable[[int, int], np.ndarray], n_samples: int, fs_hz: float,
                  highpass_hz: float, *, window: int = 1 << 15, margin: int | None = None,
-                 order: int = 4) -> None:
+                 order: int = 4, shared: RecentWindows | None = None,
+                 channel: Hashable = None) -> None:
         self._read = read
         self.n_samples = int(n_samples)
         self.fs_hz = float(fs_hz)
@@ -174,12 +198,15 @@ class WindowedIntegrator:
         self.window = int(window)
         self.margin = default_margin_samples(fs_hz, highpass_hz) if margin is None else margin
         self.order = order
-        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._cache = shared if shared is not None and channel is not None else RecentWindows(2)
+        # everything a window's velocity depends on besides k
+        self._key = (channel, self.n_samples, self.fs_hz, self.highpass_hz, self.window,
+                     self.margin, self.order)
 
     def _window_velocity(self, k: int) -> np.ndarray:
-        if k in self._cache:
-            self._cache.move_to_end(k)
-            return self._cache[k]
+        found = self._cache.get((self._key, k))
+        if found is not None:
+            return found
         core_lo = k * self.window
         core_hi = min(core_lo + self.window, self.n_samples)
         lo = max(0, core_lo - self.margin)
@@ -193,9 +220,8 @@ class WindowedIntegrator:
             full = integrate_acceleration(acc, self.fs_hz, self.highpass_hz, order=self.order,
                                           pad_factor=1.0)
             vel = full[core_lo - lo: core_hi - lo]
-        self._cache[k] = vel
-        if len(self._cache) > 2:
-            self._cache.popitem(last=False)
+        vel.setflags(write=False)  # may be shared: readers copy out of it
+        self._cache.put((self._key, k), vel)
         return vel
 
     def velocity(self, start: int, stop: int) -> np.ndarray:
