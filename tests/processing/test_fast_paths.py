@@ -172,3 +172,16 @@ def test_a_rewritten_file_is_not_read_from_the_shared_windows(tmp_path, make_rec
     np.testing.assert_array_equal(again["rms_vibration_m_s"], fresh["rms_vibration_m_s"])
     assert not np.array_equal(first["rms_vibration_m_s"], fresh["rms_vibration_m_s"],
                               equal_nan=True)
+
+
+def test_batched_pitch_search_is_the_per_window_search():
+    from railldv.processing.passage_kernels import best_pitch_frequencies, best_pitch_frequency
+
+    rng = np.random.default_rng(10)
+    spectra = np.abs(rng.standard_normal((40, 2049)))
+    f_lo = rng.uniform(1 / 600, 1 / 100, 40)
+    f_hi = f_lo * rng.uniform(1.5, 8.0, 40)
+    df = 1.0 / 4096
+    expected = [best_pitch_frequency(spectra[i], df, f_lo[i], f_hi[i], 0.4) for i in range(40)]
+    np.testing.assert_array_equal(best_pitch_frequencies(spectra, df, f_lo, f_hi, 0.4),
+                                  expected)

@@ -137,6 +137,16 @@ def best_pitch_frequency(spectrum, df, f_lo, f_hi, duty):
 
 
 @njit(cache=True)
+def best_pitch_frequencies(spectra, df, f_lo, f_hi, duty):
+    """:func:`best_pitch_frequency` of each row of ``spectra`` with its own ``f_lo[i]``,
+    ``f_hi[i]`` (one call for all windows: a Python call per window cost more than it)."""
+    out = np.empty(spectra.shape[0])
+    for i in range(spectra.shape[0]):
+        out[i] = best_pitch_frequency(spectra[i], df, f_lo[i], f_hi[i], duty)
+    return out
+
+
+@njit(cache=True)
 def box_mean(cumsum, centre, half):
     """Mean of the series over ``centre - half ... centre + half`` from its cumulative sum.
 

@@ -60,7 +60,7 @@ from scipy.special import ndtr
 
 from railldv.errors import InputSignalError, InvalidParameterError
 from railldv.processing.passage_kernels import (
-    best_pitch_frequency,
+    best_pitch_frequencies,
     box_mean,
     frame_features,
     track_beats,
@@ -182,9 +182,7 @@ def _windowed_periods(s: np.ndarray, window: int, p_lo: np.ndarray, p_hi: np.nda
     segments = (segments - segments.mean(axis=1, keepdims=True)) * np.hanning(window)
     spectra = np.abs(np.fft.rfft(segments, n_fft, axis=1))
     c = np.minimum(centres, len(s) - 1)
-    periods = 1.0 / np.array([best_pitch_frequency(spectra[i], df, 1.0 / p_hi[c[i]],
-                                                   1.0 / p_lo[c[i]], duty)
-                              for i in range(starts.size)])
+    periods = 1.0 / best_pitch_frequencies(spectra, df, 1.0 / p_hi[c], 1.0 / p_lo[c], duty)
     return centres, median_filter(periods, size=min(5, periods.size | 1), mode="nearest")
 
 
