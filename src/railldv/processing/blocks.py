@@ -33,22 +33,27 @@ from __future__ import annotations
 
 import math
 import os
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import h5py
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from railldv.config import SeparationParams
 from railldv.errors import RailLdvError, RecordingError
 from railldv.metrics import nan_pearson_correlation, nan_rms
-from railldv.processing.integrate import WindowedIntegrator
-from railldv.processing.quality import vibration_mean_square_se
+from railldv.processing.integrate import RecentWindows, WindowedIntegrator
+from railldv.processing.segment_metrics import segment_metrics
 from railldv.processing.spectrum import dominant_frequency, segment_power, weighted_amplitude
 
 #: Core length of an integration window [samples of the accelerometer channel].
 INTEGRATION_WINDOW = 1 << 17
+#: Integrated body/trackside windows kept in this process for the next block task: the
+#: first window of a block is usually the last of the block before (8 of 88 windows of
+#: the bench recording were integrated twice). 8 windows: about 10 MB.
+_RECENT_WINDOWS = RecentWindows(8)
 #: Failure messages kept per block (the count is always exact).
 MAX_MESSAGES = 5
 #: What a failing segment may raise (bad input, or a numerical failure of the ARIMA fit);
@@ -118,6 +123,11 @@ class RecordingReader:
         except (OSError, KeyError) as exc:
             raise RecordingError(f"{self.path}: cannot open /ldv/velocity ({exc})") from exc
         self.ldv_attrs = dict(self.ldv.attrs)
+        stat = os.stat(self.path)
+        # names this file's contents for the windows shared between tasks (a rewritten
+        # file has a new size or modification time)
+        self.identity = (os.path.realpath(self.path), stat.st_dev, stat.st_ino, stat.st_size,
+                         stat.st_mtime_ns)
         if whole:
             self.ldv = self.ldv[()]
         self.ldv_fs = float(self.ldv_attrs["fs_hz"])
@@ -147,8 +157,11 @@ class RecordingReader:
         def read(lo: int, hi: int) -> np.ndarray:
             return ds[lo:hi] if column is None else ds[lo:hi, column]
 
+        # The monolithic reference keeps its own windows: it checks the blocked path.
         return (WindowedIntegrator(read, ds.shape[0], fs, highpass_hz,
-                                   window=INTEGRATION_WINDOW), t0)
+                                   window=INTEGRATION_WINDOW,
+                                   shared=None if self.whole else _RECENT_WINDOWS,
+                                   channel=(self.identity, name, column)), t0)
 
     def ldv_times(self, lo: int, hi: int) -> np.ndarray:
         return self.ldv_t0 + np.arange(lo, hi) / self.ldv_fs
@@ -173,6 +186,21 @@ class RecordingReader:
             self._side[column] = found
         integrator, t0 = self._side[column]
         return integrator.velocity_at(t0, self.ldv_times(lo, hi))
+
+
+@lru_cache(maxsize=1)
+def _thread_controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    import railldv.separation  # noqa: F401  (every library a task calls is loaded first)
+
+    return ThreadpoolController()
+
+
+def one_thread() -> AbstractContextManager:
+    """``threadpool_limits(limits=1)`` without finding the libraries anew on every call
+    (5 ms a block: 1 % of the pipeline)."""
+    return _thread_controller().limit(limits=1)
 
 
 def _separate_segments(segments: list[np.ndarray], fs_hz: float, params: SeparationParams,
@@ -211,7 +239,7 @@ def process_block(block: SleeperBlock, *, whole_channel: bool = False) -> BlockR
     params = block.separation
     freq = np.linspace(0.0, block.spectrum_max_hz, block.spectrum_points)
     # One BLAS/FFT thread per task: parallelism comes from running tasks side by side.
-    with threadpool_limits(limits=1), RecordingReader(block.path,
+    with one_thread(), RecordingReader(block.path,
                          body_highpass_hz=block.body_highpass_hz if block.body_correction
                          else None,
                          trackside_highpass_hz=block.trackside_highpass_hz,
@@ -240,13 +268,13 @@ def _process_sleeper(reader: RecordingReader, block: SleeperBlock, row: int,
         if sep is None:
             result.failed[row, k] = True
             continue
-        vib, noise = nan_rms(sep.vibration), nan_rms(sep.noise)
+        vib, noise, vib_se = segment_metrics(sep.vibration, sep.noise)
         if not (math.isfinite(vib) and math.isfinite(noise)):
             result.failed[row, k] = True
             continue
         result.rms_vibration[row, k] = vib
         result.rms_noise[row, k] = noise
-        result.vibration_se[row, k] = vibration_mean_square_se(sep.vibration)
+        result.vibration_se[row, k] = vib_se
         weights.append(block.weights[row, k])
         used.append((k, sep))
     if used:
@@ -303,7 +331,7 @@ def separate_segment(block: SleeperBlock, row: int, k: int) -> tuple[Any, np.nda
     from railldv.separation import separate
 
     lo, hi = int(block.start[row, k]), int(block.stop[row, k])
-    with threadpool_limits(limits=1), RecordingReader(
+    with one_thread(), RecordingReader(
             block.path, body_highpass_hz=block.body_highpass_hz if block.body_correction
             else None) as reader:
         x, _ = reader.ldv_span(lo, hi, body_correction=block.body_correction)

@@ -31,13 +31,19 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
+from functools import lru_cache
 
 import numpy as np
 from scipy import fft as sp_fft
 
 from railldv.errors import InputSignalError
 from railldv.units import check_positive
+
+#: Longest FFT whose integration gain is kept for reuse (8 MiB of gain at most per entry):
+#: the windows of :class:`WindowedIntegrator` share a few lengths; a whole long record
+#: integrated once would only fill the cache.
+MAX_CACHED_FFT = 1 << 20
 
 
 def highpass_magnitude(freq_hz: np.ndarray, cutoff_hz: float, order: int = 4) -> np.ndarray:
@@ -74,18 +80,94 @@ def integrate_acceleration(acceleration: np.ndarray, fs_hz: float, highpass_hz: 
     fs = check_positive("fs_hz", fs_hz)
     fc = check_positive("highpass_hz", highpass_hz)
     n = a.shape[0]
-    t = np.arange(n, dtype=float)
-    t -= t.mean()
+    t, tt = _centred_ramp(n)
     shape = (n,) + (1,) * (a.ndim - 1)
-    slope = (t.reshape(shape) * a).sum(axis=0) / float(t @ t)
+    slope = (t.reshape(shape) * a).sum(axis=0) / tt
     a = a - a.mean(axis=0) - slope * t.reshape(shape)
     n_fft = sp_fft.next_fast_len(max(n, math.ceil(pad_factor * n)), real=True)
     spectrum = sp_fft.rfft(a, n_fft, axis=0)
-    freq = sp_fft.rfftfreq(n_fft, 1.0 / fs)
-    gain = np.zeros(freq.shape, complex)
-    gain[1:] = highpass_magnitude(freq[1:], fc, order) / (2j * np.pi * freq[1:])
-    spectrum *= gain.reshape((-1,) + (1,) * (a.ndim - 1))
+    spectrum *= _integration_gain(n_fft, fs, fc, order).reshape((-1,) + (1,) * (a.ndim - 1))
     return sp_fft.irfft(spectrum, n_fft, axis=0)[:n]
+
+
+def _centred_ramp(n: int) -> tuple[np.ndarray, float]:
+    """``t = 0 ... n - 1`` minus its mean, and ``t @ t`` (the detrend's regressor)."""
+    if n <= MAX_CACHED_FFT:
+        return _cached_ramp(n)
+    t = np.arange(n, dtype=float)
+    t -= t.mean()
+    return t, float(t @ t)
+
+
+@lru_cache(maxsize=4)
+def _cached_ramp(n: int) -> tuple[np.ndarray, float]:
+    t = np.arange(n, dtype=float)
+    t -= t.mean()
+    t.setflags(write=False)
+    return t, float(t @ t)
+
+
+def _integration_gain(n_fft: int, fs_hz: float, highpass_hz: float,
+                      order: int) -> np.ndarray:
+    """``|H(f)| / (i 2 pi f)`` on the rfft grid of ``n_fft`` (0 at DC).
+
+    Designed once per (length, rate, cut-off, order): the windows of a channel share it,
+    and computing it cost as much as the forward FFT.
+    """
+    if n_fft <= MAX_CACHED_FFT:
+        return _cached_gain(n_fft, fs_hz, highpass_hz, order)
+    return _design_gain(n_fft, fs_hz, highpass_hz, order)
+
+
+@lru_cache(maxsize=4)
+def _cached_gain(n_fft: int, fs_hz: float, highpass_hz: float, order: int) -> np.ndarray:
+    gain = _design_gain(n_fft, fs_hz, highpass_hz, order)
+    gain.setflags(write=False)
+    return gain
+
+
+def _design_gain(n_fft: int, fs_hz: float, highpass_hz: float, order: int) -> np.ndarray:
+    freq = sp_fft.rfftfreq(n_fft, 1.0 / fs_hz)
+    gain = np.zeros(freq.shape, complex)
+    gain[1:] = highpass_magnitude(freq[1:], highpass_hz, order) / (2j * np.pi * freq[1:])
+    return gain
+
+
+def column_mean(a: np.ndarray) -> np.ndarray:
+    """``a.mean(axis=1)`` of an (n, k) float64 array, to the bit.
+
+    numpy sums a short row in order (its pairwise sum unrolls by 8), so for k < 8 adding
+    the columns one by one gives the same bits, and does not pay numpy's ~20 ns per row
+    of a reduction along the contiguous axis (3.7 ms of a 16 ms integration window).
+    """
+    k = a.shape[1]
+    if not 0 < k < 8 or a.dtype != np.float64:
+        return a.mean(axis=1)
+    out = a[:, 0].copy()
+    for j in range(1, k):
+        out += a[:, j]
+    out /= k
+    return out
+
+
+class RecentWindows:
+    """The ``size`` most recently used integrated windows, by key (least recent dropped)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = int(size)
+        self._items: OrderedDict[Hashable, np.ndarray] = OrderedDict()
+
+    def get(self, key: Hashable) -> np.ndarray | None:
+        found = self._items.get(key)
+        if found is not None:
+            self._items.move_to_end(key)
+        return found
+
+    def put(self, key: Hashable, value: np.ndarray) -> None:
+        self._items[key] = value
+        self._items.move_to_end(key)
+        while len(self._items) > self.size:
+            self._items.popitem(last=False)
 
 
 def default_margin_samples(fs_hz: float, highpass_hz: float) -> int:
@@ -99,12 +181,16 @@ class WindowedIntegrator:
     ``read(start, stop)`` must return acceleration rows ``start:stop`` as an
     (m,) or (m, k) array; columns are averaged (several sensors on one body).
     The last two windows are cached, since successive sleepers fall in the same
-    window.
+    window. With ``shared`` (a :class:`RecentWindows`) and ``channel`` (a key naming
+    the channel's data, e.g. file identity and dataset) the windows are kept there
+    instead, so the next integrator of the same channel (the next block task in this
+    process) starts with the window the last one ended in.
     """
 
     def __init__(self, read: Callable[[int, int], np.ndarray], n_samples: int, fs_hz: float,
                  highpass_hz: float, *, window: int = 1 << 15, margin: int | None = None,
-                 order: int = 4) -> None:
+                 order: int = 4, shared: RecentWindows | None = None,
+                 channel: Hashable = None) -> None:
         self._read = read
         self.n_samples = int(n_samples)
         self.fs_hz = float(fs_hz)
@@ -112,28 +198,30 @@ class WindowedIntegrator:
         self.window = int(window)
         self.margin = default_margin_samples(fs_hz, highpass_hz) if margin is None else margin
         self.order = order
-        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._cache = shared if shared is not None and channel is not None else RecentWindows(2)
+        # everything a window's velocity depends on besides k
+        self._key = (channel, self.n_samples, self.fs_hz, self.highpass_hz, self.window,
+                     self.margin, self.order)
 
     def _window_velocity(self, k: int) -> np.ndarray:
-        if k in self._cache:
-            self._cache.move_to_end(k)
-            return self._cache[k]
+        found = self._cache.get((self._key, k))
+        if found is not None:
+            return found
         core_lo = k * self.window
         core_hi = min(core_lo + self.window, self.n_samples)
         lo = max(0, core_lo - self.margin)
         hi = min(self.n_samples, core_hi + self.margin)
         acc = np.asarray(self._read(lo, hi), float)
         if acc.ndim == 2:
-            acc = acc.mean(axis=1)
+            acc = column_mean(acc)
         if hi - lo < 2:
             vel = np.zeros(core_hi - core_lo)
         else:
             full = integrate_acceleration(acc, self.fs_hz, self.highpass_hz, order=self.order,
                                           pad_factor=1.0)
             vel = full[core_lo - lo: core_hi - lo]
-        self._cache[k] = vel
-        if len(self._cache) > 2:
-            self._cache.popitem(last=False)
+        vel.setflags(write=False)  # may be shared: readers copy out of it
+        self._cache.put((self._key, k), vel)
         return vel
 
     def velocity(self, start: int, stop: int) -> np.ndarray:
