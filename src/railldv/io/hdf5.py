@@ -38,7 +38,21 @@ from railldv.recording import (
 )
 
 
-class LazyDataset:
+class _Sliced:
+    """What a channel's sample view offers beside slicing: ``ndim`` and ``len`` from its
+    ``shape``."""
+
+    shape: tuple[int, ...]
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+
+class LazyDataset(_Sliced):
     """Read-on-demand view of one HDF5 dataset.
 
     The file is opened for each read and closed again, so the view holds no
@@ -51,13 +65,6 @@ class LazyDataset:
         self.name = name
         self.shape = tuple(shape)
         self.dtype = np.dtype(dtype)
-
-    @property
-    def ndim(self) -> int:
-        return len(self.shape)
-
-    def __len__(self) -> int:
-        return self.shape[0]
 
     def __getitem__(self, key: Any) -> np.ndarray:
         try:
@@ -76,7 +83,7 @@ class LazyDataset:
         return f"LazyDataset({str(self.path)!r}, {self.name!r}, shape={self.shape})"
 
 
-class _HeldDataset:
+class _HeldDataset(_Sliced):
     """A dataset of a file held open by :func:`held_open`: slices read on demand, read
     failures a :class:`RecordingError` naming the file, like :class:`LazyDataset`."""
 
@@ -85,13 +92,6 @@ class _HeldDataset:
         self.path = path
         self.shape = tuple(dataset.shape)
         self.dtype = dataset.dtype
-
-    @property
-    def ndim(self) -> int:
-        return len(self.shape)
-
-    def __len__(self) -> int:
-        return self.shape[0]
 
     def __getitem__(self, key: Any) -> np.ndarray:
         try:
