@@ -13,7 +13,8 @@ import pytest
 from _pipeline_data import SHORT, built
 
 from railldv.parallel import Execution
-from railldv.processing import passages
+from railldv.processing import blocks, passages
+from railldv.processing.integrate import RecentWindows
 from railldv.recording import SAMPLE_CHUNK_ROWS
 from railldv.results import query, read_sleepers
 from railldv.runs.outputs import recording_dir
@@ -133,6 +134,9 @@ def test_reads_only_each_sleepers_span(short, monkeypatch):
     process_recording(short, "ballasted")
     assert max(reads["/ldv/velocity"]) <= SAMPLE_CHUNK_ROWS
     reads.clear()
+    # integrated body windows are shared between the runs of one process
+    # (processing.integrate.RecentWindows): start empty, so this run reads its own
+    monkeypatch.setattr(blocks, "_RECENT_WINDOWS", RecentWindows(8))
     result = process_recording(short, "ballasted", options={"passage_check": False})
     plan = result.plan
     longest_span = max(plan.span(i)[1] - plan.span(i)[0] for i in range(plan.n_sleepers))
