@@ -68,3 +68,16 @@ def test_campaign_figure_draws_auc_per_kind():
     fig = plot_campaign(pd.DataFrame(rows))
     solid = [line for line in fig.axes[0].lines if line.get_linestyle() == "-"]
     np.testing.assert_allclose(solid[0].get_ydata(), [0.6, 0.7])
+
+
+def test_features_figure_leads_with_the_scored_quasi_static_velocity_in_mm_s(table):
+    table = table.assign(diff_quasi_static_m_s=0.0, diff_passage_db=0.0)
+    table.loc[12, ["diff_quasi_static_m_s", "diff_passage_db"]] = [-1.1e-3, -4.0]
+    features = ("passage_db", "quasi_static_m_s", "vibration_db", "shape_80_111hz")
+    fig = plot_flagged_features(table, features, neighbours=3)
+    quasi, passage, vib = fig.axes[0], fig.axes[1], fig.axes[2]
+    assert quasi.get_ylabel().endswith("mm/s") and passage.get_ylabel() == "dB"
+    assert min(p.get_height() for p in quasi.patches) == pytest.approx(-1.1)
+    assert min(p.get_height() for p in passage.patches) == pytest.approx(-4.0)
+    assert max(p.get_height() for p in vib.patches) == pytest.approx(5.0)
+    assert "quasi-static" in quasi.get_title()

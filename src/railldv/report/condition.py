@@ -14,7 +14,12 @@ from railldv.provenance import package_version
 from railldv.report.html import Report
 from railldv.results.store import store_condition
 from railldv.viz import save_figure
-from railldv.viz.condition import plot_condition_line, plot_flagged_features, score_threshold
+from railldv.viz.condition import (
+    BAR_FEATURES,
+    plot_condition_line,
+    plot_flagged_features,
+    score_threshold,
+)
 
 #: Columns of the inspection list at the top of the report.
 INSPECT_COLUMNS = ("chainage_m", "anomaly_score", "p_value", "n_recordings", "reason")
@@ -39,8 +44,7 @@ def write_condition(condition: Condition, out_dir: str | os.PathLike,
     line_png = save_figure(plot_condition_line(condition.table, threshold),
                            out / "condition_line.png")
     shown = tuple(n for n in condition.scores.feature_names
-                  if n in ("vibration_db", "dominant_frequency", "centroid_frequency")
-                  or n.startswith("shape_"))
+                  if n in BAR_FEATURES or n.startswith("shape_"))
     features_png = save_figure(plot_flagged_features(condition.table, shown,
                                                      neighbours=condition.settings.neighbours),
                                out / "flagged_features.png")

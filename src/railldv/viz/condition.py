@@ -56,23 +56,30 @@ def plot_condition_line(table: pd.DataFrame, threshold: float, *, ax: Any = None
     return grid.finish("Sleeper condition along the line")
 
 
+#: Features drawn as bars by :func:`plot_flagged_features`, the scored ones first.
+BAR_FEATURES = ("quasi_static_m_s", "passage_db", "sleeper_db", "transfer_db", "vibration_db",
+                "centroid_frequency", "dominant_frequency")
+#: Most bar columns (the figure stays legible in the report's width).
+MAX_BARS = 5
+
+
 def plot_flagged_features(table: pd.DataFrame, features: tuple[str, ...], *,
                           max_sleepers: int = 6, neighbours: int = 6,
                           axes: Any = None) -> Figure:
     """The most anomalous flagged sleepers (rows) beside their +/- ``neighbours``.
 
-    Columns: the difference to the neighbourhood median of the vibration [dB], of the
-    spectral centroid and the dominant frequency [%] (the sleeper red, neighbours grey,
-    against the distance along the line), and the band shares of the sleeper minus the
-    neighbourhood median against band [dB] (``shape_*`` features).
+    Columns: the difference to the neighbourhood median of up to :data:`MAX_BARS` of the
+    :data:`BAR_FEATURES` in ``features``, in that order (levels in dB, frequencies in %,
+    the quasi-static velocity in mm/s; the sleeper red, neighbours grey, against the
+    distance along the line), and the band shares of the sleeper minus the neighbourhood
+    median against band [dB] (``shape_*`` features).
     """
     flagged = table[table["flagged"]].nlargest(max_sleepers, "anomaly_score")
-    bars = [f for f in ("vibration_db", "centroid_frequency", "dominant_frequency")
-            if f in features]
+    bars = [f for f in BAR_FEATURES if f in features and f"diff_{f}" in table][:MAX_BARS]
     shapes = [f for f in features if f.startswith("shape_")]
-    n_cols = len(bars) + (1 if shapes else 0)
+    n_cols = max(len(bars) + (1 if shapes else 0), 1)
     n_rows = max(len(flagged), 1)
-    grid = panels(axes, n_rows, n_cols, figsize=(3.2 * n_cols, 1.9 * n_rows + 0.9), dpi=DPI)
+    grid = panels(axes, n_rows, n_cols, figsize=(2.8 * n_cols, 1.9 * n_rows + 0.9), dpi=DPI)
     chain = table["chainage_m"].to_numpy()
     spacing = float(np.median(np.diff(chain))) if chain.size > 1 else 1.0
     for r, row in enumerate(flagged.itertuples()):
@@ -82,9 +89,7 @@ def plot_flagged_features(table: pd.DataFrame, features: tuple[str, ...], *,
         colors = np.where(np.isclose(offset, 0.0), "#c53030", "#a0aec0")
         for c, name in enumerate(bars):
             a = grid.axes[r, c]
-            values = part[f"diff_{name}"].to_numpy()
-            if name != "vibration_db":
-                values = 100.0 * np.expm1(values)  # log ratio -> percent
+            values = _shown_values(name, part[f"diff_{name}"].to_numpy())
             a.bar(offset, values, width=0.7 * spacing, color=colors)
             a.axhline(0, color="k", lw=0.6)
             a.set_ylabel(f"{row.chainage_m:.1f} m\n{_unit(name)}" if c == 0 else _unit(name),
@@ -127,7 +132,19 @@ def _label(name: str) -> str:
 
 
 def _unit(name: str) -> str:
-    return "dB" if name.endswith("_db") or name.startswith("shape_") else "%"
+    from railldv.condition.features import feature_unit
+
+    return {"ratio": "%", "m/s": "mm/s"}.get(feature_unit(name), "dB")
+
+
+def _shown_values(name: str, diff: np.ndarray) -> np.ndarray:
+    """A feature's difference to its neighbours in the unit of :func:`_unit`."""
+    from railldv.condition.features import feature_unit
+
+    unit = feature_unit(name)
+    if unit == "ratio":
+        return 100.0 * np.expm1(diff)  # log ratio -> percent
+    return 1e3 * diff if unit == "m/s" else diff
 
 
 def plot_campaign(detection: pd.DataFrame, *, axes: Any = None) -> Figure:
