@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from railldv.processing.integrate import integrate_acceleration
+from railldv.processing.sleeper_levels import track_window
 
 #: High-pass of the body integration [Hz]: below the simulated body's 11 Hz and far below
 #: the window's 1 / (d / v) (25 Hz at 20 km/h); the band integration's f_L / 4 (20 Hz on
@@ -77,15 +78,15 @@ def sleeper_mean_velocity(velocity: np.ndarray, fs_hz: float, t0_s: float,
     out = np.full(len(centre_times_s), np.nan)
     total = int(velocity.shape[0])
     for i, (tc, v) in enumerate(zip(centre_times_s, speeds_m_s, strict=True)):
-        if not (np.isfinite(tc) and np.isfinite(v) and v > 0):
+        window = track_window(tc, v, width_m, t0_s, fs_hz)
+        if window is None:
             continue
-        half_s = width_m / 2.0 / v
-        a = int(np.ceil((tc - half_s - t0_s) * fs_hz))
-        b = int(np.floor((tc + half_s - t0_s) * fs_hz)) + 1
+        a, b = window[0], window[1] + 1
         if a < 0 or b > total or b - a < MIN_WINDOW_SAMPLES:
             continue
         out[i] = float(np.mean(np.asarray(velocity[a:b], float)))
         if body is not None:
+            half_s = width_m / 2.0 / v
             out[i] -= _window_mean(body, tc - half_s, tc + half_s)
     return out
 

@@ -95,6 +95,19 @@ def equivalent_bandwidth_hz(sos: np.ndarray, fs_hz: float) -> float:
     return float(np.trapezoid(np.abs(h) ** 4, freq))
 
 
+def track_window(centre_s: float, speed_m_s: float, length_m: float, t0_s: float,
+                 fs_hz: float) -> tuple[int, int] | None:
+    """The samples of the ``length_m`` of track centred on a sleeper passing at
+    ``centre_s`` at ``speed_m_s``: (the first sample at or after its start, the last at
+    or before its end) on a channel starting at ``t0_s``; None when the centre or the
+    speed is unknown."""
+    if not (np.isfinite(centre_s) and np.isfinite(speed_m_s) and speed_m_s > 0):
+        return None
+    half_s = length_m / 2.0 / speed_m_s
+    return (int(np.ceil((centre_s - half_s - t0_s) * fs_hz)),
+            int(np.floor((centre_s + half_s - t0_s) * fs_hz)))
+
+
 def sleeper_window_levels(velocity: np.ndarray, fs_hz: float, t0_s: float,
                           centre_times_s: np.ndarray, speeds_m_s: np.ndarray,
                           width_m: float, spacing_m: float,

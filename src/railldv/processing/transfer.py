@@ -45,7 +45,11 @@ import numpy as np
 from scipy.signal import csd, get_window, resample_poly, welch
 
 from railldv.errors import InvalidParameterError
-from railldv.processing.sleeper_levels import decimation_factor, decimation_filter
+from railldv.processing.sleeper_levels import (
+    decimation_factor,
+    decimation_filter,
+    track_window,
+)
 
 #: Segments last this many periods of the band's lowest frequency (bin spacing f_lo / 2).
 SEGMENT_PERIODS = 2.0
@@ -177,11 +181,10 @@ def sleeper_transfer(velocity: np.ndarray, force: np.ndarray | None, fs_hz: floa
     bands: list[np.ndarray] | None = None  # the same bins for every sleeper (one nperseg)
     total = int(velocity.shape[0])
     for i, (tc, v) in enumerate(zip(centre_times_s, speeds_m_s, strict=True)):
-        if not (np.isfinite(tc) and np.isfinite(v) and v > 0):
+        window = track_window(tc, v, spacing_m, t0_s, fs_hz)
+        if window is None:
             continue
-        half = spacing_m / 2.0 / v
-        a = int(np.ceil((tc - half - t0_s) * fs_hz))
-        b = int(np.floor((tc + half - t0_s) * fs_hz))
+        a, b = window
         if a < 0 or b > total or b - a < nperseg * (MIN_SEGMENTS + 1) // 2:
             continue
         x = _decimated(velocity, a, b, q, fir)
