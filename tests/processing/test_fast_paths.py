@@ -42,6 +42,14 @@ def test_column_mean_is_numpys_row_mean_to_the_bit(a):
     np.testing.assert_array_equal(_bits(column_mean(a)), _bits(a.mean(axis=1)))
 
 
+def test_column_mean_of_negative_zeros_is_numpys_positive_zero():
+    # found by hypothesis: numpy's sum starts from +0.0, so a row of -0.0 means +0.0
+    a = np.full((3, 4), -0.0)
+    a[0, 1] = -1e-300
+    for k in range(1, 5):
+        np.testing.assert_array_equal(_bits(column_mean(a[:, :k])), _bits(a[:, :k].mean(axis=1)))
+
+
 def test_column_mean_on_large_magnitudes_and_many_columns():
     # Spread magnitudes make the order of the additions visible in the last bits.
     rng = np.random.default_rng(3)

@@ -143,7 +143,8 @@ def column_mean(a: np.ndarray) -> np.ndarray:
     k = a.shape[1]
     if not 0 < k < 8 or a.dtype != np.float64:
         return a.mean(axis=1)
-    out = a[:, 0].copy()
+    # numpy's reduction starts from +0.0, which turns a row of -0.0 into +0.0
+    out = a[:, 0] + 0.0
     for j in range(1, k):
         out += a[:, j]
     out /= k
