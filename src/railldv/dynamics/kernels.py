@@ -184,7 +184,7 @@ def newmark_block(
     coordinate is -lam_j eta~_j plus the pads' pull G^T w (G = Zs V): the coordinates
     update independently and the only products are G^T w and G a_eta, n_s x n_m each.
     Track arrays are zero-padded (rail coordinates to ``mp``, sleepers to ``sp``
-    entries, multiples of 4); padded entries have zero coefficients and stay exactly
+    entries, multiples of 8 and 4); padded entries have zero coefficients and stay exactly
     zero. Track state (in place): ``state`` rows u, v, a over (eta, sleepers); ``proj`` rows
     G u, G v, G a (the rail at the sleepers, carried by the same linear updates).
     ``supports`` rows k_r, c_r, k_s, c_s, sigma, 1/D and, of unilateral supports

@@ -47,6 +47,7 @@ import numpy as np
 from railldv.dynamics.kernels import CONTACT_FAILED, newmark_pass
 from railldv.dynamics.model import StaticState, TrackModel, VehicleModel
 from railldv.dynamics.newmark import newmark_affine
+from railldv.dynamics.outputs import output_arrays
 from railldv.dynamics.taylor import MAX_TERMS
 from railldv.errors import SimulationError
 
@@ -58,6 +59,10 @@ PROGRESS_BLOCKS = 8
 #: Track vectors are zero-padded to a multiple of this length (the kernel's products take
 #: four rows at a time).
 PAD_TO = 4
+#: The rail coordinates (the products' inner loops) are padded to a multiple of this: the
+#: vectorised loops then have no scalar remainder (measured 30-45 ns a step less on vtrack,
+#: 25 modes to 32 rather than 28; padding the sleepers too was measured slower).
+PAD_MODES_TO = 8
 
 ProgressCallback = Callable[[int, int], None]
 
@@ -95,13 +100,9 @@ class Integration:
 
 
 def empty_integration(n_t: int, n_rec: int) -> Integration:
-    """Preallocated output arrays."""
-    return Integration(
-        *(np.empty(n_t) for _ in range(4)),
-        *(np.empty((n_t, n_rec)) for _ in range(3)),
-        np.empty(n_t),
-        0,
-    )
+    """Preallocated output arrays (one buffer, reused when the last pass's is let go:
+    :mod:`railldv.dynamics.outputs`)."""
+    return Integration(*output_arrays([(n_t,)] * 4 + [(n_t, n_rec)] * 3 + [(n_t,)]), 0)
 
 
 def record_initial(out: Integration, track: TrackModel, static: StaticState, x0: float,
@@ -119,9 +120,9 @@ def record_initial(out: Integration, track: TrackModel, static: StaticState, x0:
     out.ldv_velocity[0] = 0.0 if ldv_sleeper0 >= 0 else np.nan
 
 
-def padded(n: int) -> int:
-    """``n`` rounded up to a multiple of :data:`PAD_TO`."""
-    return -(-n // PAD_TO) * PAD_TO
+def padded(n: int, multiple: int = PAD_TO) -> int:
+    """``n`` rounded up to a multiple of ``multiple``."""
+    return -(-n // multiple) * multiple
 
 
 @dataclass(frozen=True)
@@ -168,7 +169,7 @@ def simultaneous_basis(t: np.ndarray, omega2: np.ndarray) -> tuple[np.ndarray, n
 def build_track_step(track: TrackModel, dt: float, gamma: float, beta: float):
     """Form the step's basis V, G = Zs V and the support rows for this track and dt."""
     nm, ns = track.n_modes, track.sleeper_positions_m.size
-    mp, sp = padded(nm), padded(ns)
+    mp, sp = padded(nm, PAD_MODES_TO), padded(ns)
     # Unilateral (voided) supports stay out of the implicit operator: the kernel adds their
     # force at the predictor, explicit, which is stable while dt sqrt(k_s / m_s) << 2.
     uni = track.supports.unilateral
