@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from decimal import Decimal, localcontext
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -32,6 +34,47 @@ def test_implicit_contact_solve_is_exact(compression, compliance, g):
     condition = 1.0 + 1.5 * compliance * force / delta
     assert force == pytest.approx((delta / g) ** 1.5, rel=1e-13 * condition)
     assert force == pytest.approx(_contact_force(compression, compliance, g), rel=1e-12)
+
+
+def _newton_deltas(d: Decimal, c: Decimal, n: int) -> list[Decimal]:
+    """delta_0 = d, ..., delta_n of Newton on phi = delta + c delta^(3/2) - d, 60 digits."""
+    deltas = [d]
+    for _ in range(n):
+        delta = deltas[-1]
+        root = delta.sqrt()
+        deltas.append(delta - (delta + c * delta * root - d) / (1 + Decimal("1.5") * c * root))
+    return deltas
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    compression=st.floats(1e-10, 1e-3),
+    compliance=st.floats(1e-15, 1e-7),
+    g=st.floats(1e-8, 1e-7),
+)
+def test_contact_newton_error_bound_and_the_force_to_round_off(compression, compliance, g):
+    """solve_contact stops on e_{k+1} < 2.25 K step^2, K = c / (2 a phi'(delta_k)): checked
+    on Newton in 60-digit arithmetic against its converged root, and the float force
+    against that root."""
+    with localcontext() as ctx:
+        ctx.prec = 60
+        d = Decimal(compression)
+        c = Decimal(compliance) / (Decimal(g) * Decimal(g).sqrt())
+        deltas = _newton_deltas(d, c, 20)
+        exact = deltas[-1]
+        for k in range(6):
+            e_k, e_next = deltas[k] - exact, deltas[k + 1] - exact
+            slack = Decimal("1e-55") * d  # the 60-digit arithmetic's own round-off
+            assert -slack <= e_next <= e_k + slack  # monotone from above
+            root = deltas[k].sqrt()
+            bound = c / (2 * root * (1 + Decimal("1.5") * c * root))
+            step = deltas[k] - deltas[k + 1]
+            assert e_next <= bound * e_k * e_k + slack
+            assert e_next <= Decimal("2.25") * bound * step * step + slack
+        force_exact = float(exact * exact.sqrt() / (Decimal(g) * Decimal(g).sqrt()))
+    force, _ = solve_contact(compression, compliance, g)
+    condition = 1.0 + 1.5 * compliance * force_exact / float(exact)
+    assert force == pytest.approx(force_exact, rel=5e-15 * condition)
 
 
 def test_no_contact_force_without_compression():

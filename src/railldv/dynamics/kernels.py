@@ -90,25 +90,30 @@ def solve_contact(compression_free, compliance, g):
 
     ``compression_free`` is d, the compression if F were zero; ``compliance`` s > 0
     is how much F reduces it. With delta = d - s F the equation is
-    phi(delta) = delta + s (delta/G)^(3/2) - d = 0: phi is increasing and convex,
-    so Newton from delta = d (where phi >= 0) decreases monotonically to the
-    unique root, never leaving (0, d]. Returns (F, iterations); iterations < 0
-    if it did not converge.
+    phi(delta) = delta + c delta^(3/2) - d = 0 (c = s / G^(3/2)): phi is increasing and
+    convex, so Newton from delta = d (where phi >= 0) decreases monotonically to the
+    unique root delta*, never leaving (0, d]. With a = sqrt(delta_k), b = sqrt(delta*)
+    the error after a step is exactly e_{k+1} = c (a - b)^2 (a + 2 b) / (2 phi'(delta_k)),
+    so e_{k+1} <= K e_k^2 with K = c / (2 a phi'(delta_k)); as e_k < a^2, K e_k < 1/3,
+    hence e_k < 1.5 |step| and e_{k+1} < 2.25 K step^2. The solve stops once that bound
+    is below 1e-15 d (the former test waited for the next step to fall below it, one
+    more iteration). Returns (F, iterations); iterations < 0 if it did not converge.
     """
     if not compression_free > 0.0:
         return 0.0, 0
     inv_g15 = 1.0 / (g * math.sqrt(g))
+    c = compliance * inv_g15
     delta = compression_free
     for it in range(1, MAX_CONTACT_ITERATIONS + 1):
         root = math.sqrt(delta)
-        force = delta * root * inv_g15
-        phi = delta + compliance * force - compression_free
-        dphi = 1.0 + 1.5 * compliance * root * inv_g15
+        phi = delta + c * delta * root - compression_free
+        dphi = 1.0 + 1.5 * c * root
         step = phi / dphi
         delta -= step
         if delta <= 0.0:  # cannot happen in exact arithmetic; guard round-off
             delta = 0.5 * (delta + step)
-        if abs(step) <= 1e-15 * compression_free:
+        # 2.25 K step^2 <= 1e-15 d, multiplied through by 2 a phi' > 0
+        if 2.25 * c * step * step <= 2e-15 * compression_free * root * dphi:
             root = math.sqrt(delta)
             return delta * root * inv_g15, it
     root = math.sqrt(delta)
