@@ -40,7 +40,7 @@ def test_a_buffer_is_reused_only_when_no_array_of_it_is_alive():
     del first, second
     third = output_arrays(SHAPES)
     assert not any(np.shares_memory(kept, b) for b in third)
-    address = _address(third)
+    assert _address(third) == address  # the previous pass held, the one before reused
     del third
     assert _address(output_arrays(SHAPES)) == address  # let go: the same memory again
 
@@ -60,3 +60,11 @@ def test_a_held_run_keeps_its_results_through_later_passes():
         simulate_track(cfg, 20.0, seed=seed)
     for name, values in copy.items():
         np.testing.assert_array_equal(getattr(held, name), values)
+
+
+def test_one_live_view_keeps_its_buffer_from_reuse():
+    (alive,) = output_arrays([(5000,)])  # the only kept buffer of this size
+    alive[...] = 1.0
+    (other,) = output_arrays([(5000,)])
+    other[...] = 2.0
+    assert not np.shares_memory(alive, other) and (alive == 1.0).all()
