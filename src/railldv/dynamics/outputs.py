@@ -31,11 +31,21 @@ _lock = threading.Lock()
 _kept: list[np.ndarray] = []  # the last buffers given out, the newest last
 
 
+def _reference_counts(buffers: list[np.ndarray]) -> list[int]:
+    """``sys.getrefcount`` of each buffer, as seen from here (the list's, the loop's and
+    the call's references; every view of a buffer adds one)."""
+    return [sys.getrefcount(buf) for buf in buffers]
+
+
+#: What :func:`_reference_counts` reports for a buffer that only its list refers to
+#: (measured, not assumed: the count's meaning differs between Python versions).
+_UNREFERENCED = _reference_counts([np.empty(0)])[0]
+
+
 def _free_kept(n_floats: int) -> np.ndarray | None:
     """A kept buffer that nothing but this module refers to and that holds ``n_floats``."""
-    for buf in _kept:
-        # references: _kept, ``buf`` and getrefcount's argument; any view adds one more
-        if sys.getrefcount(buf) <= 3 and n_floats <= buf.size <= 2 * n_floats:
+    for buf, count in zip(_kept, _reference_counts(_kept), strict=True):
+        if count <= _UNREFERENCED and n_floats <= buf.size <= 2 * n_floats:
             return buf
     return None
 
