@@ -17,12 +17,13 @@ from railldv.oracles.dynamics import _contact_force
 G_VTRACK = 4.57 * 0.065**-0.149 * 1e-8
 
 
+#: The contact solves' inputs: free compression d [m], compliance s [m/N], Hertz G.
+CONTACT_INPUTS = {"compression": st.floats(1e-10, 1e-3), "compliance": st.floats(1e-15, 1e-7),
+                  "g": st.floats(1e-8, 1e-7)}
+
+
 @settings(max_examples=300, deadline=None)
-@given(
-    compression=st.floats(1e-10, 1e-3),
-    compliance=st.floats(1e-15, 1e-7),
-    g=st.floats(1e-8, 1e-7),
-)
+@given(**CONTACT_INPUTS)
 def test_implicit_contact_solve_is_exact(compression, compliance, g):
     force, iterations = solve_contact(compression, compliance, g)
     assert iterations > 0
@@ -47,11 +48,7 @@ def _newton_deltas(d: Decimal, c: Decimal, n: int) -> list[Decimal]:
 
 
 @settings(max_examples=200, deadline=None)
-@given(
-    compression=st.floats(1e-10, 1e-3),
-    compliance=st.floats(1e-15, 1e-7),
-    g=st.floats(1e-8, 1e-7),
-)
+@given(**CONTACT_INPUTS)
 def test_contact_newton_error_bound_and_the_force_to_round_off(compression, compliance, g):
     """solve_contact stops on e_{k+1} < 2.25 K step^2, K = c / (2 a phi'(delta_k)): checked
     on Newton in 60-digit arithmetic against its converged root, and the float force
