@@ -97,8 +97,29 @@ def _reference_refine(x0, x1, fs, f_high, order, threshold, iterations, min_kurt
             break
         current = np.where(finite & (np.abs(r) <= threshold * sigma), x0, s)
         s = low_pass(current)
+    window = _reference_window(s, fs, f_high)
     rm = ndimage.median_filter(np.where(finite, x0, current), size=window, mode="nearest")
     return np.where(finite, np.median([current, x1, rm], axis=0), current)
+
+
+def _reference_window(s, fs, f_high, loss=0.02):
+    """The median of three's window, from robust._adapted_window's docstring: the longest
+    of 25, 37, 51, 77, 101 samples (half a period of f_H, then 0.7, 1, 1.5, 2 periods),
+    growing while the running median of the fit (every 4th sample, windows 4x shorter)
+    changes it by less than 2 % of its variance."""
+    period = fs / f_high
+    windows = [2 * round(period / 4) + 1] + [2 * round(period * m / 2) + 1
+                                              for m in (0.7, 1.0, 1.5, 2.0)]
+    step = windows[0] // 6
+    sd = s[::step]
+    chosen = windows[0]
+    for k in windows[1:]:
+        half = (k // 2 + step // 2) // step
+        change = np.sum((ndimage.median_filter(sd, size=2 * half + 1, mode="nearest") - sd) ** 2)
+        if not change < loss * np.sum((sd - sd.mean()) ** 2):
+            break
+        chosen = k
+    return chosen
 
 
 def _hampel(x, h, n_sigmas=3.0):

@@ -162,3 +162,20 @@ def test_default_is_a_per_sample_median_of_three(seed):
     assert not np.array_equal(default.imputed, paper.imputed)  # the refinement ran
     # the labels are the samples it changed
     assert np.array_equal(default.labelled, default.imputed != x)
+
+
+def test_adapted_window_is_the_longest_the_fit_allows():
+    """A ramp is its own running median at any length (the median of a monotone window
+    is its centre sample, the nearest-value ends included): the longest candidate. A sine
+    near f_H is flattened by any window past half its period: the shortest. In between,
+    the window shortens as the fit's frequency rises."""
+    from railldv.separation.robust import WINDOW_LOSS, _adapted_window, candidate_windows
+
+    windows = candidate_windows(FS_HZ, 2000.0)
+    assert list(windows) == [25, 37, 51, 77, 101]
+    t = np.arange(N) / FS_HZ
+    assert _adapted_window(np.linspace(-1.0, 3.0, N), windows, WINDOW_LOSS) == 101
+    chosen = [_adapted_window(np.sin(2 * np.pi * f * t), windows, WINDOW_LOSS)
+              for f in (100.0, 300.0, 600.0, 1900.0)]
+    assert chosen[-1] == 25 and chosen[0] > 25
+    assert chosen == sorted(chosen, reverse=True)

@@ -82,13 +82,13 @@ def kernel_settings(p, fs_hz: float, n: int) -> tuple:
     return (p.ar_order, p.diff_order, p.ma_order, p.method == "robust", low, low_zi, high,
             high_zi, pad_length(n, p.f_high_hz, fs_hz), float(p.robust_threshold),
             int(p.robust_iterations), float(p.robust_min_kurtosis),
-            robust.median_window(fs_hz, p.f_high_hz), *robust.short_windows(fs_hz, p.f_high_hz),
+            robust.candidate_windows(fs_hz, p.f_high_hz), *robust.short_windows(fs_hz, p.f_high_hz),
             band_low, cut, cut_zi, cut_pad)
 
 
 @njit(cache=True)
 def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, high_zi, pad,
-                    threshold, iterations, min_kurtosis, window, short_window, hampel_half,
+                    threshold, iterations, min_kurtosis, windows, short_window, hampel_half,
                     band_low, cut, cut_zi, cut_pad):
     """One segment without NaN, 1 <= n_labels <= N: (rows of :func:`scaled_parts`,
     labelled, the models' coefficients (forward AR, MA, backward AR, MA), forward
@@ -111,7 +111,7 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, h
         return np.empty((5, 0)), labelled, coefs, forward, backward, n_lost
     if refine:
         current, _, ran = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
-                                                iterations, min_kurtosis, window,
+                                                iterations, min_kurtosis, windows,
                                                 short_window, hampel_half)
         if ran:  # the samples the refinement changed are the labels
             x1 = current

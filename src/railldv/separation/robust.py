@@ -81,6 +81,24 @@ def median_window(fs_hz: float, f_high_hz: float) -> int:
     return 2 * max(1, round(fs_hz / (4.0 * f_high_hz))) + 1
 
 
+#: The median of three's running-median candidates, in periods of f_H: half a period
+#: (the refinement's start), then longer ones tried in turn (25, 35, 51, 75, 101 samples
+#: at 2 kHz, 100 kHz).
+_CANDIDATE_PERIODS = (0.5, 0.7, 1.0, 1.5, 2.0)
+#: A longer candidate is taken while the running median of the band-limited fit changes
+#: the fit by less than this share of its variance (chosen on the tuning seeds: worst
+#: -5 dB margin -0.007 for shares 0.01-0.03, -0.011 with the half period alone).
+WINDOW_LOSS = 0.02
+
+
+def candidate_windows(fs_hz: float, f_high_hz: float) -> np.ndarray:
+    """Odd running-median lengths the median of three may take, shortest first: the first
+    is :func:`median_window`; the others span 0.7, 1, 1.5 and 2 periods of f_H."""
+    period = fs_hz / f_high_hz
+    longer = [2 * max(1, round(period * m / 2.0)) + 1 for m in _CANDIDATE_PERIODS[1:]]
+    return np.array([median_window(fs_hz, f_high_hz), *longer], dtype=np.int64)
+
+
 def short_windows(fs_hz: float, f_high_hz: float) -> tuple[int, int]:
     """(running-median length, Hampel half-window) of the light-tailed vote: a tenth and
     +-1/16 of a period of f_H (5 and 3 samples at 2 kHz, 100 kHz)."""
@@ -97,28 +115,46 @@ def _reflected(m, n):
 
 @njit(cache=True, inline="always")
 def _replace_sorted(window, old, new):
-    """Replace one copy of ``old`` by ``new`` in the sorted ``window``, in place, leaving
-    the values where a removal of the leftmost copy of ``old``, then an insertion of
-    ``new`` after the values equal to it, would; only the values between the two
-    positions move (once, not twice)."""
-    k = window.shape[0]
-    lo, hi = 0, k  # binary search: the first index with window[j] >= old
+    """Replace one copy of ``old`` by ``new`` in the sorted ``window``, in place; only the
+    values between the two positions move (once). Both positions come from binary
+    searches, so the move is a loop of known length (comparing each value on the way
+    instead: the running median 1.3-1.5x slower at 25-101 samples, measured). A sorted
+    array is unique to its values, so which copy of a repeated value moves does not
+    matter."""
+    j = _first_at_least(window, old, 0, window.shape[0])
+    if new >= old:
+        t = _first_above(window, new, j, window.shape[0]) - 1
+        for m in range(j, t):
+            window[m] = window[m + 1]
+    else:
+        t = _first_above(window, new, 0, j)
+        for m in range(j, t, -1):
+            window[m] = window[m - 1]
+    window[t] = new
+
+
+@njit(cache=True, inline="always")
+def _first_at_least(window, value, lo, hi):
+    """The first index in [lo, hi) of the sorted ``window`` with window[i] >= value (hi if none)."""
     while lo < hi:
         mid = (lo + hi) >> 1
-        if window[mid] < old:
+        if window[mid] < value:
             lo = mid + 1
         else:
             hi = mid
-    j = lo
-    if new >= old:
-        while j + 1 < k and window[j + 1] <= new:
-            window[j] = window[j + 1]
-            j += 1
-    else:
-        while j > 0 and window[j - 1] > new:
-            window[j] = window[j - 1]
-            j -= 1
-    window[j] = new
+    return lo
+
+
+@njit(cache=True, inline="always")
+def _first_above(window, value, lo, hi):
+    """The first index in [lo, hi) of the sorted ``window`` with window[i] > value (hi if none)."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if window[mid] <= value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 @njit(cache=True)
@@ -293,7 +329,7 @@ def median_in_place(a):
 
 
 @njit(cache=True)
-def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, window,
+def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, windows,
                    short_window, hampel_half_window):
     """(new x1, kept, ran): the loop of :func:`refine`."""
     n = x0.shape[0]
@@ -308,7 +344,7 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
         vote = _median_of_three(x1, running_median(x0f, short_window),
                                 hampel(x0f, hampel_half_window, 3.0), np.ones(n, np.bool_))
         return vote, kept, True
-    s = sosfiltfilt_odd(sos, zi, running_median(x1, window), padlen)
+    s = sosfiltfilt_odd(sos, zi, running_median(x1, windows[0]), padlen)
     r = _residual(x0, s, finite)
     current = x1
     ran = False
@@ -326,9 +362,46 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
         s = sosfiltfilt_odd(sos, zi, current, padlen)
         r = _residual(x0, s, finite)
     if ran:
+        window = _adapted_window(s, windows, WINDOW_LOSS)
         current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
                                    finite)
     return current, kept, ran
+
+
+@njit(cache=True)
+def _adapted_window(s, windows, loss):
+    """The longest of ``windows`` (shortest first) reached while each one's running median
+    of the band-limited fit ``s`` differs from ``s`` by less than ``loss`` times its
+    variance: the vibration a running median of that length would cost, measured on the
+    fit. At low speed the fit is smooth and the speckle noise slow, and the median of
+    three needs a longer running median to outvote it (measured, docs/separation.md).
+
+    ``s`` is band-limited to f_H, sampled at least 4 times faster than its Nyquist rate
+    at the defaults (25 at 100 kHz), so the check runs on every ``step``-th sample
+    (``windows[0] // 6``, 4 at 2 kHz, 100 kHz) with windows ``step`` times shorter: a
+    running median of a smooth signal moves each value across the whole window, O(N k).
+    """
+    step = max(1, windows[0] // 6)
+    sd = s[::step].copy()
+    n = sd.shape[0]
+    mean = 0.0
+    for i in range(n):
+        mean += sd[i]
+    mean /= n
+    variance = 0.0
+    for i in range(n):
+        variance += (sd[i] - mean) ** 2
+    chosen = windows[0]
+    for j in range(1, windows.shape[0]):
+        half = max(1, (windows[j] // 2 + step // 2) // step)  # half-window, rounded
+        smoothed = running_median(sd, 2 * half + 1)
+        change = 0.0
+        for i in range(n):
+            change += (smoothed[i] - sd[i]) ** 2
+        if not change < loss * variance:
+            break
+        chosen = windows[j]
+    return chosen
 
 
 @njit(cache=True)
@@ -390,6 +463,6 @@ def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
     current, kept, ran = _refine_kernel(
         x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
-        int(iterations), float(min_kurtosis), median_window(fs_hz, f_high_hz),
+        int(iterations), float(min_kurtosis), candidate_windows(fs_hz, f_high_hz),
         *short_windows(fs_hz, f_high_hz))
     return (current, kept) if ran else (x1, None)
