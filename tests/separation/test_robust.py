@@ -148,17 +148,23 @@ def test_bad_robust_settings(bad):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_default_is_a_per_sample_median_of_three(seed):
     """The default's x1 is the per-sample median of the refined fit, the paper's x1 and a
-    running median of x0 over half a period of f_H (25 samples): a median of three lies
-    between any two of them, here the paper's x1 and SciPy's running median."""
+    running median of x0 over one of the candidate lengths (25-101 samples): a median of
+    three lies between any two of them, here the paper's x1 and SciPy's running median."""
     from scipy import ndimage
+
+    from railldv.separation.robust import candidate_windows
 
     x = _vibration() + _wide_spikes(seed)
     default = railldv.separate(x, FS_HZ)
     paper = separate_paper(x, FS_HZ)
-    rm = ndimage.median_filter(x, size=25, mode="nearest")
-    lo, hi = np.minimum(paper.imputed, rm), np.maximum(paper.imputed, rm)
     tol = 1e-12 * np.max(np.abs(x))
-    assert np.all(default.imputed >= lo - tol) and np.all(default.imputed <= hi + tol)
+
+    def between(window):
+        rm = ndimage.median_filter(x, size=window, mode="nearest")
+        lo, hi = np.minimum(paper.imputed, rm), np.maximum(paper.imputed, rm)
+        return np.all(default.imputed >= lo - tol) and np.all(default.imputed <= hi + tol)
+
+    assert sum(between(w) for w in candidate_windows(FS_HZ, 2000.0)) == 1
     assert not np.array_equal(default.imputed, paper.imputed)  # the refinement ran
     # the labels are the samples it changed
     assert np.array_equal(default.labelled, default.imputed != x)
