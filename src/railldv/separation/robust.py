@@ -291,13 +291,8 @@ def _adapted_window(s, windows, loss):
     step = max(1, windows[0] // 6)
     sd = s[::step].copy()
     n = sd.shape[0]
-    mean = 0.0
-    for i in range(n):
-        mean += sd[i]
-    mean /= n
-    variance = 0.0
-    for i in range(n):
-        variance += (sd[i] - mean) ** 2
+    centred = sd - np.mean(sd)
+    variance = np.dot(centred, centred)
     chosen = windows[0]
     for j in range(1, windows.shape[0]):
         half = max(1, (windows[j] // 2 + step // 2) // step)  # half-window, rounded
