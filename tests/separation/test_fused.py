@@ -1,7 +1,8 @@
 """The fast paths of the separation against straightforward references.
 
 - ``separate``'s one-call path (``_fused``) against the step-by-step path, bit for bit;
-- the default's refinement against a plain NumPy / SciPy transcription of its docstring;
+- the default's despiking (the spike-mixture smoother and the median of three) against a
+  plain NumPy / SciPy transcription of their docstrings;
 - the robust kernels (running median, Hampel identifier, in-place median, the segment
   scan) against SciPy / NumPy on inputs full of ties.
 """
@@ -86,20 +87,75 @@ def _reference_refine(x0, x1, fs, f_high, order, threshold, iterations, min_kurt
         xf = np.interp(idx, idx[finite], x0[finite])
         rm = ndimage.median_filter(xf, size=short, mode="nearest")
         return np.median([x1, rm, _hampel(xf, half)], axis=0)
-    s = low_pass(ndimage.median_filter(x1, size=window, mode="nearest"))
-    current = x1
-    for i in range(iterations):
-        r = np.where(finite, x0 - s, 0.0)
-        sigma = 1.4826 * np.median(np.abs(r[finite]))
-        if not sigma > 0:
-            if i == 0:
-                return x1
-            break
-        current = np.where(finite & (np.abs(r) <= threshold * sigma), x0, s)
-        s = low_pass(current)
-    window = _reference_window(s, fs, f_high)
+    start = low_pass(ndimage.median_filter(x1, size=window, mode="nearest"))
+    current = _reference_despiked(x0, start, fs, 1.25 * f_high, iterations, threshold)
+    if current is None:
+        return x1
+    window = _reference_window(low_pass(current), fs, f_high)
     rm = ndimage.median_filter(np.where(finite, x0, current), size=window, mode="nearest")
     return np.where(finite, np.median([current, x1, rm], axis=0), current)
+
+
+def _reference_smoother(y, obs_var, q):
+    """Kalman filter and RTS smoother of the integrated random walk, in 2 x 2 matrices."""
+    f = np.array([[1.0, 1.0], [0.0, 1.0]])
+    qm = q * np.array([[1 / 3, 1 / 2], [1 / 2, 1.0]])
+    h = np.array([1.0, 0.0])
+    a, p = np.zeros(2), 1e6 * np.eye(2)
+    filt, pred = [], []
+    for t in range(y.shape[0]):
+        if t > 0:
+            a, p = f @ a, f @ p @ f.T + qm
+        pred.append(p)
+        if np.isfinite(obs_var[t]):
+            k = p @ h / (h @ p @ h + obs_var[t])
+            a, p = a + k * (y[t] - a[0]), p - np.outer(k, h @ p)
+        filt.append((a, p))
+    m, ps = filt[-1]
+    level, var = [m[0]], [ps[0, 0]]
+    for t in range(y.shape[0] - 2, -1, -1):
+        af, pf = filt[t]
+        g = pf @ f.T @ np.linalg.inv(pred[t + 1])
+        m = af + g @ (m - f @ af)
+        ps = pf + g @ (ps - pred[t + 1]) @ g.T
+        level.append(m[0])
+        var.append(ps[0, 0])
+    return np.array(level[::-1]), np.array(var[::-1])
+
+
+def _reference_despiked(y, start, fs, cutoff, passes, threshold):
+    """smoother.despiked from its module docstring: EM for the spike mixture's share p
+    and variances s0^2, s1^2 (p in [1e-3, 0.5], s1^2 >= 9 s0^2), then y where the
+    posterior outlier probability is at most 0.15 and the smoothed level elsewhere."""
+    finite = np.isfinite(y)
+    lam = 1.0 / (2.0 * np.sin(np.pi * cutoff / fs)) ** 4
+    r = np.where(finite, y - start, 0.0)
+    s0 = (1.4826 * np.median(np.abs(r[finite]))) ** 2
+    if not s0 > 0:
+        return None
+    big = finite & (r**2 > threshold**2 * s0)
+    share = np.clip(big.sum() / finite.sum(), 1e-3, 0.5)
+    s1 = max(np.sum(r[big] ** 2) / big.sum() if big.any() else 0.0, 9 * s0)
+    var = np.zeros(y.shape[0])
+
+    def posterior():
+        v0, v1 = s0 + var, s1 + var
+        log_odds = np.log(share / (1 - share)) + 0.5 * (np.log(v0 / v1) + r**2 * (1 / v0 - 1 / v1))
+        with np.errstate(over="ignore"):
+            return np.where(finite, 1 / (1 + np.exp(-log_odds)), 1.0)
+
+    level = start
+    for _ in range(passes):
+        prob = posterior()
+        obs_var = np.where(finite, 1 / ((1 - prob) / s0 + prob / s1), np.inf)
+        level, var = _reference_smoother(np.where(finite, y, 0.0), obs_var, s0 / lam)
+        r = np.where(finite, y - level, 0.0)
+        e2 = (r**2 + var)[finite]
+        w1 = prob[finite]
+        share = np.clip(w1.mean(), 1e-3, 0.5)
+        s0 = np.sum((1 - w1) * e2) / np.sum(1 - w1)
+        s1 = max(np.sum(w1 * e2) / np.sum(w1), 9 * s0)
+    return np.where(finite & (posterior() <= 0.15), y, level)
 
 
 def _reference_window(s, fs, f_high, loss=0.02):

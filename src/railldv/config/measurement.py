@@ -90,15 +90,18 @@ class SeparationParams(_Section):
         "numba", description="numba: fast conditional fit; statsmodels: exact MLE"
     )
     method: Literal["robust", "paper"] = Field(
-        "robust", description="robust: Steps 1-2, then band-limited residual despiking "
-        "(docs/separation.md); paper: Steps 1-3 of Section 3.1 exactly"
+        "robust", description="robust: Steps 1-2, then a spike-mixture state-space "
+        "smoother and a median of three (docs/separation.md); paper: Steps 1-3 of "
+        "Section 3.1 exactly"
     )
     robust_threshold: float = Field(
         3.0, gt=0, le=100,
-        description="c, residual rejection threshold of the robust method [scaled MADs]",
+        description="c, the robust smoother's first outlier share: residuals beyond c "
+        "scaled MADs [scaled MADs]",
     )
     robust_iterations: int = Field(
-        8, ge=0, le=100, description="rejection passes of the robust method [-]"
+        4, ge=0, le=100, description="EM passes of the robust method's spike-mixture "
+        "smoother (0: the paper's result) [-]"
     )
     robust_min_kurtosis: float = Field(
         6.0, ge=-2, description="the robust method refines only residuals of higher excess "

@@ -83,13 +83,14 @@ def kernel_settings(p, fs_hz: float, n: int) -> tuple:
             high_zi, pad_length(n, p.f_high_hz, fs_hz), float(p.robust_threshold),
             int(p.robust_iterations), float(p.robust_min_kurtosis),
             robust.candidate_windows(fs_hz, p.f_high_hz), *robust.short_windows(fs_hz, p.f_high_hz),
+            robust.spline_lambda(robust.CUTOFF_RATIO * p.f_high_hz, fs_hz),
             band_low, cut, cut_zi, cut_pad)
 
 
 @njit(cache=True)
 def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, high_zi, pad,
                     threshold, iterations, min_kurtosis, windows, short_window, hampel_half,
-                    band_low, cut, cut_zi, cut_pad):
+                    spline_lam, band_low, cut, cut_zi, cut_pad):
     """One segment without NaN, 1 <= n_labels <= N: (rows of :func:`scaled_parts`,
     labelled, the models' coefficients (forward AR, MA, backward AR, MA), forward
     (sigma2, mean, status), backward (sigma2, mean, status), samples left unpredicted).
@@ -112,7 +113,7 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, h
     if refine:
         current, _, ran = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
                                                 iterations, min_kurtosis, windows,
-                                                short_window, hampel_half)
+                                                short_window, hampel_half, spline_lam)
         if ran:  # the samples the refinement changed are the labels
             x1 = current
             for i in range(n):

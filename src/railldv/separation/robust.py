@@ -47,6 +47,7 @@ from numba import njit
 
 from railldv.separation._selection import median_in_place
 from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd
+from railldv.separation.smoother import CUTOFF_RATIO, despiked, spline_lambda
 
 _MAD_TO_SIGMA = 1.4826
 #: Residuals below this (the segment is scaled to max |x0| = 1) are round-off: nothing to
@@ -237,8 +238,8 @@ def _mad_scale(r, finite, work):
 
 @njit(cache=True)
 def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, windows,
-                   short_window, hampel_half_window):
-    """(new x1, kept, ran): the loop of :func:`refine`."""
+                   short_window, hampel_half_window, spline_lam):
+    """(new x1, kept, ran): the despiking and median of three of :func:`refine`."""
     n = x0.shape[0]
     finite = ~np.isnan(x0)
     kept = finite.copy()
@@ -252,27 +253,13 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
                                 hampel(x0f, hampel_half_window, 3.0), np.ones(n, np.bool_))
         return vote, kept, True
     s = sosfiltfilt_odd(sos, zi, running_median(x1, windows[0]), padlen)
-    r = _residual(x0, s, finite)
-    current = x1
-    ran = False
-    work = np.empty(n)
-    for _ in range(iterations):
-        sigma = _mad_scale(r, finite, work)
-        if not sigma > 0:
-            break
-        ran = True
-        limit = threshold * sigma
-        current = np.empty(n)
-        for i in range(n):
-            kept[i] = finite[i] and abs(r[i]) <= limit
-            current[i] = x0[i] if kept[i] else s[i]
-        s = sosfiltfilt_odd(sos, zi, current, padlen)
-        r = _residual(x0, s, finite)
-    if ran:
-        window = _adapted_window(s, windows, WINDOW_LOSS)
-        current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
-                                   finite)
-    return current, kept, ran
+    current, kept, ran = despiked(x0, s, spline_lam, iterations, threshold)
+    if not ran:
+        return x1, finite.copy(), False
+    window = _adapted_window(sosfiltfilt_odd(sos, zi, current, padlen), windows, WINDOW_LOSS)
+    current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
+                               finite)
+    return current, kept, True
 
 
 @njit(cache=True)
@@ -366,5 +353,5 @@ def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order
     current, kept, ran = _refine_kernel(
         x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
         int(iterations), float(min_kurtosis), candidate_windows(fs_hz, f_high_hz),
-        *short_windows(fs_hz, f_high_hz))
+        *short_windows(fs_hz, f_high_hz), spline_lambda(CUTOFF_RATIO * f_high_hz, fs_hz))
     return (current, kept) if ran else (x1, None)

@@ -1,0 +1,274 @@
+"""A robust state-space smoother: a spline state under a spike-mixture observation law.
+
+Model (one segment, scaled to max |x0| = 1):
+
+    state z_t = (level l_t, slope g_t),  l_{t+1} = l_t + g_t,  g_{t+1} = g_t + w_t
+    (the integrated random walk; its Kalman smoother is the cubic smoothing spline),
+    observation  y_t = l_t + v_t,  v_t ~ (1 - p) N(0, s0^2) + p N(0, s1^2),
+
+with Var w_t = s0^2 / lam. The smoother's steady-state frequency response is about
+1 / (1 + lam (2 sin(omega / 2))^4), so ``lam`` = 1 / (2 sin(pi f_c / fs))^4 puts its
+half-power point at f_c. The outlier law is estimated by EM: given the smoothed
+level's mean m_t and variance P_t, each sample's posterior outlier probability
+pi_t = p N(e_t; s1^2 + P_t) / (p N(e_t; s1^2 + P_t) + (1 - p) N(e_t; s0^2 + P_t)),
+e_t = y_t - m_t; the next pass smooths with the per-sample observation variance
+1 / ((1 - pi_t) / s0^2 + pi_t / s1^2) (the mixture's expected precision) and re-estimates
+p, s0^2, s1^2 from the posterior weights. A dropout (NaN) is a missing observation.
+Masreliez & Martin (1977); Meinhold & Singpurwalla (1989) give the same posterior form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from railldv.separation._selection import median_in_place
+
+#: Bounds of the outlier share and of the outlier-to-inlier variance ratio: EM on a
+#: two-Gaussian mixture otherwise collapses one component (a share of 0, or s1 = s0).
+_SHARE_BOUNDS = (1e-3, 0.5)
+_MIN_RATIO = 9.0
+
+
+def spline_lambda(cutoff_hz: float, fs_hz: float) -> float:
+    """The smoothing ratio s0^2 / Var w of a half-power point at ``cutoff_hz``."""
+    return 1.0 / (2.0 * math.sin(math.pi * cutoff_hz / fs_hz)) ** 4
+
+
+@njit(cache=True)
+def spline_smoother(y, obs_var, q):
+    """(smoothed level, its variance) of the integrated random walk with process variance
+    ``q`` observed as y_t + N(0, obs_var[t]); obs_var[t] = inf (or y NaN) is missing.
+    Kalman filter with a diffuse start, then the Rauch-Tung-Striebel pass."""
+    n = y.shape[0]
+    af = np.empty((n, 2))   # filtered means
+    pf = np.empty((n, 3))   # filtered covariances (p00, p01, p11)
+    big = 1e6
+    a0, a1 = 0.0, 0.0
+    p00, p01, p11 = big, 0.0, big
+    for t in range(n):
+        if t > 0:  # predict: F = [[1, 1], [0, 1]], Q = q [[1/3, 1/2], [1/2, 1]]
+            a0 = a0 + a1
+            n00 = p00 + 2.0 * p01 + p11 + q / 3.0
+            n01 = p01 + p11 + q / 2.0
+            n11 = p11 + q
+            p00, p01, p11 = n00, n01, n11
+        r = obs_var[t]
+        if not math.isnan(y[t]) and r < np.inf:
+            s = p00 + r
+            k0, k1 = p00 / s, p01 / s
+            v = y[t] - a0
+            a0 += k0 * v
+            a1 += k1 * v
+            p11 -= k1 * p01
+            p01 -= k1 * p00
+            p00 -= k0 * p00
+        af[t, 0], af[t, 1] = a0, a1
+        pf[t, 0], pf[t, 1], pf[t, 2] = p00, p01, p11
+    level = np.empty(n)
+    var = np.empty(n)
+    m0, m1 = af[n - 1, 0], af[n - 1, 1]
+    s00, s01, s11 = pf[n - 1, 0], pf[n - 1, 1], pf[n - 1, 2]
+    level[n - 1], var[n - 1] = m0, s00
+    for t in range(n - 2, -1, -1):
+        f00, f01, f11 = pf[t, 0], pf[t, 1], pf[t, 2]
+        # predicted covariance of t + 1 from t
+        q00 = f00 + 2.0 * f01 + f11 + q / 3.0
+        q01 = f01 + f11 + q / 2.0
+        q11 = f11 + q
+        det = q00 * q11 - q01 * q01
+        i00, i01, i11 = q11 / det, -q01 / det, q00 / det
+        # G = Pf F' Pp^-1; Pf F' = [[f00 + f01, f01], [f01 + f11, f11]]
+        b00, b01, b10, b11 = f00 + f01, f01, f01 + f11, f11
+        g00 = b00 * i00 + b01 * i01
+        g01 = b00 * i01 + b01 * i11
+        g10 = b10 * i00 + b11 * i01
+        g11 = b10 * i01 + b11 * i11
+        d0 = m0 - (af[t, 0] + af[t, 1])
+        d1 = m1 - af[t, 1]
+        m0 = af[t, 0] + g00 * d0 + g01 * d1
+        m1 = af[t, 1] + g10 * d0 + g11 * d1
+        # Ps = Pf + G (Ps_next - Pp) G'
+        e00, e01, e11 = s00 - q00, s01 - q01, s11 - q11
+        h00 = g00 * e00 + g01 * e01
+        h01 = g00 * e01 + g01 * e11
+        h10 = g10 * e00 + g11 * e01
+        h11 = g10 * e01 + g11 * e11
+        s00 = f00 + h00 * g00 + h01 * g01
+        s01 = f01 + h00 * g10 + h01 * g11
+        s11 = f11 + h10 * g10 + h11 * g11
+        level[t], var[t] = m0, s00
+    return level, var
+
+
+@njit(cache=True, error_model="numpy")
+def spline_level(y, obs_var, q, work, level, var):
+    """:func:`spline_smoother` into ``level`` and ``var`` (``work``: scratch of shape
+    (12, N)): the Rauch-Tung-Striebel gains and the covariances it needs are formed in
+    the forward pass, so the backward pass carries only the smoothed mean and the
+    level's variance (two short dependency chains; the reference recomputes and inverts
+    the predicted covariance there)."""
+    n = y.shape[0]
+    af0, af1, g00, g01, g10, g11 = work[0], work[1], work[2], work[3], work[4], work[5]
+    f00, f01, f11, e00, e01, e11 = work[6], work[7], work[8], work[9], work[10], work[11]
+    big = 1e6
+    a0, a1 = 0.0, 0.0
+    p00, p01, p11 = big, 0.0, big
+    q3, q2 = q / 3.0, q / 2.0
+    for t in range(n):
+        if t > 0:  # predict: F = [[1, 1], [0, 1]], Q = q [[1/3, 1/2], [1/2, 1]]
+            n00 = p00 + 2.0 * p01 + p11 + q3
+            n01 = p01 + p11 + q2
+            n11 = p11 + q
+            inv = 1.0 / (n00 * n11 - n01 * n01)
+            b00, b10 = p00 + p01, p01 + p11  # Pf F'
+            g00[t - 1] = (b00 * n11 - p01 * n01) * inv
+            g01[t - 1] = (p01 * n00 - b00 * n01) * inv
+            g10[t - 1] = (b10 * n11 - p11 * n01) * inv
+            g11[t - 1] = (p11 * n00 - b10 * n01) * inv
+            e00[t - 1], e01[t - 1], e11[t - 1] = n00, n01, n11
+            a0 = a0 + a1
+            p00, p01, p11 = n00, n01, n11
+        r = obs_var[t]
+        if r < np.inf:
+            inv_s = 1.0 / (p00 + r)
+            k0, k1 = p00 * inv_s, p01 * inv_s
+            v = y[t] - a0
+            a0 += k0 * v
+            a1 += k1 * v
+            p11 -= k1 * p01
+            p01 -= k1 * p00
+            p00 -= k0 * p00
+        af0[t], af1[t] = a0, a1
+        f00[t], f01[t], f11[t] = p00, p01, p11
+    m0, m1 = a0, a1
+    s00, s01, s11 = p00, p01, p11
+    level[n - 1], var[n - 1] = m0, s00
+    for t in range(n - 2, -1, -1):
+        a, b, c, d = g00[t], g01[t], g10[t], g11[t]
+        d0 = m0 - (af0[t] + af1[t])
+        d1 = m1 - af1[t]
+        m0 = af0[t] + a * d0 + b * d1
+        m1 = af1[t] + c * d0 + d * d1
+        # Ps = Pf + G (Ps_next - Pp_next) G'
+        h00, h01, h11 = s00 - e00[t], s01 - e01[t], s11 - e11[t]
+        u00, u01 = a * h00 + b * h01, a * h01 + b * h11
+        u10, u11 = c * h00 + d * h01, c * h01 + d * h11
+        s00 = f00[t] + u00 * a + u01 * b
+        s01 = f01[t] + u00 * c + u01 * d
+        s11 = f11[t] + u10 * c + u11 * d
+        level[t], var[t] = m0, s00
+
+
+@njit(cache=True)
+def _mad(r, finite):
+    vals = np.empty(r.shape[0])
+    m = 0
+    for i in range(r.shape[0]):
+        if finite[i]:
+            vals[m] = abs(r[i])
+            m += 1
+    return 1.4826 * median_in_place(vals[:m]) if m else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def robust_smoother(y, start, lam, passes, threshold):
+    """(smoothed level, outlier probability per sample, share p, s0^2, s1^2) after
+    ``passes`` EM passes from the fit ``start`` (its residual's MAD and the share beyond
+    ``threshold`` scaled MADs set the first law). NaN in ``y``: missing, probability 1."""
+    n = y.shape[0]
+    finite = ~np.isnan(y)
+    r = np.zeros(n)
+    for i in range(n):
+        if finite[i]:
+            r[i] = y[i] - start[i]
+    s0 = _mad(r, finite) ** 2
+    level = start.copy()
+    prob = np.zeros(n)
+    if not s0 > 0:
+        for i in range(n):
+            prob[i] = 0.0 if finite[i] else 1.0
+        return level, prob, 0.0, s0, s0
+    out, big2, n_fin = 0, 0.0, 0
+    for i in range(n):
+        if finite[i]:
+            n_fin += 1
+            if r[i] * r[i] > threshold * threshold * s0:
+                out += 1
+                big2 += r[i] * r[i]
+    share = min(max(out / n_fin, _SHARE_BOUNDS[0]), _SHARE_BOUNDS[1])
+    s1 = max(big2 / out if out else 0.0, _MIN_RATIO * s0)
+    obs_var = np.empty(n)
+    var = np.zeros(n)
+    work = np.empty((12, n))
+    for _ in range(passes):
+        _posterior(r, var, finite, share, s0, s1, prob)
+        for i in range(n):
+            obs_var[i] = 1.0 / ((1.0 - prob[i]) / s0 + prob[i] / s1) if finite[i] else np.inf
+        spline_level(y, obs_var, s0 / lam, work, level, var)
+        for i in range(n):
+            r[i] = y[i] - level[i] if finite[i] else 0.0
+        share, s0, s1 = _mixture_law(r, var, finite, prob, s0)
+    _posterior(r, var, finite, share, s0, s1, prob)
+    return level, prob, share, s0, s1
+
+
+@njit(cache=True, error_model="numpy")
+def _posterior(r, var, finite, share, s0, s1, prob):
+    """Posterior outlier probability of each finite sample given its residual ``r`` from
+    the smoothed level of variance ``var``, in ``prob`` (1 at NaN)."""
+    prior = math.log(share / (1.0 - share))
+    for i in range(r.shape[0]):
+        if not finite[i]:
+            prob[i] = 1.0
+            continue
+        v0, v1 = s0 + var[i], s1 + var[i]
+        # log odds of outlier against inlier; below -700 an inlier for certain
+        lo = prior + 0.5 * (math.log(v0 / v1) + r[i] * r[i] * (1.0 / v0 - 1.0 / v1))
+        prob[i] = 1.0 / (1.0 + math.exp(-lo)) if lo > -700.0 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _mixture_law(r, var, finite, prob, s0_old):
+    """M step: (share, s0^2, s1^2) from the posterior weights, within the bounds."""
+    w0 = w1 = a0 = a1 = 0.0
+    for i in range(r.shape[0]):
+        if finite[i]:
+            e2 = r[i] * r[i] + var[i]
+            w1 += prob[i]
+            w0 += 1.0 - prob[i]
+            a1 += prob[i] * e2
+            a0 += (1.0 - prob[i]) * e2
+    share = min(max(w1 / (w0 + w1), _SHARE_BOUNDS[0]), _SHARE_BOUNDS[1])
+    s0 = a0 / w0 if w0 > 0 else s0_old
+    s1 = max(a1 / w1 if w1 > 0 else 0.0, _MIN_RATIO * s0)
+    return share, s0, s1
+
+
+#: The smoother's half-power point in units of f_H: above the band, so that Step 3's
+#: low-pass, not the spline, sets the band edge (chosen on the tuning seeds over
+#: 0.625-1.5 f_H: lower loses the +5 dB and 20 km/h cells, higher the 2 km/h ones).
+CUTOFF_RATIO = 1.25
+#: A sample is replaced when its posterior outlier probability exceeds this (chosen on
+#: the tuning seeds over 0.1-0.7; 0.1-0.2 a plateau).
+OUTLIER_PROBABILITY = 0.15
+
+
+@njit(cache=True)
+def despiked(y, start, lam, passes, threshold):
+    """(x1, kept, ran): ``y`` where :func:`robust_smoother`'s posterior outlier
+    probability is at most :data:`OUTLIER_PROBABILITY`, the smoothed level elsewhere (and
+    at NaN). ``ran`` is False (x1 = ``start``) when the first residual's scale is 0."""
+    level, prob, _, s0, _ = robust_smoother(y, start, lam, passes, threshold)
+    n = y.shape[0]
+    kept = np.zeros(n, np.bool_)
+    if not s0 > 0:
+        return level, kept, False
+    out = level.copy()
+    for i in range(n):
+        if not math.isnan(y[i]) and prob[i] <= OUTLIER_PROBABILITY:
+            kept[i] = True
+            out[i] = y[i]
+    return out, kept, True
