@@ -22,6 +22,7 @@ from railldv.config import SeparationParams
 from railldv.rng import generator
 from railldv.separation import method, robust
 from railldv.separation._inputs import scan_segment
+from railldv.separation._selection import median_in_place
 from railldv.separation.filters import pad_length
 from railldv.separation.spikes import spike_count
 
@@ -230,7 +231,7 @@ def test_hampel_is_the_sliding_window_reference(x, half, n_sigmas):
 @settings(max_examples=300, deadline=None)
 @given(_TIES)
 def test_median_in_place_is_numpys(x):
-    assert robust.median_in_place(x.copy()) == np.median(x)
+    assert median_in_place(x.copy()) == np.median(x)
 
 
 def test_median_of_many_equal_values_is_exact():
@@ -239,7 +240,7 @@ def test_median_of_many_equal_values_is_exact():
     rng = generator(12, "median-ties")
     for _ in range(3):
         rng.shuffle(x)
-        assert robust.median_in_place(x.copy()) == np.median(x) == 0.0
+        assert median_in_place(x.copy()) == np.median(x) == 0.0
 
 
 def test_scan_segment():

@@ -129,7 +129,7 @@ def test_dropouts_are_missing_observations():
 def test_constant_residual_scale_zero_does_not_run():
     y = np.full(500, 0.3)
     x1, kept, ran = smoother.despiked(y, y.copy(), 10.0, 4, 3.0)
-    assert not ran and np.array_equal(x1, y)
+    assert not ran and not kept.any() and np.array_equal(x1, y)
 
 
 _SIGNALS = st.tuples(st.integers(0, 2**16), st.integers(200, 800),

@@ -1,5 +1,5 @@
 """Selection of the k-th smallest value in place: the median of the robust default's MAD
-scale (:func:`railldv.separation.robust._mad_scale`) without a full sort."""
+scale (:func:`railldv.separation.smoother._mad`) without a full sort."""
 
 from __future__ import annotations
 

@@ -45,7 +45,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from railldv.separation._selection import median_in_place
 from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd
 from railldv.separation.smoother import CUTOFF_RATIO, despiked, spline_lambda
 
@@ -223,17 +222,6 @@ def _residual(x0, s, finite):
         if finite[i]:
             r[i] = x0[i] - s[i]
     return r
-
-
-@njit(cache=True)
-def _mad_scale(r, finite, work):
-    """1.4826 median |r| over ``finite``; ``work`` is scratch of r's length."""
-    m = 0
-    for i in range(r.shape[0]):
-        if finite[i]:
-            work[m] = abs(r[i])
-            m += 1
-    return 1.4826 * median_in_place(work[:m])
 
 
 @njit(cache=True)
