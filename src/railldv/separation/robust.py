@@ -1,34 +1,32 @@
-"""The default separation: the paper's Steps 1-2, band-limited residual despiking, a median
-of three.
+"""The default separation: the paper's Steps 1-2, spike-mixture smoothing, a median of
+three.
 
 Model: x0 = x + e with the vibration x band-limited to [0, f_H] and the noise e
 heavy-tailed (a background plus spikes of any width). Starting from the paper's
-Steps 1-2 (Haar labels of P % of the samples, ARIMA imputation, x1), the
-refinement judges every sample against a band-limited fit s = LP_fH(x1):
+Steps 1-2 (Haar labels of P % of the samples, ARIMA imputation, x1), every sample is
+judged by a robust state-space smoother (:mod:`~railldv.separation.smoother`): the
+level of an integrated random walk (a cubic smoothing spline, half-power point at
+1.25 f_H) observed as each sample with probability 1 - p under small Gaussian noise
+N(0, s0^2) and with probability p as an outlier N(0, s1^2); p, s0 and s1 are estimated by
+EM from the segment (``iterations`` passes, from the low-pass of the running median of
+x1 over half a period of f_H and the share of its residuals beyond ``threshold``
+scaled MADs). A sample whose posterior outlier probability exceeds 0.15 takes the
+smoothed level; the others keep x0 exactly. The paper's share P % is fixed; here the
+share adapts: spikes wider than a Haar pair, which Step 1 misses at low speed, are
+rejected, and samples Step 1 labelled although they fit are given back. (Until
+0.2.0 this stage was a hard-rejection refinement, x1 = x0 within 3 scaled MADs of a
+band-limited fit and the fit elsewhere, 8 passes; the smoother replaced it, measured in
+docs/separation.md.)
 
-    r = x0 - s,   sigma = 1.4826 MAD(r),   keep = |r| <= c sigma,
-    x1 <- x0 where kept, s where not,   s <- LP_fH(x1),
+Median of three. The despiked x1 is then replaced, per measured sample, by the median of
+three estimates of it: the despiked x1, the paper's Step 2 x1 and a running median of x0
+(dropouts filled by the despiked x1, which alone bridges them) whose length adapts to the
+segment (:func:`_adapted_window`). Each of the three fails on a different noise (the
+despiking on dense near-Gaussian noise, the paper's fixed P % on spikes wider than a
+Haar pair, the running median on dense narrow spikes), and the median follows the two
+that agree; a median of three lies between any two of them.
 
-repeated ``iterations`` times from s = LP_fH(running median of x1 over half a
-period of f_H). It is iteratively reweighted least squares for a
-band-limited fit under a hard-rejection (skipped-mean) noise law (Huber 1981 ch. 7;
-Maronna, Martin & Yohai 2006 ch. 2), each step a Papoulis-Gerchberg update: the
-rejected samples take the band-limited fit, the kept ones are the measurement
-exactly. The paper's share P % is fixed; here the share adapts: spikes wider than a
-Haar pair, which Step 1 misses at low speed, are rejected, and samples Step 1
-labelled although they fit are given back.
-
-Median of three. The refined x1 is then replaced, per measured sample, by the median of
-three estimates of it: the refined x1, the paper's Step 2 x1 and the running median of x0
-over half a period of f_H (dropouts filled by the refined fit, which alone bridges them).
-Each of the three fails on a different noise (the refinement on dense near-Gaussian
-noise, the paper's fixed P % on spikes wider than a Haar pair, the running median on
-dense narrow spikes), and the median follows the two that agree; a median of three lies
-between any two of them. Measured on the tuning seeds against the refined x1 alone:
-worst -5 dB cell margin over the oracle baseline -0.011 instead of -0.022
-(docs/separation.md).
-
-Gate. The refinement (and that median of three) only runs when the first residual is
+Gate. The despiking (and that median of three) only runs when the first residual is
 heavy-tailed, excess kurtosis above ``min_kurtosis`` (a Gaussian residual has 0): on
 dense, near-Gaussian noise rejecting its tails loses more vibration than noise
 (measured, docs/separation.md). There short windows vote instead: x1 is the per-sample
@@ -37,7 +35,7 @@ Hampel identifier of x0 (+-1/16 of a period, 3 scaled MADs): 5 and +-3 samples a
 100 kHz. (Chosen on the tuning seeds, where only scatterer noise at 12-20 km/h closes
 the gate: margin over the oracle -0.009 to +0.012 at 20 km/h, -0.009 to -0.000 at 12.)
 
-NaN samples (dropouts) are never kept: they take the band-limited fit.
+NaN samples (dropouts) are never kept: they take the smoothed level.
 """
 
 from __future__ import annotations
@@ -324,16 +322,16 @@ def _median_of_three(fit, x1, rm, finite):
 def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order: int,
            threshold: float, iterations: int, min_kurtosis: float
            ) -> tuple[np.ndarray, np.ndarray | None]:
-    """The refinement and median of three of the module docstring from the imputed x1:
-    (new x1, kept: the samples the last rejection pass kept).
+    """The despiking and median of three of the module docstring from the imputed x1:
+    (new x1, kept: the samples the smoother kept, x0 exactly).
 
     ``x0`` may hold NaN (never kept); ``x1`` is finite. ``x1`` is returned unchanged
     (``kept``: None) with ``iterations = 0``, a residual of round-off size or a residual
     scale of 0 (more than half the
     residuals exactly 0, e.g. a constant segment). The start, a fit no spike narrower
     than half a period of f_H can pull, is the low-pass of the running median of x1
-    (the rejection is not convex; the paper's x1 itself still holds the wide spikes
-    Step 1 missed).
+    (the mixture's likelihood is not convex; the paper's x1 itself still holds the wide
+    spikes Step 1 missed).
     """
     sos, zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
