@@ -57,11 +57,6 @@ def test_spline_smoother_is_the_gaussian_posterior():
     level, level_var = smoother.spline_smoother(y, obs_var, 1e-3)
     np.testing.assert_allclose(level, mean, rtol=0, atol=1e-6)
     np.testing.assert_allclose(level_var, var, rtol=1e-4)
-    # the fast kernel of the EM loop: the same numbers
-    fast, fast_var = np.empty(n), np.empty(n)
-    smoother.spline_level(y, obs_var, 1e-3, np.empty((12, n)), fast, fast_var)
-    np.testing.assert_allclose(fast, mean, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(fast_var, var, rtol=1e-4)
 
 
 def test_half_power_point():

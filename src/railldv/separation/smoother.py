@@ -37,79 +37,25 @@ def spline_lambda(cutoff_hz: float, fs_hz: float) -> float:
     return 1.0 / (2.0 * math.sin(math.pi * cutoff_hz / fs_hz)) ** 4
 
 
-@njit(cache=True)
-def spline_smoother(y, obs_var, q):
+def spline_smoother(y: np.ndarray, obs_var: np.ndarray, q: float) -> tuple[np.ndarray, np.ndarray]:
     """(smoothed level, its variance) of the integrated random walk with process variance
-    ``q`` observed as y_t + N(0, obs_var[t]); obs_var[t] = inf (or y NaN) is missing.
-    Kalman filter with a diffuse start, then the Rauch-Tung-Striebel pass."""
-    n = y.shape[0]
-    af = np.empty((n, 2))   # filtered means
-    pf = np.empty((n, 3))   # filtered covariances (p00, p01, p11)
-    big = 1e6
-    a0, a1 = 0.0, 0.0
-    p00, p01, p11 = big, 0.0, big
-    for t in range(n):
-        if t > 0:  # predict: F = [[1, 1], [0, 1]], Q = q [[1/3, 1/2], [1/2, 1]]
-            a0 = a0 + a1
-            n00 = p00 + 2.0 * p01 + p11 + q / 3.0
-            n01 = p01 + p11 + q / 2.0
-            n11 = p11 + q
-            p00, p01, p11 = n00, n01, n11
-        r = obs_var[t]
-        if not math.isnan(y[t]) and r < np.inf:
-            s = p00 + r
-            k0, k1 = p00 / s, p01 / s
-            v = y[t] - a0
-            a0 += k0 * v
-            a1 += k1 * v
-            p11 -= k1 * p01
-            p01 -= k1 * p00
-            p00 -= k0 * p00
-        af[t, 0], af[t, 1] = a0, a1
-        pf[t, 0], pf[t, 1], pf[t, 2] = p00, p01, p11
-    level = np.empty(n)
-    var = np.empty(n)
-    m0, m1 = af[n - 1, 0], af[n - 1, 1]
-    s00, s01, s11 = pf[n - 1, 0], pf[n - 1, 1], pf[n - 1, 2]
-    level[n - 1], var[n - 1] = m0, s00
-    for t in range(n - 2, -1, -1):
-        f00, f01, f11 = pf[t, 0], pf[t, 1], pf[t, 2]
-        # predicted covariance of t + 1 from t
-        q00 = f00 + 2.0 * f01 + f11 + q / 3.0
-        q01 = f01 + f11 + q / 2.0
-        q11 = f11 + q
-        det = q00 * q11 - q01 * q01
-        i00, i01, i11 = q11 / det, -q01 / det, q00 / det
-        # G = Pf F' Pp^-1; Pf F' = [[f00 + f01, f01], [f01 + f11, f11]]
-        b00, b01, b10, b11 = f00 + f01, f01, f01 + f11, f11
-        g00 = b00 * i00 + b01 * i01
-        g01 = b00 * i01 + b01 * i11
-        g10 = b10 * i00 + b11 * i01
-        g11 = b10 * i01 + b11 * i11
-        d0 = m0 - (af[t, 0] + af[t, 1])
-        d1 = m1 - af[t, 1]
-        m0 = af[t, 0] + g00 * d0 + g01 * d1
-        m1 = af[t, 1] + g10 * d0 + g11 * d1
-        # Ps = Pf + G (Ps_next - Pp) G'
-        e00, e01, e11 = s00 - q00, s01 - q01, s11 - q11
-        h00 = g00 * e00 + g01 * e01
-        h01 = g00 * e01 + g01 * e11
-        h10 = g10 * e00 + g11 * e01
-        h11 = g10 * e01 + g11 * e11
-        s00 = f00 + h00 * g00 + h01 * g01
-        s01 = f01 + h00 * g10 + h01 * g11
-        s11 = f11 + h10 * g10 + h11 * g11
-        level[t], var[t] = m0, s00
+    ``q`` observed as y_t + N(0, obs_var[t]); obs_var[t] = inf is missing. Kalman filter
+    with a diffuse start (variance 1e6 on a segment scaled to max |y| = 1), then the
+    Rauch-Tung-Striebel pass (:func:`spline_level`)."""
+    y = np.ascontiguousarray(y, dtype=np.float64)
+    level, var = np.empty(y.shape[0]), np.empty(y.shape[0])
+    spline_level(y, np.ascontiguousarray(obs_var, dtype=np.float64), float(q),
+                 np.empty((12, y.shape[0])), level, var)
     return level, var
 
 
 @njit(cache=True, error_model="numpy")
 def spline_level(y, obs_var, q, work, level, var):
     """:func:`spline_smoother` into ``level`` and ``var`` (``work``: scratch of shape
-    (12, N)): the Rauch-Tung-Striebel gains and the covariances it needs are formed in
-    the forward pass, so the backward pass carries only the smoothed mean and the
-    level's variance (two short dependency chains; the reference recomputes and inverts
-    the predicted covariance there)."""
+    (12, N)); ``y`` is read only where obs_var < inf. The Rauch-Tung-Striebel gains and
+    the covariances they need are formed in the forward pass from the covariances at
+    hand, so the backward pass carries only the smoothed mean and the level's variance
+    (two short dependency chains)."""
     n = y.shape[0]
     af0, af1, g00, g01, g10, g11 = work[0], work[1], work[2], work[3], work[4], work[5]
     f00, f01, f11, e00, e01, e11 = work[6], work[7], work[8], work[9], work[10], work[11]
