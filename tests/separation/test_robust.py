@@ -148,17 +148,40 @@ def test_bad_robust_settings(bad):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_default_is_a_per_sample_median_of_three(seed):
     """The default's x1 is the per-sample median of the refined fit, the paper's x1 and a
-    running median of x0 over half a period of f_H (25 samples): a median of three lies
-    between any two of them, here the paper's x1 and SciPy's running median."""
+    running median of x0 over one of the candidate lengths (25-101 samples): a median of
+    three lies between any two of them, here the paper's x1 and SciPy's running median."""
     from scipy import ndimage
+
+    from railldv.separation.robust import candidate_windows
 
     x = _vibration() + _wide_spikes(seed)
     default = railldv.separate(x, FS_HZ)
     paper = separate_paper(x, FS_HZ)
-    rm = ndimage.median_filter(x, size=25, mode="nearest")
-    lo, hi = np.minimum(paper.imputed, rm), np.maximum(paper.imputed, rm)
     tol = 1e-12 * np.max(np.abs(x))
-    assert np.all(default.imputed >= lo - tol) and np.all(default.imputed <= hi + tol)
+
+    def between(window):
+        rm = ndimage.median_filter(x, size=window, mode="nearest")
+        lo, hi = np.minimum(paper.imputed, rm), np.maximum(paper.imputed, rm)
+        return np.all(default.imputed >= lo - tol) and np.all(default.imputed <= hi + tol)
+
+    assert sum(between(w) for w in candidate_windows(FS_HZ, 2000.0)) == 1
     assert not np.array_equal(default.imputed, paper.imputed)  # the refinement ran
     # the labels are the samples it changed
     assert np.array_equal(default.labelled, default.imputed != x)
+
+
+def test_adapted_window_is_the_longest_the_fit_allows():
+    """A ramp is its own running median at any length (the median of a monotone window
+    is its centre sample, the nearest-value ends included): the longest candidate. A sine
+    near f_H is flattened by any window past half its period: the shortest. In between,
+    the window shortens as the fit's frequency rises."""
+    from railldv.separation.robust import WINDOW_LOSS, _adapted_window, candidate_windows
+
+    windows = candidate_windows(FS_HZ, 2000.0)
+    assert list(windows) == [25, 37, 51, 77, 101]
+    t = np.arange(N) / FS_HZ
+    assert _adapted_window(np.linspace(-1.0, 3.0, N), windows, WINDOW_LOSS) == 101
+    chosen = [_adapted_window(np.sin(2 * np.pi * f * t), windows, WINDOW_LOSS)
+              for f in (100.0, 300.0, 600.0, 1900.0)]
+    assert chosen[-1] == 25 and chosen[0] > 25
+    assert chosen == sorted(chosen, reverse=True)

@@ -1,34 +1,32 @@
-"""The default separation: the paper's Steps 1-2, band-limited residual despiking, a median
-of three.
+"""The default separation: the paper's Steps 1-2, spike-mixture smoothing, a median of
+three.
 
 Model: x0 = x + e with the vibration x band-limited to [0, f_H] and the noise e
 heavy-tailed (a background plus spikes of any width). Starting from the paper's
-Steps 1-2 (Haar labels of P % of the samples, ARIMA imputation, x1), the
-refinement judges every sample against a band-limited fit s = LP_fH(x1):
+Steps 1-2 (Haar labels of P % of the samples, ARIMA imputation, x1), every sample is
+judged by a robust state-space smoother (:mod:`~railldv.separation.smoother`): the
+level of an integrated random walk (a cubic smoothing spline, half-power point at
+1.25 f_H) observed as each sample with probability 1 - p under small Gaussian noise
+N(0, s0^2) and with probability p as an outlier N(0, s1^2); p, s0 and s1 are estimated by
+EM from the segment (``iterations`` passes, from the low-pass of the running median of
+x1 over half a period of f_H and the share of its residuals beyond ``threshold``
+scaled MADs). A sample whose posterior outlier probability exceeds 0.15 takes the
+smoothed level; the others keep x0 exactly. The paper's share P % is fixed; here the
+share adapts: spikes wider than a Haar pair, which Step 1 misses at low speed, are
+rejected, and samples Step 1 labelled although they fit are given back. (Until
+0.2.0 this stage was a hard-rejection refinement, x1 = x0 within 3 scaled MADs of a
+band-limited fit and the fit elsewhere, 8 passes; the smoother replaced it, measured in
+docs/separation.md.)
 
-    r = x0 - s,   sigma = 1.4826 MAD(r),   keep = |r| <= c sigma,
-    x1 <- x0 where kept, s where not,   s <- LP_fH(x1),
+Median of three. The despiked x1 is then replaced, per measured sample, by the median of
+three estimates of it: the despiked x1, the paper's Step 2 x1 and a running median of x0
+(dropouts filled by the despiked x1, which alone bridges them) whose length adapts to the
+segment (:func:`_adapted_window`). Each of the three fails on a different noise (the
+despiking on dense near-Gaussian noise, the paper's fixed P % on spikes wider than a
+Haar pair, the running median on dense narrow spikes), and the median follows the two
+that agree; a median of three lies between any two of them.
 
-repeated ``iterations`` times from s = LP_fH(running median of x1 over half a
-period of f_H). It is iteratively reweighted least squares for a
-band-limited fit under a hard-rejection (skipped-mean) noise law (Huber 1981 ch. 7;
-Maronna, Martin & Yohai 2006 ch. 2), each step a Papoulis-Gerchberg update: the
-rejected samples take the band-limited fit, the kept ones are the measurement
-exactly. The paper's share P % is fixed; here the share adapts: spikes wider than a
-Haar pair, which Step 1 misses at low speed, are rejected, and samples Step 1
-labelled although they fit are given back.
-
-Median of three. The refined x1 is then replaced, per measured sample, by the median of
-three estimates of it: the refined x1, the paper's Step 2 x1 and the running median of x0
-over half a period of f_H (dropouts filled by the refined fit, which alone bridges them).
-Each of the three fails on a different noise (the refinement on dense near-Gaussian
-noise, the paper's fixed P % on spikes wider than a Haar pair, the running median on
-dense narrow spikes), and the median follows the two that agree; a median of three lies
-between any two of them. Measured on the tuning seeds against the refined x1 alone:
-worst -5 dB cell margin over the oracle baseline -0.011 instead of -0.022
-(docs/separation.md).
-
-Gate. The refinement (and that median of three) only runs when the first residual is
+Gate. The despiking (and that median of three) only runs when the first residual is
 heavy-tailed, excess kurtosis above ``min_kurtosis`` (a Gaussian residual has 0): on
 dense, near-Gaussian noise rejecting its tails loses more vibration than noise
 (measured, docs/separation.md). There short windows vote instead: x1 is the per-sample
@@ -37,7 +35,7 @@ Hampel identifier of x0 (+-1/16 of a period, 3 scaled MADs): 5 and +-3 samples a
 100 kHz. (Chosen on the tuning seeds, where only scatterer noise at 12-20 km/h closes
 the gate: margin over the oracle -0.009 to +0.012 at 20 km/h, -0.009 to -0.000 at 12.)
 
-NaN samples (dropouts) are never kept: they take the band-limited fit.
+NaN samples (dropouts) are never kept: they take the smoothed level.
 """
 
 from __future__ import annotations
@@ -46,6 +44,7 @@ import numpy as np
 from numba import njit
 
 from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd
+from railldv.separation.smoother import CUTOFF_RATIO, despiked, spline_lambda
 
 _MAD_TO_SIGMA = 1.4826
 #: Residuals below this (the segment is scaled to max |x0| = 1) are round-off: nothing to
@@ -81,6 +80,24 @@ def median_window(fs_hz: float, f_high_hz: float) -> int:
     return 2 * max(1, round(fs_hz / (4.0 * f_high_hz))) + 1
 
 
+#: The median of three's running-median candidates, in periods of f_H: half a period
+#: (the refinement's start), then longer ones tried in turn (25, 35, 51, 75, 101 samples
+#: at 2 kHz, 100 kHz).
+_CANDIDATE_PERIODS = (0.5, 0.7, 1.0, 1.5, 2.0)
+#: A longer candidate is taken while the running median of the band-limited fit changes
+#: the fit by less than this share of its variance (chosen on the tuning seeds: worst
+#: -5 dB margin -0.007 for shares 0.01-0.03, -0.011 with the half period alone).
+WINDOW_LOSS = 0.02
+
+
+def candidate_windows(fs_hz: float, f_high_hz: float) -> np.ndarray:
+    """Odd running-median lengths the median of three may take, shortest first: the first
+    is :func:`median_window`; the others span 0.7, 1, 1.5 and 2 periods of f_H."""
+    period = fs_hz / f_high_hz
+    longer = [2 * max(1, round(period * m / 2.0)) + 1 for m in _CANDIDATE_PERIODS[1:]]
+    return np.array([median_window(fs_hz, f_high_hz), *longer], dtype=np.int64)
+
+
 def short_windows(fs_hz: float, f_high_hz: float) -> tuple[int, int]:
     """(running-median length, Hampel half-window) of the light-tailed vote: a tenth and
     +-1/16 of a period of f_H (5 and 3 samples at 2 kHz, 100 kHz)."""
@@ -97,28 +114,46 @@ def _reflected(m, n):
 
 @njit(cache=True, inline="always")
 def _replace_sorted(window, old, new):
-    """Replace one copy of ``old`` by ``new`` in the sorted ``window``, in place, leaving
-    the values where a removal of the leftmost copy of ``old``, then an insertion of
-    ``new`` after the values equal to it, would; only the values between the two
-    positions move (once, not twice)."""
-    k = window.shape[0]
-    lo, hi = 0, k  # binary search: the first index with window[j] >= old
+    """Replace one copy of ``old`` by ``new`` in the sorted ``window``, in place; only the
+    values between the two positions move (once). Both positions come from binary
+    searches, so the move is a loop of known length (comparing each value on the way
+    instead: the running median 1.3-1.5x slower at 25-101 samples, measured). A sorted
+    array is unique to its values, so which copy of a repeated value moves does not
+    matter."""
+    j = _first_at_least(window, old, 0, window.shape[0])
+    if new >= old:
+        t = _first_above(window, new, j, window.shape[0]) - 1
+        for m in range(j, t):
+            window[m] = window[m + 1]
+    else:
+        t = _first_above(window, new, 0, j)
+        for m in range(j, t, -1):
+            window[m] = window[m - 1]
+    window[t] = new
+
+
+@njit(cache=True, inline="always")
+def _first_at_least(window, value, lo, hi):
+    """The first index in [lo, hi) of the sorted ``window`` with window[i] >= value (hi if none)."""
     while lo < hi:
         mid = (lo + hi) >> 1
-        if window[mid] < old:
+        if window[mid] < value:
             lo = mid + 1
         else:
             hi = mid
-    j = lo
-    if new >= old:
-        while j + 1 < k and window[j + 1] <= new:
-            window[j] = window[j + 1]
-            j += 1
-    else:
-        while j > 0 and window[j - 1] > new:
-            window[j] = window[j - 1]
-            j -= 1
-    window[j] = new
+    return lo
+
+
+@njit(cache=True, inline="always")
+def _first_above(window, value, lo, hi):
+    """The first index in [lo, hi) of the sorted ``window`` with window[i] > value (hi if none)."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if window[mid] <= value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 @njit(cache=True)
@@ -188,114 +223,9 @@ def _residual(x0, s, finite):
 
 
 @njit(cache=True)
-def _mad_scale(r, finite, work):
-    """1.4826 median |r| over ``finite``; ``work`` is scratch of r's length."""
-    m = 0
-    for i in range(r.shape[0]):
-        if finite[i]:
-            work[m] = abs(r[i])
-            m += 1
-    return 1.4826 * median_in_place(work[:m])
-
-
-@njit(cache=True)
-def _select(a, k):
-    """a[k] after a partial sort of ``a`` in place: a[:k] <= a[k] <= a[k+1:]. ``a``
-    without NaN. Branch-free Lomuto partitions (a data-dependent branch per value
-    mispredicts half the time), with Hoare's partition to finish should they not
-    converge (many equal values make Lomuto's quadratic)."""
-    n = a.shape[0]
-    budget = 8  # 8 + 2 log2(n) partitions: a median-of-three pivot rarely needs more
-    while n > 0:
-        budget += 2
-        n >>= 1
-    lo, hi = _select_lomuto(a, k, 0, a.shape[0] - 1, budget)
-    _select_hoare(a, k, lo, hi)
-    return a[k]
-
-
-@njit(cache=True, inline="always")
-def _median_of_three_to(a, lo, mid, hi):
-    """Order a[lo], a[mid], a[hi] so that a[mid] holds their median."""
-    if a[mid] < a[lo]:
-        a[mid], a[lo] = a[lo], a[mid]
-    if a[hi] < a[lo]:
-        a[hi], a[lo] = a[lo], a[hi]
-    if a[hi] < a[mid]:
-        a[hi], a[mid] = a[mid], a[hi]
-
-
-@njit(cache=True)
-def _select_lomuto(a, k, lo, hi, budget):
-    """At most ``budget`` Lomuto partitions towards a[k]; returns the window left (lo, hi)."""
-    while hi > lo and budget > 0:
-        budget -= 1
-        mid = (lo + hi) >> 1
-        _median_of_three_to(a, lo, mid, hi)
-        a[mid], a[hi] = a[hi], a[mid]  # the pivot waits at hi
-        pivot = a[hi]
-        store = lo  # a[lo:store] < pivot <= a[store:i]
-        for i in range(lo, hi):
-            v = a[i]
-            a[i] = a[store]
-            a[store] = v
-            store += v < pivot
-        a[hi] = a[store]
-        a[store] = pivot
-        if store == k:
-            return k, k
-        if k < store:
-            hi = store - 1
-        else:
-            lo = store + 1
-    return lo, hi
-
-
-@njit(cache=True)
-def _select_hoare(a, k, lo, hi):
-    """Hoare's quickselect of a[k] within a[lo:hi+1] (median-of-three pivot)."""
-    while hi > lo:
-        mid = (lo + hi) >> 1
-        _median_of_three_to(a, lo, mid, hi)
-        pivot = a[mid]
-        i, j = lo, hi
-        while i <= j:
-            while a[i] < pivot:
-                i += 1
-            while a[j] > pivot:
-                j -= 1
-            if i <= j:
-                a[i], a[j] = a[j], a[i]
-                i += 1
-                j -= 1
-        if k <= j:
-            hi = j
-        elif k >= i:
-            lo = i
-        else:
-            break
-
-
-@njit(cache=True)
-def median_in_place(a):
-    """``np.median(a)`` (the same value: the mean of the two middle values computed as
-    (lo + hi) / 2) of a non-empty array without NaN, reordering ``a``."""
-    n = a.shape[0]
-    half = n >> 1
-    hi = _select(a, half)
-    if n & 1:
-        return hi
-    lo = a[0]
-    for i in range(1, half):  # a[:half] <= a[half]: its largest is the lower middle
-        if a[i] > lo:
-            lo = a[i]
-    return (lo + hi) / 2
-
-
-@njit(cache=True)
-def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, window,
-                   short_window, hampel_half_window):
-    """(new x1, kept, ran): the loop of :func:`refine`."""
+def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, windows,
+                   short_window, hampel_half_window, spline_lam):
+    """(new x1, kept, ran): the despiking and median of three of :func:`refine`."""
     n = x0.shape[0]
     finite = ~np.isnan(x0)
     kept = finite.copy()
@@ -308,27 +238,45 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
         vote = _median_of_three(x1, running_median(x0f, short_window),
                                 hampel(x0f, hampel_half_window, 3.0), np.ones(n, np.bool_))
         return vote, kept, True
-    s = sosfiltfilt_odd(sos, zi, running_median(x1, window), padlen)
-    r = _residual(x0, s, finite)
-    current = x1
-    ran = False
-    work = np.empty(n)
-    for _ in range(iterations):
-        sigma = _mad_scale(r, finite, work)
-        if not sigma > 0:
-            break
-        ran = True
-        limit = threshold * sigma
-        current = np.empty(n)
+    s = sosfiltfilt_odd(sos, zi, running_median(x1, windows[0]), padlen)
+    current, kept, ran = despiked(x0, s, spline_lam, iterations, threshold)
+    if not ran:
+        return x1, finite.copy(), False
+    window = _adapted_window(sosfiltfilt_odd(sos, zi, current, padlen), windows, WINDOW_LOSS)
+    current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
+                               finite)
+    return current, kept, True
+
+
+@njit(cache=True)
+def _adapted_window(s, windows, loss):
+    """The longest of ``windows`` (shortest first) reached while each one's running median
+    of the band-limited fit ``s`` differs from ``s`` by less than ``loss`` times its
+    variance: the vibration a running median of that length would cost, measured on the
+    fit. At low speed the fit is smooth and the speckle noise slow, and the median of
+    three needs a longer running median to outvote it (measured, docs/separation.md).
+
+    ``s`` is band-limited to f_H, sampled at least 4 times faster than its Nyquist rate
+    at the defaults (25 at 100 kHz), so the check runs on every ``step``-th sample
+    (``windows[0] // 6``, 4 at 2 kHz, 100 kHz) with windows ``step`` times shorter: a
+    running median of a smooth signal moves each value across the whole window, O(N k).
+    """
+    step = max(1, windows[0] // 6)
+    sd = s[::step].copy()
+    n = sd.shape[0]
+    centred = sd - np.mean(sd)
+    variance = np.dot(centred, centred)
+    chosen = windows[0]
+    for j in range(1, windows.shape[0]):
+        half = max(1, (windows[j] // 2 + step // 2) // step)  # half-window, rounded
+        smoothed = running_median(sd, 2 * half + 1)
+        change = 0.0
         for i in range(n):
-            kept[i] = finite[i] and abs(r[i]) <= limit
-            current[i] = x0[i] if kept[i] else s[i]
-        s = sosfiltfilt_odd(sos, zi, current, padlen)
-        r = _residual(x0, s, finite)
-    if ran:
-        current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
-                                   finite)
-    return current, kept, ran
+            change += (smoothed[i] - sd[i]) ** 2
+        if not change < loss * variance:
+            break
+        chosen = windows[j]
+    return chosen
 
 
 @njit(cache=True)
@@ -374,22 +322,22 @@ def _median_of_three(fit, x1, rm, finite):
 def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order: int,
            threshold: float, iterations: int, min_kurtosis: float
            ) -> tuple[np.ndarray, np.ndarray | None]:
-    """The refinement and median of three of the module docstring from the imputed x1:
-    (new x1, kept: the samples the last rejection pass kept).
+    """The despiking and median of three of the module docstring from the imputed x1:
+    (new x1, kept: the samples the smoother kept, x0 exactly).
 
     ``x0`` may hold NaN (never kept); ``x1`` is finite. ``x1`` is returned unchanged
     (``kept``: None) with ``iterations = 0``, a residual of round-off size or a residual
     scale of 0 (more than half the
     residuals exactly 0, e.g. a constant segment). The start, a fit no spike narrower
     than half a period of f_H can pull, is the low-pass of the running median of x1
-    (the rejection is not convex; the paper's x1 itself still holds the wide spikes
-    Step 1 missed).
+    (the mixture's likelihood is not convex; the paper's x1 itself still holds the wide
+    spikes Step 1 missed).
     """
     sos, zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
     current, kept, ran = _refine_kernel(
         x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
-        int(iterations), float(min_kurtosis), median_window(fs_hz, f_high_hz),
-        *short_windows(fs_hz, f_high_hz))
+        int(iterations), float(min_kurtosis), candidate_windows(fs_hz, f_high_hz),
+        *short_windows(fs_hz, f_high_hz), spline_lambda(CUTOFF_RATIO * f_high_hz, fs_hz))
     return (current, kept) if ran else (x1, None)
