@@ -115,45 +115,27 @@ def _reflected(m, n):
 @njit(cache=True, inline="always")
 def _replace_sorted(window, old, new):
     """Replace one copy of ``old`` by ``new`` in the sorted ``window``, in place; only the
-    values between the two positions move (once). Both positions come from binary
-    searches, so the move is a loop of known length (comparing each value on the way
-    instead: the running median 1.3-1.5x slower at 25-101 samples, measured). A sorted
-    array is unique to its values, so which copy of a repeated value moves does not
-    matter."""
-    j = _first_at_least(window, old, 0, window.shape[0])
+    values between the two positions move (once). Both positions are counts (values below
+    ``old``, values up to ``new``) taken in one branch-free pass the compiler vectorises:
+    a binary search's branches go either way at random on a noisy signal (the running
+    median 1.6-1.9x slower at 25-101 samples, measured; comparing each value while moving
+    them: slower still). A sorted array is unique to its values, so which copy of a
+    repeated value moves does not matter."""
+    j = 0  # the first index with window[j] >= old: a copy of old
+    up_to_new = 0
+    for m in range(window.shape[0]):
+        v = window[m]
+        j += v < old
+        up_to_new += v <= new
     if new >= old:
-        t = _first_above(window, new, j, window.shape[0]) - 1
+        t = up_to_new - 1  # old leaves j, so the values up to new end one lower
         for m in range(j, t):
             window[m] = window[m + 1]
     else:
-        t = _first_above(window, new, 0, j)
+        t = up_to_new  # the first index above new, at most j
         for m in range(j, t, -1):
             window[m] = window[m - 1]
     window[t] = new
-
-
-@njit(cache=True, inline="always")
-def _first_at_least(window, value, lo, hi):
-    """The first index in [lo, hi) of the sorted ``window`` with window[i] >= value (hi if none)."""
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if window[mid] < value:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
-@njit(cache=True, inline="always")
-def _first_above(window, value, lo, hi):
-    """The first index in [lo, hi) of the sorted ``window`` with window[i] > value (hi if none)."""
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if window[mid] <= value:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
 
 
 @njit(cache=True)
