@@ -16,6 +16,10 @@ def _median3(a, b, c):
     return max(min(a, b), min(max(a, b), c))
 
 
+#: Size of the part still searched below which :func:`median_in_place` sorts it.
+_SMALL = 6
+
+
 @njit(cache=True)
 def median_in_place(buf, low, high):
     """Median of ``buf`` (as numpy's: the mean of the middle two for an even size).
@@ -23,13 +27,16 @@ def median_in_place(buf, low, high):
     Quickselect with a three-way partition written without branches (each sample
     is stored to both scratch arrays ``low`` and ``high``, of ``buf``'s size, and
     the counts advance by the comparisons), so the unpredictable comparisons of
-    noise cost no mispredicted jumps. ``buf`` is overwritten.
+    noise cost no mispredicted jumps. The part kept becomes the array searched (the
+    three arrays swap roles instead of copying it back), and the last few values
+    are sorted by insertion. All three arrays are overwritten.
     """
     n = buf.size
     k = (n - 1) // 2
+    pair = n % 2 == 0
     m = n
     above = np.inf  # the least value ranked above the part still searched
-    while m > 1:
+    while m > _SMALL:
         pivot = _median3(buf[0], buf[m // 2], buf[m - 1])
         n_low = 0
         n_high = 0
@@ -42,19 +49,28 @@ def median_in_place(buf, low, high):
         n_equal = m - n_low - n_high
         if k < n_low:
             above = min(above, pivot)
-            buf[:n_low] = low[:n_low]
+            buf, low = low, buf
             m = n_low
         elif k < n_low + n_equal:
-            if n % 2 or k + 1 < n_low + n_equal:
+            if not pair or k + 1 < n_low + n_equal:
                 return pivot
             for i in range(n_high):
                 above = min(above, high[i])
             return 0.5 * (pivot + above)
         else:
             k -= n_low + n_equal
-            buf[:n_high] = high[:n_high]
+            buf, high = high, buf
             m = n_high
-    return buf[0] if n % 2 else 0.5 * (buf[0] + above)
+    for j in range(1, m):
+        x = buf[j]
+        i = j
+        while i > 0 and buf[i - 1] > x:
+            buf[i] = buf[i - 1]
+            i -= 1
+        buf[i] = x
+    if not pair:
+        return buf[k]
+    return 0.5 * (buf[k] + (buf[k + 1] if k + 1 < m else above))
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
