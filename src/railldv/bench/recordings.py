@@ -14,11 +14,18 @@ one BLAS thread):
   of recording;
 - the separation alone on the paper's segments (batch calls), to show how much of
   the time is the separation itself;
+- ``railldv process`` end to end, what a user runs: the CLI's work in-process
+  (:func:`railldv.workflows.process_recordings`: the pipeline, the passage and spectral
+  features, the figures, the report, the files and the DuckDB rows), best of
+  :data:`E2E_REPEAT`, beside the pipeline alone; its CPU time counts every thread of
+  the process (DuckDB's too), the real-time factor is what the user gets;
 - camera-free detection (:func:`railldv.processing.passages.find_passages`):
   the pipeline with the default camera-free check beside the pipeline without
   it (goal: detection adds < 10 %), and the camera-free pipeline (sleepers
-  from the LDV signal) beside the camera pipeline, best of three interleaved runs
-  each, and the detection alone (best of three);
+  from the LDV signal) beside the camera pipeline, best of :data:`CHECK_REPEAT`
+  interleaved runs each (the added share is a difference of two pipeline times, so
+  the detection alone, best of :data:`CHECK_REPEAT`, is printed beside it: it is the
+  check's direct cost);
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
   velocity integrated by one FFT over the whole record, every segment
@@ -45,6 +52,11 @@ from railldv.metrics import nan_rms
 BASELINE_SLEEPERS = 60
 #: Runs of each timed pipeline (best CPU time kept); the paper's weighting runs once.
 REPEAT = 3
+#: Interleaved runs of the pipeline with and without the camera-free check, and of the
+#: detection alone: the check's share is a difference of two timings, so more runs.
+CHECK_REPEAT = 5
+#: Runs of ``railldv process`` end to end (about 2.5 pipelines each).
+E2E_REPEAT = 3
 
 
 def _cpu_s(fn, repeat: int = REPEAT) -> float:
@@ -122,7 +134,8 @@ def run(quick: bool = False) -> list[BenchRow]:
                 path, cfg, execution=serial, weighting=w), 1 if weighting == "paper" else REPEAT)
         sep_s = _cpu_s(lambda: _separation_only(path, cfg, prep), 1)
         passages = _check_times(path, cfg, serial)
-        detect_s = _cpu_s(lambda: _detect(path))
+        detect_s = _cpu_s(lambda: _detect(path), CHECK_REPEAT)
+        end_to_end_s = _end_to_end_s(path, cfg, serial, Path(tmp))
         subset = range(n_sleepers // 2 - BASELINE_SLEEPERS // 2,
                        n_sleepers // 2 + BASELINE_SLEEPERS // 2)
         base_s = _cpu_s(lambda: _baseline(path, cfg, prep, subset), 1)
@@ -159,17 +172,46 @@ def run(quick: bool = False) -> list[BenchRow]:
         notes=f"{100 * sep_s / results['paper']:.0f} % of the paper-weighting pipeline time; "
               f"60 s of recording in {60 * sep_s / duration_s:.1f} s",
         extra={"seconds_per_60s": 60 * sep_s / duration_s}))
+    rows.append(_end_to_end_row(n_sleepers, duration_s, end_to_end_s, results["adaptive"]))
     rows += _passage_rows(n_sleepers, n_samples, passages, detect_s)
     return rows
 
 
+def _end_to_end_s(path: Path, cfg, serial, folder: Path) -> float:
+    """Best CPU time of the process (all threads) of ``railldv process``'s work in-process,
+    into a new output folder each run (a rerun into the same one would be skipped)."""
+    from railldv.workflows import process_recordings
+
+    best = float("inf")
+    for run in range(E2E_REPEAT):
+        out = folder / f"process-{run}"
+        start = time.process_time()
+        process_recordings([path], cfg, out_dir=out, execution=serial)
+        best = min(best, time.process_time() - start)
+    return best
+
+
+def _end_to_end_row(n_sleepers: int, duration_s: float, seconds: float,
+                    pipeline_s: float) -> BenchRow:
+    return BenchRow(
+        suite="recordings", name="railldv process end to end (default)",
+        throughput=n_sleepers / seconds, unit="sleepers/s",
+        baseline=n_sleepers / pipeline_s, baseline_name="the pipeline alone (adaptive)",
+        seconds=seconds,
+        notes=f"{duration_s / seconds:.1f}x real time (CPU time of the process); "
+              f"{seconds - pipeline_s:.1f} s beyond the pipeline (passage features, figures, "
+              f"report, files, database); 60 s of recording in {60 * seconds / duration_s:.1f} s",
+        extra={"realtime_factor": duration_s / seconds, "seconds_per_60s":
+               60 * seconds / duration_s, "beyond_pipeline_s": seconds - pipeline_s})
+
+
 def _check_times(path: Path, cfg, serial) -> dict[str, float]:
-    """Best CPU time of :data:`REPEAT` interleaved runs each: without the check, with it,
-    camera-free [s]."""
+    """Best CPU time of :data:`CHECK_REPEAT` interleaved runs each: without the check, with
+    it, camera-free [s]."""
     from railldv.processing.pipeline import process_recording
 
     runs: dict[str, list[float]] = {"no check": [], "check": [], "camera-free": []}
-    for _ in range(REPEAT):  # interleaved, so a burst of machine load hits all three alike
+    for _ in range(CHECK_REPEAT):  # interleaved: a burst of machine load hits all three alike
         for name, opts in (("no check", {"passage_check": False}), ("check", {}),
                            ("camera-free", {"sleeper_source": "ldv"})):
             start = time.thread_time()
@@ -196,8 +238,9 @@ def _passage_rows(n_sleepers: int, n_samples: int, passages: dict[str, float],
                  throughput=n_sleepers / with_check_s, unit="sleepers/s",
                  baseline=n_sleepers / plain, baseline_name="pipeline without the check",
                  seconds=with_check_s,
-                 notes=f"the check adds {added:.1f} % (goal < 10 %); detection alone "
-                       f"{detect_s:.2f} s = {100 * detect_s / plain:.1f} % of the pipeline, "
+                 notes=f"the check adds {added:.1f} % (goal < 10 %; best of "
+                       f"{CHECK_REPEAT} interleaved); detection alone {detect_s:.2f} s = "
+                       f"{100 * detect_s / plain:.1f} % of the pipeline, "
                        f"{n_samples / detect_s / 1e6:.1f} M LDV samples/s",
                  extra={"without_check_s": plain, "detect_s": detect_s,
                         "detect_share_percent": 100 * detect_s / plain}),

@@ -37,7 +37,9 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from scipy.signal import butter, firwin, resample_poly, sosfilt, sosfilt_zi, sosfreqz
+from scipy.signal import butter, firwin, resample_poly, sosfilt_zi, sosfreqz
+
+from railldv.processing.level_kernels import zero_phase_filter
 
 #: Order of the Butterworth band-passes (forwards and backwards: twice this, zero phase).
 BAND_ORDER = 4
@@ -80,12 +82,10 @@ def _edge(sos: np.ndarray) -> int:
 def zero_phase(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``scipy.signal.sosfiltfilt(sos, x)`` (odd extension of 3 (2 n_sections + 1)
     samples, steady-state start), with its start state ``zi = sosfilt_zi(sos)`` computed
-    once per band rather than at every sleeper."""
-    edge = _edge(sos)
-    ext = np.concatenate([2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2:-(edge + 2):-1]])
-    y = sosfilt(sos, ext, zi=zi * ext[0])[0][::-1]
-    y = sosfilt(sos, y, zi=zi * y[0])[0][::-1]
-    return y[edge:-edge]
+    once per band rather than at every sleeper; the filtering itself is
+    :func:`~railldv.processing.level_kernels.zero_phase_filter` (scipy's recursion, the
+    same to the last bit, without ``sosfilt``'s per-call checks)."""
+    return zero_phase_filter(sos, zi, np.ascontiguousarray(x, float), _edge(sos))
 
 
 def equivalent_bandwidth_hz(sos: np.ndarray, fs_hz: float) -> float:
@@ -135,6 +135,7 @@ def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
     fir = decimation_filter(q) if q > 1 else None
     starts = [sosfilt_zi(sections) for sections in sos]
     width_hz = [equivalent_bandwidth_hz(sections, fs_hz / q) for sections in sos]
+    edge = [_edge(sections) for sections in sos]
     on = np.full((len(centre_times_s), edges.size - 1), np.nan)
     off = on.copy()
     total = int(signal.shape[0])
@@ -158,10 +159,11 @@ def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
         # the windows' samples on the decimated grid (the first at or after each start)
         on_at = slice(-(-(a - lo) // q), -(-(b - lo) // q))
         ballast_at = np.r_[-(-(pa - lo) // q):on_at.start, on_at.stop:-(-(pb - lo) // q)]
-        if x.size <= max(_edge(sections) for sections in sos):
+        if x.size <= max(edge):
             continue  # shorter than the filters' edge (an LDV far below 10x the band)
+        x = np.ascontiguousarray(x)
         for k, sections in enumerate(sos):
-            y2 = zero_phase(sections, starts[k], x) ** 2
+            y2 = zero_phase_filter(sections, starts[k], x, edge[k]) ** 2
             with np.errstate(divide="ignore", invalid="ignore"):
                 on[i, k] = 10.0 * np.log10(np.mean(y2[on_at]) / width_hz[k])
                 off[i, k] = 10.0 * np.log10(np.mean(y2[ballast_at]) / width_hz[k])
