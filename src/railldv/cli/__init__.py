@@ -102,13 +102,15 @@ def main(argv: list[str] | None = None) -> None:
     import warnings
 
     from railldv.cli._common import err_console, styled
-    from railldv.dynamics.convergence import ConvergenceWarning
 
     plain = warnings.showwarning
 
     def one_line(message, category, filename, lineno, file=None, line=None):
-        # the model's own advice is one line, not Python's file:line form
-        if issubclass(category, ConvergenceWarning):
+        # the model's own advice is one line, not Python's file:line form; looked up only
+        # once the model is loaded (importing railldv.dynamics costs seconds of numba
+        # set-up, which ``railldv process`` never needs)
+        convergence = sys.modules.get("railldv.dynamics.convergence")
+        if convergence is not None and issubclass(category, convergence.ConvergenceWarning):
             err_console.print(styled("warning:", "bold yellow", message), highlight=False,
                               soft_wrap=True)
         else:
