@@ -53,10 +53,12 @@ def _details(result: Any, problems: list[str]) -> list[dict[str, Any]]:
 
 
 def write_figures(result: Any, folder: Path, problems: list[str]) -> dict[str, Path]:
-    """The PNG figures of ``result`` in ``folder``, cropped tight as they always were (what
-    could not be drawn goes to ``problems``)."""
-    def save(fig, name: str) -> Path:
-        return save_figure(fig, folder / name, tight=True)
+    """The PNG figures of ``result`` in ``folder`` (what could not be drawn goes to
+    ``problems``). Figures laid out by ``tight_layout`` are saved at their own size; only
+    the speed-spectrum figure, whose colour bar spans two axes, is cropped tight (a crop
+    draws the figure twice)."""
+    def save(fig, name: str, tight: bool = False) -> Path:
+        return save_figure(fig, folder / name, tight=tight)
 
     sep = result.config.separation
     paths = {
@@ -64,7 +66,7 @@ def write_figures(result: Any, folder: Path, problems: list[str]) -> dict[str, P
             result.sleepers, result.spectra, result.spectrum_freq_hz, sep.f_low_hz,
             sep.f_high_hz,
             title=f"{result.recording_id}: speed and spectrum of x1 per sleeper (cf. Fig. 9c-d)"),
-            "speed_spectrum.png"),
+            "speed_spectrum.png", tight=True),
         "speed_boxplots": save(figures.plot_speed_boxplots(
             result.sleepers, result.options.speed_bin_kmh), "speed_boxplots.png"),
         "along_line": save(figures.plot_along_line(

@@ -18,6 +18,7 @@ Each returns a Figure and draws into caller's axes when given ``axes``;
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,6 +27,7 @@ import pandas as pd
 from railldv.processing.combine import MAX_STRIP_COLUMNS, strip_edges
 from railldv.processing.summary import in_statistics
 from railldv.viz._axes import panels
+from railldv.viz._envelope import pixel_envelope
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -132,9 +134,10 @@ def plot_speed_spectrum(sleepers: pd.DataFrame, spectra: np.ndarray, freq_hz: np
 
 
 def _spectrum(x: np.ndarray, fs_hz: float, f_max_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """Amplitude spectrum [same unit as x], zero-padded 8x: a smooth curve through the DFT."""
+    """Amplitude spectrum [same unit as x], zero-padded at least 8x (to a power of two: an
+    8x length with a large prime factor took a slow FFT): a smooth curve through the DFT."""
     finite = np.where(np.isfinite(x), x, 0.0)
-    n_fft = 8 * len(x)
+    n_fft = 1 << max(3, math.ceil(math.log2(8 * max(len(x), 1))))
     spec = np.abs(np.fft.rfft(finite - finite.mean(), n_fft)) * 2 / max(len(x), 1)
     freq = np.fft.rfftfreq(n_fft, 1 / fs_hz)
     keep = (freq > 0) & (freq <= f_max_hz)
@@ -155,9 +158,11 @@ def plot_sleeper_details(details: list[dict[str, Any]], *, axes: Any = None) -> 
     the noise. Each entry of ``details`` has ``sleeper``, ``speed_kmh``, ``time_s`` and a
     ``separation`` (:class:`railldv.separation.Separation`). ``axes``: len(details) x 3
     axes (raw and noise, imputed and vibration, spectra per sleeper) instead of a new
-    12 in wide figure.
+    12 in wide figure. A segment longer than the figure is wide in pixels is drawn as its
+    envelope per pixel column (:func:`~railldv.viz._envelope.pixel_envelope`).
     """
     grid = panels(axes, len(details), 3, figsize=(12, 3.4 * len(details)), dpi=DPI)
+    columns = math.ceil(grid.fig.bbox.width)  # no panel is wider than the figure
     for row, item in zip(grid.axes, details, strict=True):
         sep, t = item["separation"], item["time_s"]
         peak = 0.0
@@ -165,7 +170,8 @@ def plot_sleeper_details(details: list[dict[str, Any]], *, axes: Any = None) -> 
             x = np.asarray(getattr(sep, name), float)
             # raw wide underneath, noise thin on top: where they differ the grey shows
             width = {"raw": 1.8, "noise": 0.6, "imputed": 0.7, "vibration": 1.2}[name]
-            row[panel].plot((t - t[0]) * 1e3, x * 1e3, lw=width, color=colour, label=label,
+            row[panel].plot(*pixel_envelope((t - t[0]) * 1e3, x * 1e3, columns), lw=width,
+                            color=colour, label=label,
                             zorder=3 if name in ("vibration", "noise") else 2)
             freq, spec = _spectrum(x, sep.fs_hz, 2.5 * sep.params.f_high_hz)
             row[2].semilogy(freq, spec * 1e3, lw=1.1 if name == "vibration" else 0.8,
