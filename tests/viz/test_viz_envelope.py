@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -11,7 +13,7 @@ from railldv.viz._envelope import pixel_envelope
 
 def _runs(n: int, columns: int) -> list[slice]:
     edges = np.linspace(0, n, columns + 1).astype(int)
-    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    return [slice(a, b) for a, b in itertools.pairwise(edges)]
 
 
 @settings(max_examples=60, deadline=None)
@@ -39,5 +41,5 @@ def test_each_column_keeps_its_ends_and_extremes_in_order(n, columns, seed, leve
 def test_a_series_with_nan_is_drawn_whole():
     y = np.sin(np.arange(1000.0))
     y[500] = np.nan
-    x, out = pixel_envelope(np.arange(1000.0), y, 10)
+    _, out = pixel_envelope(np.arange(1000.0), y, 10)
     assert out.size == 1000
