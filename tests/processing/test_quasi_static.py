@@ -85,3 +85,10 @@ def test_windows_outside_the_record_or_without_speed_are_nan():
     got = sleeper_mean_velocity(x, FS, 0.0, centres, speeds, WIDTH)
     assert np.isnan(got[[0, 1, 3]]).all()
     np.testing.assert_allclose(got[[2, 4]], 1.0)
+
+
+@pytest.mark.parametrize("columns", [1, 2, 3, 7, 8, 11])
+def test_row_means_are_numpys_to_the_last_bit(columns):
+    x = generator(8, "rows").standard_normal((4000, columns))
+    x *= 10.0 ** generator(9, "rows").uniform(-3, 3, x.shape)
+    np.testing.assert_array_equal(quasi_static._row_means(x), x.mean(axis=1))

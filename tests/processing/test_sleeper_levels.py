@@ -82,3 +82,22 @@ def test_zero_phase_is_scipys_sosfiltfilt():
     for sos in band_filters(FS, EDGES):
         np.testing.assert_allclose(zero_phase(sos, sosfilt_zi(sos), x), sosfiltfilt(sos, x),
                                    rtol=0, atol=1e-12 * np.abs(x).max())
+
+
+def test_zero_phase_kernel_is_scipys_sosfilt_to_the_last_bit():
+    """The numba recursion against scipy's own two sosfilt passes over the odd extension
+    (the form zero_phase had before the kernel): every value identical, not just close."""
+    from scipy.signal import sosfilt, sosfilt_zi
+
+    from railldv.processing.level_kernels import zero_phase_filter
+    from railldv.processing.sleeper_levels import _edge
+
+    rng = generator(6, "bits")
+    for sos in band_filters(FS / 7, EDGES):
+        zi, edge = sosfilt_zi(sos), _edge(sos)
+        for n in (edge + 1, 257, 3000):
+            x = rng.standard_normal(n).cumsum() * 1e-3 + 0.01
+            ext = np.concatenate([2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2:-(edge + 2):-1]])
+            y = sosfilt(sos, ext, zi=zi * ext[0])[0][::-1]
+            y = sosfilt(sos, y, zi=zi * y[0])[0][::-1]
+            np.testing.assert_array_equal(zero_phase_filter(sos, zi, x, edge), y[edge:-edge])

@@ -235,8 +235,10 @@ class _PassageLevels:
 def _passage_levels(rec: Any, body_correction: bool, centres: np.ndarray,
                     speeds: np.ndarray, edges: np.ndarray) -> _PassageLevels:
     """The pitch spectra, the on-sleeper and ballast levels and the quasi-static velocity,
-    each channel's file held open for all its per-sleeper reads (:func:`held_open`)."""
+    each channel's file held open for all its per-sleeper reads (:func:`held_open`) and
+    read in large blocks (:class:`~railldv.io.block_cache.BlockCache`)."""
     from railldv.io import held_open
+    from railldv.io.block_cache import BlockCache
     from railldv.processing.quasi_static import body_velocity, sleeper_mean_velocity
     from railldv.processing.sleeper_levels import window_levels
     from railldv.processing.transfer import sleeper_transfer
@@ -245,8 +247,8 @@ def _passage_levels(rec: Any, body_correction: bool, centres: np.ndarray,
     body = rec.body_acceleration if body_correction else None
     geometry = (rec.track.sleeper_width_m, rec.track.sleeper_spacing_m, edges)
     with contextlib.ExitStack() as stack:
-        x = stack.enter_context(held_open(ldv.data))
-        f = None if force is None else stack.enter_context(held_open(force.data))
+        x = BlockCache(stack.enter_context(held_open(ldv.data)))
+        f = None if force is None else BlockCache(stack.enter_context(held_open(force.data)))
         tf = sleeper_transfer(x, f, ldv.fs_hz, ldv.t0_s, centres, speeds,
                               rec.track.sleeper_spacing_m, edges)
         on, off = window_levels(x, ldv.fs_hz, ldv.t0_s, centres, speeds, *geometry)
