@@ -23,9 +23,11 @@ one BLAS thread):
   the pipeline with the default camera-free check beside the pipeline without
   it (goal: detection adds < 10 %), and the camera-free pipeline (sleepers
   from the LDV signal) beside the camera pipeline, best of :data:`CHECK_REPEAT`
-  interleaved runs each (the added share is a difference of two pipeline times, so
-  the detection alone, best of :data:`CHECK_REPEAT`, is printed beside it: it is the
-  check's direct cost);
+  interleaved runs each. The difference of the two pipeline times is a difference of two
+  4-5 s timings, too noisy on a shared machine for a 10 % goal, so the check's cost is
+  also timed directly, as the preparation of the recording (centres, the detection,
+  the fusion, the plan) with the check less without it, while both plans cut the same
+  samples (the row says if not), and the detection alone, best of :data:`CHECK_REPEAT`;
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
   velocity integrated by one FFT over the whole record, every segment
@@ -206,18 +208,30 @@ def _end_to_end_row(n_sleepers: int, duration_s: float, seconds: float,
 
 
 def _check_times(path: Path, cfg, serial) -> dict[str, float]:
-    """Best CPU time of :data:`CHECK_REPEAT` interleaved runs each: without the check, with
-    it, camera-free [s]."""
-    from railldv.processing.pipeline import process_recording
+    """Best CPU time of :data:`CHECK_REPEAT` interleaved runs each: the pipeline without the
+    check, with it, camera-free, and the preparation (centres, fusion, plan) without and
+    with it [s]; ``same_samples`` is 1.0 when both plans cut the same number of LDV samples
+    (then the separation's work is the same and the preparations' difference is the
+    check's whole cost)."""
+    from railldv.processing.options import resolve_options
+    from railldv.processing.pipeline import prepare_recording, process_recording
 
-    runs: dict[str, list[float]] = {"no check": [], "check": [], "camera-free": []}
-    for _ in range(CHECK_REPEAT):  # interleaved: a burst of machine load hits all three alike
+    runs: dict[str, list[float]] = {name: [] for name in (
+        "no check", "check", "camera-free", "prepare", "prepare with check")}
+    cut = {}
+    for _ in range(CHECK_REPEAT):  # interleaved: a burst of machine load hits all alike
         for name, opts in (("no check", {"passage_check": False}), ("check", {}),
                            ("camera-free", {"sleeper_source": "ldv"})):
             start = time.thread_time()
             process_recording(path, cfg, execution=serial, options=opts)
             runs[name].append(time.thread_time() - start)
-    return {name: min(times) for name, times in runs.items()}
+        for name, opts in (("prepare", {"passage_check": False}), ("prepare with check", {})):
+            start = time.thread_time()
+            plan = prepare_recording(path, cfg, resolve_options(opts)).plan
+            runs[name].append(time.thread_time() - start)
+            cut[name] = int(((plan.stop - plan.start) * plan.valid).sum())
+    best = {name: min(times) for name, times in runs.items()}
+    return {**best, "same_samples": float(cut["prepare"] == cut["prepare with check"])}
 
 
 def _detect(path: Path) -> None:
@@ -233,17 +247,25 @@ def _passage_rows(n_sleepers: int, n_samples: int, passages: dict[str, float],
                   detect_s: float) -> list[BenchRow]:
     plain, with_check_s = passages["no check"], passages["check"]
     added = 100 * (with_check_s - plain) / plain
+    direct_s = passages["prepare with check"] - passages["prepare"]
+    same = ("the same LDV samples cut with and without it" if passages["same_samples"]
+            else "NOT the same samples cut with and without it (the difference understates)")
     return [
         BenchRow(suite="recordings", name="pipeline with the camera-free check (default)",
                  throughput=n_sleepers / with_check_s, unit="sleepers/s",
                  baseline=n_sleepers / plain, baseline_name="pipeline without the check",
                  seconds=with_check_s,
-                 notes=f"the check adds {added:.1f} % (goal < 10 %; best of "
-                       f"{CHECK_REPEAT} interleaved); detection alone {detect_s:.2f} s = "
-                       f"{100 * detect_s / plain:.1f} % of the pipeline, "
+                 notes=f"the check costs {direct_s:.2f} s = {100 * direct_s / plain:.1f} % "
+                       f"of the pipeline (goal < 10 %; preparing the recording with it "
+                       f"less without it, {same}); the two pipeline times differ by "
+                       f"{added:.1f} % (best of {CHECK_REPEAT} interleaved; a difference of "
+                       f"two {plain:.1f} s times on a shared machine); detection alone "
+                       f"{detect_s:.2f} s = {100 * detect_s / plain:.1f} %, "
                        f"{n_samples / detect_s / 1e6:.1f} M LDV samples/s",
                  extra={"without_check_s": plain, "detect_s": detect_s,
-                        "detect_share_percent": 100 * detect_s / plain}),
+                        "detect_share_percent": 100 * detect_s / plain,
+                        "check_s": direct_s, "check_share_percent": 100 * direct_s / plain,
+                        "pipeline_difference_percent": added}),
         BenchRow(suite="recordings", name="pipeline, camera-free (sleepers from the LDV)",
                  throughput=n_sleepers / passages["camera-free"], unit="sleepers/s",
                  baseline=n_sleepers / plain, baseline_name="camera pipeline without the check",

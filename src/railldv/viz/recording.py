@@ -13,7 +13,8 @@
 - :func:`plot_synthetic_truth`: a synthetic recording's ground truth at a glance.
 
 Each returns a Figure and draws into caller's axes when given ``axes``;
-``railldv process`` saves them with :func:`railldv.viz.save_figure`, cropped tight.
+``railldv process`` saves them with :func:`railldv.viz.save_figure` (the speed-spectrum figure
+cropped tight, the others, laid out by ``tight_layout``, at their own size).
 """
 
 from __future__ import annotations
