@@ -26,8 +26,9 @@ one BLAS thread):
   interleaved runs each. The difference of the two pipeline times is a difference of two
   4-5 s timings, too noisy on a shared machine for a 10 % goal, so the check's cost is
   also timed directly, as the preparation of the recording (centres, the detection,
-  the fusion, the plan) with the check less without it, while both plans cut the same
-  samples (the row says if not), and the detection alone, best of :data:`CHECK_REPEAT`;
+  the fusion, the plan) with the check less without it (the row gives the difference in
+  the LDV samples the two plans cut), and the detection alone, best of
+  :data:`CHECK_REPEAT`;
 - baseline: the straightforward implementation timed on a subset of the
   sleepers: the whole LDV and body channels read into memory, the body
   velocity integrated by one FFT over the whole record, every segment
@@ -210,9 +211,9 @@ def _end_to_end_row(n_sleepers: int, duration_s: float, seconds: float,
 def _check_times(path: Path, cfg, serial) -> dict[str, float]:
     """Best CPU time of :data:`CHECK_REPEAT` interleaved runs each: the pipeline without the
     check, with it, camera-free, and the preparation (centres, fusion, plan) without and
-    with it [s]; ``same_samples`` is 1.0 when both plans cut the same number of LDV samples
-    (then the separation's work is the same and the preparations' difference is the
-    check's whole cost)."""
+    with it [s]; ``samples_ratio``: the LDV samples the plan cuts with the check over those
+    without it (near 1: the separation's work is the same, and the preparations'
+    difference is the check's whole cost)."""
     from railldv.processing.options import resolve_options
     from railldv.processing.pipeline import prepare_recording, process_recording
 
@@ -231,7 +232,7 @@ def _check_times(path: Path, cfg, serial) -> dict[str, float]:
             runs[name].append(time.thread_time() - start)
             cut[name] = int(((plan.stop - plan.start) * plan.valid).sum())
     best = {name: min(times) for name, times in runs.items()}
-    return {**best, "same_samples": float(cut["prepare"] == cut["prepare with check"])}
+    return {**best, "samples_ratio": cut["prepare with check"] / cut["prepare"]}
 
 
 def _detect(path: Path) -> None:
@@ -248,8 +249,9 @@ def _passage_rows(n_sleepers: int, n_samples: int, passages: dict[str, float],
     plain, with_check_s = passages["no check"], passages["check"]
     added = 100 * (with_check_s - plain) / plain
     direct_s = passages["prepare with check"] - passages["prepare"]
-    same = ("the same LDV samples cut with and without it" if passages["same_samples"]
-            else "NOT the same samples cut with and without it (the difference understates)")
+    more = 100 * (passages["samples_ratio"] - 1)
+    work = ("the separation's work is the same" if abs(more) < 0.1 else
+            "the separation's work differs, which this leaves out")
     return [
         BenchRow(suite="recordings", name="pipeline with the camera-free check (default)",
                  throughput=n_sleepers / with_check_s, unit="sleepers/s",
@@ -257,7 +259,8 @@ def _passage_rows(n_sleepers: int, n_samples: int, passages: dict[str, float],
                  seconds=with_check_s,
                  notes=f"the check costs {direct_s:.2f} s = {100 * direct_s / plain:.1f} % "
                        f"of the pipeline (goal < 10 %; preparing the recording with it "
-                       f"less without it, {same}); the two pipeline times differ by "
+                       f"less without it; its plan cuts {more:+.3f} % LDV samples: {work}); "
+                       f"the two pipeline times differ by "
                        f"{added:.1f} % (best of {CHECK_REPEAT} interleaved; a difference of "
                        f"two {plain:.1f} s times on a shared machine); detection alone "
                        f"{detect_s:.2f} s = {100 * detect_s / plain:.1f} %, "
