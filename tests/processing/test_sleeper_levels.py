@@ -101,3 +101,14 @@ def test_zero_phase_kernel_is_scipys_sosfilt_to_the_last_bit():
             y = sosfilt(sos, ext, zi=zi * ext[0])[0][::-1]
             y = sosfilt(sos, y, zi=zi * y[0])[0][::-1]
             np.testing.assert_array_equal(zero_phase_filter(sos, zi, x, edge), y[edge:-edge])
+
+
+def test_zero_phase_kernel_refuses_a_signal_no_longer_than_its_edge():
+    from scipy.signal import sosfilt_zi
+
+    from railldv.processing.level_kernels import zero_phase_filter
+    from railldv.processing.sleeper_levels import _edge
+
+    sos = band_filters(FS, EDGES)[0]
+    with pytest.raises(ValueError, match="longer than the edge"):
+        zero_phase_filter(sos, sosfilt_zi(sos), np.ones(_edge(sos)), _edge(sos))

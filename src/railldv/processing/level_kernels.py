@@ -33,8 +33,11 @@ def _sosfilt_in_place(sos, x, zi):
 def zero_phase_filter(sos, zi, x, edge):
     """``sosfiltfilt`` as :func:`railldv.processing.sleeper_levels.zero_phase` computes it:
     odd extension of ``edge`` samples, forwards from ``zi * ext[0]``, backwards from
-    ``zi * y[0]`` of the reversed output."""
+    ``zi * y[0]`` of the reversed output. ``x`` needs more than ``edge`` samples (as
+    sosfiltfilt's padding does)."""
     n = x.size
+    if n <= edge:
+        raise ValueError("zero_phase_filter: the signal must be longer than the edge")
     ext = np.empty(n + 2 * edge)
     for i in range(edge):
         ext[i] = 2 * x[0] - x[edge - i]
