@@ -24,7 +24,13 @@ three estimates of it: the despiked x1, the paper's Step 2 x1 and a running medi
 segment (:func:`_adapted_window`). Each of the three fails on a different noise (the
 despiking on dense near-Gaussian noise, the paper's fixed P % on spikes wider than a
 Haar pair, the running median on dense narrow spikes), and the median follows the two
-that agree; a median of three lies between any two of them.
+that agree; a median of three lies between any two of them. At high speed (the adapted
+window stayed at half a period) and where the smoother replaced at most
+:data:`FIVE_VOTE_SHARE` of the measured samples, a running median of x0 over 15 samples
+(:func:`five_vote_window`) and a Hampel identifier of x0 (+-3 samples) vote too, a
+median of five: the oracle's best window there is 5-15 samples (measured,
+docs/separation.md); dense spikes (a larger share) keep the median of three, which a
+short window would follow.
 
 Gate. The despiking (and that median of three) only runs when the first residual is
 heavy-tailed, excess kurtosis above ``min_kurtosis`` (a Gaussian residual has 0): on
@@ -225,9 +231,61 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
     if not ran:
         return x1, finite.copy(), False
     window = _adapted_window(sosfiltfilt_odd(sos, zi, current, padlen), windows, WINDOW_LOSS)
-    current = _median_of_three(current, x1, running_median(_filled(x0, current), window),
-                               finite)
+    filled = _filled(x0, current)
+    long_median = running_median(filled, window)
+    if window == windows[0] and _replaced_share(kept, finite) <= FIVE_VOTE_SHARE:
+        current = _median_of_five(current, x1, long_median,
+                                  running_median(filled, _five_vote_window(windows[0])),
+                                  hampel(filled, hampel_half_window, 3.0), finite)
+    else:
+        current = _median_of_three(current, x1, long_median, finite)
     return current, kept, True
+
+
+#: The median of five votes only where the smoother replaced at most this share of the
+#: measured samples (chosen on the tuning seeds: 0.10-0.14 a plateau; dense spikes, where
+#: a short window follows the spikes, replace 0.09-0.24, most above 0.13).
+FIVE_VOTE_SHARE = 0.12
+
+
+def five_vote_window(half_period_window: int) -> int:
+    """Odd length of the median of five's short running median: 0.6 of the half-period
+    window's half-width on each side (15 samples for 25)."""
+    return 2 * ((half_period_window // 2) * 3 // 5) + 1
+
+
+_five_vote_window = njit(cache=True)(five_vote_window)
+
+
+@njit(cache=True)
+def _replaced_share(kept, finite):
+    """Share of the measured samples the smoother did not keep."""
+    n_finite = 0
+    n_kept = 0
+    for i in range(kept.shape[0]):
+        n_finite += finite[i]
+        n_kept += kept[i]
+    return 1.0 - n_kept / n_finite if n_finite else 0.0
+
+
+@njit(cache=True)
+def _median_of_five(fit, x1, long_median, short_median, hampel_x0, finite):
+    """Per-sample median of five arrays where ``finite``, ``fit`` elsewhere."""
+    out = fit.copy()
+    v = np.empty(5)
+    for i in range(fit.shape[0]):
+        if finite[i]:
+            v[0], v[1], v[2], v[3], v[4] = (fit[i], x1[i], long_median[i], short_median[i],
+                                            hampel_x0[i])
+            for j in range(1, 5):  # insertion sort of five values
+                t = v[j]
+                m = j - 1
+                while m >= 0 and v[m] > t:
+                    v[m + 1] = v[m]
+                    m -= 1
+                v[m + 1] = t
+            out[i] = v[2]
+    return out
 
 
 @njit(cache=True)
