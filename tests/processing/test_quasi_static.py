@@ -88,7 +88,9 @@ def test_windows_outside_the_record_or_without_speed_are_nan():
 
 
 @pytest.mark.parametrize("columns", [1, 2, 3, 7, 8, 11])
-def test_row_means_are_numpys_to_the_last_bit(columns):
+def test_block_means_of_several_sensors_are_numpys_to_the_last_bit(columns):
     x = generator(8, "rows").standard_normal((4000, columns))
     x *= 10.0 ** generator(9, "rows").uniform(-3, 3, x.shape)
-    np.testing.assert_array_equal(quasi_static._row_means(x), x.mean(axis=1))
+    x[:10] = -0.0  # numpy's row mean of -0.0 is +0.0
+    expect = x.mean(axis=1).reshape(-1, 10).mean(axis=1)
+    np.testing.assert_array_equal(block_means(x, 10).view(np.uint64), expect.view(np.uint64))

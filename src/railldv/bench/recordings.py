@@ -189,8 +189,13 @@ def _end_to_end_s(path: Path, cfg, serial, folder: Path) -> float:
     for run in range(E2E_REPEAT):
         out = folder / f"process-{run}"
         start = time.process_time()
-        process_recordings([path], cfg, out_dir=out, execution=serial)
+        outcomes = process_recordings([path], cfg, out_dir=out, execution=serial)
         best = min(best, time.process_time() - start)
+        # a batch records a failed file and goes on: a failure must not be timed as a run
+        failed = [o for o in outcomes if o.status != "processed"]
+        if failed:
+            raise RuntimeError(f"end-to-end bench run {run}: {failed[0].path.name} "
+                               f"{failed[0].status}: {failed[0].message}")
     return best
 
 
@@ -202,8 +207,9 @@ def _end_to_end_row(n_sleepers: int, duration_s: float, seconds: float,
         baseline=n_sleepers / pipeline_s, baseline_name="the pipeline alone (adaptive)",
         seconds=seconds,
         notes=f"{duration_s / seconds:.1f}x real time (CPU time of the process); "
-              f"{seconds - pipeline_s:.1f} s beyond the pipeline (passage features, figures, "
-              f"report, files, database); 60 s of recording in {60 * seconds / duration_s:.1f} s",
+              f"{seconds - pipeline_s:.1f} s beyond the pipeline's thread time (passage "
+              f"features, figures, report, files, database, and any other thread's CPU); "
+              f"60 s of recording in {60 * seconds / duration_s:.1f} s",
         extra={"realtime_factor": duration_s / seconds, "seconds_per_60s":
                60 * seconds / duration_s, "beyond_pipeline_s": seconds - pipeline_s})
 

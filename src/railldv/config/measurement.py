@@ -91,8 +91,8 @@ class SeparationParams(_Section):
     )
     method: Literal["robust", "paper"] = Field(
         "robust", description="robust: Steps 1-2, then a spike-mixture state-space "
-        "smoother and a median of three (docs/separation.md); paper: Steps 1-3 of "
-        "Section 3.1 exactly"
+        "smoother and a median of three (of five at high speed with sparse spikes; "
+        "docs/separation.md); paper: Steps 1-3 of Section 3.1 exactly"
     )
     robust_threshold: float = Field(
         3.0, gt=0, le=100,

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from railldv.processing.integrate import integrate_acceleration
+from railldv.processing.integrate import column_mean, integrate_acceleration
 from railldv.processing.sleeper_levels import track_window
 
 #: High-pass of the body integration [Hz]: below the simulated body's 11 Hz and far below
@@ -50,21 +50,9 @@ def block_means(signal: np.ndarray, block: int) -> np.ndarray:
         hi = min(lo + step, n_blocks * block)
         rows = np.asarray(signal[lo:hi], float)
         if rows.ndim == 2:
-            rows = _row_means(rows)
+            rows = column_mean(rows)  # numpy's row mean to the bit, 4x faster
         out[lo // block: hi // block] = rows.reshape(-1, block).mean(axis=1)
     return out
-
-
-def _row_means(rows: np.ndarray) -> np.ndarray:
-    """``rows.mean(axis=1)``: for fewer than 8 columns numpy sums a row left to right, so
-    adding whole columns in that order gives the same values, 4x faster than the strided
-    reduction over a row of 2-3 sensors."""
-    if rows.shape[1] >= 8:  # numpy's pairwise summation takes over
-        return rows.mean(axis=1)
-    total = rows[:, 0].copy()
-    for j in range(1, rows.shape[1]):
-        total += rows[:, j]
-    return total / rows.shape[1]
 
 
 def body_velocity(acceleration: np.ndarray, fs_hz: float) -> tuple[np.ndarray, float]:
