@@ -85,12 +85,13 @@ def test_zero_phase_is_scipys_sosfiltfilt():
 
 
 def test_zero_phase_kernel_is_scipys_sosfilt_to_the_last_bit():
-    """The numba recursion against scipy's own two sosfilt passes over the odd extension
-    (the form zero_phase had before the kernel): every value identical, not just close."""
+    """The numba recursion (the separation's sosfiltfilt_odd) against scipy's own two
+    sosfilt passes over the odd extension (the form zero_phase had before the kernel):
+    every value identical, not just close."""
     from scipy.signal import sosfilt, sosfilt_zi
 
-    from railldv.processing.level_kernels import zero_phase_filter
     from railldv.processing.sleeper_levels import _edge
+    from railldv.separation.filters import sosfiltfilt_odd
 
     rng = generator(6, "bits")
     for sos in band_filters(FS / 7, EDGES):
@@ -100,15 +101,14 @@ def test_zero_phase_kernel_is_scipys_sosfilt_to_the_last_bit():
             ext = np.concatenate([2 * x[0] - x[edge:0:-1], x, 2 * x[-1] - x[-2:-(edge + 2):-1]])
             y = sosfilt(sos, ext, zi=zi * ext[0])[0][::-1]
             y = sosfilt(sos, y, zi=zi * y[0])[0][::-1]
-            np.testing.assert_array_equal(zero_phase_filter(sos, zi, x, edge), y[edge:-edge])
+            np.testing.assert_array_equal(sosfiltfilt_odd(sos, zi, x, edge), y[edge:-edge])
 
 
 def test_zero_phase_kernel_refuses_a_signal_no_longer_than_its_edge():
     from scipy.signal import sosfilt_zi
 
-    from railldv.processing.level_kernels import zero_phase_filter
-    from railldv.processing.sleeper_levels import _edge
+    from railldv.processing.sleeper_levels import _edge, zero_phase
 
     sos = band_filters(FS, EDGES)[0]
     with pytest.raises(ValueError, match="longer than the edge"):
-        zero_phase_filter(sos, sosfilt_zi(sos), np.ones(_edge(sos)), _edge(sos))
+        zero_phase(sos, sosfilt_zi(sos), np.ones(_edge(sos)))
