@@ -14,13 +14,14 @@ from typing import Any
 
 import numpy as np
 
+from railldv.io.hdf5 import _Sliced
 from railldv.recording import SAMPLE_CHUNK_ROWS
 
 #: Rows of a block: 16 storage chunks (4 MB of float32 per column).
 BLOCK_ROWS = 16 * SAMPLE_CHUNK_ROWS
 
 
-class BlockCache:
+class BlockCache(_Sliced):
     """``data`` (anything with ``shape`` that slices, e.g. an open dataset) read in
     blocks; a slice of consecutive rows shorter than a block is a copy out of the
     block holding it, anything else is read from ``data`` as it is."""
@@ -32,13 +33,6 @@ class BlockCache:
         self._rows = max(1, int(block_rows))
         self._first = 0
         self._block: np.ndarray | None = None
-
-    @property
-    def ndim(self) -> int:
-        return len(self.shape)
-
-    def __len__(self) -> int:
-        return self.shape[0]
 
     def __getitem__(self, key: Any) -> np.ndarray:
         if not (isinstance(key, slice) and key.step in (None, 1)):
