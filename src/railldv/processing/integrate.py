@@ -90,21 +90,28 @@ def integrate_acceleration(acceleration: np.ndarray, fs_hz: float, highpass_hz: 
     return sp_fft.irfft(spectrum, n_fft, axis=0)[:n]
 
 
+def _read_only_cache(design: Callable) -> Callable:
+    """``design`` kept for its last few arguments, its arrays made read-only (the cache is
+    shared: whoever holds a cached array must not be able to change it)."""
+    @lru_cache(maxsize=4)
+    def cached(*args):
+        out = design(*args)
+        for part in out if isinstance(out, tuple) else (out,):
+            if isinstance(part, np.ndarray):
+                part.setflags(write=False)
+        return out
+    return cached
+
+
+def _design_ramp(n: int) -> tuple[np.ndarray, float]:
+    t = np.arange(n, dtype=float)
+    t -= t.mean()
+    return t, float(t @ t)
+
+
 def _centred_ramp(n: int) -> tuple[np.ndarray, float]:
     """``t = 0 ... n - 1`` minus its mean, and ``t @ t`` (the detrend's regressor)."""
-    if n <= MAX_CACHED_FFT:
-        return _cached_ramp(n)
-    t = np.arange(n, dtype=float)
-    t -= t.mean()
-    return t, float(t @ t)
-
-
-@lru_cache(maxsize=4)
-def _cached_ramp(n: int) -> tuple[np.ndarray, float]:
-    t = np.arange(n, dtype=float)
-    t -= t.mean()
-    t.setflags(write=False)
-    return t, float(t @ t)
+    return _cached_ramp(n) if n <= MAX_CACHED_FFT else _design_ramp(n)
 
 
 def _integration_gain(n_fft: int, fs_hz: float, highpass_hz: float,
@@ -119,18 +126,15 @@ def _integration_gain(n_fft: int, fs_hz: float, highpass_hz: float,
     return _design_gain(n_fft, fs_hz, highpass_hz, order)
 
 
-@lru_cache(maxsize=4)
-def _cached_gain(n_fft: int, fs_hz: float, highpass_hz: float, order: int) -> np.ndarray:
-    gain = _design_gain(n_fft, fs_hz, highpass_hz, order)
-    gain.setflags(write=False)
-    return gain
-
-
 def _design_gain(n_fft: int, fs_hz: float, highpass_hz: float, order: int) -> np.ndarray:
     freq = sp_fft.rfftfreq(n_fft, 1.0 / fs_hz)
     gain = np.zeros(freq.shape, complex)
     gain[1:] = highpass_magnitude(freq[1:], highpass_hz, order) / (2j * np.pi * freq[1:])
     return gain
+
+
+_cached_ramp = _read_only_cache(_design_ramp)
+_cached_gain = _read_only_cache(_design_gain)
 
 
 def column_mean(a: np.ndarray) -> np.ndarray:
