@@ -113,9 +113,15 @@ def _detect(rec: Recording) -> tuple[SleeperPassages | None, str | None, float]:
 def _matched_confidence(centres: np.ndarray, speeds: np.ndarray,
                         found: SleeperPassages) -> np.ndarray:
     """Confidence of the LDV passage within a quarter pitch of each centre (else NaN)."""
-    nearest, distance_s = _nearest(found.centre_times_s, centres)
-    close = distance_s <= 0.25 * np.gradient(centres)
+    nearest, close = _quarter_pitch_match(found.centre_times_s, centres)
     return np.where(close, found.confidence[nearest], np.nan)
+
+
+def _quarter_pitch_match(found_s: np.ndarray, centres: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """The LDV passage nearest each centre, and whether it lies within a quarter pitch."""
+    nearest, distance_s = _nearest(found_s, centres)
+    return nearest, distance_s <= 0.25 * np.gradient(centres)
 
 
 def _nearest(t: np.ndarray, wanted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -199,9 +205,8 @@ def fused_with_passages(rec: Recording, sync: ClockSync, centres: np.ndarray,
     """
     _, camera_sigma = camera_time_sigma_s(rec, sync)
     ldv_sigma = camera_jitter_s(found.centre_times_s)
-    nearest, distance_s = _nearest(found.centre_times_s, centres)
-    usable = ((distance_s <= 0.25 * np.gradient(centres))
-              & ~sequence_outliers(found.centre_times_s, ldv_sigma)[nearest])
+    nearest, close = _quarter_pitch_match(found.centre_times_s, centres)
+    usable = close & ~sequence_outliers(found.centre_times_s, ldv_sigma)[nearest]
     ldv_times = np.where(usable, found.centre_times_s[nearest], np.nan)
     fused = fuse_centre_times(centres, camera_sigma, ldv_times, ldv_sigma,
                               with_neighbours=True)

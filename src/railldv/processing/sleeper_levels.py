@@ -79,14 +79,16 @@ def _edge(sos: np.ndarray) -> int:
                                            int((sos[:, 5] == 0).sum())))
 
 
-def zero_phase(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
+def zero_phase(sos: np.ndarray, zi: np.ndarray, x: np.ndarray,
+               edge: int | None = None) -> np.ndarray:
     """``scipy.signal.sosfiltfilt(sos, x)`` (odd extension of 3 (2 n_sections + 1)
     samples, steady-state start), with its start state ``zi = sosfilt_zi(sos)`` computed
     once per band rather than at every sleeper; the filtering itself is the separation's
     :func:`~railldv.separation.filters.sosfiltfilt_odd` (scipy's recursion, the same to the
     last bit, without ``sosfilt``'s per-call checks). ``x`` must be longer than the odd
-    extension, as sosfiltfilt's padding requires."""
-    edge = _edge(sos)
+    extension (``edge`` samples, :func:`_edge` of ``sos`` unless given), as sosfiltfilt's
+    padding requires."""
+    edge = _edge(sos) if edge is None else edge
     if np.size(x) <= edge:
         raise ValueError(f"zero_phase: the signal must be longer than the edge ({edge} "
                          "samples of odd extension)")
@@ -168,7 +170,7 @@ def window_levels(signal: np.ndarray, fs_hz: float, t0_s: float,
             continue  # shorter than the filters' edge (an LDV far below 10x the band)
         x = np.ascontiguousarray(x)
         for k, sections in enumerate(sos):
-            y2 = sosfiltfilt_odd(sections, starts[k], x, edge[k]) ** 2
+            y2 = zero_phase(sections, starts[k], x, edge[k]) ** 2
             with np.errstate(divide="ignore", invalid="ignore"):
                 on[i, k] = 10.0 * np.log10(np.mean(y2[on_at]) / width_hz[k])
                 off[i, k] = 10.0 * np.log10(np.mean(y2[ballast_at]) / width_hz[k])

@@ -15,7 +15,6 @@ from railldv.report.html import Report
 from railldv.results.store import store_condition
 from railldv.viz import save_figure
 from railldv.viz.condition import (
-    BAR_FEATURES,
     plot_condition_line,
     plot_flagged_features,
     score_threshold,
@@ -43,9 +42,9 @@ def write_condition(condition: Condition, out_dir: str | os.PathLike,
     threshold = score_threshold(condition.settings.false_flag_rate)
     line_png = save_figure(plot_condition_line(condition.table, threshold),
                            out / "condition_line.png")
-    shown = tuple(n for n in condition.scores.feature_names
-                  if n in BAR_FEATURES or n.startswith("shape_"))
-    features_png = save_figure(plot_flagged_features(condition.table, shown,
+    # the figure picks the bar and shape features from the scored ones itself
+    features_png = save_figure(plot_flagged_features(condition.table,
+                                                     tuple(condition.scores.feature_names),
                                                      neighbours=condition.settings.neighbours),
                                out / "flagged_features.png")
     paths.update({"line_figure": Path(line_png), "features_figure": Path(features_png)})

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from numba import njit
 
+#: 1 / Phi^-1(3/4): the MAD of a Gaussian times this is its sigma.
+MAD_TO_SIGMA = 1.4826
+
 
 @njit(cache=True)
 def _select(a, k):

@@ -34,11 +34,11 @@ from scipy import ndimage
 from railldv.config import SeparationParams
 from railldv.errors import InvalidParameterError
 from railldv.separation._inputs import prepare_one
+from railldv.separation._selection import MAD_TO_SIGMA
 from railldv.separation.filters import split_bands
 from railldv.separation.method import Separation, make_result
 
 MIN_LENGTH = 2
-_MAD_TO_SIGMA = 1.4826  # 1 / Phi^-1(3/4): MAD of a Gaussian times this is its sigma
 
 
 def _fill_nan(x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -116,7 +116,7 @@ def hampel_filter(x: Any, fs_hz: float, params: SeparationParams | Any = None, *
         padded = np.pad(x0, k, mode="reflect") if x0.shape[0] > k else np.pad(x0, k, "edge")
         windows = sliding_window_view(padded, 2 * k + 1)
         med = np.median(windows, axis=1)
-        mad = _MAD_TO_SIGMA * np.median(np.abs(windows - med[:, None]), axis=1)
+        mad = MAD_TO_SIGMA * np.median(np.abs(windows - med[:, None]), axis=1)
         outlier = np.abs(x0 - med) > n_sigmas * mad
         return np.where(outlier, med, x0), outlier
 

@@ -49,10 +49,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from railldv.separation._selection import MAD_TO_SIGMA
 from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd
 from railldv.separation.smoother import CUTOFF_RATIO, despiked, spline_lambda
 
-_MAD_TO_SIGMA = 1.4826
 #: Residuals below this (the segment is scaled to max |x0| = 1) are round-off: nothing to
 #: refine (a constant segment's low-pass differs from it by a few ulp).
 _ROUNDOFF = 1e-12
@@ -177,7 +177,7 @@ def hampel(x, half_window, n_sigmas):
             else:
                 mad = window[above] - med
                 above += 1
-        if abs(x[i] - med) > n_sigmas * 1.4826 * mad:
+        if abs(x[i] - med) > n_sigmas * MAD_TO_SIGMA * mad:
             out[i] = med
     return out
 

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from railldv.separation._selection import median_in_place
+from railldv.separation._selection import MAD_TO_SIGMA, median_in_place
 
 #: Bounds of the outlier share and of the outlier-to-inlier variance ratio: EM on a
 #: two-Gaussian mixture otherwise collapses one component (a share of 0, or s1 = s0).
@@ -116,7 +116,7 @@ def _mad(r, finite):
         if finite[i]:
             vals[m] = abs(r[i])
             m += 1
-    return 1.4826 * median_in_place(vals[:m]) if m else 0.0
+    return MAD_TO_SIGMA * median_in_place(vals[:m]) if m else 0.0
 
 
 @njit(cache=True, error_model="numpy")
