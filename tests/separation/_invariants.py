@@ -20,6 +20,30 @@ def _zero_phase(x, cutoff_hz, fs_hz, order, btype):
     return signal.sosfiltfilt(sos, x, padtype="odd", padlen=pad)
 
 
+def floor_subtracted(x1, fs_hz, f_low_hz, f_high_hz, alpha):
+    """Reference of the default's in-band noise-floor subtraction, written apart from
+    railldv.separation.spectral: the full complex FFT, the periodogram's 9-bin average by
+    convolution with edge repetition, the background as the median over (f_H, 2 f_H)
+    (not the Nyquist bin) / ln 2, gain max(0, 1 - alpha N / S) in [f_L, f_H)."""
+    n = x1.shape[0]
+    mean = np.mean(x1)
+    spec = np.fft.fft(x1 - mean)
+    freqs = np.abs(np.fft.fftfreq(n, 1.0 / fs_hz))
+    half = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    power = np.abs(spec[: half.shape[0]]) ** 2
+    band = (half > f_high_hz) & (half < min(2 * f_high_hz, fs_hz / 2))
+    if band.sum() < 8 or not alpha > 0:
+        return x1
+    floor = np.median(power[band]) / math.log(2)
+    if not floor > 0:
+        return x1
+    smooth = np.convolve(np.pad(power, 4, mode="edge"), np.ones(9) / 9, mode="valid")
+    gain_half = np.where((half >= f_high_hz) | (half < f_low_hz), 1.0,
+                         np.clip(1 - alpha * floor / np.maximum(smooth, 1e-300), 0, 1))
+    gain = np.interp(freqs, half, gain_half)  # the negative frequencies mirror the positive
+    return np.real(np.fft.ifft(gain * spec)) + mean
+
+
 def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
     """x0 = x1 + xi1, xi = xi1 + xi2, Step 3 = SciPy's zero-phase Butterworth on x1,
     NaN always labelled and unlabelled samples x0 exactly; for the paper's method also the
@@ -67,9 +91,20 @@ def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
         return
     x1 = sep.imputed / scale
     order = params.filter_order
-    low = _zero_phase(x1, params.f_high_hz, fs_hz, order, "lowpass")
-    if params.f_low_hz > 0:
-        low = _zero_phase(low, params.f_low_hz, fs_hz, order, "highpass")
     high = _zero_phase(x1, params.f_high_hz, fs_hz, order, "highpass")
-    np.testing.assert_allclose(sep.vibration / scale, low, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(sep.small_spikes / scale, high, rtol=0, atol=1e-9)
+    low_x1 = _zero_phase(x1, params.f_high_hz, fs_hz, order, "lowpass")
+    # the default subtracts the in-band noise floor from x1 (where its refinement ran:
+    # otherwise x1 itself), and counts what it removed, LP(x1) - LP(shrunk), in xi2
+    candidates = [x1]
+    if params.method == "robust":
+        candidates.append(floor_subtracted(x1, fs_hz, params.f_low_hz, params.f_high_hz,
+                                           params.robust_floor_subtraction))
+    errors = []
+    for shrunk in candidates:
+        low = _zero_phase(shrunk, params.f_high_hz, fs_hz, order, "lowpass")
+        small = high + low_x1 - low
+        if params.f_low_hz > 0:
+            low = _zero_phase(low, params.f_low_hz, fs_hz, order, "highpass")
+        errors.append(max(np.max(np.abs(sep.vibration / scale - low)),
+                          np.max(np.abs(sep.small_spikes / scale - small))))
+    assert min(errors) < 1e-9, errors

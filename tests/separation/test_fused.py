@@ -45,6 +45,9 @@ def _signals():
     yield "orders", vib + 0.2e-3 * rng.standard_t(3, 1500), SeparationParams(
         ar_order=6, diff_order=0, ma_order=0, spike_percent=10.0, robust_iterations=3)
     yield "d2", vib + 0.2e-3 * rng.standard_t(2, 1500), SeparationParams(diff_order=2, ma_order=2)
+    yield "floor", sum(sleeper_signal(1440, 4)), SeparationParams(robust_floor_subtraction=0.5)
+    yield "floor-band", sum(sleeper_signal(2000, 5)), SeparationParams(
+        robust_floor_subtraction=1.0, f_low_hz=80.0)
 
 
 @pytest.mark.parametrize("name, x, p", list(_signals()), ids=lambda v: v if isinstance(v, str)

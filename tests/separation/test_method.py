@@ -21,7 +21,7 @@ from railldv.separation.filters import zero_phase
 from railldv.separation.spikes import spike_count
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _invariants import assert_separation_invariants
+from _invariants import assert_separation_invariants, floor_subtracted
 from _separation_signals import FS_HZ, sleeper_signal
 
 PAPER = SeparationParams(method="paper")
@@ -75,7 +75,9 @@ def test_band_pass_residual_is_the_band_below_f_low():
     vib, noise = sleeper_signal(7200, 2, "low")
     params = load_config("vtrack-lab").separation  # f_L = 50 Hz, f_H = 1500 Hz
     sep = railldv.separate(vib + noise, FS_HZ, params)
-    below = zero_phase(zero_phase(sep.imputed, 1500.0, FS_HZ, 4, "lowpass"), 50.0, FS_HZ, 4,
+    shrunk = floor_subtracted(np.asarray(sep.imputed), FS_HZ, 50.0, 1500.0,
+                              params.robust_floor_subtraction)
+    below = zero_phase(zero_phase(shrunk, 1500.0, FS_HZ, 4, "lowpass"), 50.0, FS_HZ, 4,
                        "lowpass")
     assert np.max(np.abs(sep.residual - below)) < 1e-3 * np.std(vib + noise)
 

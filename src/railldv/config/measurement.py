@@ -107,6 +107,12 @@ class SeparationParams(_Section):
         6.0, ge=-2, description="the robust method refines only residuals of higher excess "
         "kurtosis (Gaussian: 0) [-]"
     )
+    robust_floor_subtraction: float = Field(
+        0.0, ge=0, le=1, description="alpha, the robust method's in-band noise-floor "
+        "subtraction: gain max(0, 1 - alpha N / S(f)) in [f_L, f_H), N the periodogram's "
+        "level over (f_H, 2 f_H); 0 (the default) turns it off; 0.5 measured in "
+        "docs/separation.md [-]"
+    )
 
     @model_validator(mode="after")
     def _band(self) -> SeparationParams:

@@ -1,4 +1,4 @@
-"""Steps 1-3 (and the default's refinement) of one segment in one numba call.
+"""Steps 1-2 (and the default's refinement) of one segment in one numba call.
 
 :func:`~railldv.separation.method.separate` on a 720-sample segment spent about a sixth
 of its time between its kernels (wrappers, checks, boxing a dozen arrays out of numba).
@@ -24,7 +24,7 @@ from numba import njit
 from railldv.separation import robust
 from railldv.separation._estimate import fit_arima
 from railldv.separation._kalman import impute_bidirectional
-from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd, sosfiltfilt_odd_two
+from railldv.separation.filters import step3_settings
 from railldv.separation.spikes import _label_complete
 
 _LARGEST = np.finfo(np.float64).max
@@ -73,36 +73,31 @@ def noise_parts(raw, imputed, small):
 
 
 @lru_cache(maxsize=64)
-def kernel_settings(p, fs_hz: float, n: int) -> tuple:
-    """The arguments of :func:`separate_kernel` after ``(x0, scale, n_labels)`` for
+def kernel_settings(p, fs_hz: float, n: int) -> tuple[tuple, tuple]:
+    """(the arguments of :func:`separate_kernel` after ``(x0, scale, n_labels)``, those of
+    :func:`~railldv.separation.filters.step3_kernel` after ``(x1, shrunk, shrink)``) for
     :class:`~railldv.config.SeparationParams` ``p`` (frozen, so hashable)."""
-    order = int(p.filter_order)
-    low, low_zi = butterworth(order, float(p.f_high_hz), float(fs_hz), "lowpass")
-    high, high_zi = butterworth(order, float(p.f_high_hz), float(fs_hz), "highpass")
-    band_low = p.f_low_hz > 0
-    if band_low:
-        cut, cut_zi = butterworth(order, float(p.f_low_hz), float(fs_hz), "highpass")
-        cut_pad = pad_length(n, p.f_low_hz, fs_hz)
-    else:  # unused
-        cut, cut_zi, cut_pad = low, low_zi, 0
-    return (p.ar_order, p.diff_order, p.ma_order, p.method == "robust", low, low_zi, high,
-            high_zi, pad_length(n, p.f_high_hz, fs_hz), float(p.robust_threshold),
-            int(p.robust_iterations), float(p.robust_min_kurtosis),
-            robust.candidate_windows(fs_hz, p.f_high_hz), *robust.short_windows(fs_hz, p.f_high_hz),
-            robust.spline_lambda(robust.CUTOFF_RATIO * p.f_high_hz, fs_hz),
-            band_low, cut, cut_zi, cut_pad)
+    step3 = step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order, n)
+    low, low_zi, pad = step3[0], step3[1], step3[4]
+    return ((p.ar_order, p.diff_order, p.ma_order, p.method == "robust", low, low_zi, pad,
+             float(p.robust_threshold), int(p.robust_iterations),
+             float(p.robust_min_kurtosis), robust.candidate_windows(fs_hz, p.f_high_hz),
+             *robust.short_windows(fs_hz, p.f_high_hz),
+             robust.spline_lambda(robust.CUTOFF_RATIO * p.f_high_hz, fs_hz)), step3)
 
 
 @njit(cache=True)
-def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, high_zi, pad,
-                    threshold, iterations, min_kurtosis, windows, short_window, hampel_half,
-                    spline_lam, band_low, cut, cut_zi, cut_pad):
-    """One segment without NaN, 1 <= n_labels <= N: (rows of :func:`scaled_parts`,
-    labelled, the models' coefficients (forward AR, MA, backward AR, MA), forward
-    (sigma2, mean, status), backward (sigma2, mean, status), samples left unpredicted).
+def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, threshold,
+                    iterations, min_kurtosis, windows, short_window, hampel_half, spline_lam):
+    """Steps 1-2 and the refinement of one segment without NaN, 1 <= n_labels <= N:
+    (scaled x1, labelled, the models' coefficients (forward AR, MA, backward AR, MA),
+    forward (sigma2, mean, status), backward (sigma2, mean, status), samples left
+    unpredicted, whether the refinement ran).
 
     The step-by-step path's kernels in its order: labels, ARIMA fits forwards and
-    backwards, the bidirectional imputation, the refinement (``refine``), Step 3."""
+    backwards, the bidirectional imputation, the refinement (``refine``). Step 3
+    (:func:`~railldv.separation.filters.step3_kernel`) follows the noise-floor
+    subtraction, which runs in numpy (its FFT)."""
     n = x0.shape[0]
     xs = x0 / scale
     labelled = _label_complete(xs, n_labels)
@@ -114,9 +109,8 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, h
     coefs = np.concatenate((phi_f, theta_f, phi_b, theta_b))
     forward = (s2_f, mean_f, st_f)
     backward = (s2_b, mean_b, st_b)
-    if n_lost:
-        return np.empty((5, 0)), labelled, coefs, forward, backward, n_lost
-    if refine:
+    ran = False
+    if refine and not n_lost:
         current, _, ran = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
                                                 iterations, min_kurtosis, windows,
                                                 short_window, hampel_half, spline_lam)
@@ -124,7 +118,4 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, high, h
             x1 = current
             for i in range(n):
                 labelled[i] = not (current[i] == xs[i])
-    x2, xi2 = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x1, pad)
-    if band_low:
-        x2 = sosfiltfilt_odd(cut, cut_zi, x2, cut_pad)
-    return scaled_parts(x0, x1, x2, xi2, labelled, scale), labelled, coefs, forward, backward, 0
+    return x1, labelled, coefs, forward, backward, n_lost, ran

@@ -206,13 +206,45 @@ def band_pass(x: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float,
     return out
 
 
-def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int):
-    """Step 3 on one segment: (x2 = band-pass [f_L, f_H] of x1, xi2 = high-pass at f_H)."""
-    # The low- and high-pass at f_H see the same input and padding: one pass for both.
+@njit(cache=True)
+def step3_kernel(x1, shrunk, shrink, low, low_zi, high, high_zi, pad, band_low, cut, cut_zi,
+                 cut_pad):
+    """(x2, xi2) of Step 3 on the scaled x1. With ``shrink``, x2 is the band-pass of
+    ``shrunk`` (x1 after :func:`~railldv.separation.spectral.subtract_noise_floor`, equal
+    to x1 above f_H) and xi2 = HP(x1) + LP(x1) - LP(shrunk): the high band plus the
+    in-band background removed, so x0 = x2 + xi1 + xi2 holds as without it (the filters
+    are linear)."""
+    x2, xi2 = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x1, pad)
+    if shrink:
+        low_shrunk = sosfiltfilt_odd(low, low_zi, shrunk, pad)
+        for i in range(x2.shape[0]):
+            xi2[i] += x2[i] - low_shrunk[i]
+        x2 = low_shrunk
+    if band_low:
+        x2 = sosfiltfilt_odd(cut, cut_zi, x2, cut_pad)
+    return x2, xi2
+
+
+def step3_settings(fs_hz: float, f_low_hz: float, f_high_hz: float, order: int, n: int):
+    """The filter arguments of :func:`step3_kernel` after ``(x1, shrunk, shrink)``."""
     low, low_zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
     high, high_zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "highpass")
-    x2, xi2 = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x1,
-                                  pad_length(x1.shape[0], f_high_hz, fs_hz))
-    if f_low_hz > 0:
-        x2 = zero_phase(x2, f_low_hz, fs_hz, order, "highpass")
-    return x2, xi2
+    band_low = f_low_hz > 0
+    if band_low:
+        cut, cut_zi = butterworth(int(order), float(f_low_hz), float(fs_hz), "highpass")
+        cut_pad = pad_length(n, f_low_hz, fs_hz)
+    else:  # unused
+        cut, cut_zi, cut_pad = low, low_zi, 0
+    return (low, low_zi, high, high_zi, pad_length(n, f_high_hz, fs_hz), band_low, cut,
+            cut_zi, cut_pad)
+
+
+def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int,
+                shrunk: np.ndarray | None = None):
+    """Step 3 on one segment: (x2 = band-pass [f_L, f_H] of x1, xi2 = high-pass at f_H);
+    with ``shrunk``, x2 from it and xi2 with the in-band part removed (:func:`step3_kernel`)."""
+    # The low- and high-pass at f_H see the same input and padding: one pass for both.
+    x1 = np.ascontiguousarray(x1, dtype=np.float64)
+    shrink = shrunk is not None
+    return step3_kernel(x1, np.ascontiguousarray(shrunk, dtype=np.float64) if shrink else x1,
+                        shrink, *step3_settings(fs_hz, f_low_hz, f_high_hz, order, x1.shape[0]))

@@ -36,7 +36,8 @@ from railldv.config import SeparationParams
 from railldv.errors import InputSignalError
 from railldv.separation import _fused, arima, robust
 from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params, scan_segment
-from railldv.separation.filters import split_bands
+from railldv.separation.filters import step3_kernel, step3_settings
+from railldv.separation.spectral import subtract_noise_floor
 from railldv.separation.spikes import label_spikes, spike_count
 
 
@@ -118,16 +119,31 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
 
 def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: float,
                     n_labels: int) -> Separation:
-    """:func:`_separate_stepwise` in one numba call (no NaN, the numba backend, P > 0)."""
-    parts, labelled, coefs, forward, backward, n_lost = _fused.separate_kernel(
-        x0, scale, n_labels, *_fused.kernel_settings(p, fs_hz, x0.shape[0]))
+    """:func:`_separate_stepwise` in two numba calls (no NaN, the numba backend, P > 0)."""
+    settings, step3 = _fused.kernel_settings(p, fs_hz, x0.shape[0])
+    x1s, labelled, coefs, forward, backward, n_lost, ran = _fused.separate_kernel(
+        x0, scale, n_labels, *settings)
     if n_lost:
         raise InputSignalError(arima.NO_RUN_MESSAGE)
+    shrunk, shrink = _shrunk(x1s, fs_hz, p, ran)
+    x2s, xi2s = step3_kernel(x1s, shrunk, shrink, *step3)
+    parts = _fused.scaled_parts(x0, x1s, x2s, xi2s, labelled, scale)
     ar, ma = p.ar_order, p.ma_order
     models = [arima.ArimaModel(coefs[lo : lo + ar], coefs[lo + ar : lo + ar + ma], p.diff_order,
                                float(sigma2), float(mean), int(status), scale)
               for lo, (sigma2, mean, status) in ((0, forward), (ar + ma, backward))]
     return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
+
+
+def _shrunk(x1s: np.ndarray, fs_hz: float, p: SeparationParams,
+            ran: bool) -> tuple[np.ndarray, bool]:
+    """(x1 after the noise-floor subtraction, whether it applies): the default's last
+    stage (:mod:`~railldv.separation.spectral`), only where its refinement ran, so that
+    ``robust_iterations = 0`` still gives the paper's result."""
+    if not (ran and p.robust_floor_subtraction > 0):
+        return x1s, False
+    return subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
+                                p.robust_floor_subtraction), True
 
 
 def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
@@ -137,14 +153,19 @@ def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
     labelled = label_spikes(xs, p.spike_percent)
     impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
     x1s, model_f, model_b = impute(xs, labelled, p.ar_order, p.diff_order, p.ma_order)
+    ran = False
     if p.method == "robust":
         refined, kept = robust.refine(xs, x1s, fs_hz, p.f_high_hz, p.filter_order,
                                       p.robust_threshold, p.robust_iterations,
                                       p.robust_min_kurtosis)
         if kept is not None:  # the refinement ran: the samples it changed are the labels
-            x1s, labelled = refined, ~(refined == xs)  # (NaN != anything: labelled)
-    x2s, xi2s = split_bands(x1s, fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order)
-    parts = _fused.scaled_parts(x0, np.ascontiguousarray(x1s), x2s, xi2s, labelled, scale)
+            x1s, labelled, ran = refined, ~(refined == xs), True  # (NaN != anything)
+    x1s = np.ascontiguousarray(x1s)
+    shrunk, shrink = _shrunk(x1s, fs_hz, p, ran)
+    x2s, xi2s = step3_kernel(x1s, shrunk, shrink,
+                             *step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order,
+                                             x1s.shape[0]))
+    parts = _fused.scaled_parts(x0, x1s, x2s, xi2s, labelled, scale)
     return _frozen_result(x0, *parts, labelled, p, fs_hz, _rescaled(model_f, scale),
                           _rescaled(model_b, scale))
 
