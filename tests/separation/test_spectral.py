@@ -87,20 +87,34 @@ def test_a_strong_tone_is_kept_and_the_white_background_in_band_is_removed():
     assert pearson_correlation(out, tone) > pearson_correlation(x, tone)
 
 
+def test_the_level_is_measured_on_the_reference_given():
+    """N from ``measured``: a reference of twice the white level removes more, and the
+    result equals the independent transcription with that reference."""
+    _, x = _tone_in_white_noise(7200, 7, sigma=0.3)
+    ref = 2.0 * generator(8, "spectral-test").standard_normal(7200) * 0.3
+    own = subtract_noise_floor(x, FS_HZ, 0.0, F_HIGH, 0.25)
+    louder = subtract_noise_floor(x, FS_HZ, 0.0, F_HIGH, 0.25, ref)
+    assert np.sum(np.abs(np.fft.rfft(louder)) ** 2) < np.sum(np.abs(np.fft.rfft(own)) ** 2)
+    np.testing.assert_allclose(louder, floor_subtracted(x, FS_HZ, 0.0, F_HIGH, 0.25, ref),
+                               rtol=0, atol=1e-12)
+
+
 def test_separate_with_the_floor_subtraction_keeps_the_invariants_and_gains():
     """On the sleeper-like signal with a white background added (its level above f_H is
-    the level in band), alpha = 0.5 raises the vibration correlation, and every invariant
-    holds (x2 from the shrunk x1, what was removed in xi2), with dropouts too."""
-    p = SeparationParams(robust_floor_subtraction=0.5)
-    for seed in range(3):
-        vib, noise = sleeper_signal(7200, seed, "low")
-        x = vib + noise + 1e-3 * generator(seed, "white").standard_normal(7200)
-        on, off = railldv.separate(x, FS_HZ, p), railldv.separate(x, FS_HZ)
-        assert_separation_invariants(x, on, FS_HZ, p)
-        gain = pearson_correlation(on.vibration, vib) - pearson_correlation(off.vibration, vib)
-        assert gain > 0.003, gain
-        x[1000:1040] = np.nan
-        assert_separation_invariants(x, railldv.separate(x, FS_HZ, p), FS_HZ, p)
+    the level in band), the subtraction (the default's alpha and 0.5) raises the
+    vibration correlation over alpha = 0, and every invariant holds (x2 from the shrunk
+    x1, what was removed in xi2), with dropouts too."""
+    for p in (SeparationParams(), SeparationParams(robust_floor_subtraction=0.5)):
+        for seed in range(3):
+            vib, noise = sleeper_signal(7200, seed, "low")
+            x = vib + noise + 1e-3 * generator(seed, "white").standard_normal(7200)
+            on = railldv.separate(x, FS_HZ, p)
+            off = railldv.separate(x, FS_HZ, {"robust_floor_subtraction": 0.0})
+            assert_separation_invariants(x, on, FS_HZ, p)
+            gain = pearson_correlation(on.vibration, vib) - pearson_correlation(off.vibration, vib)
+            assert gain > 0.003, gain
+            x[1000:1040] = np.nan
+            assert_separation_invariants(x, railldv.separate(x, FS_HZ, p), FS_HZ, p)
 
 
 def test_refinement_off_gives_the_paper_result_with_the_subtraction_on():

@@ -1,4 +1,4 @@
-"""Steps 1-2 (and the default's refinement) of one segment in one numba call.
+"""Steps 1-3 (and the default's refinement) of one segment in one numba call.
 
 :func:`~railldv.separation.method.separate` on a 720-sample segment spent about a sixth
 of its time between its kernels (wrappers, checks, boxing a dozen arrays out of numba).
@@ -21,10 +21,10 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from railldv.separation import robust
+from railldv.separation import robust, spectral
 from railldv.separation._estimate import fit_arima
 from railldv.separation._kalman import impute_bidirectional
-from railldv.separation.filters import step3_settings
+from railldv.separation.filters import step3_kernel, step3_settings
 from railldv.separation.spikes import _label_complete
 
 _LARGEST = np.finfo(np.float64).max
@@ -73,31 +73,32 @@ def noise_parts(raw, imputed, small):
 
 
 @lru_cache(maxsize=64)
-def kernel_settings(p, fs_hz: float, n: int) -> tuple[tuple, tuple]:
-    """(the arguments of :func:`separate_kernel` after ``(x0, scale, n_labels)``, those of
-    :func:`~railldv.separation.filters.step3_kernel` after ``(x1, shrunk, shrink)``) for
+def kernel_settings(p, fs_hz: float, n: int) -> tuple:
+    """The arguments of :func:`separate_kernel` after ``(x0, scale, n_labels)`` for
     :class:`~railldv.config.SeparationParams` ``p`` (frozen, so hashable)."""
     step3 = step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order, n)
     low, low_zi, pad = step3[0], step3[1], step3[4]
-    return ((p.ar_order, p.diff_order, p.ma_order, p.method == "robust", low, low_zi, pad,
-             float(p.robust_threshold), int(p.robust_iterations),
-             float(p.robust_min_kurtosis), robust.candidate_windows(fs_hz, p.f_high_hz),
-             *robust.short_windows(fs_hz, p.f_high_hz),
-             robust.spline_lambda(robust.CUTOFF_RATIO * p.f_high_hz, fs_hz)), step3)
+    return (p.ar_order, p.diff_order, p.ma_order, p.method == "robust", low, low_zi, pad,
+            float(p.robust_threshold), int(p.robust_iterations),
+            float(p.robust_min_kurtosis), robust.candidate_windows(fs_hz, p.f_high_hz),
+            *robust.short_windows(fs_hz, p.f_high_hz),
+            robust.spline_lambda(robust.CUTOFF_RATIO * p.f_high_hz, fs_hz),
+            float(p.robust_floor_subtraction), spectral.bins(n, fs_hz, p.f_low_hz, p.f_high_hz),
+            step3)
 
 
 @njit(cache=True)
 def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, threshold,
-                    iterations, min_kurtosis, windows, short_window, hampel_half, spline_lam):
-    """Steps 1-2 and the refinement of one segment without NaN, 1 <= n_labels <= N:
-    (scaled x1, labelled, the models' coefficients (forward AR, MA, backward AR, MA),
-    forward (sigma2, mean, status), backward (sigma2, mean, status), samples left
-    unpredicted, whether the refinement ran).
+                    iterations, min_kurtosis, windows, short_window, hampel_half, spline_lam,
+                    subtraction, floor_bins, step3):
+    """One segment without NaN, 1 <= n_labels <= N: (rows of :func:`scaled_parts`,
+    labelled, the models' coefficients (forward AR, MA, backward AR, MA), forward
+    (sigma2, mean, status), backward (sigma2, mean, status), samples left unpredicted).
 
     The step-by-step path's kernels in its order: labels, ARIMA fits forwards and
-    backwards, the bidirectional imputation, the refinement (``refine``). Step 3
-    (:func:`~railldv.separation.filters.step3_kernel`) follows the noise-floor
-    subtraction, which runs in numpy (its FFT)."""
+    backwards, the bidirectional imputation, the refinement (``refine``) and, where it
+    ran, the noise-floor subtraction (:func:`~railldv.separation.spectral.shrink_kernel`),
+    Step 3 (:func:`~railldv.separation.filters.step3_kernel`)."""
     n = x0.shape[0]
     xs = x0 / scale
     labelled = _label_complete(xs, n_labels)
@@ -109,8 +110,11 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
     coefs = np.concatenate((phi_f, theta_f, phi_b, theta_b))
     forward = (s2_f, mean_f, st_f)
     backward = (s2_b, mean_b, st_b)
-    ran = False
-    if refine and not n_lost:
+    if n_lost:
+        return np.empty((5, 0)), labelled, coefs, forward, backward, n_lost
+    shrink = False
+    shrunk = x1
+    if refine:
         current, _, ran = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
                                                 iterations, min_kurtosis, windows,
                                                 short_window, hampel_half, spline_lam)
@@ -118,4 +122,8 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
             x1 = current
             for i in range(n):
                 labelled[i] = not (current[i] == xs[i])
-    return x1, labelled, coefs, forward, backward, n_lost, ran
+            shrink = subtraction > 0
+            if shrink:
+                shrunk = spectral.shrink_kernel(x1, xs, subtraction, *floor_bins)
+    x2, xi2 = step3_kernel(x1, shrunk, shrink, *step3)
+    return scaled_parts(x0, x1, x2, xi2, labelled, scale), labelled, coefs, forward, backward, 0

@@ -119,15 +119,11 @@ def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separati
 
 def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: float,
                     n_labels: int) -> Separation:
-    """:func:`_separate_stepwise` in two numba calls (no NaN, the numba backend, P > 0)."""
-    settings, step3 = _fused.kernel_settings(p, fs_hz, x0.shape[0])
-    x1s, labelled, coefs, forward, backward, n_lost, ran = _fused.separate_kernel(
-        x0, scale, n_labels, *settings)
+    """:func:`_separate_stepwise` in one numba call (no NaN, the numba backend, P > 0)."""
+    parts, labelled, coefs, forward, backward, n_lost = _fused.separate_kernel(
+        x0, scale, n_labels, *_fused.kernel_settings(p, fs_hz, x0.shape[0]))
     if n_lost:
         raise InputSignalError(arima.NO_RUN_MESSAGE)
-    shrunk, shrink = _shrunk(x1s, fs_hz, p, ran)
-    x2s, xi2s = step3_kernel(x1s, shrunk, shrink, *step3)
-    parts = _fused.scaled_parts(x0, x1s, x2s, xi2s, labelled, scale)
     ar, ma = p.ar_order, p.ma_order
     models = [arima.ArimaModel(coefs[lo : lo + ar], coefs[lo + ar : lo + ar + ma], p.diff_order,
                                float(sigma2), float(mean), int(status), scale)
@@ -135,15 +131,17 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
     return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
 
 
-def _shrunk(x1s: np.ndarray, fs_hz: float, p: SeparationParams,
+def _shrunk(xs: np.ndarray, x1s: np.ndarray, fs_hz: float, p: SeparationParams,
             ran: bool) -> tuple[np.ndarray, bool]:
     """(x1 after the noise-floor subtraction, whether it applies): the default's last
-    stage (:mod:`~railldv.separation.spectral`), only where its refinement ran, so that
+    stage (:mod:`~railldv.separation.spectral`; the noise level measured on x0, its
+    dropouts filled by x1), only where its refinement ran, so that
     ``robust_iterations = 0`` still gives the paper's result."""
     if not (ran and p.robust_floor_subtraction > 0):
         return x1s, False
+    measured = np.where(np.isnan(xs), x1s, xs)
     return subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
-                                p.robust_floor_subtraction), True
+                                p.robust_floor_subtraction, measured), True
 
 
 def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
@@ -161,7 +159,7 @@ def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled, ran = refined, ~(refined == xs), True  # (NaN != anything)
     x1s = np.ascontiguousarray(x1s)
-    shrunk, shrink = _shrunk(x1s, fs_hz, p, ran)
+    shrunk, shrink = _shrunk(xs, x1s, fs_hz, p, ran)
     x2s, xi2s = step3_kernel(x1s, shrunk, shrink,
                              *step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order,
                                              x1s.shape[0]))

@@ -1,88 +1,131 @@
-"""In-band noise-floor subtraction: an optional last stage of the default method, before
-Step 3 (``SeparationParams.robust_floor_subtraction`` = alpha; 0, the default, is off).
+"""In-band noise-floor subtraction: the default method's last stage before Step 3.
 
 After the despiking and the median of three, what is left of the noise in x1 is a
-background spread over the whole spectrum, while the vibration is concentrated (at low
-speed below a few hundred hertz, measured on the track simulator: 95 % of its power
-below 210 Hz at 2 km/h). Above f_H the paper counts everything as noise (xi2), so the
-power there measures the background's level. Assuming that level continues below f_H
-(a white or slowly varying background), each in-band Fourier coefficient of x1 is
-shrunk by the spectral-subtraction gain
+background spread over the band, while the vibration is concentrated (at low speed
+below a few hundred hertz, measured on the track simulator: 95 % of its power below
+210 Hz at 2 km/h). Each Fourier coefficient of x1 in [f_L, f_H) is shrunk by the
+spectral-subtraction gain (Boll 1979)
 
     G(f) = max(0, 1 - alpha N / S(f)),   f_L <= f < f_H   (G = 1 elsewhere),
 
-with S(f) the periodogram of x1 averaged over :data:`SMOOTHING_BINS` bins, N the
-background's mean power per bin (the median of the periodogram over (f_H, 2 f_H) divided
-by ln 2: the median of an exponential variable is ln 2 times its mean) and alpha
-``subtraction`` (Boll 1979; alpha = 1 is the power-subtraction Wiener gain). alpha
-below 1 shrinks less where the vibration is weak: on the tuning seeds alpha = 1 lowered
-the noise correlation by up to 0.011 at +5 dB, 20 km/h (a part of the vibration near f_H
-counted as noise), 0.5 by at most 0.004. With 0.5 the held-out vibration correlation
-rises in most cells (by up to 0.02 at 2-4 km/h, -5 dB) but the noise correlation of one
-+5 dB cell falls 0.0103 below the paper's method, outside the 0.01 the benchmark allows,
-and the field recordings' levels were not measured with it: so it is not on by default
-(docs/separation.md).
+with S(f) the periodogram of x1 averaged over :data:`SMOOTHING_BINS` bins and N the
+noise's mean power per bin above f_H, where the paper counts everything as noise: the
+median of the periodogram over (f_H, 2 f_H) divided by ln 2 (the median of an
+exponential variable is ln 2 times its mean).
 
-The background's level is not known where there is no band above f_H to measure it
-(fewer than :data:`MIN_NOISE_BINS` bins below the Nyquist frequency): x1 is returned as
-it is. Numpy's FFT: O(N log N), a few per cent of a segment's separation.
+N is measured on the raw segment (``measured``: x0, dropouts filled by x1), not on x1:
+the despiking itself low-passes what it leaves (its running medians and the spline at
+1.25 f_H), so x1's level above f_H is far below its level in band (appendix-b noise,
+2 km/h, -5 dB: 50 times lower per bin in 2-4 kHz than in 0.25-2 kHz), while the raw
+level above f_H is about the in-band level of what the despiking left at low speed and
+1.5-6 times it at 20 km/h (the spikes the despiking removed are broadband). alpha = 0.25
+(``SeparationParams.robust_floor_subtraction``) scales that upper bound: chosen on the
+tuning seeds (docs/separation.md), where 0.15-0.35 put every -5 dB cell at or above the
+oracle baseline and 0.35 reached it with no margin.
+
+Where there is no band above f_H to measure (fewer than :data:`MIN_NOISE_BINS` bins
+below the Nyquist frequency) x1 is returned as it is. Numpy's FFT: O(N log N).
 """
 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
+from numba import njit
 
 #: Bins the periodogram is averaged over before the gain (9: the average of 9
 #: exponential variables has a relative standard error of 1/3).
 SMOOTHING_BINS = 9
-#: The band above f_H the background is measured in, in units of f_H.
+#: The band above f_H the noise level is measured in, in units of f_H.
 NOISE_BAND = (1.0, 2.0)
-#: Fewest periodogram bins in the noise band for a measured background.
+#: Fewest periodogram bins in the noise band for a measured level.
 MIN_NOISE_BINS = 8
 
 
-def noise_floor(x: np.ndarray, fs_hz: float, f_high_hz: float) -> float:
-    """The mean periodogram power per bin of ``x`` (mean removed) over (f_H, 2 f_H), from
-    its median; NaN where fewer than :data:`MIN_NOISE_BINS` bins lie there."""
-    power = _periodogram(np.asarray(x, dtype=np.float64) - np.mean(x))
-    freqs = np.fft.rfftfreq(np.shape(x)[0], 1.0 / fs_hz)
-    return _floor(power, freqs, fs_hz, f_high_hz)
-
-
-def _periodogram(x: np.ndarray) -> np.ndarray:
-    spectrum = np.fft.rfft(x)
-    return spectrum.real**2 + spectrum.imag**2
-
-
-def _floor(power: np.ndarray, freqs: np.ndarray, fs_hz: float, f_high_hz: float) -> float:
+@lru_cache(maxsize=256)
+def _bins(n: int, fs_hz: float, f_low_hz: float, f_high_hz: float) -> tuple[int, int, int, int]:
+    """(first, end) bins of the noise band and (first, end) bins the gain applies to, of
+    an n-sample segment's rfft. The noise band excludes the Nyquist bin (a real
+    coefficient: half the degrees of freedom); the gain never touches bin 0 (the mean)."""
+    freqs = np.fft.rfftfreq(n, 1.0 / fs_hz)
     lo, hi = NOISE_BAND
-    # the Nyquist bin is excluded: a real coefficient, half the degrees of freedom
-    band = (freqs > lo * f_high_hz) & (freqs < min(hi * f_high_hz, 0.5 * fs_hz))
-    if np.count_nonzero(band) < MIN_NOISE_BINS:
-        return math.nan
-    return float(np.median(power[band])) / math.log(2.0)
+    band = np.flatnonzero((freqs > lo * f_high_hz) & (freqs < min(hi * f_high_hz, 0.5 * fs_hz)))
+    gain = np.flatnonzero((freqs >= f_low_hz) & (freqs < f_high_hz) & (freqs > 0))
+    first, end = (int(band[0]), int(band[-1]) + 1) if band.size else (0, 0)
+    g0, g1 = (int(gain[0]), int(gain[-1]) + 1) if gain.size else (0, 0)
+    return first, end, g0, g1
+
+
+def noise_floor(x: np.ndarray, fs_hz: float, f_high_hz: float) -> float:
+    """The mean periodogram power per bin of ``x`` (finite) over (f_H, 2 f_H), from its
+    median; NaN where fewer than :data:`MIN_NOISE_BINS` bins lie there."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    first, end, _, _ = _bins(x.shape[0], float(fs_hz), 0.0, float(f_high_hz))
+    return float(_floor(np.fft.rfft(x), first, end))
+
+
+@njit(cache=True)
+def _floor(spectrum, first, end):
+    if end - first < MIN_NOISE_BINS:
+        return np.nan
+    power = np.empty(end - first)
+    for k in range(first, end):
+        power[k - first] = spectrum[k].real ** 2 + spectrum[k].imag ** 2
+    return np.median(power) / math.log(2.0)
+
+
+@njit(cache=True)
+def _shrink(spectrum, floor, subtraction, g0, g1):
+    """Multiply bins g0..g1-1 of ``spectrum`` in place by max(0, 1 - alpha N / S), S the
+    power averaged over SMOOTHING_BINS bins (indices clamped at the ends, bin 0 counted as
+    0: the mean is not a part of the noise or of the vibration's spectrum)."""
+    m = spectrum.shape[0]
+    power = np.empty(m)
+    for k in range(m):
+        power[k] = spectrum[k].real ** 2 + spectrum[k].imag ** 2
+    power[0] = 0.0
+    half = SMOOTHING_BINS // 2
+    gains = np.ones(max(g1 - g0, 0))
+    for k in range(g0, g1):
+        total = 0.0
+        for j in range(k - half, k + half + 1):
+            total += power[min(max(j, 0), m - 1)]
+        smoothed = total / SMOOTHING_BINS
+        gain = 1.0 - subtraction * floor / smoothed if smoothed > 0 else 0.0
+        gains[k - g0] = min(max(gain, 0.0), 1.0)
+    for k in range(g0, g1):
+        spectrum[k] *= gains[k - g0]
+
+
+@njit(cache=True)
+def shrink_kernel(x, measured, subtraction, first, end, g0, g1):
+    """:func:`subtract_noise_floor` with its bins (:func:`bins`) given; numba's FFT is
+    Rocket-FFT's (the same pocketfft as numpy's, bit for bit, without numpy's ~12 us of
+    call overhead per transform on this machine: three of them were a tenth of a
+    720-sample segment's separation, measured)."""
+    spectrum = np.fft.rfft(x)
+    floor = _floor(np.fft.rfft(measured), first, end)
+    if not (subtraction > 0 and floor > 0):
+        return x.copy()
+    _shrink(spectrum, floor, subtraction, g0, g1)
+    return np.fft.irfft(spectrum, x.shape[0])
+
+
+def bins(n: int, fs_hz: float, f_low_hz: float, f_high_hz: float) -> tuple[int, int, int, int]:
+    """The bins of :func:`shrink_kernel` for an n-sample segment (cached)."""
+    return _bins(int(n), float(fs_hz), float(f_low_hz), float(f_high_hz))
 
 
 def subtract_noise_floor(x: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float,
-                         subtraction: float) -> np.ndarray:
+                         subtraction: float, measured: np.ndarray | None = None) -> np.ndarray:
     """``x`` (finite) with its coefficients in [f_L, f_H) shrunk by the gain of the module
-    docstring (below f_L is the band Step 3 discards: left as it is); ``x`` itself (a
-    copy) where the floor is not measured, 0 or ``subtraction`` is 0. The mean is kept."""
-    x = np.asarray(x, dtype=np.float64)
-    if not subtraction > 0:
-        return x.copy()
-    mean = float(np.mean(x))
-    spectrum = np.fft.rfft(x - mean)
-    power = spectrum.real**2 + spectrum.imag**2
-    freqs = np.fft.rfftfreq(x.shape[0], 1.0 / fs_hz)
-    floor = _floor(power, freqs, fs_hz, f_high_hz)
-    if not floor > 0:
-        return x.copy()
-    smoothed = uniform_filter1d(power, SMOOTHING_BINS, mode="nearest")
-    gain = 1.0 - subtraction * floor / np.maximum(smoothed, np.finfo(np.float64).tiny)
-    np.clip(gain, 0.0, 1.0, out=gain)
-    gain[(freqs >= f_high_hz) | (freqs < f_low_hz)] = 1.0
-    return np.fft.irfft(gain * spectrum, x.shape[0]) + mean
+    docstring, the noise level N measured on ``measured`` (finite, the length of ``x``;
+    default ``x`` itself). Below f_L is the band Step 3 discards: left as it is. ``x``
+    (a copy) where the level is not measured or is 0, or ``subtraction`` is 0. The mean
+    is kept."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    measured = x if measured is None else np.ascontiguousarray(measured, dtype=np.float64)
+    return shrink_kernel(x, measured, float(subtraction), *bins(x.shape[0], fs_hz, f_low_hz,
+                                                                 f_high_hz))
