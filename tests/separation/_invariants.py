@@ -100,9 +100,8 @@ def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
     # otherwise x1 itself), and counts what it removed, LP(x1) - LP(shrunk), in xi2
     candidates = [x1]
     if params.method == "robust":
-        measured = np.where(finite, x, sep.imputed) / scale  # x0, dropouts filled by x1
         candidates.append(floor_subtracted(x1, fs_hz, params.f_low_hz, params.f_high_hz,
-                                           params.robust_floor_subtraction, measured))
+                                           params.robust_floor_subtraction))
     errors = []
     for shrunk in candidates:
         low = _zero_phase(shrunk, params.f_high_hz, fs_hz, order, "lowpass")

@@ -76,7 +76,7 @@ def test_band_pass_residual_is_the_band_below_f_low():
     params = load_config("vtrack-lab").separation  # f_L = 50 Hz, f_H = 1500 Hz
     sep = railldv.separate(vib + noise, FS_HZ, params)
     shrunk = floor_subtracted(np.asarray(sep.imputed), FS_HZ, 50.0, 1500.0,
-                              params.robust_floor_subtraction, vib + noise)
+                              params.robust_floor_subtraction)
     below = zero_phase(zero_phase(shrunk, 1500.0, FS_HZ, 4, "lowpass"), 50.0, FS_HZ, 4,
                        "lowpass")
     assert np.max(np.abs(sep.residual - below)) < 1e-3 * np.std(vib + noise)

@@ -109,9 +109,9 @@ class SeparationParams(_Section):
         "kurtosis (Gaussian: 0) [-]"
     )
     robust_floor_subtraction: float = Field(
-        0.25, ge=0, le=1, description="alpha, the robust method's in-band noise-floor "
-        "subtraction: gain max(0, 1 - alpha N / S(f)) in [f_L, f_H), N the raw signal's "
-        "periodogram level over (f_H, 2 f_H); 0 turns it off [-]"
+        0.5, ge=0, le=1, description="alpha, the robust method's in-band noise-floor "
+        "subtraction: gain max(0, 1 - alpha N / S(f)) in [f_L, f_H), N the periodogram "
+        "level of x1 over (f_H, 2 f_H); 0 turns it off [-]"
     )
 
     @model_validator(mode="after")

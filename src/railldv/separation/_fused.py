@@ -124,6 +124,6 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
                 labelled[i] = not (current[i] == xs[i])
             shrink = subtraction > 0
             if shrink:
-                shrunk = spectral.shrink_kernel(x1, xs, subtraction, *floor_bins)
+                shrunk = spectral.shrink_kernel(x1, subtraction, *floor_bins)
     x2, xi2 = step3_kernel(x1, shrunk, shrink, *step3)
     return scaled_parts(x0, x1, x2, xi2, labelled, scale), labelled, coefs, forward, backward, 0

@@ -131,17 +131,15 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
     return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
 
 
-def _shrunk(xs: np.ndarray, x1s: np.ndarray, fs_hz: float, p: SeparationParams,
+def _shrunk(x1s: np.ndarray, fs_hz: float, p: SeparationParams,
             ran: bool) -> tuple[np.ndarray, bool]:
     """(x1 after the noise-floor subtraction, whether it applies): the default's last
-    stage (:mod:`~railldv.separation.spectral`; the noise level measured on x0, its
-    dropouts filled by x1), only where its refinement ran, so that
+    stage (:mod:`~railldv.separation.spectral`), only where its refinement ran, so that
     ``robust_iterations = 0`` still gives the paper's result."""
     if not (ran and p.robust_floor_subtraction > 0):
         return x1s, False
-    measured = np.where(np.isnan(xs), x1s, xs)
     return subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
-                                p.robust_floor_subtraction, measured), True
+                                p.robust_floor_subtraction), True
 
 
 def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
@@ -159,7 +157,7 @@ def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled, ran = refined, ~(refined == xs), True  # (NaN != anything)
     x1s = np.ascontiguousarray(x1s)
-    shrunk, shrink = _shrunk(xs, x1s, fs_hz, p, ran)
+    shrunk, shrink = _shrunk(x1s, fs_hz, p, ran)
     x2s, xi2s = step3_kernel(x1s, shrunk, shrink,
                              *step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order,
                                              x1s.shape[0]))

@@ -13,18 +13,22 @@ noise's mean power per bin above f_H, where the paper counts everything as noise
 median of the periodogram over (f_H, 2 f_H) divided by ln 2 (the median of an
 exponential variable is ln 2 times its mean).
 
-N is measured on the raw segment (``measured``: x0, dropouts filled by x1), not on x1:
-the despiking itself low-passes what it leaves (its running medians and the spline at
-1.25 f_H), so x1's level above f_H is far below its level in band (appendix-b noise,
-2 km/h, -5 dB: 50 times lower per bin in 2-4 kHz than in 0.25-2 kHz), while the raw
-level above f_H is about the in-band level of what the despiking left at low speed and
-1.5-6 times it at 20 km/h (the spikes the despiking removed are broadband). alpha = 0.25
-(``SeparationParams.robust_floor_subtraction``) scales that upper bound: chosen on the
-tuning seeds (docs/separation.md), where 0.15-0.35 put every -5 dB cell at or above the
-oracle baseline and 0.35 reached it with no margin.
+N is measured on x1 itself, the signal it shrinks (``measured`` lets a caller measure it
+on another signal). The despiking low-passes what it leaves (its running medians and the
+spline at 1.25 f_H), so x1's level above f_H is below its in-band level at low speed
+(appendix-b noise, 2 km/h, -5 dB: 50 times lower per bin in 2-4 kHz than in 0.25-2 kHz):
+the subtraction removes less than it could there. Measuring N on the raw x0
+instead (an upper bound: the spikes the despiking removed are broadband) gained more on
+the separation benchmark's three noise sources and lost up to 0.07 of correlation on
+signals whose spikes are large, narrow and independent of the background (the bench's
+and the tests' sleeper-like segments; measured, docs/separation.md), so it is not the
+default. alpha = 0.5 (``SeparationParams.robust_floor_subtraction``): chosen on the
+tuning seeds, where alpha = 1 lowered the noise correlation by up to 0.011 at +5 dB,
+20 km/h (the band near f_H, where the vibration is weak, counted as noise) and 0.5 by
+at most 0.004.
 
 Where there is no band above f_H to measure (fewer than :data:`MIN_NOISE_BINS` bins
-below the Nyquist frequency) x1 is returned as it is. Numpy's FFT: O(N log N).
+below the Nyquist frequency) x1 is returned as it is. FFTs in numba (Rocket-FFT).
 """
 
 from __future__ import annotations
@@ -100,13 +104,23 @@ def _shrink(spectrum, floor, subtraction, g0, g1):
 
 
 @njit(cache=True)
-def shrink_kernel(x, measured, subtraction, first, end, g0, g1):
-    """:func:`subtract_noise_floor` with its bins (:func:`bins`) given; numba's FFT is
-    Rocket-FFT's (the same pocketfft as numpy's, bit for bit, without numpy's ~12 us of
-    call overhead per transform on this machine: three of them were a tenth of a
-    720-sample segment's separation, measured)."""
+def shrink_kernel(x, subtraction, first, end, g0, g1):
+    """:func:`subtract_noise_floor` of ``x`` with N measured on ``x`` itself and its bins
+    (:func:`bins`) given; numba's FFT is Rocket-FFT's (the same pocketfft as numpy's, bit
+    for bit, without numpy's ~12 us of call overhead per transform on this machine: three
+    of them were a tenth of a 720-sample segment's separation, measured)."""
     spectrum = np.fft.rfft(x)
-    floor = _floor(np.fft.rfft(measured), first, end)
+    return _shrunk(x, spectrum, _floor(spectrum, first, end), subtraction, g0, g1)
+
+
+@njit(cache=True)
+def _shrink_measured(x, measured, subtraction, first, end, g0, g1):
+    return _shrunk(x, np.fft.rfft(x), _floor(np.fft.rfft(measured), first, end), subtraction,
+                   g0, g1)
+
+
+@njit(cache=True)
+def _shrunk(x, spectrum, floor, subtraction, g0, g1):
     if not (subtraction > 0 and floor > 0):
         return x.copy()
     _shrink(spectrum, floor, subtraction, g0, g1)
@@ -126,6 +140,8 @@ def subtract_noise_floor(x: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz
     (a copy) where the level is not measured or is 0, or ``subtraction`` is 0. The mean
     is kept."""
     x = np.ascontiguousarray(x, dtype=np.float64)
-    measured = x if measured is None else np.ascontiguousarray(measured, dtype=np.float64)
-    return shrink_kernel(x, measured, float(subtraction), *bins(x.shape[0], fs_hz, f_low_hz,
-                                                                 f_high_hz))
+    where = bins(x.shape[0], fs_hz, f_low_hz, f_high_hz)
+    if measured is None:
+        return shrink_kernel(x, float(subtraction), *where)
+    measured = np.ascontiguousarray(measured, dtype=np.float64)
+    return _shrink_measured(x, measured, float(subtraction), *where)
