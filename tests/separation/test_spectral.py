@@ -101,15 +101,16 @@ def test_the_level_is_measured_on_the_reference_given():
 
 def test_separate_with_the_floor_subtraction_keeps_the_invariants_and_gains():
     """On the sleeper-like signal with a white background added (its level above f_H is
-    the level in band), the subtraction (the default's alpha and 0.5) raises the
-    vibration correlation over alpha = 0, and every invariant holds (x2 from the shrunk
-    x1, what was removed in xi2), with dropouts too."""
-    for p in (SeparationParams(), SeparationParams(robust_floor_subtraction=0.5)):
+    the level in band), the subtraction (alpha = 0.5 and 1) raises the vibration
+    correlation over alpha = 0 (the default), and every invariant holds (x2 from the
+    shrunk x1, what was removed in xi2), with dropouts too."""
+    for p in (SeparationParams(robust_floor_subtraction=0.5),
+              SeparationParams(robust_floor_subtraction=1.0)):
         for seed in range(3):
             vib, noise = sleeper_signal(7200, seed, "low")
             x = vib + noise + 1e-3 * generator(seed, "white").standard_normal(7200)
             on = railldv.separate(x, FS_HZ, p)
-            off = railldv.separate(x, FS_HZ, {"robust_floor_subtraction": 0.0})
+            off = railldv.separate(x, FS_HZ)
             assert_separation_invariants(x, on, FS_HZ, p)
             gain = pearson_correlation(on.vibration, vib) - pearson_correlation(off.vibration, vib)
             assert gain > 0.003, gain

@@ -91,9 +91,8 @@ class SeparationParams(_Section):
     )
     method: Literal["robust", "paper"] = Field(
         "robust", description="robust: Steps 1-2, then a spike-mixture state-space "
-        "smoother, a median of three (of five at high speed with sparse spikes) and an "
-        "in-band noise-floor subtraction (docs/separation.md); paper: Steps 1-3 of "
-        "Section 3.1 exactly"
+        "smoother and a median of three (of five at high speed with sparse spikes; "
+        "docs/separation.md); paper: Steps 1-3 of Section 3.1 exactly"
     )
     robust_threshold: float = Field(
         3.0, gt=0, le=100,
@@ -109,9 +108,10 @@ class SeparationParams(_Section):
         "kurtosis (Gaussian: 0) [-]"
     )
     robust_floor_subtraction: float = Field(
-        0.5, ge=0, le=1, description="alpha, the robust method's in-band noise-floor "
-        "subtraction: gain max(0, 1 - alpha N / S(f)) in [f_L, f_H), N the periodogram "
-        "level of x1 over (f_H, 2 f_H); 0 turns it off [-]"
+        0.0, ge=0, le=1, description="alpha, the robust method's optional in-band "
+        "noise-floor subtraction: gain max(0, 1 - alpha N / S(f)) in [f_L, f_H), N the "
+        "periodogram level of x1 over (f_H, 2 f_H); 0 (the default) turns it off; 0.5 "
+        "measured in docs/separation.md [-]"
     )
 
     @model_validator(mode="after")

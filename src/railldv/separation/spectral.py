@@ -1,4 +1,5 @@
-"""In-band noise-floor subtraction: the default method's last stage before Step 3.
+"""In-band noise-floor subtraction: an optional last stage of the robust method, before
+Step 3 (``SeparationParams.robust_floor_subtraction`` = alpha; 0, the default, is off).
 
 After the despiking and the median of three, what is left of the noise in x1 is a
 background spread over the band, while the vibration is concentrated (at low speed
@@ -22,10 +23,13 @@ instead (an upper bound: the spikes the despiking removed are broadband) gained 
 the separation benchmark's three noise sources and lost up to 0.07 of correlation on
 signals whose spikes are large, narrow and independent of the background (the bench's
 and the tests' sleeper-like segments; measured, docs/separation.md), so it is not the
-default. alpha = 0.5 (``SeparationParams.robust_floor_subtraction``): chosen on the
-tuning seeds, where alpha = 1 lowered the noise correlation by up to 0.011 at +5 dB,
-20 km/h (the band near f_H, where the vibration is weak, counted as noise) and 0.5 by
-at most 0.004.
+default. alpha = 0.5 is the share chosen on the tuning seeds (alpha = 1 lowered the
+noise correlation by up to 0.011 at +5 dB, 20 km/h: the band near f_H, where the
+vibration is weak, counted as noise; 0.5 by at most 0.004). It is off by default: with
+0.5 the held-out benchmark gains (mean margin over the oracle +0.0179 against +0.0154)
+but one +5 dB cell's noise correlation falls 0.0103 below the paper's, and on the
+held-out field-like recording of tests/processing/test_low_snr.py the
+UNCERTAIN_VIBRATION flag no longer separates usable sleepers (docs/separation.md).
 
 Where there is no band above f_H to measure (fewer than :data:`MIN_NOISE_BINS` bins
 below the Nyquist frequency) x1 is returned as it is. FFTs in numba (Rocket-FFT).
