@@ -20,12 +20,12 @@ def _zero_phase(x, cutoff_hz, fs_hz, order, btype):
     return signal.sosfiltfilt(sos, x, padtype="odd", padlen=pad)
 
 
-def floor_subtracted(x1, fs_hz, f_low_hz, f_high_hz, alpha, measured=None):
-    """Reference of the default's in-band noise-floor subtraction, written apart from
-    railldv.separation.spectral: the full complex FFT, the periodogram's 9-bin average by
-    convolution with edge repetition, the noise level as the median over (f_H, 2 f_H)
-    (not the Nyquist bin) / ln 2 of ``measured``'s periodogram (default x1), gain
-    max(0, 1 - alpha N / S) in [f_L, f_H)."""
+def floor_subtracted(x1, fs_hz, f_low_hz, f_high_hz, alpha):
+    """Reference of the robust method's optional in-band noise-floor subtraction, written
+    apart from railldv.separation.spectral: the full complex FFT, the periodogram's 9-bin
+    average by convolution with edge repetition, the noise level as the median over
+    (f_H, 2 f_H) (not the Nyquist bin) / ln 2, gain max(0, 1 - alpha N / S) in
+    [f_L, f_H)."""
     n = x1.shape[0]
     mean = np.mean(x1)
     spec = np.fft.fft(x1 - mean)
@@ -35,9 +35,7 @@ def floor_subtracted(x1, fs_hz, f_low_hz, f_high_hz, alpha, measured=None):
     band = (half > f_high_hz) & (half < min(2 * f_high_hz, fs_hz / 2))
     if band.sum() < 8 or not alpha > 0:
         return x1
-    ref = x1 if measured is None else measured
-    ref_power = np.abs(np.fft.fft(ref - np.mean(ref))[: half.shape[0]]) ** 2
-    floor = np.median(ref_power[band]) / math.log(2)
+    floor = np.median(power[band]) / math.log(2)
     if not floor > 0:
         return x1
     smooth = np.convolve(np.pad(power, 4, mode="edge"), np.ones(9) / 9, mode="valid")
@@ -96,8 +94,8 @@ def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
     order = params.filter_order
     high = _zero_phase(x1, params.f_high_hz, fs_hz, order, "highpass")
     low_x1 = _zero_phase(x1, params.f_high_hz, fs_hz, order, "lowpass")
-    # the default subtracts the in-band noise floor from x1 (where its refinement ran:
-    # otherwise x1 itself), and counts what it removed, LP(x1) - LP(shrunk), in xi2
+    # the robust method may subtract the in-band noise floor from x1 (where its refinement
+    # ran: otherwise x1 itself), and counts what it removed, LP(x1) - LP(shrunk), in xi2
     candidates = [x1]
     if params.method == "robust":
         candidates.append(floor_subtracted(x1, fs_hz, params.f_low_hz, params.f_high_hz,

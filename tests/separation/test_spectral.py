@@ -87,18 +87,6 @@ def test_a_strong_tone_is_kept_and_the_white_background_in_band_is_removed():
     assert pearson_correlation(out, tone) > pearson_correlation(x, tone)
 
 
-def test_the_level_is_measured_on_the_reference_given():
-    """N from ``measured``: a reference of twice the white level removes more, and the
-    result equals the independent transcription with that reference."""
-    _, x = _tone_in_white_noise(7200, 7, sigma=0.3)
-    ref = 2.0 * generator(8, "spectral-test").standard_normal(7200) * 0.3
-    own = subtract_noise_floor(x, FS_HZ, 0.0, F_HIGH, 0.25)
-    louder = subtract_noise_floor(x, FS_HZ, 0.0, F_HIGH, 0.25, ref)
-    assert np.sum(np.abs(np.fft.rfft(louder)) ** 2) < np.sum(np.abs(np.fft.rfft(own)) ** 2)
-    np.testing.assert_allclose(louder, floor_subtracted(x, FS_HZ, 0.0, F_HIGH, 0.25, ref),
-                               rtol=0, atol=1e-12)
-
-
 def test_separate_with_the_floor_subtraction_keeps_the_invariants_and_gains():
     """On the sleeper-like signal with a white background added (its level above f_H is
     the level in band), the subtraction (alpha = 0.5 and 1) raises the vibration

@@ -77,7 +77,7 @@ def kernel_settings(p, fs_hz: float, n: int) -> tuple:
     """The arguments of :func:`separate_kernel` after ``(x0, scale, n_labels)`` for
     :class:`~railldv.config.SeparationParams` ``p`` (frozen, so hashable)."""
     step3 = step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order, n)
-    low, low_zi, pad = step3[0], step3[1], step3[4]
+    low, low_zi, _, _, pad, *_ = step3  # the refinement's low-pass is Step 3's
     return (p.ar_order, p.diff_order, p.ma_order, p.method == "robust", low, low_zi, pad,
             float(p.robust_threshold), int(p.robust_iterations),
             float(p.robust_min_kurtosis), robust.candidate_windows(fs_hz, p.f_high_hz),

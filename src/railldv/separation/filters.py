@@ -239,12 +239,8 @@ def step3_settings(fs_hz: float, f_low_hz: float, f_high_hz: float, order: int, 
             cut_zi, cut_pad)
 
 
-def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int,
-                shrunk: np.ndarray | None = None):
-    """Step 3 on one segment: (x2 = band-pass [f_L, f_H] of x1, xi2 = high-pass at f_H);
-    with ``shrunk``, x2 from it and xi2 with the in-band part removed (:func:`step3_kernel`)."""
-    # The low- and high-pass at f_H see the same input and padding: one pass for both.
+def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int):
+    """Step 3 on one segment: (x2 = band-pass [f_L, f_H] of x1, xi2 = high-pass at f_H)."""
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
-    shrink = shrunk is not None
-    return step3_kernel(x1, np.ascontiguousarray(shrunk, dtype=np.float64) if shrink else x1,
-                        shrink, *step3_settings(fs_hz, f_low_hz, f_high_hz, order, x1.shape[0]))
+    return step3_kernel(x1, x1, False,
+                        *step3_settings(fs_hz, f_low_hz, f_high_hz, order, x1.shape[0]))

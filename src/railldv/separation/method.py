@@ -133,9 +133,9 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
 
 def _shrunk(x1s: np.ndarray, fs_hz: float, p: SeparationParams,
             ran: bool) -> tuple[np.ndarray, bool]:
-    """(x1 after the noise-floor subtraction, whether it applies): the default's last
-    stage (:mod:`~railldv.separation.spectral`), only where its refinement ran, so that
-    ``robust_iterations = 0`` still gives the paper's result."""
+    """(x1 after the noise-floor subtraction, whether it applies): the robust method's
+    optional last stage (:mod:`~railldv.separation.spectral`), only where its refinement
+    ran, so that ``robust_iterations = 0`` still gives the paper's result."""
     if not (ran and p.robust_floor_subtraction > 0):
         return x1s, False
     return subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,

@@ -14,22 +14,21 @@ noise's mean power per bin above f_H, where the paper counts everything as noise
 median of the periodogram over (f_H, 2 f_H) divided by ln 2 (the median of an
 exponential variable is ln 2 times its mean).
 
-N is measured on x1 itself, the signal it shrinks (``measured`` lets a caller measure it
-on another signal). The despiking low-passes what it leaves (its running medians and the
-spline at 1.25 f_H), so x1's level above f_H is below its in-band level at low speed
-(appendix-b noise, 2 km/h, -5 dB: 50 times lower per bin in 2-4 kHz than in 0.25-2 kHz):
-the subtraction removes less than it could there. Measuring N on the raw x0
-instead (an upper bound: the spikes the despiking removed are broadband) gained more on
-the separation benchmark's three noise sources and lost up to 0.07 of correlation on
-signals whose spikes are large, narrow and independent of the background (the bench's
-and the tests' sleeper-like segments; measured, docs/separation.md), so it is not the
-default. alpha = 0.5 is the share chosen on the tuning seeds (alpha = 1 lowered the
-noise correlation by up to 0.011 at +5 dB, 20 km/h: the band near f_H, where the
-vibration is weak, counted as noise; 0.5 by at most 0.004). It is off by default: with
-0.5 the held-out benchmark gains (mean margin over the oracle +0.0179 against +0.0154)
-but one +5 dB cell's noise correlation falls 0.0103 below the paper's, and on the
-held-out field-like recording of tests/processing/test_low_snr.py the
-UNCERTAIN_VIBRATION flag no longer separates usable sleepers (docs/separation.md).
+N is measured on x1 itself, the signal it shrinks. The despiking low-passes what it
+leaves (its running medians and the spline at 1.25 f_H), so x1's level above f_H is
+below its in-band level at low speed (appendix-b noise, 2 km/h, -5 dB: 50 times lower
+per bin in 2-4 kHz than in 0.25-2 kHz): the subtraction removes less than it could
+there. Measuring N on the raw x0 instead (an upper bound: the spikes the despiking
+removed are broadband) gained more on the separation benchmark's three noise sources and
+lost up to 0.07 of correlation on signals whose spikes are large, narrow and independent
+of the background (the bench's and the tests' sleeper-like segments; measured,
+docs/separation.md), so it is not the default. alpha = 0.5 is the share chosen on the
+tuning seeds (alpha = 1 lowered the noise correlation by up to 0.011 at +5 dB, 20 km/h:
+the band near f_H, where the vibration is weak, counted as noise; 0.5 by at most 0.004).
+It is off by default: with 0.5 the held-out benchmark gains (mean margin over the oracle
++0.0179 against +0.0154) but one +5 dB cell's noise correlation falls 0.0103 below the
+paper's, and on the held-out field-like recording of tests/processing/test_low_snr.py
+the UNCERTAIN_VIBRATION flag no longer separates usable sleepers (docs/separation.md).
 
 Where there is no band above f_H to measure (fewer than :data:`MIN_NOISE_BINS` bins
 below the Nyquist frequency) x1 is returned as it is. FFTs in numba (Rocket-FFT).
@@ -118,12 +117,6 @@ def shrink_kernel(x, subtraction, first, end, g0, g1):
 
 
 @njit(cache=True)
-def _shrink_measured(x, measured, subtraction, first, end, g0, g1):
-    return _shrunk(x, np.fft.rfft(x), _floor(np.fft.rfft(measured), first, end), subtraction,
-                   g0, g1)
-
-
-@njit(cache=True)
 def _shrunk(x, spectrum, floor, subtraction, g0, g1):
     if not (subtraction > 0 and floor > 0):
         return x.copy()
@@ -137,15 +130,10 @@ def bins(n: int, fs_hz: float, f_low_hz: float, f_high_hz: float) -> tuple[int, 
 
 
 def subtract_noise_floor(x: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float,
-                         subtraction: float, measured: np.ndarray | None = None) -> np.ndarray:
+                         subtraction: float) -> np.ndarray:
     """``x`` (finite) with its coefficients in [f_L, f_H) shrunk by the gain of the module
-    docstring, the noise level N measured on ``measured`` (finite, the length of ``x``;
-    default ``x`` itself). Below f_L is the band Step 3 discards: left as it is. ``x``
-    (a copy) where the level is not measured or is 0, or ``subtraction`` is 0. The mean
-    is kept."""
+    docstring, the noise level N measured on ``x`` itself. Below f_L is the band Step 3
+    discards: left as it is. ``x`` (a copy) where the level is not measured or is 0, or
+    ``subtraction`` is 0. The mean is kept."""
     x = np.ascontiguousarray(x, dtype=np.float64)
-    where = bins(x.shape[0], fs_hz, f_low_hz, f_high_hz)
-    if measured is None:
-        return shrink_kernel(x, float(subtraction), *where)
-    measured = np.ascontiguousarray(measured, dtype=np.float64)
-    return _shrink_measured(x, measured, float(subtraction), *where)
+    return shrink_kernel(x, float(subtraction), *bins(x.shape[0], fs_hz, f_low_hz, f_high_hz))
