@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
+from scipy import ndimage, signal
 
 
 def _zero_phase(x, cutoff_hz, fs_hz, order, btype):
@@ -43,6 +43,58 @@ def floor_subtracted(x1, fs_hz, f_low_hz, f_high_hz, alpha):
                          np.clip(1 - alpha * floor / np.maximum(smooth, 1e-300), 0, 1))
     gain = np.interp(freqs, half, gain_half)  # the negative frequencies mirror the positive
     return np.real(np.fft.ifft(gain * spec)) + mean
+
+
+def pilot_lengths(fs_hz, f_high_hz):
+    """The pilot's odd running-median lengths: 0.5, 0.7, 1, 1.5, 2, 3, 4 periods of f_H
+    (the first a quarter period either side)."""
+    period = fs_hz / f_high_hz
+    first = 2 * max(1, round(period / 4.0)) + 1
+    return [first] + [2 * max(1, round(period * m / 2.0)) + 1
+                      for m in (0.7, 1.0, 1.5, 2.0, 3.0, 4.0)]
+
+
+def wiener_filtered(x1, filled, fs_hz, f_low_hz, f_high_hz, window):
+    """Reference of one pass of the robust method's optional empirical Wiener filter,
+    written apart from railldv.separation.wiener: the pilot by
+    ``scipy.ndimage.median_filter`` (nearest-value edges), the full complex FFT, both
+    periodograms' 9-bin averages by convolution with edge repetition (the mean's bin
+    counted 0), gain S_p / (S_p + S_r) in [f_L, f_H) (bin 0 never)."""
+    pilot = ndimage.median_filter(filled, size=window, mode="nearest")
+    n = x1.shape[0]
+    spec, spec_p = np.fft.fft(x1), np.fft.fft(pilot)
+    freqs = np.abs(np.fft.fftfreq(n, 1.0 / fs_hz))
+    half = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    m = half.shape[0]
+
+    def smoothed(z):
+        power = np.abs(z[:m]) ** 2
+        power[0] = 0.0
+        return np.convolve(np.pad(power, 4, mode="edge"), np.ones(9) / 9, mode="valid")
+
+    s_p, s_r = smoothed(spec_p), smoothed(spec - spec_p)
+    total = s_p + s_r
+    inside = (half >= f_low_hz) & (half < f_high_hz) & (half > 0) & (total > 0)
+    gain_half = np.where(inside, s_p / np.where(total > 0, total, 1.0), 1.0)
+    gain = np.interp(freqs, half, gain_half)  # the negative frequencies mirror the positive
+    return np.real(np.fft.ifft(gain * spec))
+
+
+def shrunk_candidates(xs, x1, fs_hz, params):
+    """What Step 3 may have band-passed for the robust method: x1, the floor-subtracted
+    x1 and (with ``robust_wiener_passes``) its Wiener filter with each pilot length (the
+    adapted length is not re-derived here; test_wiener checks the adaptation). ``xs`` is
+    x0 on x1's scale (NaN at dropouts)."""
+    if params.method != "robust":
+        return [x1]
+    shrunk = floor_subtracted(x1, fs_hz, params.f_low_hz, params.f_high_hz,
+                              params.robust_floor_subtraction)
+    out = [x1, shrunk]
+    if params.robust_wiener_passes > 0:
+        filled = np.where(np.isnan(xs), x1, xs)
+        out += [wiener_filtered(shrunk, filled, fs_hz, params.f_low_hz, params.f_high_hz, w)
+                for w in pilot_lengths(fs_hz, params.f_high_hz)]
+    return out
 
 
 def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
@@ -94,14 +146,11 @@ def assert_separation_invariants(x, sep, fs_hz: float, params) -> None:
     order = params.filter_order
     high = _zero_phase(x1, params.f_high_hz, fs_hz, order, "highpass")
     low_x1 = _zero_phase(x1, params.f_high_hz, fs_hz, order, "lowpass")
-    # the robust method may subtract the in-band noise floor from x1 (where its refinement
-    # ran: otherwise x1 itself), and counts what it removed, LP(x1) - LP(shrunk), in xi2
-    candidates = [x1]
-    if params.method == "robust":
-        candidates.append(floor_subtracted(x1, fs_hz, params.f_low_hz, params.f_high_hz,
-                                           params.robust_floor_subtraction))
+    # the robust method may subtract the in-band noise floor from x1 and Wiener-filter it
+    # (where its refinement ran: otherwise x1 itself), and counts what it removed,
+    # LP(x1) - LP(shrunk), in xi2
     errors = []
-    for shrunk in candidates:
+    for shrunk in shrunk_candidates(x / scale, x1, fs_hz, params):
         low = _zero_phase(shrunk, params.f_high_hz, fs_hz, order, "lowpass")
         small = high + low_x1 - low
         if params.f_low_hz > 0:

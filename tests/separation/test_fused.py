@@ -48,6 +48,9 @@ def _signals():
     yield "floor", sum(sleeper_signal(1440, 4)), SeparationParams(robust_floor_subtraction=0.5)
     yield "floor-band", sum(sleeper_signal(2000, 5)), SeparationParams(
         robust_floor_subtraction=1.0, f_low_hz=80.0)
+    yield "wiener", sum(sleeper_signal(1440, 6)), SeparationParams(robust_wiener_passes=6)
+    yield "wiener-floor-band", sum(sleeper_signal(2000, 7)), SeparationParams(
+        robust_wiener_passes=3, robust_floor_subtraction=0.5, f_low_hz=80.0)
 
 
 @pytest.mark.parametrize("name, x, p", list(_signals()), ids=lambda v: v if isinstance(v, str)

@@ -113,6 +113,12 @@ class SeparationParams(_Section):
         "periodogram level of x1 over (f_H, 2 f_H); 0 (the default) turns it off; 0.5 "
         "measured in docs/separation.md [-]"
     )
+    robust_wiener_passes: int = Field(
+        0, ge=0, le=20, description="passes of the robust method's optional last stage, "
+        "an empirical Wiener filter of x1 in [f_L, f_H) with a running median of x0 as "
+        "the pilot, its window adapted again each pass; 0 (the default) turns it off; 6 "
+        "measured in docs/separation.md [-]"
+    )
 
     @model_validator(mode="after")
     def _band(self) -> SeparationParams:

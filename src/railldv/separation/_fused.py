@@ -21,7 +21,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from railldv.separation import robust, spectral
+from railldv.separation import robust, spectral, wiener
 from railldv.separation._estimate import fit_arima
 from railldv.separation._kalman import impute_bidirectional
 from railldv.separation.filters import step3_kernel, step3_settings
@@ -84,21 +84,22 @@ def kernel_settings(p, fs_hz: float, n: int) -> tuple:
             *robust.short_windows(fs_hz, p.f_high_hz),
             robust.spline_lambda(robust.CUTOFF_RATIO * p.f_high_hz, fs_hz),
             float(p.robust_floor_subtraction), spectral.bins(n, fs_hz, p.f_low_hz, p.f_high_hz),
+            int(p.robust_wiener_passes), wiener.pilot_windows(fs_hz, p.f_high_hz),
             step3)
 
 
 @njit(cache=True)
 def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, threshold,
                     iterations, min_kurtosis, windows, short_window, hampel_half, spline_lam,
-                    subtraction, floor_bins, step3):
+                    subtraction, floor_bins, wiener_passes, pilot_windows, step3):
     """One segment without NaN, 1 <= n_labels <= N: (rows of :func:`scaled_parts`,
     labelled, the models' coefficients (forward AR, MA, backward AR, MA), forward
     (sigma2, mean, status), backward (sigma2, mean, status), samples left unpredicted).
 
     The step-by-step path's kernels in its order: labels, ARIMA fits forwards and
     backwards, the bidirectional imputation, the refinement (``refine``) and, where it
-    ran, the noise-floor subtraction (:func:`~railldv.separation.spectral.shrink_kernel`),
-    Step 3 (:func:`~railldv.separation.filters.step3_kernel`)."""
+    ran, the noise-floor subtraction (:func:`~railldv.separation.spectral.shrink_kernel`)
+    and the Wiener filter (:func:`~railldv.separation.wiener.wiener_kernel`), Step 3 (:func:`~railldv.separation.filters.step3_kernel`)."""
     n = x0.shape[0]
     xs = x0 / scale
     labelled = _label_complete(xs, n_labels)
@@ -115,15 +116,20 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
     shrink = False
     shrunk = x1
     if refine:
-        current, _, ran = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
-                                                iterations, min_kurtosis, windows,
-                                                short_window, hampel_half, spline_lam)
+        current, _, ran, window = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
+                                                        iterations, min_kurtosis, windows,
+                                                        short_window, hampel_half, spline_lam)
         if ran:  # the samples the refinement changed are the labels
-            x1 = current
+            x1 = shrunk = current
             for i in range(n):
                 labelled[i] = not (current[i] == xs[i])
-            shrink = subtraction > 0
-            if shrink:
+            if subtraction > 0:
+                shrink = True
                 shrunk = spectral.shrink_kernel(x1, subtraction, *floor_bins)
+            if window > 0 and wiener_passes > 0:  # no NaN here: x0 is its own filling
+                shrink = True
+                shrunk = wiener.wiener_kernel(shrunk, xs, window, pilot_windows, low,
+                                              low_zi, pad, wiener_passes, floor_bins[2],
+                                              floor_bins[3])
     x2, xi2 = step3_kernel(x1, shrunk, shrink, *step3)
     return scaled_parts(x0, x1, x2, xi2, labelled, scale), labelled, coefs, forward, backward, 0

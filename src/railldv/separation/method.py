@@ -34,10 +34,10 @@ import numpy as np
 
 from railldv.config import SeparationParams
 from railldv.errors import InputSignalError
-from railldv.separation import _fused, arima, robust
+from railldv.separation import _fused, arima, robust, wiener
 from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params, scan_segment
-from railldv.separation.filters import step3_kernel, step3_settings
-from railldv.separation.spectral import subtract_noise_floor
+from railldv.separation.filters import butterworth, pad_length, step3_kernel, step3_settings
+from railldv.separation.spectral import bins, subtract_noise_floor
 from railldv.separation.spikes import label_spikes, spike_count
 
 
@@ -131,15 +131,25 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
     return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
 
 
-def _shrunk(x1s: np.ndarray, fs_hz: float, p: SeparationParams,
-            ran: bool) -> tuple[np.ndarray, bool]:
-    """(x1 after the noise-floor subtraction, whether it applies): the robust method's
-    optional last stage (:mod:`~railldv.separation.spectral`), only where its refinement
-    ran, so that ``robust_iterations = 0`` still gives the paper's result."""
-    if not (ran and p.robust_floor_subtraction > 0):
-        return x1s, False
-    return subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
-                                p.robust_floor_subtraction), True
+def _shrunk(x1s: np.ndarray, filled: np.ndarray, fs_hz: float, p: SeparationParams,
+            ran: bool, window: int) -> tuple[np.ndarray, bool]:
+    """(x1 after the robust method's last stages, whether they apply): the optional
+    noise-floor subtraction (:mod:`~railldv.separation.spectral`) where the refinement ran
+    and the Wiener filter (:mod:`~railldv.separation.wiener`) where its despiking ran
+    (``window`` > 0), so that ``robust_iterations = 0`` still gives the paper's result.
+    ``filled`` is x0 with its dropouts taken from x1."""
+    shrunk, shrink = x1s, False
+    if ran and p.robust_floor_subtraction > 0:
+        shrunk, shrink = subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
+                                              p.robust_floor_subtraction), True
+    if window > 0 and p.robust_wiener_passes > 0:
+        low, low_zi = butterworth(p.filter_order, p.f_high_hz, fs_hz, "lowpass")
+        _, _, g0, g1 = bins(x1s.shape[0], fs_hz, p.f_low_hz, p.f_high_hz)
+        shrunk, shrink = wiener.wiener_kernel(
+            shrunk, filled, window, wiener.pilot_windows(fs_hz, p.f_high_hz), low, low_zi,
+            pad_length(x1s.shape[0], p.f_high_hz, fs_hz), p.robust_wiener_passes, g0,
+            g1), True
+    return shrunk, shrink
 
 
 def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
@@ -149,15 +159,16 @@ def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
     labelled = label_spikes(xs, p.spike_percent)
     impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
     x1s, model_f, model_b = impute(xs, labelled, p.ar_order, p.diff_order, p.ma_order)
-    ran = False
+    ran, window = False, 0
     if p.method == "robust":
-        refined, kept = robust.refine(xs, x1s, fs_hz, p.f_high_hz, p.filter_order,
-                                      p.robust_threshold, p.robust_iterations,
-                                      p.robust_min_kurtosis)
+        refined, kept, window = robust.refine_with_window(
+            xs, x1s, fs_hz, p.f_high_hz, p.filter_order, p.robust_threshold,
+            p.robust_iterations, p.robust_min_kurtosis)
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled, ran = refined, ~(refined == xs), True  # (NaN != anything)
     x1s = np.ascontiguousarray(x1s)
-    shrunk, shrink = _shrunk(x1s, fs_hz, p, ran)
+    filled = np.where(np.isnan(xs), x1s, xs)
+    shrunk, shrink = _shrunk(x1s, filled, fs_hz, p, ran, window)
     x2s, xi2s = step3_kernel(x1s, shrunk, shrink,
                              *step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order,
                                              x1s.shape[0]))

@@ -87,7 +87,7 @@ def median_window(fs_hz: float, f_high_hz: float) -> int:
 
 
 #: The median of three's running-median candidates, in periods of f_H: half a period
-#: (the refinement's start), then longer ones tried in turn (25, 35, 51, 75, 101 samples
+#: (the refinement's start), then longer ones tried in turn (25, 37, 51, 77, 101 samples
 #: at 2 kHz, 100 kHz).
 _CANDIDATE_PERIODS = (0.5, 0.7, 1.0, 1.5, 2.0)
 #: A longer candidate is taken while the running median of the band-limited fit changes
@@ -98,7 +98,8 @@ WINDOW_LOSS = 0.02
 
 def candidate_windows(fs_hz: float, f_high_hz: float) -> np.ndarray:
     """Odd running-median lengths the median of three may take, shortest first: the first
-    is :func:`median_window`; the others span 0.7, 1, 1.5 and 2 periods of f_H."""
+    is :func:`median_window`; the others span 0.7, 1, 1.5 and 2 periods of f_H (37, 51, 77
+    and 101 samples at 2 kHz, 100 kHz)."""
     period = fs_hz / f_high_hz
     longer = [2 * max(1, round(period * m / 2.0)) + 1 for m in _CANDIDATE_PERIODS[1:]]
     return np.array([median_window(fs_hz, f_high_hz), *longer], dtype=np.int64)
@@ -213,23 +214,25 @@ def _residual(x0, s, finite):
 @njit(cache=True)
 def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, windows,
                    short_window, hampel_half_window, spline_lam):
-    """(new x1, kept, ran): the despiking and median of three of :func:`refine`."""
+    """(new x1, kept, ran, window): the despiking and median of three of :func:`refine`;
+    ``window`` is the adapted running-median length (0 where the despiking did not run:
+    the light-tailed vote or nothing to refine)."""
     n = x0.shape[0]
     finite = ~np.isnan(x0)
     kept = finite.copy()
     s = sosfiltfilt_odd(sos, zi, x1, padlen)
     r = _residual(x0, s, finite)
     if iterations < 1 or not np.max(np.abs(r)) > _ROUNDOFF:
-        return x1, kept, False
+        return x1, kept, False, 0
     if not _excess_kurtosis(r[finite]) > min_kurtosis:  # light tails: short windows vote
         x0f = _interpolated(x0, finite)  # dropouts vote too: bridged linearly
         vote = _median_of_three(x1, running_median(x0f, short_window),
                                 hampel(x0f, hampel_half_window, 3.0), np.ones(n, np.bool_))
-        return vote, kept, True
+        return vote, kept, True, 0
     s = sosfiltfilt_odd(sos, zi, running_median(x1, windows[0]), padlen)
     current, kept, ran = despiked(x0, s, spline_lam, iterations, threshold)
     if not ran:
-        return x1, finite.copy(), False
+        return x1, finite.copy(), False, 0
     window = _adapted_window(sosfiltfilt_odd(sos, zi, current, padlen), windows, WINDOW_LOSS)
     filled = _filled(x0, current)
     long_median = running_median(filled, window)
@@ -239,7 +242,7 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
                                   hampel(filled, hampel_half_window, 3.0), finite)
     else:
         current = _median_of_three(current, x1, long_median, finite)
-    return current, kept, True
+    return current, kept, True, window
 
 
 #: The median of five votes only where the smoother replaced at most this share of the
@@ -373,11 +376,21 @@ def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order
     (the mixture's likelihood is not convex; the paper's x1 itself still holds the wide
     spikes Step 1 missed).
     """
+    current, kept, _ = refine_with_window(x0, x1, fs_hz, f_high_hz, order, threshold,
+                                          iterations, min_kurtosis)
+    return current, kept
+
+
+def refine_with_window(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float,
+                       order: int, threshold: float, iterations: int, min_kurtosis: float
+                       ) -> tuple[np.ndarray, np.ndarray | None, int]:
+    """:func:`refine` and the running-median length its median of three took (0 where
+    the despiking did not run: nothing refined or the light-tailed vote)."""
     sos, zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
-    current, kept, ran = _refine_kernel(
+    current, kept, ran, window = _refine_kernel(
         x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
         int(iterations), float(min_kurtosis), candidate_windows(fs_hz, f_high_hz),
         *short_windows(fs_hz, f_high_hz), spline_lambda(CUTOFF_RATIO * f_high_hz, fs_hz))
-    return (current, kept) if ran else (x1, None)
+    return (current, kept, int(window)) if ran else (x1, None, 0)

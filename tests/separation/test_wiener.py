@@ -1,0 +1,164 @@
+"""The optional empirical Wiener filter (railldv.separation.wiener): its gain against the
+closed forms (a pilot equal to the signal keeps it, a zero pilot empties the band, an
+exact pilot of a tone in white noise removes the noise), an independent reference of
+one pass and of the passes' window adaptation, and its effect inside ``separate``."""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import railldv
+from railldv.config import SeparationParams
+from railldv.metrics import pearson_correlation
+from railldv.rng import generator
+from railldv.separation import robust, wiener
+from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd
+from railldv.separation.spectral import bins
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _invariants import assert_separation_invariants, pilot_lengths, wiener_filtered
+from _separation_signals import FS_HZ, sleeper_signal
+
+F_LOW, F_HIGH = 50.0, 2000.0
+
+
+def _one_pass(x, pilot, f_low=F_LOW):
+    _, _, g0, g1 = bins(x.shape[0], FS_HZ, f_low, F_HIGH)
+    return wiener.filtered(np.fft.rfft(x), pilot, g0, g1)
+
+
+def _tone_in_white_noise(n, seed, f_hz=312.5):
+    tone = np.sin(2 * np.pi * f_hz * np.arange(n) / FS_HZ)
+    return tone, tone + generator(seed, "wiener-test").standard_normal(n)
+
+
+def test_pilot_lengths_are_the_votes_then_three_and_four_periods():
+    got = wiener.pilot_windows(FS_HZ, F_HIGH)
+    assert list(got) == pilot_lengths(FS_HZ, F_HIGH) == [25, 37, 51, 77, 101, 151, 201]
+    assert np.array_equal(got[:5], robust.candidate_windows(FS_HZ, F_HIGH))
+
+
+def test_a_pilot_equal_to_the_signal_keeps_it():
+    """S_r = 0: G = 1 at every bin."""
+    _, x = _tone_in_white_noise(1440, 1)
+    assert np.allclose(_one_pass(x, x), x, rtol=0, atol=1e-12)
+
+
+def test_a_zero_pilot_empties_the_band_and_keeps_the_rest():
+    """S_p = 0: G = 0 in [f_L, f_H); the coefficients outside it (the mean too) are kept."""
+    _, x = _tone_in_white_noise(1440, 2)
+    x = x + 3.0
+    out = _one_pass(x, np.zeros_like(x))
+    a, b = np.fft.rfft(x), np.fft.rfft(out)
+    f = np.fft.rfftfreq(x.shape[0], 1 / FS_HZ)
+    inside = (f >= F_LOW) & (f < F_HIGH)
+    assert np.allclose(b[inside], 0, atol=1e-9)
+    assert np.allclose(a[~inside], b[~inside], rtol=0, atol=1e-9)
+
+
+def test_gain_between_zero_and_one_and_only_in_band():
+    _, x = _tone_in_white_noise(7200, 3)
+    pilot = robust.running_median(x, 51)
+    out = _one_pass(x, pilot)
+    a, b = np.fft.rfft(x), np.fft.rfft(out)
+    f = np.fft.rfftfreq(x.shape[0], 1 / FS_HZ)
+    inside = (f >= F_LOW) & (f < F_HIGH)
+    assert np.allclose(a[~inside], b[~inside], rtol=0, atol=1e-9 * np.abs(a).max())
+    assert np.all(np.abs(b[inside]) <= np.abs(a[inside]) * (1 + 1e-12))
+    assert np.abs(b[inside]).sum() < 0.9 * np.abs(a[inside]).sum()  # it does shrink
+
+
+def test_an_exact_pilot_of_a_tone_in_white_noise_removes_the_noise():
+    """Pilot = a tone on bin 25: S_p is the tone's line spread over 9 bins by the average
+    (there, tone power / 9 = 1.4e6 against the noise's N sigma^2 = 7 200: G = 1 to 0.5 %),
+    0 elsewhere (G = 0): of the white noise's in-band bins 1-144 (bin 0 is kept; bin 144
+    is 2 kHz less a rounding) 9 are left, a share 9 / 144 = 0.063 of its in-band power (a
+    chi-square share: within 0.03-0.11)."""
+    n = 7200
+    tone = np.sin(2 * np.pi * 25 * np.arange(n) / n)
+    noise = generator(4, "wiener-test").standard_normal(n)
+    out = _one_pass(tone + noise, tone, f_low=0.0)
+    _, _, g0, g1 = bins(n, FS_HZ, 0.0, F_HIGH)
+    left = np.abs(np.fft.rfft(out - tone)[g0:g1]) ** 2
+    before = np.abs(np.fft.rfft(noise)[g0:g1]) ** 2
+    assert (g0, g1) == (1, 145)
+    assert 0.03 < left.sum() / before.sum() < 0.11
+    kept = np.arange(21, 30) - g0  # the line's 9 bins keep their noise (its own bin
+    neighbours = np.delete(kept, 4)  # also keeps 0.5 % of the tone, large beside it)
+    assert np.allclose(left[neighbours], before[neighbours], rtol=0.02)
+    assert np.allclose(np.delete(left, kept), 0, atol=1e-12 * before.max())
+
+
+@pytest.mark.parametrize("window", [25, 101, 201])
+def test_one_pass_equals_the_independent_reference(window):
+    vib, noise = sleeper_signal(1440, 5, "low")
+    x = (vib + noise) / np.max(np.abs(vib + noise))
+    pilot = robust.running_median(x, window)
+    expected = wiener_filtered(x, x, FS_HZ, F_LOW, F_HIGH, window)
+    assert np.allclose(_one_pass(x, pilot), expected, rtol=0, atol=1e-12)
+
+
+def test_passes_readapt_the_window_on_the_last_output_and_stop_when_it_repeats():
+    """The kernel against the passes written out with the reference: pass k > 1 takes
+    the window adapted (robust._adapted_window, WINDOW_LOSS) on the low-pass of pass k-1."""
+    vib, noise = sleeper_signal(2880, 6, "low")
+    x = (vib + noise) / np.max(np.abs(vib + noise))
+    low, low_zi = butterworth(4, F_HIGH, FS_HZ, "lowpass")
+    pad = pad_length(x.shape[0], F_HIGH, FS_HZ)
+    windows = wiener.pilot_windows(FS_HZ, F_HIGH)
+    _, _, g0, g1 = bins(x.shape[0], FS_HZ, F_LOW, F_HIGH)
+    for passes in (1, 2, 6):
+        got = wiener.wiener_kernel(x, x, 25, windows, low, low_zi, pad, passes, g0, g1)
+        window, expected, used = 25, wiener_filtered(x, x, FS_HZ, F_LOW, F_HIGH, 25), [25]
+        for _ in range(passes - 1):
+            nxt = robust._adapted_window(sosfiltfilt_odd(low, low_zi, expected, pad), windows,
+                                         robust.WINDOW_LOSS)
+            if nxt == window:
+                break
+            window = nxt
+            used.append(window)
+            expected = wiener_filtered(x, x, FS_HZ, F_LOW, F_HIGH, window)
+        assert np.allclose(got, expected, rtol=0, atol=1e-12), (passes, used)
+    assert len(used) > 1  # the window did move on this signal
+
+
+def test_off_by_default_and_the_paper_result_without_the_refinement():
+    assert SeparationParams().robust_wiener_passes == 0
+    vib, noise = sleeper_signal(1440, 7, "low")
+    x = vib + noise
+    on = railldv.separate(x, FS_HZ, {"robust_iterations": 0, "robust_wiener_passes": 6})
+    paper = railldv.separate(x, FS_HZ, {"method": "paper"})
+    assert np.array_equal(on.vibration, paper.vibration)
+    assert np.array_equal(on.noise, paper.noise)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_separate_with_the_wiener_filter_keeps_the_invariants(seed):
+    vib, noise = sleeper_signal(1440, 8 + seed, "high")
+    x = vib + noise
+    x[200:205] = np.nan  # a dropout: the step-by-step path, x0 filled by x1
+    for p in (SeparationParams(robust_wiener_passes=6),
+              SeparationParams(robust_wiener_passes=2, robust_floor_subtraction=0.5,
+                               f_low_hz=80.0)):
+        assert_separation_invariants(x, railldv.separate(x, FS_HZ, p), FS_HZ, p)
+
+
+def test_it_gains_at_low_speed_on_a_track_model_outside_the_benchmark():
+    """The vtrack simulator at 2 km/h (not one of the benchmark's sources): slow speckle,
+    vibration below a few hundred hertz; the Wiener filter raises the correlation
+    (measured: 0.910 -> 0.933 mean over 8 sleepers and seeds)."""
+    gains = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the paper's rail mode count, reported once
+        for sleeper, seed in ((10, 0), (11, 0), (12, 1), (13, 1)):
+            ldv = railldv.simulate_ldv_signal("vtrack", 2, sleeper=sleeper, seed=seed)
+            on = railldv.separate(ldv.signal, ldv.fs_hz, {"robust_wiener_passes": 6})
+            off = railldv.separate(ldv.signal, ldv.fs_hz)
+            gains.append(pearson_correlation(on.vibration, ldv.vibration)
+                         - pearson_correlation(off.vibration, ldv.vibration))
+    assert np.mean(gains) > 0.01, gains
