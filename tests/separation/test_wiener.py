@@ -162,3 +162,19 @@ def test_it_gains_at_low_speed_on_a_track_model_outside_the_benchmark():
             gains.append(pearson_correlation(on.vibration, ldv.vibration)
                          - pearson_correlation(off.vibration, ldv.vibration))
     assert np.mean(gains) > 0.01, gains
+
+
+def test_it_runs_only_where_the_votes_window_grew_past_half_a_period():
+    """A segment whose vote kept the shortest window (25 samples) is left as the default
+    gives it, bit for bit; one whose window grew (75) is filtered."""
+    from railldv.bench.separation import sleeper_like_segment
+
+    kept = sum(sleeper_like_segment(720, 0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ldv = railldv.simulate_ldv_signal("vtrack", 2, sleeper=10, seed=0)
+    for x, fs, changed in ((kept, FS_HZ, False), (ldv.signal, ldv.fs_hz, True)):
+        on = railldv.separate(x, fs, {"robust_wiener_passes": 6})
+        off = railldv.separate(x, fs)
+        assert np.array_equal(on.vibration, off.vibration) is not changed
+        assert np.array_equal(on.imputed, off.imputed)  # x1 itself is never changed

@@ -127,7 +127,7 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
             if subtraction > 0:
                 shrink = True
                 shrunk = spectral.shrink_kernel(x1, subtraction, *floor_bins)
-            if window > 0 and wiener_passes > 0:  # no NaN here: x0 is its own filling
+            if wiener_passes > 0 and wiener.applies(window, windows):  # x0 has no NaN here
                 shrink = True
                 shrunk = wiener.wiener_kernel(shrunk, xs, window, pilot_windows, low,
                                               low_zi, pad, wiener_passes, floor_bins[2],

@@ -135,14 +135,16 @@ def _shrunk(x1s: np.ndarray, filled: np.ndarray, fs_hz: float, p: SeparationPara
             ran: bool, window: int) -> tuple[np.ndarray, bool]:
     """(x1 after the robust method's last stages, whether they apply): the optional
     noise-floor subtraction (:mod:`~railldv.separation.spectral`) where the refinement ran
-    and the Wiener filter (:mod:`~railldv.separation.wiener`) where its despiking ran
-    (``window`` > 0), so that ``robust_iterations = 0`` still gives the paper's result.
+    and the Wiener filter (:mod:`~railldv.separation.wiener`) where the vote's running
+    median grew past its first length (``window``, 0 where the despiking did not run), so
+    that ``robust_iterations = 0`` still gives the paper's result.
     ``filled`` is x0 with its dropouts taken from x1."""
     shrunk, shrink = x1s, False
     if ran and p.robust_floor_subtraction > 0:
         shrunk, shrink = subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
                                               p.robust_floor_subtraction), True
-    if window > 0 and p.robust_wiener_passes > 0:
+    windows = robust.candidate_windows(fs_hz, p.f_high_hz)
+    if p.robust_wiener_passes > 0 and wiener.applies(window, windows):
         low, low_zi = butterworth(p.filter_order, p.f_high_hz, fs_hz, "lowpass")
         _, _, g0, g1 = bins(x1s.shape[0], fs_hz, p.f_low_hz, p.f_high_hz)
         shrunk, shrink = wiener.wiener_kernel(

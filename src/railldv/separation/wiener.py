@@ -61,6 +61,14 @@ def pilot_windows(fs_hz: float, f_high_hz: float) -> np.ndarray:
 
 
 @njit(cache=True)
+def applies(window, windows):
+    """Whether the filter runs after a vote that took ``window`` of ``windows``: only
+    where the vote's window grew past its first, half a period of f_H (module
+    docstring)."""
+    return window > windows[0]
+
+
+@njit(cache=True)
 def _smoothed_power(spectrum, g0, g1):
     """The periodogram of ``spectrum`` at bins g0..g1-1, each averaged over SMOOTHING_BINS
     bins (indices clamped at the ends; bin 0 counted as 0)."""
