@@ -24,8 +24,16 @@ allows. Each further pass adapts the pilot's window again (the same rule,
 :func:`~railldv.separation.robust._adapted_window`, over the longer candidates of
 :func:`pilot_windows`, up to 4 periods of f_H) on the low-pass of the last output, and
 filters x1 again with the new pilot; the passes stop when the window repeats (the output
-would too). On the tuning seeds (docs/separation.md) one pass gave +0.012 over the
-paper's method at 2 km/h, -5 dB (appendix-b noise), six +0.030.
+would too). On the tuning seeds (docs/separation.md) one pass gave +0.016 over the
+paper's method at 2 km/h, -5 dB (appendix-b noise), six +0.030 (held out: +0.036).
+
+The filter runs only where the vote's window grew past its first, half a period of f_H
+(:func:`applies`). Where the window stayed there, the fit has content near f_H (high
+speed), the median of five handles it, and the pilot's running median would cut that
+content. It is off by default: it costs 20-30 % of the separation's throughput, and it
+loses 0.003-0.008 of correlation on signals with modes near f_H. It also lowers the
+separated RMS towards the in-band truth, which is away from the full-band truth that the
+quality flag's test is judged by (docs/separation.md).
 
 What the gain removes goes into xi2 (:func:`~railldv.separation.filters.step3_kernel`),
 so x0 = x2 + xi holds. FFTs in numba (Rocket-FFT, as :mod:`~railldv.separation.spectral`).
