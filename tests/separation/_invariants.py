@@ -80,6 +80,39 @@ def wiener_filtered(x1, filled, fs_hz, f_low_hz, f_high_hz, window):
     return np.real(np.fft.ifft(gain * spec))
 
 
+def adapted_length(s, lengths, loss=0.02):
+    """robust._adapted_window from its docstring: the longest of ``lengths`` (shortest
+    first) reached while each one's running median of ``s`` (every step-th sample,
+    step = lengths[0] // 6, half-windows step times shorter, rounded) changes it by less
+    than ``loss`` times its variance."""
+    step = max(1, lengths[0] // 6)
+    sd = s[::step]
+    chosen = lengths[0]
+    for k in lengths[1:]:
+        half = max(1, (k // 2 + step // 2) // step)
+        change = np.sum((ndimage.median_filter(sd, size=2 * half + 1, mode="nearest") - sd) ** 2)
+        if not change < loss * np.sum((sd - sd.mean()) ** 2):
+            break
+        chosen = k
+    return chosen
+
+
+def wiener_passes(x1, filled, fs_hz, params, window):
+    """(output, lengths used) of the Wiener filter's passes, written out with the
+    references: pass 1 with the vote's ``window``, each further pass with the length
+    adapted on Step 3's low-pass of the last output, stopping when it repeats."""
+    used = [window]
+    out = wiener_filtered(x1, filled, fs_hz, params.f_low_hz, params.f_high_hz, window)
+    for _ in range(params.robust_wiener_passes - 1):
+        low = _zero_phase(out, params.f_high_hz, fs_hz, params.filter_order, "lowpass")
+        nxt = adapted_length(low, pilot_lengths(fs_hz, params.f_high_hz))
+        if nxt == used[-1]:
+            break
+        used.append(nxt)
+        out = wiener_filtered(x1, filled, fs_hz, params.f_low_hz, params.f_high_hz, nxt)
+    return out, used
+
+
 def shrunk_candidates(xs, x1, fs_hz, params):
     """What Step 3 may have band-passed for the robust method: x1, the floor-subtracted
     x1 and (with ``robust_wiener_passes``) its Wiener filter with each pilot length (the

@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage, signal
 
+import railldv
 from railldv.config import SeparationParams
 from railldv.rng import generator
 from railldv.separation import method, robust
@@ -51,6 +53,11 @@ def _signals():
     yield "wiener", sum(sleeper_signal(1440, 6)), SeparationParams(robust_wiener_passes=6)
     yield "wiener-floor-band", sum(sleeper_signal(2000, 7)), SeparationParams(
         robust_wiener_passes=3, robust_floor_subtraction=0.5, f_low_hz=80.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the track model's mode count, reported once
+        ldv = railldv.simulate_ldv_signal("vtrack", 2, sleeper=10, seed=0)
+    # at 2 km/h the passes reach 3-4 periods of f_H (151, 201 samples); third-order filters
+    yield "wiener-201", ldv.signal, SeparationParams(robust_wiener_passes=6, filter_order=3)
 
 
 @pytest.mark.parametrize("name, x, p", list(_signals()), ids=lambda v: v if isinstance(v, str)

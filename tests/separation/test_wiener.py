@@ -21,7 +21,12 @@ from railldv.separation.filters import butterworth, pad_length, sosfiltfilt_odd
 from railldv.separation.spectral import bins
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _invariants import assert_separation_invariants, pilot_lengths, wiener_filtered
+from _invariants import (
+    assert_separation_invariants,
+    pilot_lengths,
+    wiener_filtered,
+    wiener_passes,
+)
 from _separation_signals import FS_HZ, sleeper_signal
 
 F_LOW, F_HIGH = 50.0, 2000.0
@@ -29,7 +34,7 @@ F_LOW, F_HIGH = 50.0, 2000.0
 
 def _one_pass(x, pilot, f_low=F_LOW):
     _, _, g0, g1 = bins(x.shape[0], FS_HZ, f_low, F_HIGH)
-    return wiener.filtered(np.fft.rfft(x), pilot, g0, g1)
+    return wiener.pilot_filtered(np.fft.rfft(x), pilot, g0, g1)
 
 
 def _tone_in_white_noise(n, seed, f_hz=312.5):
@@ -104,27 +109,60 @@ def test_one_pass_equals_the_independent_reference(window):
 
 
 def test_passes_readapt_the_window_on_the_last_output_and_stop_when_it_repeats():
-    """The kernel against the passes written out with the reference: pass k > 1 takes
-    the window adapted (robust._adapted_window, WINDOW_LOSS) on the low-pass of pass k-1."""
+    """The kernel against the passes written out with the references (the window rule
+    transcribed from robust._adapted_window's docstring): pass k > 1 takes the length
+    adapted on the low-pass of pass k-1. The pilot comes from ``filled``, not from x."""
     vib, noise = sleeper_signal(2880, 6, "low")
     x = (vib + noise) / np.max(np.abs(vib + noise))
+    filled = x + 0.05 * generator(6, "wiener-filled").standard_normal(x.shape[0])
     low, low_zi = butterworth(4, F_HIGH, FS_HZ, "lowpass")
     pad = pad_length(x.shape[0], F_HIGH, FS_HZ)
     windows = wiener.pilot_windows(FS_HZ, F_HIGH)
     _, _, g0, g1 = bins(x.shape[0], FS_HZ, F_LOW, F_HIGH)
     for passes in (1, 2, 6):
-        got = wiener.wiener_kernel(x, x, 25, windows, low, low_zi, pad, passes, g0, g1)
-        window, expected, used = 25, wiener_filtered(x, x, FS_HZ, F_LOW, F_HIGH, 25), [25]
-        for _ in range(passes - 1):
-            nxt = robust._adapted_window(sosfiltfilt_odd(low, low_zi, expected, pad), windows,
-                                         robust.WINDOW_LOSS)
-            if nxt == window:
-                break
-            window = nxt
-            used.append(window)
-            expected = wiener_filtered(x, x, FS_HZ, F_LOW, F_HIGH, window)
+        got = wiener.wiener_kernel(x, filled, 25, windows, low, low_zi, pad, passes, g0, g1)
+        p = SeparationParams(robust_wiener_passes=passes, f_low_hz=F_LOW)
+        expected, used = wiener_passes(x, filled, FS_HZ, p, 25)
         assert np.allclose(got, expected, rtol=0, atol=1e-12), (passes, used)
     assert len(used) > 1  # the window did move on this signal
+
+
+def test_separate_runs_the_passes_from_the_votes_window_up_to_four_periods():
+    """End to end, on a track-model segment at 2 km/h (vtrack; 7 200 samples at
+    99 999.99... Hz: pilot lengths 25, 35, 51, 75, 101, 151, 201): the vote's window (75),
+    then the passes' lengths 101, 151, 201, and the vibration Step 3's band-pass (here
+    f_L = 0, a third-order low-pass) of the last pass, from the references."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ldv = railldv.simulate_ldv_signal("vtrack", 2, sleeper=10, seed=0)
+    p = SeparationParams(robust_wiener_passes=6, filter_order=3)
+    sep = railldv.separate(ldv.signal, ldv.fs_hz, p)
+    scale = float(np.max(np.abs(ldv.signal)))
+    xs = ldv.signal / scale
+    x1 = np.asarray(sep.imputed) / scale  # x1 after the votes (the filter changes x2 only)
+    from railldv.separation import arima
+    from railldv.separation.spikes import label_spikes
+    paper_x1 = arima.impute_numba(xs, label_spikes(xs, 25.0), 20, 1, 1)[0]
+    window = robust.refine_with_window(xs, paper_x1, ldv.fs_hz, 2000.0, 3, 3.0, 4, 6.0)[2]
+    shrunk, used = wiener_passes(x1, xs, ldv.fs_hz, p, window)
+    assert used == [75, 101, 151, 201]
+    low, low_zi = butterworth(3, 2000.0, ldv.fs_hz, "lowpass")
+    expected = sosfiltfilt_odd(low, low_zi, shrunk, pad_length(xs.shape[0], 2000.0, ldv.fs_hz))
+    assert np.allclose(np.asarray(sep.vibration) / scale, expected, rtol=0, atol=1e-9)
+
+
+def test_the_smoothing_is_clamped_at_the_nyquist_end():
+    """f_H within 4 bins of the Nyquist frequency (fs 4.4 kHz, 720 samples: 6.1 Hz bins,
+    f_H = 2 190 Hz): the 9-bin average repeats the last bin, as the reference's edge
+    padding does."""
+    vib, noise = sleeper_signal(720, 5, "low")
+    x = (vib + noise) / np.max(np.abs(vib + noise))
+    pilot = robust.running_median(x, 5)
+    _, _, g0, g1 = bins(720, 4400.0, 0.0, 2190.0)
+    assert g1 + 4 > 360  # the average reaches past the last bin
+    got = wiener.pilot_filtered(np.fft.rfft(x), pilot, g0, g1)
+    expected = wiener_filtered(x, x, 4400.0, 0.0, 2190.0, 5)
+    assert np.allclose(got, expected, rtol=0, atol=1e-12)
 
 
 def test_off_by_default_and_the_paper_result_without_the_refinement():
@@ -165,16 +203,23 @@ def test_it_gains_at_low_speed_on_a_track_model_outside_the_benchmark():
 
 
 def test_it_runs_only_where_the_votes_window_grew_past_half_a_period():
-    """A segment whose vote kept the shortest window (25 samples) is left as the default
-    gives it, bit for bit; one whose window grew (75) is filtered."""
+    """Segments whose vote kept the shortest window (25 samples) are left as the default
+    gives them, bit for bit; those whose window grew (37 or 51 samples at 100 kHz, 75 at
+    the track model's 99 999.99... Hz) are filtered."""
     from railldv.bench.separation import sleeper_like_segment
+    from railldv.separation import arima
+    from railldv.separation.spikes import label_spikes
 
-    kept = sum(sleeper_like_segment(720, 0))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ldv = railldv.simulate_ldv_signal("vtrack", 2, sleeper=10, seed=0)
-    for x, fs, changed in ((kept, FS_HZ, False), (ldv.signal, ldv.fs_hz, True)):
+    cases = [(sum(sleeper_like_segment(720, s)), FS_HZ) for s in (0, 1, 2)]
+    cases.append((ldv.signal, ldv.fs_hz))
+    for (x, fs), vote_window in zip(cases, (25, 51, 37, 75), strict=True):
+        xs = x / np.max(np.abs(x))
+        x1 = arima.impute_numba(xs, label_spikes(xs, 25.0), 20, 1, 1)[0]
+        assert robust.refine_with_window(xs, x1, fs, 2000.0, 4, 3.0, 4, 6.0)[2] == vote_window
         on = railldv.separate(x, fs, {"robust_wiener_passes": 6})
         off = railldv.separate(x, fs)
-        assert np.array_equal(on.vibration, off.vibration) is not changed
+        assert np.array_equal(on.vibration, off.vibration) is (vote_window == 25)
         assert np.array_equal(on.imputed, off.imputed)  # x1 itself is never changed

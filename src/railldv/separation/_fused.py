@@ -99,7 +99,8 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
     The step-by-step path's kernels in its order: labels, ARIMA fits forwards and
     backwards, the bidirectional imputation, the refinement (``refine``) and, where it
     ran, the noise-floor subtraction (:func:`~railldv.separation.spectral.shrink_kernel`)
-    and the Wiener filter (:func:`~railldv.separation.wiener.wiener_kernel`), Step 3
+    and, where :func:`~railldv.separation.wiener.applies`, the Wiener filter
+    (:func:`~railldv.separation.wiener.wiener_kernel`), Step 3
     (:func:`~railldv.separation.filters.step3_kernel`)."""
     n = x0.shape[0]
     xs = x0 / scale

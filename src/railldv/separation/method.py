@@ -36,7 +36,7 @@ from railldv.config import SeparationParams
 from railldv.errors import InputSignalError
 from railldv.separation import _fused, arima, robust, wiener
 from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params, scan_segment
-from railldv.separation.filters import butterworth, pad_length, step3_kernel, step3_settings
+from railldv.separation.filters import step3_kernel, step3_settings
 from railldv.separation.spectral import bins, subtract_noise_floor
 from railldv.separation.spikes import label_spikes, spike_count
 
@@ -131,26 +131,27 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
     return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
 
 
-def _shrunk(x1s: np.ndarray, filled: np.ndarray, fs_hz: float, p: SeparationParams,
-            ran: bool, window: int) -> tuple[np.ndarray, bool]:
+def _shrunk(x1s: np.ndarray, xs: np.ndarray, fs_hz: float, p: SeparationParams, ran: bool,
+            window: int, step3: tuple) -> tuple[np.ndarray, bool]:
     """(x1 after the robust method's last stages, whether they apply): the optional
     noise-floor subtraction (:mod:`~railldv.separation.spectral`) where the refinement ran
     and the Wiener filter (:mod:`~railldv.separation.wiener`) where the vote's running
     median grew past its first length (``window``, 0 where the despiking did not run), so
-    that ``robust_iterations = 0`` still gives the paper's result.
-    ``filled`` is x0 with its dropouts taken from x1."""
+    that ``robust_iterations = 0`` still gives the paper's result. ``xs`` is the scaled
+    x0 (its dropouts filled from x1 for the pilot); ``step3`` Step 3's filter settings
+    (the passes adapt the pilot on Step 3's low-pass)."""
     shrunk, shrink = x1s, False
     if ran and p.robust_floor_subtraction > 0:
         shrunk, shrink = subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
                                               p.robust_floor_subtraction), True
-    windows = robust.candidate_windows(fs_hz, p.f_high_hz)
-    if p.robust_wiener_passes > 0 and wiener.applies(window, windows):
-        low, low_zi = butterworth(p.filter_order, p.f_high_hz, fs_hz, "lowpass")
+    if p.robust_wiener_passes > 0 and wiener.applies(
+            window, robust.candidate_windows(fs_hz, p.f_high_hz)):
+        low, low_zi, _, _, pad, *_ = step3
         _, _, g0, g1 = bins(x1s.shape[0], fs_hz, p.f_low_hz, p.f_high_hz)
+        filled = np.where(np.isnan(xs), x1s, xs)
         shrunk, shrink = wiener.wiener_kernel(
             shrunk, filled, window, wiener.pilot_windows(fs_hz, p.f_high_hz), low, low_zi,
-            pad_length(x1s.shape[0], p.f_high_hz, fs_hz), p.robust_wiener_passes, g0,
-            g1), True
+            pad, p.robust_wiener_passes, g0, g1), True
     return shrunk, shrink
 
 
@@ -169,11 +170,9 @@ def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled, ran = refined, ~(refined == xs), True  # (NaN != anything)
     x1s = np.ascontiguousarray(x1s)
-    filled = np.where(np.isnan(xs), x1s, xs)
-    shrunk, shrink = _shrunk(x1s, filled, fs_hz, p, ran, window)
-    x2s, xi2s = step3_kernel(x1s, shrunk, shrink,
-                             *step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order,
-                                             x1s.shape[0]))
+    step3 = step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order, x1s.shape[0])
+    shrunk, shrink = _shrunk(x1s, xs, fs_hz, p, ran, window, step3)
+    x2s, xi2s = step3_kernel(x1s, shrunk, shrink, *step3)
     parts = _fused.scaled_parts(x0, x1s, x2s, xi2s, labelled, scale)
     return _frozen_result(x0, *parts, labelled, p, fs_hz, _rescaled(model_f, scale),
                           _rescaled(model_b, scale))

@@ -84,26 +84,34 @@ def _floor(spectrum, first, end):
 
 
 @njit(cache=True)
-def _shrink(spectrum, floor, subtraction, g0, g1):
-    """Multiply bins g0..g1-1 of ``spectrum`` in place by max(0, 1 - alpha N / S), S the
-    power averaged over SMOOTHING_BINS bins (indices clamped at the ends, bin 0 counted as
-    0: the mean is not a part of the noise or of the vibration's spectrum)."""
+def smoothed_power(spectrum, g0, g1):
+    """The periodogram of ``spectrum`` (an rfft) at bins g0..g1-1, each averaged over
+    SMOOTHING_BINS bins (indices clamped at the ends; bin 0, the mean, counted as 0: it
+    is not a part of the noise or of the vibration's spectrum)."""
     m = spectrum.shape[0]
     power = np.empty(m)
     for k in range(m):
         power[k] = spectrum[k].real ** 2 + spectrum[k].imag ** 2
     power[0] = 0.0
     half = SMOOTHING_BINS // 2
-    gains = np.ones(max(g1 - g0, 0))
+    out = np.empty(max(g1 - g0, 0))
     for k in range(g0, g1):
         total = 0.0
         for j in range(k - half, k + half + 1):
             total += power[min(max(j, 0), m - 1)]
-        smoothed = total / SMOOTHING_BINS
-        gain = 1.0 - subtraction * floor / smoothed if smoothed > 0 else 0.0
-        gains[k - g0] = min(max(gain, 0.0), 1.0)
+        out[k - g0] = total / SMOOTHING_BINS
+    return out
+
+
+@njit(cache=True)
+def _shrink(spectrum, floor, subtraction, g0, g1):
+    """Multiply bins g0..g1-1 of ``spectrum`` in place by max(0, 1 - alpha N / S), S the
+    power averaged over SMOOTHING_BINS bins (:func:`smoothed_power`)."""
+    smoothed = smoothed_power(spectrum, g0, g1)
     for k in range(g0, g1):
-        spectrum[k] *= gains[k - g0]
+        s = smoothed[k - g0]
+        gain = 1.0 - subtraction * floor / s if s > 0 else 0.0
+        spectrum[k] *= min(max(gain, 0.0), 1.0)
 
 
 @njit(cache=True)
