@@ -1,4 +1,5 @@
-"""Bench: every separation method (the default, the paper's, the simple baselines)
+"""Bench: every separation method (the default, the paper's, the default with each of its
+optional last stages, the simple baselines)
 beside a straightforward statsmodels + PyWavelets + SciPy implementation of the
 paper's three steps.
 
@@ -87,11 +88,18 @@ def _methods() -> dict:
     """Every method, by name, as a ``separate``-like callable (the default first)."""
     from functools import partial
 
+    from railldv.config import SeparationParams
     from railldv.separation import METHODS, baselines
 
+    default = METHODS["default"]
     return {
-        "default (robust)": METHODS["default"],
+        "default (robust)": default,
         "paper": METHODS["paper"],
+        # the robust method's optional last stages (docs/separation.md), off by default
+        "default + Wiener filter (opt-in, 6 passes)": partial(
+            default, params=SeparationParams(robust_wiener_passes=6)),
+        "default + floor subtraction (opt-in, alpha 0.5)": partial(
+            default, params=SeparationParams(robust_floor_subtraction=0.5)),
         "direct": baselines.direct,
         "median-9": partial(baselines.median_filter, kernel_size=9),
         "median-25": partial(baselines.median_filter, kernel_size=25),

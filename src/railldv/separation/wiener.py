@@ -33,7 +33,7 @@ The filter runs only where the vote's window grew past its first, half a period 
 (:func:`applies`). Where the window stayed there, the fit has content near f_H (high
 speed), the median of five (or of three, with dense spikes) votes at half a period, and
 the pilot's running median would cut that content. It is off by default: it costs
-20-30 % of the separation's throughput, and it loses 0.003-0.008 of correlation on signals
+15-30 % of the separation's throughput, and it loses 0.003-0.008 of correlation on signals
 with modes near f_H. It also lowers the separated RMS towards the in-band truth, which
 is away from the full-band truth that the quality flag's test is judged by
 (docs/separation.md).
