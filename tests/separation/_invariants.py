@@ -54,12 +54,13 @@ def pilot_lengths(fs_hz, f_high_hz):
                       for m in (0.7, 1.0, 1.5, 2.0, 3.0, 4.0)]
 
 
-def wiener_filtered(x1, filled, fs_hz, f_low_hz, f_high_hz, window):
+def wiener_filtered(x1, filled, fs_hz, f_low_hz, f_high_hz, window, lines=True):
     """Reference of one pass of the robust method's optional empirical Wiener filter,
     written apart from railldv.separation.wiener: the pilot by
     ``scipy.ndimage.median_filter`` (nearest-value edges), the full complex FFT, both
     periodograms' 9-bin averages by convolution with edge repetition (the mean's bin
-    counted 0), gain S_p / (S_p + S_r) in [f_L, f_H) (bin 0 never)."""
+    counted 0), gain S_p / (S_p + S_r) in [f_L, f_H) (bin 0 never), 1 on x1's spectral
+    lines (``lines``)."""
     pilot = ndimage.median_filter(filled, size=window, mode="nearest")
     n = x1.shape[0]
     spec, spec_p = np.fft.fft(x1), np.fft.fft(pilot)
@@ -75,6 +76,14 @@ def wiener_filtered(x1, filled, fs_hz, f_low_hz, f_high_hz, window):
     s_p, s_r = smoothed(spec_p), smoothed(spec - spec_p)
     total = s_p + s_r
     inside = (half >= f_low_hz) & (half < f_high_hz) & (half > 0) & (total > 0)
+    if lines:  # spectral lines keep G = 1: 9-bin average > 3 x (65-bin median / ln 2)
+        power = np.abs(spec[:m]) ** 2
+        power[0] = 0.0
+        background = np.empty(m)  # the median over bins 1..m-1 (the mean's bin left out)
+        background[1:] = ndimage.median_filter(power[1:], size=65, mode="nearest")
+        background[0] = background[1]
+        background /= math.log(2)
+        inside &= ~(smoothed(spec) > 3.0 * background)
     gain_half = np.where(inside, s_p / np.where(total > 0, total, 1.0), 1.0)
     gain = np.interp(freqs, half, gain_half)  # the negative frequencies mirror the positive
     return np.real(np.fft.ifft(gain * spec))

@@ -32,9 +32,13 @@ from _separation_signals import FS_HZ, sleeper_signal
 F_LOW, F_HIGH = 50.0, 2000.0
 
 
-def _one_pass(x, pilot, f_low=F_LOW):
+def _one_pass(x, pilot, f_low=F_LOW, lines=False):
+    """One pass of the gain; ``lines``: with x's spectral lines kept (as the kernel)."""
     _, _, g0, g1 = bins(x.shape[0], FS_HZ, f_low, F_HIGH)
-    return wiener.pilot_filtered(np.fft.rfft(x), pilot, g0, g1)
+    spectrum = np.fft.rfft(x)
+    kept = (wiener.spectral_lines(spectrum, g0, g1) if lines
+            else np.zeros(max(g1 - g0, 0), dtype=bool))
+    return wiener.pilot_filtered(spectrum, pilot, g0, g1, kept)
 
 
 def _tone_in_white_noise(n, seed, f_hz=312.5):
@@ -99,13 +103,37 @@ def test_an_exact_pilot_of_a_tone_in_white_noise_removes_the_noise():
     assert np.allclose(np.delete(left, kept), 0, atol=1e-12 * before.max())
 
 
+def test_spectral_lines_are_kept_and_the_background_is_not():
+    """A zero pilot with x's lines kept: two tones on bins 25 and 90 (amplitude 1, white
+    noise of sigma 1: 9-bin average about 1.4e6 / 9 + 7 200 at the line against a background
+    of 7 200) keep their 9 bins each; every other in-band bin is emptied. A white-noise
+    segment alone has no line: its 9-bin average exceeds 3 times its mean nowhere
+    (chi-square with 18 degrees of freedom)."""
+    n = 7200
+    t = np.arange(n)
+    tones = np.sin(2 * np.pi * 25 * t / n) + np.sin(2 * np.pi * 90 * t / n)
+    noise = generator(9, "wiener-lines").standard_normal(n)
+    _, _, g0, g1 = bins(n, FS_HZ, 0.0, F_HIGH)
+    lines = wiener.spectral_lines(np.fft.rfft(tones + noise), g0, g1)
+    expected = np.zeros(g1 - g0, dtype=bool)
+    for centre in (25, 90):
+        expected[centre - 4 - g0 : centre + 5 - g0] = True
+    assert np.array_equal(lines, expected)
+    assert not wiener.spectral_lines(np.fft.rfft(noise), g0, g1).any()
+    out = _one_pass(tones + noise, np.zeros(n), f_low=0.0, lines=True)
+    b = np.fft.rfft(out)[g0:g1]
+    a = np.fft.rfft(tones + noise)[g0:g1]
+    assert np.allclose(b[lines], a[lines]) and np.allclose(b[~lines], 0, atol=1e-9)
+
+
 @pytest.mark.parametrize("window", [25, 101, 201])
 def test_one_pass_equals_the_independent_reference(window):
     vib, noise = sleeper_signal(1440, 5, "low")
     x = (vib + noise) / np.max(np.abs(vib + noise))
     pilot = robust.running_median(x, window)
-    expected = wiener_filtered(x, x, FS_HZ, F_LOW, F_HIGH, window)
-    assert np.allclose(_one_pass(x, pilot), expected, rtol=0, atol=1e-12)
+    for lines in (False, True):
+        expected = wiener_filtered(x, x, FS_HZ, F_LOW, F_HIGH, window, lines=lines)
+        assert np.allclose(_one_pass(x, pilot, lines=lines), expected, rtol=0, atol=1e-12)
 
 
 def test_passes_readapt_the_window_on_the_last_output_and_stop_when_it_repeats():
@@ -160,7 +188,8 @@ def test_the_smoothing_is_clamped_at_the_nyquist_end():
     pilot = robust.running_median(x, 5)
     _, _, g0, g1 = bins(720, 4400.0, 0.0, 2190.0)
     assert g1 + 4 > 360  # the average reaches past the last bin
-    got = wiener.pilot_filtered(np.fft.rfft(x), pilot, g0, g1)
+    spectrum = np.fft.rfft(x)
+    got = wiener.pilot_filtered(spectrum, pilot, g0, g1, wiener.spectral_lines(spectrum, g0, g1))
     expected = wiener_filtered(x, x, 4400.0, 0.0, 2190.0, 5)
     assert np.allclose(got, expected, rtol=0, atol=1e-12)
 

@@ -100,7 +100,7 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
     backwards, the bidirectional imputation, the refinement (``refine``) and, where it
     ran, the noise-floor subtraction (:func:`~railldv.separation.spectral.shrink_kernel`)
     and, where :func:`~railldv.separation.wiener.applies`, the Wiener filter
-    (:func:`~railldv.separation.wiener.wiener_kernel`), Step 3
+    (:func:`~railldv.separation.wiener.wiener_kernel`, x1's spectral lines kept), Step 3
     (:func:`~railldv.separation.filters.step3_kernel`)."""
     n = x0.shape[0]
     xs = x0 / scale

@@ -25,15 +25,21 @@ allows. Each further pass adapts the pilot's window again (the same rule,
 :func:`~railldv.separation.robust._adapted_window`, over :func:`pilot_windows`: the
 vote's candidates, then 3 and 4 periods of f_H) on the low-pass of the last output, and
 filters x1 again with the new pilot (every pass filters x1, so the output depends on the
-window alone); the passes stop when the window repeats (the output would too). On the
+window alone); the passes stop when the window repeats (the output would too).
+
+Lines. Where x1's periodogram has a narrow peak, a track or sleeper mode, the pilot's
+running median may cut it and the gain would count it as noise. So a bin whose 9-bin
+average exceeds :data:`LINE_RATIO` times the local background (:func:`spectral_lines`)
+keeps its coefficient. On sleeper-like segments of 7 200 samples with modes at 720 and
+1 400 Hz, this brings the loss against the default from 0.008 to 0.002. On the
 tuning seeds (docs/separation.md) one pass gave +0.016 over the paper's method at
-2 km/h, -5 dB (appendix-b noise), six +0.030 (held out: +0.036).
+2 km/h, -5 dB (appendix-b noise), six +0.030 (held out: +0.035).
 
 The filter runs only where the vote's window grew past its first, half a period of f_H
 (:func:`applies`). Where the window stayed there, the fit has content near f_H (high
 speed), the median of five (or of three, with dense spikes) votes at half a period, and
 the pilot's running median would cut that content. It is off by default: it costs
-15-30 % of the separation's throughput, and it loses 0.003-0.008 of correlation on signals
+15-30 % of the separation's throughput, and it loses 0.002-0.005 of correlation on signals
 with modes near f_H. It also lowers the separated RMS towards the in-band truth, which
 is away from the full-band truth that the quality flag's test is judged by
 (docs/separation.md).
@@ -49,6 +55,8 @@ the cache. FFTs in numba (Rocket-FFT, as :mod:`~railldv.separation.spectral`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -61,6 +69,12 @@ from railldv.separation.robust import (
 )
 from railldv.separation.spectral import smoothed_power
 
+#: A bin is a spectral line, kept as it is, where x1's periodogram averaged over 9 bins
+#: exceeds this many times the local background: the median of the periodogram over
+#: +-LINE_HALF_WIDTH bins, divided by ln 2 (the mean of an exponential variable; chosen on
+#: the tuning seeds, docs/separation.md).
+LINE_RATIO = 3.0
+LINE_HALF_WIDTH = 32
 #: The pilot's running-median lengths beyond the vote's candidates
 #: (:func:`~railldv.separation.robust.candidate_windows`), in periods of f_H.
 LONGER_PILOT_PERIODS = (3.0, 4.0)
@@ -85,17 +99,39 @@ def applies(window, windows):
 
 
 @njit(cache=True)
-def pilot_filtered(spectrum, pilot, g0, g1):
+def spectral_lines(spectrum, g0, g1):
+    """Which of bins g0..g1-1 of ``spectrum`` (an rfft) are lines: the 9-bin average of
+    the periodogram above LINE_RATIO times the median over +-LINE_HALF_WIDTH bins / ln 2.
+    The median's indices are clamped to bins 1..m-1: the mean's bin 0 (counted 0) would
+    pull the background of the lowest bins down and call them lines."""
+    m = spectrum.shape[0]
+    power = np.empty(m)
+    for k in range(m):
+        power[k] = spectrum[k].real ** 2 + spectrum[k].imag ** 2
+    power[0] = 0.0
+    smoothed = smoothed_power(spectrum, g0, g1)
+    window = np.empty(2 * LINE_HALF_WIDTH + 1)
+    lines = np.zeros(max(g1 - g0, 0), dtype=np.bool_)
+    for k in range(g0, g1):
+        for j in range(window.shape[0]):
+            window[j] = power[min(max(k - LINE_HALF_WIDTH + j, 1), m - 1)]
+        background = np.median(window) / math.log(2.0)
+        lines[k - g0] = smoothed[k - g0] > LINE_RATIO * background
+    return lines
+
+
+@njit(cache=True)
+def pilot_filtered(spectrum, pilot, g0, g1, lines):
     """irfft of ``spectrum`` (a segment's rfft) with bins g0..g1-1 multiplied by the gain
-    S_p / (S_p + S_r) of the module docstring for this ``pilot`` (a bin where both are 0
-    is kept)."""
+    S_p / (S_p + S_r) of the module docstring for this ``pilot``, except where ``lines``
+    (over g0..g1-1; a bin where S_p and S_r are both 0 is kept too)."""
     pilot_spectrum = np.fft.rfft(pilot)
     signal_power = smoothed_power(pilot_spectrum, g0, g1)
     noise_power = smoothed_power(spectrum - pilot_spectrum, g0, g1)
     out = spectrum.copy()
     for k in range(g0, g1):
         total = signal_power[k - g0] + noise_power[k - g0]
-        if total > 0:
+        if total > 0 and not lines[k - g0]:
             out[k] *= signal_power[k - g0] / total
     return np.fft.irfft(out, pilot.shape[0])
 
@@ -108,9 +144,10 @@ def wiener_kernel(x, filled, window, windows, low, low_zi, pad, passes, g0, g1):
     samples, then over the window adapted from ``windows`` on the low-pass (``low``,
     Step 3's) of the last output. ``x`` (a copy) with ``passes`` < 1."""
     spectrum = np.fft.rfft(x)
+    lines = spectral_lines(spectrum, g0, g1)
     out = x.copy()
     for p in range(passes):
-        out = pilot_filtered(spectrum, running_median(filled, window), g0, g1)
+        out = pilot_filtered(spectrum, running_median(filled, window), g0, g1, lines)
         if p + 1 == passes:
             break
         adapted = _adapted_window(sosfiltfilt_odd(low, low_zi, out, pad), windows, WINDOW_LOSS)
