@@ -25,15 +25,15 @@ allows. Each further pass adapts the pilot's window again (the same rule,
 :func:`~railldv.separation.robust._adapted_window`, over :func:`pilot_windows`: the
 vote's candidates, then 3 and 4 periods of f_H) on the low-pass of the last output, and
 filters x1 again with the new pilot (every pass filters x1, so the output depends on the
-window alone); the passes stop when the window repeats (the output would too).
+window alone); the passes stop when the window repeats (the output would too). On the
+tuning seeds (docs/separation.md) one pass gave +0.016 over the paper's method at
+2 km/h, -5 dB (appendix-b noise), six +0.030 (held out: +0.035).
 
 Lines. Where x1's periodogram has a narrow peak, a track or sleeper mode, the pilot's
 running median may cut it and the gain would count it as noise. So a bin whose 9-bin
 average exceeds :data:`LINE_RATIO` times the local background (:func:`spectral_lines`)
 keeps its coefficient. On sleeper-like segments of 7 200 samples with modes at 720 and
-1 400 Hz, this brings the loss against the default from 0.008 to 0.002. On the
-tuning seeds (docs/separation.md) one pass gave +0.016 over the paper's method at
-2 km/h, -5 dB (appendix-b noise), six +0.030 (held out: +0.035).
+1 400 Hz, this brings the loss against the default from 0.008 to 0.002.
 
 The filter runs only where the vote's window grew past its first, half a period of f_H
 (:func:`applies`). Where the window stayed there, the fit has content near f_H (high
