@@ -115,6 +115,42 @@ def cached_scores(cases, methods: dict, tag: str) -> list[sb.Score]:
 RECOMPUTE: set[str] = set()
 
 
+def check_kernel_cache(cases, names: list[str]) -> None:
+    """Exit if the one-call kernel differs from the step-by-step path on a dropout-free
+    case of each speed: numba caches ``_fused.separate_kernel`` keyed on its own file, so
+    after a change to a kernel it calls, a warm cache runs the old code
+    (railldv.separation._fused; a held-out run of the eighth session was lost to it). Each
+    setting of the robust method among ``names``."""
+    from railldv.config import SeparationParams
+    from railldv.separation import method
+    from railldv.separation.spikes import spike_count
+
+    checked = {}  # one dropout-free case per speed: the low speeds run the Wiener filter
+    for c in cases:
+        if c.speed_kmh not in checked and np.isfinite(c.signal).all():
+            checked[c.speed_kmh] = c
+    settings = [{}] if {"default", "robust"} & set(names) else []
+    for name in names:
+        base, _, text = name.partition(":")
+        if base in ("default", "robust") and text:
+            settings.append({k: float(v) if "." in v else int(v)
+                             for k, v in (kv.split("=") for kv in text.split(";"))})
+    for update in settings:
+        p = SeparationParams(**update)
+        for case in checked.values():
+            x = case.signal
+            scale = float(np.max(np.abs(x)))
+            fused = method._separate_fused(x, case.fs_hz, p, scale,
+                                           spike_count(x.shape[0], p.spike_percent))
+            stepwise = method._separate_stepwise(x, case.fs_hz, p, scale)
+            if np.array_equal(fused.vibration, stepwise.vibration):
+                continue
+            raise SystemExit(f"the one-call kernel differs from the step-by-step path with "
+                             f"{update or 'the defaults'} at {case.speed_kmh:g} km/h: its "
+                             f"numba cache is stale; delete the cache (NUMBA_CACHE_DIR) and "
+                             f"run again")
+
+
 def table(scores: list[sb.Score], show: list[str], source: str) -> str:
     grid = set(sb.baseline_grid())
     groups: dict[tuple, dict[str, list]] = defaultdict(lambda: defaultdict(list))
@@ -152,6 +188,7 @@ def main(argv=None) -> int:
     cases = load_cases(args.role, args.seeds, speeds, sources)
     names = args.methods.split(",")  # settings of one method separated by ";"
     methods = methods_by_name(names)
+    check_kernel_cache(cases, names)
     scores = cached_scores(cases, methods, args.role)
     show = [m for m in names if m != "baselines"]
     print(f"{args.role} seeds, {args.seeds} seeds x {len(SLEEPERS)} sleepers per cell; "
