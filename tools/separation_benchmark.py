@@ -54,6 +54,13 @@ def load_cases(role: str, n_seeds: int, speeds, sources) -> list[sb.Case]:
     return out
 
 
+def settings_of(name: str) -> dict:
+    """The SeparationParams updates of a method named "robust:key=value;key=value"."""
+    text = name.partition(":")[2]
+    return {k: float(v) if "." in v else int(v)
+            for k, v in (kv.split("=") for kv in text.split(";") if kv)}
+
+
 def methods_by_name(names: list[str]) -> dict:
     from railldv.separation import METHODS
 
@@ -65,10 +72,7 @@ def methods_by_name(names: list[str]) -> dict:
         elif name in grid:
             out[name] = grid[name]
         elif ":" in name:  # "robust:robust_threshold=4,robust_iterations=2"
-            base, _, settings = name.partition(":")
-            update = {k: float(v) if "." in v else int(v)
-                      for k, v in (kv.split("=") for kv in settings.split(";"))}
-            out[name] = partial(METHODS[base], params=update)
+            out[name] = partial(METHODS[name.partition(":")[0]], params=settings_of(name))
         else:
             out[name] = METHODS[name]
     return out
@@ -131,10 +135,8 @@ def check_kernel_cache(cases, names: list[str]) -> None:
             checked[c.speed_kmh] = c
     settings = [{}] if {"default", "robust"} & set(names) else []
     for name in names:
-        base, _, text = name.partition(":")
-        if base in ("default", "robust") and text:
-            settings.append({k: float(v) if "." in v else int(v)
-                             for k, v in (kv.split("=") for kv in text.split(";"))})
+        if name.partition(":")[0] in ("default", "robust") and ":" in name:
+            settings.append(settings_of(name))
     for update in settings:
         p = SeparationParams(**update)
         for case in checked.values():

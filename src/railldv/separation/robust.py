@@ -96,12 +96,13 @@ _CANDIDATE_PERIODS = (0.5, 0.7, 1.0, 1.5, 2.0)
 WINDOW_LOSS = 0.02
 
 
-def candidate_windows(fs_hz: float, f_high_hz: float) -> np.ndarray:
+def candidate_windows(fs_hz: float, f_high_hz: float, more_periods=()) -> np.ndarray:
     """Odd running-median lengths the median of three may take, shortest first: the first
     is :func:`median_window`; the others span 0.7, 1, 1.5 and 2 periods of f_H (37, 51, 77
-    and 101 samples at 2 kHz, 100 kHz)."""
+    and 101 samples at 2 kHz, 100 kHz), then ``more_periods`` (the Wiener filter's pilot)."""
     period = fs_hz / f_high_hz
-    longer = [2 * max(1, round(period * m / 2.0)) + 1 for m in _CANDIDATE_PERIODS[1:]]
+    longer = [2 * max(1, round(period * m / 2.0)) + 1
+              for m in (*_CANDIDATE_PERIODS[1:], *more_periods)]
     return np.array([median_window(fs_hz, f_high_hz), *longer], dtype=np.int64)
 
 

@@ -84,15 +84,22 @@ def _floor(spectrum, first, end):
 
 
 @njit(cache=True)
-def smoothed_power(spectrum, g0, g1):
-    """The periodogram of ``spectrum`` (an rfft) at bins g0..g1-1, each averaged over
-    SMOOTHING_BINS bins (indices clamped at the ends; bin 0, the mean, counted as 0: it
-    is not a part of the noise or of the vibration's spectrum)."""
-    m = spectrum.shape[0]
-    power = np.empty(m)
-    for k in range(m):
+def periodogram(spectrum):
+    """|X_k|^2 of ``spectrum`` (an rfft), bin 0 (the mean) set to 0: it is not a part of
+    the noise or of the vibration's spectrum."""
+    power = np.empty(spectrum.shape[0])
+    for k in range(spectrum.shape[0]):
         power[k] = spectrum[k].real ** 2 + spectrum[k].imag ** 2
     power[0] = 0.0
+    return power
+
+
+@njit(cache=True)
+def smoothed_power(spectrum, g0, g1):
+    """The :func:`periodogram` of ``spectrum`` at bins g0..g1-1, each averaged over
+    SMOOTHING_BINS bins (indices clamped at the ends)."""
+    power = periodogram(spectrum)
+    m = power.shape[0]
     half = SMOOTHING_BINS // 2
     out = np.empty(max(g1 - g0, 0))
     for k in range(g0, g1):

@@ -16,8 +16,8 @@ Baraniuk (1997) judges them by a pilot denoised signal: each Fourier coefficient
 S_p the pilot's periodogram and S_r that of x1 - pilot (what the pilot calls noise),
 each averaged over :data:`~railldv.separation.spectral.SMOOTHING_BINS` bins
 (:func:`~railldv.separation.spectral.smoothed_power`; bin 0, the mean, counted as 0 and
-never changed). It is the Wiener gain with the pilot as the
-signal and its residual as the noise: no share to choose.
+never changed). It is the Wiener gain with the pilot as the signal and its residual as
+the noise: no share to choose.
 
 Passes. The vote's window is adapted on the band-limited fit of the despiked x1, which
 still holds the in-band background, so at low speed it stays shorter than the vibration
@@ -67,7 +67,7 @@ from railldv.separation.robust import (
     candidate_windows,
     running_median,
 )
-from railldv.separation.spectral import smoothed_power
+from railldv.separation.spectral import periodogram, smoothed_power
 
 #: A bin is a spectral line, kept as it is, where x1's periodogram averaged over 9 bins
 #: exceeds this many times the local background: the median of the periodogram over
@@ -84,10 +84,7 @@ def pilot_windows(fs_hz: float, f_high_hz: float) -> np.ndarray:
     """Odd running-median lengths the pilot may take, shortest first: the vote's
     candidates, then 3 and 4 periods of f_H (25, 37, 51, 77, 101, 151, 201 samples at
     2 kHz, 100 kHz)."""
-    period = fs_hz / f_high_hz
-    longer = [2 * max(1, round(period * m / 2.0)) + 1 for m in LONGER_PILOT_PERIODS]
-    return np.concatenate((candidate_windows(fs_hz, f_high_hz),
-                           np.array(longer, dtype=np.int64)))
+    return candidate_windows(fs_hz, f_high_hz, LONGER_PILOT_PERIODS)
 
 
 @njit(cache=True)
@@ -104,11 +101,8 @@ def spectral_lines(spectrum, g0, g1):
     the periodogram above LINE_RATIO times the median over +-LINE_HALF_WIDTH bins / ln 2.
     The median's indices are clamped to bins 1..m-1: the mean's bin 0 (counted 0) would
     pull the background of the lowest bins down and call them lines."""
-    m = spectrum.shape[0]
-    power = np.empty(m)
-    for k in range(m):
-        power[k] = spectrum[k].real ** 2 + spectrum[k].imag ** 2
-    power[0] = 0.0
+    power = periodogram(spectrum)
+    m = power.shape[0]
     smoothed = smoothed_power(spectrum, g0, g1)
     window = np.empty(2 * LINE_HALF_WIDTH + 1)
     lines = np.zeros(max(g1 - g0, 0), dtype=np.bool_)
@@ -139,10 +133,10 @@ def pilot_filtered(spectrum, pilot, g0, g1, lines):
 @njit(cache=True)
 def wiener_kernel(x, filled, window, windows, low, low_zi, pad, passes, g0, g1):
     """``x`` (x1 after the votes and the optional subtraction, finite) after up to
-    ``passes`` passes of the module docstring: the
-    pilot is the running median of ``filled`` (x0, dropouts filled) over ``window``
-    samples, then over the window adapted from ``windows`` on the low-pass (``low``,
-    Step 3's) of the last output. ``x`` (a copy) with ``passes`` < 1."""
+    ``passes`` passes of the module docstring: the pilot is the running median of
+    ``filled`` (x0, dropouts filled) over ``window`` samples, then over the window adapted
+    from ``windows`` on the low-pass (``low``, Step 3's) of the last output. ``x`` (a
+    copy) with ``passes`` < 1."""
     spectrum = np.fft.rfft(x)
     lines = spectral_lines(spectrum, g0, g1)
     out = x.copy()
