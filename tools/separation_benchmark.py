@@ -44,8 +44,7 @@ def load_cases(role: str, n_seeds: int, speeds, sources) -> list[sb.Case]:
             path = CACHE / f"cases-{role}-{speed:g}-{index}-{_key(SLEEPERS, sb.SNRS_DB)}.pkl"
             if not path.exists():
                 cases = sb.make_cases(config, role=role, n_seeds=index + 1, sleepers=SLEEPERS,
-                                      speeds_kmh=(speed,))
-                cases = [c for c in cases if c.seed_index == index]
+                                      speeds_kmh=(speed,), first_seed=index)
                 tmp = path.with_suffix(".tmp")
                 tmp.write_bytes(pickle.dumps(cases))
                 tmp.replace(path)

@@ -148,7 +148,8 @@ def test_passes_readapt_the_window_on_the_last_output_and_stop_when_it_repeats()
     windows = wiener.pilot_windows(FS_HZ, F_HIGH)
     _, _, g0, g1 = bins(x.shape[0], FS_HZ, F_LOW, F_HIGH)
     for passes in (1, 2, 6):
-        got = wiener.wiener_kernel(x, filled, 25, windows, low, low_zi, pad, passes, g0, g1)
+        got = wiener.wiener_kernel(x, filled, robust.running_median(filled, 25), 25, windows,
+                                   low, low_zi, pad, passes, g0, g1)
         p = SeparationParams(robust_wiener_passes=passes, f_low_hz=F_LOW)
         expected, used = wiener_passes(x, filled, FS_HZ, p, 25)
         assert np.allclose(got, expected, rtol=0, atol=1e-12), (passes, used)

@@ -118,9 +118,9 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
     shrink = False
     shrunk = x1
     if refine:
-        current, _, ran, window = robust._refine_kernel(xs, x1, low, low_zi, pad, threshold,
-                                                        iterations, min_kurtosis, windows,
-                                                        short_window, hampel_half, spline_lam)
+        current, _, ran, window, long_median = robust._refine_kernel(
+            xs, x1, low, low_zi, pad, threshold, iterations, min_kurtosis, windows,
+            short_window, hampel_half, spline_lam)
         if ran:  # the samples the refinement changed are the labels
             x1 = shrunk = current
             for i in range(n):
@@ -130,8 +130,8 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
                 shrunk = spectral.shrink_kernel(x1, subtraction, *floor_bins)
             if wiener_passes > 0 and wiener.applies(window, windows):  # x0 has no NaN here
                 shrink = True
-                shrunk = wiener.wiener_kernel(shrunk, xs, window, pilot_windows, low,
-                                              low_zi, pad, wiener_passes, floor_bins[2],
+                shrunk = wiener.wiener_kernel(shrunk, xs, long_median, window, pilot_windows,
+                                              low, low_zi, pad, wiener_passes, floor_bins[2],
                                               floor_bins[3])
     x2, xi2 = step3_kernel(x1, shrunk, shrink, *step3)
     return scaled_parts(x0, x1, x2, xi2, labelled, scale), labelled, coefs, forward, backward, 0

@@ -150,8 +150,9 @@ def _shrunk(x1s: np.ndarray, xs: np.ndarray, fs_hz: float, p: SeparationParams, 
         _, _, g0, g1 = bins(x1s.shape[0], fs_hz, p.f_low_hz, p.f_high_hz)
         filled = np.where(np.isnan(xs), x1s, xs)
         shrunk, shrink = wiener.wiener_kernel(
-            shrunk, filled, window, wiener.pilot_windows(fs_hz, p.f_high_hz), low, low_zi,
-            pad, p.robust_wiener_passes, g0, g1), True
+            shrunk, filled, robust.running_median(filled, window), window,
+            wiener.pilot_windows(fs_hz, p.f_high_hz), low, low_zi, pad,
+            p.robust_wiener_passes, g0, g1), True
     return shrunk, shrink
 
 

@@ -215,25 +215,27 @@ def _residual(x0, s, finite):
 @njit(cache=True)
 def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis, windows,
                    short_window, hampel_half_window, spline_lam):
-    """(new x1, kept, ran, window): the despiking and median of three of :func:`refine`;
-    ``window`` is the adapted running-median length (0 where the despiking did not run:
-    the light-tailed vote or nothing to refine)."""
+    """(new x1, kept, ran, window, long median): the despiking and median of three of
+    :func:`refine`; ``window`` is the adapted running-median length and the long median
+    the running median of x0 (dropouts filled) over it, the Wiener filter's first pilot
+    (0 and an empty array where the despiking did not run: the light-tailed vote or
+    nothing to refine)."""
     n = x0.shape[0]
     finite = ~np.isnan(x0)
     kept = finite.copy()
     s = sosfiltfilt_odd(sos, zi, x1, padlen)
     r = _residual(x0, s, finite)
     if iterations < 1 or not np.max(np.abs(r)) > _ROUNDOFF:
-        return x1, kept, False, 0
+        return x1, kept, False, 0, np.empty(0)
     if not _excess_kurtosis(r[finite]) > min_kurtosis:  # light tails: short windows vote
         x0f = _interpolated(x0, finite)  # dropouts vote too: bridged linearly
         vote = _median_of_three(x1, running_median(x0f, short_window),
                                 hampel(x0f, hampel_half_window, 3.0), np.ones(n, np.bool_))
-        return vote, kept, True, 0
+        return vote, kept, True, 0, np.empty(0)
     s = sosfiltfilt_odd(sos, zi, running_median(x1, windows[0]), padlen)
     current, kept, ran = despiked(x0, s, spline_lam, iterations, threshold)
     if not ran:
-        return x1, finite.copy(), False, 0
+        return x1, finite.copy(), False, 0, np.empty(0)
     window = _adapted_window(sosfiltfilt_odd(sos, zi, current, padlen), windows, WINDOW_LOSS)
     filled = _filled(x0, current)
     long_median = running_median(filled, window)
@@ -243,7 +245,7 @@ def _refine_kernel(x0, x1, sos, zi, padlen, threshold, iterations, min_kurtosis,
                                   hampel(filled, hampel_half_window, 3.0), finite)
     else:
         current = _median_of_three(current, x1, long_median, finite)
-    return current, kept, True, window
+    return current, kept, True, window, long_median
 
 
 #: The median of five votes only where the smoother replaced at most this share of the
@@ -390,7 +392,7 @@ def refine_with_window(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: 
     sos, zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
-    current, kept, ran, window = _refine_kernel(
+    current, kept, ran, window, _ = _refine_kernel(
         x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
         int(iterations), float(min_kurtosis), candidate_windows(fs_hz, f_high_hz),
         *short_windows(fs_hz, f_high_hz), spline_lambda(CUTOFF_RATIO * f_high_hz, fs_hz))

@@ -120,16 +120,17 @@ def scaled_to_snr(vibration: np.ndarray, noise: np.ndarray, snr_db: float) -> np
 
 def make_cases(config: RailLdvConfig, *, role: str, n_seeds: int, sleepers: Iterable[int],
                sources: Iterable[str] = SOURCES, speeds_kmh: Iterable[float] = SPEEDS_KMH,
-               snrs_db: Iterable[float] = SNRS_DB, base_seed: int = 0,
+               snrs_db: Iterable[float] = SNRS_DB, base_seed: int = 0, first_seed: int = 0,
                progress: Callable[[str], None] | None = None) -> list[Case]:
-    """Every (source, speed, SNR, seed, sleeper) case of ``role``."""
+    """Every (source, speed, SNR, seed, sleeper) case of ``role``, seed indices
+    ``first_seed`` to ``n_seeds - 1`` (a case is the same whichever others are built)."""
     from railldv import simulate_track
 
     sleepers = tuple(sleepers)
     fs_hz = 1.0 / config.simulation.time_step_s
     cases = []
     for speed in speeds_kmh:
-        for index in range(n_seeds):
+        for index in range(first_seed, n_seeds):
             seed = case_seed(role, index, base_seed)
             run = simulate_track(config, speed, seed=seed, sleepers=sleepers)
             for sleeper in sleepers:
