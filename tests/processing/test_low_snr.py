@@ -2,13 +2,18 @@
 recording (issue 14, item 12).
 
 "Usable" is judged against the truth the synthetic recording carries: a sleeper's separated
-vibration RMS within 3 dB (a factor sqrt 2) of its true weighted vibration RMS. A flag set on
-every sleeper (as LOW_SNR at 0 dB was: 580 of 580) or on none carries no information. With the
-robust separation and the adaptive weighting (the defaults) LOW_SNR at -20 dB is such a flag
-in effect (unusable about as often flagged as not); ``UNCERTAIN_VIBRATION``, the relative
-standard error of the separated vibration's mean square by batch means, is not. Its threshold
-(0.5) follows from the 3 dB tolerance; the batch count (8 of 4, 8) was chosen on seeds 0-2;
-this test uses seed 3, held out (docs/results-store.md#quality-flags has the table).
+vibration RMS within 3 dB (a factor sqrt 2) of its true in-band RMS on the sleeper's surface
+(``rms_vibration_surface_band``: the true vibration band-passed to the separation's
+[f_L, f_H], the part of the motion the method calls vibration, over the samples where the
+spot is on the sleeper, which the default adaptive weighting keeps). Until the ninth
+session the truth was the full-band weighted RMS, 9 dB above the in-band one on this
+track: the separation scored "usable" there by the in-band speckle it kept, which raised
+its RMS by 4-5 dB. A flag set on every sleeper (as LOW_SNR at 0 dB was: 580 of 580) or on
+none carries no information. ``UNCERTAIN_VIBRATION``, the relative standard error of the
+separated vibration's mean square by batch means, is one. Its threshold (0.5) follows from
+the 3 dB tolerance; the batch count (8 of 4, 8) was chosen on seeds 0-2 (and it holds
+against the in-band truth there: docs/results-store.md#quality-flags has the table); this
+test uses seed 3, held out.
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ def default_run(tmp_path_factory):
     rec = synthetic_recording(load_config("ballasted"), spec, execution=Execution(workers=1))
     path = write_recording(tmp_path_factory.mktemp("uncertain") / "synth.h5", rec)
     result = process_recording(path, "ballasted", execution=Execution(workers=1))
-    truth = np.asarray(rec.truth["rms_vibration_weighted"], float)
+    truth = np.asarray(rec.truth["rms_vibration_surface_band"], float)
     return result.sleepers, truth
 
 
@@ -52,10 +57,10 @@ def test_uncertain_vibration_flags_the_sleepers_whose_vibration_is_off(default_r
     error_db = 20 * np.log10(rows["rms_vibration_m_s"].to_numpy() / truth)
     assert np.all(np.isfinite(error_db))
     unusable = np.abs(error_db) > USABLE_WITHIN_DB
-    # neither always on nor always off (measured: 0.19 of the sleepers here)
+    # neither always on nor always off (measured: 0.42 of the sleepers here)
     assert 0.05 < flagged.mean() < 0.5, flagged.mean()
     # a flagged sleeper is far more often unusable than an unflagged one (measured here:
-    # 0.61 vs 0.15; seeds 4, 5: 0.55 vs 0.09, 0.58 vs 0.07)
+    # 0.80 vs 0.29; seeds 4, 5: 0.83 vs 0.33, 0.83 vs 0.38)
     assert unusable[flagged].mean() >= 2 * unusable[~flagged].mean()
     assert np.median(np.abs(error_db[flagged])) > np.median(np.abs(error_db[~flagged]))
     # the flag says "too uncertain", not "low": LOW_SNR is a separate bit

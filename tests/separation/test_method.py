@@ -72,8 +72,11 @@ def test_components_add_up():
 
 
 def test_band_pass_residual_is_the_band_below_f_low():
+    """x0 - x2 - xi is LP_fL of what Step 3 low-passed: x1 after the floor subtraction
+    (the Wiener filter off here; tests/separation/test_wiener.py checks its accounting)."""
     vib, noise = sleeper_signal(7200, 2, "low")
-    params = load_config("vtrack-lab").separation  # f_L = 50 Hz, f_H = 1500 Hz
+    params = load_config("vtrack-lab").separation.model_copy(  # f_L = 50, f_H = 1500 Hz
+        update={"robust_wiener_passes": 0})
     sep = railldv.separate(vib + noise, FS_HZ, params)
     shrunk = floor_subtracted(np.asarray(sep.imputed), FS_HZ, 50.0, 1500.0,
                               params.robust_floor_subtraction)

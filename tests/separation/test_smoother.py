@@ -155,3 +155,29 @@ def test_reversal_scale_and_offset(args):
                                                      lam, 3, 3.0)
     np.testing.assert_allclose(moved, scale * level + offset, atol=1e-6 * scale + 1e-6)
     np.testing.assert_allclose(prob_moved, prob, atol=1e-5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(1e-3, 0.5), st.floats(1e-6, 1e2), st.floats(9.0, 1e6),
+       st.integers(0, 2**32 - 1))
+def test_posterior_is_bayes_rule_on_the_two_gaussians(share, s0, ratio, seed):
+    """pi_t = p N(r_t; 0, s1 + P_t) / (p N(r_t; 0, s1 + P_t) + (1 - p) N(r_t; 0, s0 + P_t)),
+    the densities written out (SciPy), on residuals from inliers to far outliers; NaN
+    samples are missing (probability 1)."""
+    from scipy.stats import norm
+
+    rng = generator(seed, "posterior")
+    n = 64
+    s1 = ratio * s0
+    var = rng.uniform(0.0, 2.0, n) * s0
+    r = rng.standard_normal(n) * np.sqrt(s0) * rng.choice([0.1, 1.0, 3.0, 30.0], n)
+    finite = rng.uniform(size=n) > 0.1
+    prob = np.empty(n)
+    smoother._posterior(r, var, finite, share, s0, s1, prob)
+    out = share * norm.pdf(r, scale=np.sqrt(s1 + var))
+    inl = (1 - share) * norm.pdf(r, scale=np.sqrt(s0 + var))
+    with np.errstate(invalid="ignore"):
+        expected = np.where(finite, out / (out + inl), 1.0)
+    both_underflow = finite & (out + inl == 0)  # |r| beyond ~38 sd of both: an outlier
+    expected[both_underflow] = 1.0
+    np.testing.assert_allclose(prob, expected, rtol=1e-9, atol=1e-300)

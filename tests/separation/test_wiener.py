@@ -195,8 +195,8 @@ def test_the_smoothing_is_clamped_at_the_nyquist_end():
     assert np.allclose(got, expected, rtol=0, atol=1e-12)
 
 
-def test_off_by_default_and_the_paper_result_without_the_refinement():
-    assert SeparationParams().robust_wiener_passes == 0
+def test_on_by_default_and_the_paper_result_without_the_refinement():
+    assert SeparationParams().robust_wiener_passes == 6
     vib, noise = sleeper_signal(1440, 7, "low")
     x = vib + noise
     on = railldv.separate(x, FS_HZ, {"robust_iterations": 0, "robust_wiener_passes": 6})
@@ -225,17 +225,17 @@ def test_it_gains_at_low_speed_on_a_track_model_outside_the_benchmark():
         warnings.simplefilter("ignore")  # the paper's rail mode count, reported once
         for sleeper, seed in ((10, 0), (11, 0), (12, 1), (13, 1)):
             ldv = railldv.simulate_ldv_signal("vtrack", 2, sleeper=sleeper, seed=seed)
-            on = railldv.separate(ldv.signal, ldv.fs_hz, {"robust_wiener_passes": 6})
-            off = railldv.separate(ldv.signal, ldv.fs_hz)
+            on = railldv.separate(ldv.signal, ldv.fs_hz)  # the default: 6 passes
+            off = railldv.separate(ldv.signal, ldv.fs_hz, {"robust_wiener_passes": 0})
             gains.append(pearson_correlation(on.vibration, ldv.vibration)
                          - pearson_correlation(off.vibration, ldv.vibration))
     assert np.mean(gains) > 0.01, gains
 
 
 def test_it_runs_only_where_the_votes_window_grew_past_half_a_period():
-    """Segments whose vote kept the shortest window (25 samples) are left as the default
-    gives them, bit for bit; those whose window grew (37 or 51 samples at 100 kHz, 75 at
-    the track model's 99 999.99... Hz) are filtered."""
+    """Segments whose vote kept the shortest window (25 samples) are left as the method
+    without the filter gives them, bit for bit; those whose window grew (37 or 51 samples
+    at 100 kHz, 75 at the track model's 99 999.99... Hz) are filtered."""
     from railldv.bench.separation import sleeper_like_segment
     from railldv.separation import arima
     from railldv.separation.spikes import label_spikes
@@ -249,7 +249,7 @@ def test_it_runs_only_where_the_votes_window_grew_past_half_a_period():
         xs = x / np.max(np.abs(x))
         x1 = arima.impute_numba(xs, label_spikes(xs, 25.0), 20, 1, 1)[0]
         assert robust.refine_with_window(xs, x1, fs, 2000.0, 4, 3.0, 4, 6.0)[2] == vote_window
-        on = railldv.separate(x, fs, {"robust_wiener_passes": 6})
-        off = railldv.separate(x, fs)
+        on = railldv.separate(x, fs)  # the default: 6 passes
+        off = railldv.separate(x, fs, {"robust_wiener_passes": 0})
         assert np.array_equal(on.vibration, off.vibration) is (vote_window == 25)
         assert np.array_equal(on.imputed, off.imputed)  # x1 itself is never changed

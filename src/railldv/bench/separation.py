@@ -1,5 +1,5 @@
-"""Bench: every separation method (the default, the paper's, the default with each of its
-optional last stages, the simple baselines)
+"""Bench: every separation method (the default, the paper's, the default without its
+Wiener filter and with its optional floor subtraction, the simple baselines)
 beside a straightforward statsmodels + PyWavelets + SciPy implementation of the
 paper's three steps.
 
@@ -95,9 +95,10 @@ def _methods() -> dict:
     return {
         "default (robust)": default,
         "paper": METHODS["paper"],
-        # the robust method's optional last stages (docs/separation.md), off by default
-        "default + Wiener filter (opt-in, 6 passes)": partial(
-            default, params=SeparationParams(robust_wiener_passes=6)),
+        # the robust method without its Wiener filter, and with the optional floor
+        # subtraction (docs/separation.md)
+        "default without the Wiener filter": partial(
+            default, params=SeparationParams(robust_wiener_passes=0)),
         "default + floor subtraction (opt-in, alpha 0.5)": partial(
             default, params=SeparationParams(robust_floor_subtraction=0.5)),
         "direct": baselines.direct,

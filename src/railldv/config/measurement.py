@@ -114,10 +114,10 @@ class SeparationParams(_Section):
         "measured in docs/separation.md [-]"
     )
     robust_wiener_passes: int = Field(
-        0, ge=0, le=20, description="passes of the robust method's optional last stage, "
-        "an empirical Wiener filter of x1 in [f_L, f_H) with a running median of x0 as "
-        "the pilot, its window adapted again each pass; 0 (the default) turns it off; 6 "
-        "measured in docs/separation.md [-]"
+        6, ge=0, le=20, description="passes of the robust method's last stage, an "
+        "empirical Wiener filter of x1 in [f_L, f_H) with a running median of x0 as the "
+        "pilot, its window adapted again each pass (it stops when the window repeats); "
+        "0 turns it off; the default 6 is measured in docs/separation.md [-]"
     )
 
     @model_validator(mode="after")

@@ -1,5 +1,5 @@
 """Empirical Wiener filter with a running-median pilot: the robust method's last stage
-(``SeparationParams.robust_wiener_passes``; 0 turns it off).
+(``SeparationParams.robust_wiener_passes``, 6 by default; 0 turns it off).
 
 After the despiking and the votes, what is left of the noise in x1 is a background the
 votes could not outvote: at low speed the speckle noise is slow and dense, and the
@@ -38,11 +38,11 @@ keeps its coefficient. On sleeper-like segments of 7 200 samples with modes at 7
 The filter runs only where the vote's window grew past its first, half a period of f_H
 (:func:`applies`). Where the window stayed there, the fit has content near f_H (high
 speed), the median of five (or of three, with dense spikes) votes at half a period, and
-the pilot's running median would cut that content. It is off by default: it costs
-15-30 % of the separation's throughput, and it loses 0.002-0.005 of correlation on signals
-with modes near f_H. It also lowers the separated RMS towards the in-band truth, which
-is away from the full-band truth that the quality flag's test is judged by
-(docs/separation.md).
+the pilot's running median would cut that content. On by default since the ninth session:
+on 12 held-out seeds it meets every target of the benchmark (docs/separation.md) and it
+lowers the separated RMS towards the in-band truth (by about 2 dB on the ballasted
+synthetic recording). It costs about 12 % of the throughput, and it loses 0.002-0.003 of
+correlation on signals with modes near f_H that the periodogram cannot resolve.
 
 What the gain removes goes into xi2 (:func:`~railldv.separation.filters.step3_kernel`),
 so x0 = x2 + xi holds as without it (up to the band below f_L, which Step 3 drops).
@@ -100,18 +100,19 @@ def spectral_lines(spectrum, g0, g1):
     """Which of bins g0..g1-1 of ``spectrum`` (an rfft) are lines: the 9-bin average of
     the periodogram above LINE_RATIO times the median over +-LINE_HALF_WIDTH bins / ln 2.
     The median's indices are clamped to bins 1..m-1: the mean's bin 0 (counted 0) would
-    pull the background of the lowest bins down and call them lines."""
+    pull the background of the lowest bins down and call them lines. The medians are one
+    running median over the bins needed (O(K w), not a sort per bin)."""
     power = periodogram(spectrum)
     m = power.shape[0]
+    h = LINE_HALF_WIDTH
+    if g1 <= g0:
+        return np.zeros(0, dtype=np.bool_)
+    clamped = np.empty(g1 - g0 + 2 * h)  # bins g0 - h .. g1 - 1 + h, clamped
+    for j in range(clamped.shape[0]):
+        clamped[j] = power[min(max(g0 - h + j, 1), m - 1)]
+    background = running_median(clamped, 2 * h + 1)[h:h + g1 - g0]
     smoothed = smoothed_power(spectrum, g0, g1)
-    window = np.empty(2 * LINE_HALF_WIDTH + 1)
-    lines = np.zeros(max(g1 - g0, 0), dtype=np.bool_)
-    for k in range(g0, g1):
-        for j in range(window.shape[0]):
-            window[j] = power[min(max(k - LINE_HALF_WIDTH + j, 1), m - 1)]
-        background = np.median(window) / math.log(2.0)
-        lines[k - g0] = smoothed[k - g0] > LINE_RATIO * background
-    return lines
+    return smoothed > LINE_RATIO * (background / math.log(2.0))
 
 
 @njit(cache=True)
