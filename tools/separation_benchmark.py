@@ -77,11 +77,24 @@ def methods_by_name(names: list[str]) -> dict:
     return out
 
 
+def code_version() -> str:
+    """A hash of the sources a score depends on: the separation package and the
+    separation defaults. A score cached under another version is computed again (the
+    ninth session compared two settings on tuning scores of which half were cached by an
+    older code under the same method name)."""
+    src = Path(sb.__file__).resolve().parents[1]
+    files = [*sorted((src / "separation").glob("*.py")), src / "config" / "measurement.py"]
+    return _key(*(f.read_bytes() for f in files))
+
+
 def cached_scores(cases, methods: dict, tag: str) -> list[sb.Score]:
-    """Scores of ``methods`` on ``cases``; methods named in ``--recompute`` run again."""
+    """Scores of ``methods`` on ``cases``; methods named in ``--recompute``, and scores
+    cached by another version of the code (:func:`code_version`), run again."""
     path = CACHE / f"scores-{tag}.csv"
-    fields = [f.name for f in dataclasses.fields(sb.Score)]
+    fields = [f.name for f in dataclasses.fields(sb.Score)] + ["code"]
+    version = code_version()
     have: dict[tuple, sb.Score] = {}
+    codes: dict[tuple, str] = {}
     if path.exists():
         with path.open() as fh:
             for row in csv.DictReader(fh):
@@ -89,25 +102,27 @@ def cached_scores(cases, methods: dict, tag: str) -> list[sb.Score]:
                              row["role"], int(row["seed_index"]), int(row["sleeper"]),
                              row["method"], float(row["vibration_corr"]),
                              float(row["noise_corr"]))
-                have[(s.source, s.speed_kmh, s.snr_db, s.role, s.seed_index, s.sleeper,
-                      s.method)] = s
+                k = (s.source, s.speed_kmh, s.snr_db, s.role, s.seed_index, s.sleeper,
+                     s.method)
+                have[k], codes[k] = s, row.get("code") or ""
     timing: dict[str, float] = defaultdict(float)
     for case in cases:
         for name, fn in methods.items():
             k = (case.source, case.speed_kmh, case.snr_db, case.role, case.seed_index,
                  case.sleeper, name)
-            if k in have and name not in RECOMPUTE:
+            if k in have and codes[k] == version and name not in RECOMPUTE:
                 continue
             t0 = time.perf_counter()
             sep = fn(case.signal, case.fs_hz)
             timing[name] += time.perf_counter() - t0
             have[k] = sb.score(case, name, np.asarray(sep.vibration), np.asarray(sep.noise))
+            codes[k] = version
     tmp = path.with_suffix(".tmp")
     with tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields)
         w.writeheader()
-        for s in have.values():
-            w.writerow(dataclasses.asdict(s))
+        for k, s in have.items():
+            w.writerow({**dataclasses.asdict(s), "code": codes[k]})
     tmp.replace(path)
     for name, t in timing.items():
         print(f"  {name}: {t:.2f} s", file=sys.stderr)

@@ -148,11 +148,16 @@ def test_passes_readapt_the_window_on_the_last_output_and_stop_when_it_repeats()
     windows = wiener.pilot_windows(FS_HZ, F_HIGH)
     _, _, g0, g1 = bins(x.shape[0], FS_HZ, F_LOW, F_HIGH)
     for passes in (1, 2, 6):
-        got = wiener.wiener_kernel(x, filled, robust.running_median(filled, 25), 25, windows,
-                                   low, low_zi, pad, passes, g0, g1)
+        got, low_got = wiener.wiener_kernel(x, filled, robust.running_median(filled, 25), 25,
+                                            windows, low, low_zi, pad, passes, g0, g1)
         p = SeparationParams(robust_wiener_passes=passes, f_low_hz=F_LOW)
         expected, used = wiener_passes(x, filled, FS_HZ, p, 25)
         assert np.allclose(got, expected, rtol=0, atol=1e-12), (passes, used)
+        # the low-pass handed to Step 3: the output's, or none where the passes ran out
+        stopped = len(used) < passes
+        assert low_got.shape[0] == (x.shape[0] if stopped else 0), (passes, used)
+        if stopped:
+            assert np.array_equal(low_got, sosfiltfilt_odd(low, low_zi, got, pad))
     assert len(used) > 1  # the window did move on this signal
 
 
@@ -172,7 +177,8 @@ def test_separate_runs_the_passes_from_the_votes_window_up_to_four_periods():
     from railldv.separation import arima
     from railldv.separation.spikes import label_spikes
     paper_x1 = arima.impute_numba(xs, label_spikes(xs, 25.0), 20, 1, 1)[0]
-    window = robust.refine_with_window(xs, paper_x1, ldv.fs_hz, 2000.0, 3, 3.0, 4, 6.0)[2]
+    window = robust.refine_with_window(xs, paper_x1, ldv.fs_hz, 2000.0, 3, 3.0,
+                                       p.robust_iterations, 6.0)[2]
     shrunk, used = wiener_passes(x1, xs, ldv.fs_hz, p, window)
     assert used == [75, 101, 151, 201]
     low, low_zi = butterworth(3, 2000.0, ldv.fs_hz, "lowpass")
@@ -248,7 +254,9 @@ def test_it_runs_only_where_the_votes_window_grew_past_half_a_period():
     for (x, fs), vote_window in zip(cases, (25, 51, 37, 75), strict=True):
         xs = x / np.max(np.abs(x))
         x1 = arima.impute_numba(xs, label_spikes(xs, 25.0), 20, 1, 1)[0]
-        assert robust.refine_with_window(xs, x1, fs, 2000.0, 4, 3.0, 4, 6.0)[2] == vote_window
+        iterations = SeparationParams().robust_iterations
+        assert robust.refine_with_window(xs, x1, fs, 2000.0, 4, 3.0, iterations,
+                                         6.0)[2] == vote_window
         on = railldv.separate(x, fs)  # the default: 6 passes
         off = railldv.separate(x, fs, {"robust_wiener_passes": 0})
         assert np.array_equal(on.vibration, off.vibration) is (vote_window == 25)

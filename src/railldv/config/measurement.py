@@ -100,7 +100,7 @@ class SeparationParams(_Section):
         "scaled MADs [scaled MADs]",
     )
     robust_iterations: int = Field(
-        4, ge=0, le=100, description="EM passes of the robust method's spike-mixture "
+        3, ge=0, le=100, description="EM passes of the robust method's spike-mixture "
         "smoother (0: the paper's result) [-]"
     )
     robust_min_kurtosis: float = Field(

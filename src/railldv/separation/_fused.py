@@ -117,6 +117,7 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
         return np.empty((5, 0)), labelled, coefs, forward, backward, n_lost
     shrink = False
     shrunk = x1
+    low_shrunk = np.empty(0)  # LP(shrunk) where the Wiener filter computed it
     if refine:
         current, _, ran, window, long_median = robust._refine_kernel(
             xs, x1, low, low_zi, pad, threshold, iterations, min_kurtosis, windows,
@@ -130,8 +131,8 @@ def separate_kernel(x0, scale, n_labels, ar, d, ma, refine, low, low_zi, pad, th
                 shrunk = spectral.shrink_kernel(x1, subtraction, *floor_bins)
             if wiener_passes > 0 and wiener.applies(window, windows):  # x0 has no NaN here
                 shrink = True
-                shrunk = wiener.wiener_kernel(shrunk, xs, long_median, window, pilot_windows,
-                                              low, low_zi, pad, wiener_passes, floor_bins[2],
-                                              floor_bins[3])
-    x2, xi2 = step3_kernel(x1, shrunk, shrink, *step3)
+                shrunk, low_shrunk = wiener.wiener_kernel(
+                    shrunk, xs, long_median, window, pilot_windows, low, low_zi, pad,
+                    wiener_passes, floor_bins[2], floor_bins[3])
+    x2, xi2 = step3_kernel(x1, shrunk, shrink, low_shrunk, *step3)
     return scaled_parts(x0, x1, x2, xi2, labelled, scale), labelled, coefs, forward, backward, 0

@@ -207,16 +207,18 @@ def band_pass(x: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float,
 
 
 @njit(cache=True)
-def step3_kernel(x1, shrunk, shrink, low, low_zi, high, high_zi, pad, band_low, cut, cut_zi,
-                 cut_pad):
+def step3_kernel(x1, shrunk, shrink, low_shrunk, low, low_zi, high, high_zi, pad, band_low,
+                 cut, cut_zi, cut_pad):
     """(x2, xi2) of Step 3 on the scaled x1. With ``shrink``, x2 is the band-pass of
-    ``shrunk`` (x1 after :func:`~railldv.separation.spectral.subtract_noise_floor`, equal
-    to x1 above f_H) and xi2 = HP(x1) + LP(x1) - LP(shrunk): the high band plus the
-    in-band background removed, so x0 = x2 + xi1 + xi2 holds as without it (the filters
-    are linear)."""
+    ``shrunk`` (x1 after :func:`~railldv.separation.spectral.subtract_noise_floor` or the
+    Wiener filter, equal to x1 above f_H) and xi2 = HP(x1) + LP(x1) - LP(shrunk): the
+    high band plus the in-band background removed, so x0 = x2 + xi1 + xi2 holds as
+    without it (the filters are linear). ``low_shrunk``: LP(shrunk) where the caller has
+    it already (the Wiener filter's last pass), else an empty array."""
     x2, xi2 = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x1, pad)
     if shrink:
-        low_shrunk = sosfiltfilt_odd(low, low_zi, shrunk, pad)
+        if low_shrunk.shape[0] != shrunk.shape[0]:
+            low_shrunk = sosfiltfilt_odd(low, low_zi, shrunk, pad)
         for i in range(x2.shape[0]):
             xi2[i] += x2[i] - low_shrunk[i]
         x2 = low_shrunk
@@ -242,5 +244,5 @@ def step3_settings(fs_hz: float, f_low_hz: float, f_high_hz: float, order: int, 
 def split_bands(x1: np.ndarray, fs_hz: float, f_low_hz: float, f_high_hz: float, order: int):
     """Step 3 on one segment: (x2 = band-pass [f_L, f_H] of x1, xi2 = high-pass at f_H)."""
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
-    return step3_kernel(x1, x1, False,
+    return step3_kernel(x1, x1, False, np.empty(0),
                         *step3_settings(fs_hz, f_low_hz, f_high_hz, order, x1.shape[0]))

@@ -132,15 +132,16 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
 
 
 def _shrunk(x1s: np.ndarray, xs: np.ndarray, fs_hz: float, p: SeparationParams, ran: bool,
-            window: int, step3: tuple) -> tuple[np.ndarray, bool]:
-    """(x1 after the robust method's last stages, whether they apply): the optional
+            window: int, step3: tuple) -> tuple[np.ndarray, bool, np.ndarray]:
+    """(x1 after the robust method's last stages, whether they apply, its low-pass where
+    the Wiener filter computed it or an empty array): the optional
     noise-floor subtraction (:mod:`~railldv.separation.spectral`) where the refinement ran
     and the Wiener filter (:mod:`~railldv.separation.wiener`) where the vote's running
     median grew past its first length (``window``, 0 where the despiking did not run), so
     that ``robust_iterations = 0`` still gives the paper's result. ``xs`` is the scaled
     x0 (its dropouts filled from x1 for the pilot); ``step3`` Step 3's filter settings
     (the passes adapt the pilot on Step 3's low-pass)."""
-    shrunk, shrink = x1s, False
+    shrunk, shrink, low_shrunk = x1s, False, np.empty(0)
     if ran and p.robust_floor_subtraction > 0:
         shrunk, shrink = subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
                                               p.robust_floor_subtraction), True
@@ -149,11 +150,11 @@ def _shrunk(x1s: np.ndarray, xs: np.ndarray, fs_hz: float, p: SeparationParams, 
         low, low_zi, _, _, pad, *_ = step3
         _, _, g0, g1 = bins(x1s.shape[0], fs_hz, p.f_low_hz, p.f_high_hz)
         filled = np.where(np.isnan(xs), x1s, xs)
-        shrunk, shrink = wiener.wiener_kernel(
+        (shrunk, low_shrunk), shrink = wiener.wiener_kernel(
             shrunk, filled, robust.running_median(filled, window), window,
             wiener.pilot_windows(fs_hz, p.f_high_hz), low, low_zi, pad,
             p.robust_wiener_passes, g0, g1), True
-    return shrunk, shrink
+    return shrunk, shrink, low_shrunk
 
 
 def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
@@ -172,8 +173,8 @@ def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
             x1s, labelled, ran = refined, ~(refined == xs), True  # (NaN != anything)
     x1s = np.ascontiguousarray(x1s)
     step3 = step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order, x1s.shape[0])
-    shrunk, shrink = _shrunk(x1s, xs, fs_hz, p, ran, window, step3)
-    x2s, xi2s = step3_kernel(x1s, shrunk, shrink, *step3)
+    shrunk, shrink, low_shrunk = _shrunk(x1s, xs, fs_hz, p, ran, window, step3)
+    x2s, xi2s = step3_kernel(x1s, shrunk, shrink, low_shrunk, *step3)
     parts = _fused.scaled_parts(x0, x1s, x2s, xi2s, labelled, scale)
     return _frozen_result(x0, *parts, labelled, p, fs_hz, _rescaled(model_f, scale),
                           _rescaled(model_b, scale))

@@ -133,23 +133,28 @@ def pilot_filtered(spectrum, pilot, g0, g1, lines):
 
 @njit(cache=True)
 def wiener_kernel(x, filled, first_pilot, window, windows, low, low_zi, pad, passes, g0, g1):
-    """``x`` (x1 after the votes and the optional subtraction, finite) after up to
-    ``passes`` passes of the module docstring: the pilot is ``first_pilot``, the running
-    median of ``filled`` (x0, dropouts filled) over ``window`` samples (the vote's long
-    median, computed once), then the running median of ``filled`` over the window
-    adapted from ``windows`` on the low-pass (``low``, Step 3's) of the last output.
+    """(filtered, its low-pass) of ``x`` (x1 after the votes and the optional
+    subtraction, finite) after up to ``passes`` passes of the module docstring: the pilot
+    is ``first_pilot``, the running median of ``filled`` (x0, dropouts filled) over
+    ``window`` samples (the vote's long median, computed once), then the running median
+    of ``filled`` over the window adapted from ``windows`` on the low-pass (``low``,
+    Step 3's) of the last output. The low-pass is that of the output where the passes
+    stopped on a repeated window (Step 3 reuses it), an empty array where they ran out.
     ``x`` (a copy) with ``passes`` < 1."""
     spectrum = np.fft.rfft(x)
     lines = spectral_lines(spectrum, g0, g1)
     out = x.copy()
+    low_out = np.empty(0)
     pilot = first_pilot
     for p in range(passes):
         out = pilot_filtered(spectrum, pilot, g0, g1, lines)
+        low_out = np.empty(0)
         if p + 1 == passes:
             break
-        adapted = _adapted_window(sosfiltfilt_odd(low, low_zi, out, pad), windows, WINDOW_LOSS)
+        low_out = sosfiltfilt_odd(low, low_zi, out, pad)
+        adapted = _adapted_window(low_out, windows, WINDOW_LOSS)
         if adapted == window:
             break
         window = adapted
         pilot = running_median(filled, window)
-    return out
+    return out, low_out
