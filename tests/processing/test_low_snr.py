@@ -57,10 +57,10 @@ def test_uncertain_vibration_flags_the_sleepers_whose_vibration_is_off(default_r
     error_db = 20 * np.log10(rows["rms_vibration_m_s"].to_numpy() / truth)
     assert np.all(np.isfinite(error_db))
     unusable = np.abs(error_db) > USABLE_WITHIN_DB
-    # neither always on nor always off (measured: 0.42 of the sleepers here)
+    # neither always on nor always off (measured: 0.43 of the sleepers here)
     assert 0.05 < flagged.mean() < 0.5, flagged.mean()
     # a flagged sleeper is far more often unusable than an unflagged one (measured here:
-    # 0.80 vs 0.29; seeds 4, 5: 0.83 vs 0.33, 0.83 vs 0.38)
+    # 0.81 vs 0.28; seeds 4, 5: 0.83 vs 0.32, 0.83 vs 0.39)
     assert unusable[flagged].mean() >= 2 * unusable[~flagged].mean()
     assert np.median(np.abs(error_db[flagged])) > np.median(np.abs(error_db[~flagged]))
     # the flag says "too uncertain", not "low": LOW_SNR is a separate bit
