@@ -3,7 +3,8 @@
     python tools/separation_benchmark.py --role held-out --seeds 3 [--methods default,paper]
 
 Cases (track runs and noise) are cached in .cache/separation-benchmark/ keyed by their
-settings, scores in a CSV beside them; a rerun only computes what is missing. The table
+settings, scores in a CSV beside them; a rerun only computes what is missing or was
+computed by another version of the code (``code_version``). The table
 printed per noise source: mean vibration / noise correlation of each method per (speed,
 SNR), the oracle baseline (best simple method and parameter per case group, chosen with
 the truth) and the default's margin over it.
@@ -78,12 +79,14 @@ def methods_by_name(names: list[str]) -> dict:
 
 
 def code_version() -> str:
-    """A hash of the sources a score depends on: the separation package and the
-    separation defaults. A score cached under another version is computed again (the
+    """A hash of the sources a score depends on: the separation package, the separation
+    defaults, the scoring (studies/separation_benchmark.py) and the correlation
+    (metrics.py). A score cached under another version is computed again (the
     ninth session compared two settings on tuning scores of which half were cached by an
     older code under the same method name)."""
     src = Path(sb.__file__).resolve().parents[1]
-    files = [*sorted((src / "separation").glob("*.py")), src / "config" / "measurement.py"]
+    files = [*sorted((src / "separation").glob("*.py")), src / "config" / "measurement.py",
+             src / "studies" / "separation_benchmark.py", src / "metrics.py"]
     return _key(*(f.read_bytes() for f in files))
 
 

@@ -5,15 +5,15 @@ recording (issue 14, item 12).
 vibration RMS within 3 dB (a factor sqrt 2) of its true in-band RMS on the sleeper's surface
 (``rms_vibration_surface_band``: the true vibration band-passed to the separation's
 [f_L, f_H], the part of the motion the method calls vibration, over the samples where the
-spot is on the sleeper, which the default adaptive weighting keeps). Until the ninth
-session the truth was the full-band weighted RMS, 9 dB above the in-band one on this
-track: the separation scored "usable" there by the in-band speckle it kept, which raised
-its RMS by 4-5 dB. A flag set on every sleeper (as LOW_SNR at 0 dB was: 580 of 580) or on
-none carries no information. ``UNCERTAIN_VIBRATION``, the relative standard error of the
-separated vibration's mean square by batch means, is one. Its threshold (0.5) follows from
-the 3 dB tolerance; the batch count (8 of 4, 8) was chosen on seeds 0-2 (and it holds
-against the in-band truth there: docs/results-store.md#quality-flags has the table); this
-test uses seed 3, held out.
+spot is on the sleeper, which the default adaptive weighting keeps). Before the Wiener
+filter became the separation's default the truth was the full-band weighted RMS, 9 dB
+above the in-band one on this track: the separation scored "usable" there by the in-band
+speckle it kept, which raised its RMS by 4-5 dB. A flag set on every sleeper (as LOW_SNR
+at 0 dB was: 580 of 580) or on none carries no information. ``UNCERTAIN_VIBRATION``, the
+relative standard error of the separated vibration's mean square by batch means, is an
+informative one. Its threshold (0.5) follows from the 3 dB tolerance; the batch count (8
+of 4, 8) was chosen on seeds 0-2 (it holds against the in-band truth there:
+docs/results-store.md#quality-flags has the table); this test uses seed 3, held out.
 """
 
 from __future__ import annotations

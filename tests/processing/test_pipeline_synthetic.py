@@ -75,12 +75,14 @@ def test_pipeline_on_the_simulated_recording(synth):
     assert spearmanr(frame["rms_noise_m_s"], truth["rms_noise_surface"]).statistic > 0.9
     assert spearmanr(frame["rms_vibration_m_s"], truth["rms_vibration_surface"]).statistic > 0.4
     # The true SNR on the surface is -15 to -11 dB here (the simulated sleeper moves ~1 mm/s
-    # under 4-7 mm/s of speckle noise); the estimate reads 3.3 dB lower, the motion outside
-    # [f_L, f_H] (docs/processing.md, "Measured: SNR error against the sleeper-surface
-    # truth"). The paper's weighting reads another 1.4 dB lower: its outer segments are
-    # on the ballast.
+    # under 4-7 mm/s of speckle noise). The estimate is of the band [f_L, f_H]: it reads
+    # 5.0 dB below the full-band truth (the motion outside the band) and 3.3 dB above the
+    # in-band one (speckle left in the band; without the Wiener filter -4.0 and +4.1 dB;
+    # docs/processing.md, "Measured: SNR error against the sleeper-surface truth"). The
+    # paper's weighting reads another 1.3 dB lower: its outer segments are on the ballast.
     error = np.median(frame["snr_db"] - truth["snr_db_surface"])
-    assert -5.0 < error < -2.0
+    assert -7.0 < error < -3.0
+    assert 0.0 < np.median(frame["snr_db"] - truth["snr_db_surface_band"]) < 5.0
     paper = process_recording(path, "ballasted", weighting="paper").sleepers
     assert np.median(paper["snr_db"] - truth["snr_db_surface"]) < error - 0.5
     # The camera-free check (track-dynamics recording: an independent generator) agrees.

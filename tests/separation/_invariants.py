@@ -54,6 +54,26 @@ def pilot_lengths(fs_hz, f_high_hz):
                       for m in (0.7, 1.0, 1.5, 2.0, 3.0, 4.0)]
 
 
+def _smoothed_power(z, m):
+    """The 9-bin average of the periodogram of rfft bins 0..m-1 of ``z``, edges repeated,
+    the mean's bin counted 0."""
+    power = np.abs(z[:m]) ** 2
+    power[0] = 0.0
+    return np.convolve(np.pad(power, 4, mode="edge"), np.ones(9) / 9, mode="valid")
+
+
+def spectral_line_bins(spectrum):
+    """Which of the m bins of the rfft ``spectrum`` are spectral lines (bin 0 is never
+    one): 9-bin average above 3 x (the periodogram's median over +-32 bins of bins
+    1..m-1, nearest-value edges, by ``scipy.ndimage.median_filter``) / ln 2."""
+    m = spectrum.shape[0]
+    power = np.abs(spectrum) ** 2
+    background = np.empty(m)
+    background[1:] = ndimage.median_filter(power[1:], size=65, mode="nearest")
+    background[0] = np.inf
+    return _smoothed_power(spectrum, m) > 3.0 * (background / math.log(2))
+
+
 def wiener_filtered(x1, filled, fs_hz, f_low_hz, f_high_hz, window, lines=True):
     """Reference of one pass of the robust method's optional empirical Wiener filter,
     written apart from railldv.separation.wiener: the pilot by
@@ -68,22 +88,11 @@ def wiener_filtered(x1, filled, fs_hz, f_low_hz, f_high_hz, window, lines=True):
     half = np.fft.rfftfreq(n, 1.0 / fs_hz)
     m = half.shape[0]
 
-    def smoothed(z):
-        power = np.abs(z[:m]) ** 2
-        power[0] = 0.0
-        return np.convolve(np.pad(power, 4, mode="edge"), np.ones(9) / 9, mode="valid")
-
-    s_p, s_r = smoothed(spec_p), smoothed(spec - spec_p)
+    s_p, s_r = _smoothed_power(spec_p, m), _smoothed_power(spec - spec_p, m)
     total = s_p + s_r
     inside = (half >= f_low_hz) & (half < f_high_hz) & (half > 0) & (total > 0)
     if lines:  # spectral lines keep G = 1: 9-bin average > 3 x (65-bin median / ln 2)
-        power = np.abs(spec[:m]) ** 2
-        power[0] = 0.0
-        background = np.empty(m)  # the median over bins 1..m-1 (the mean's bin left out)
-        background[1:] = ndimage.median_filter(power[1:], size=65, mode="nearest")
-        background[0] = background[1]
-        background /= math.log(2)
-        inside &= ~(smoothed(spec) > 3.0 * background)
+        inside &= ~spectral_line_bins(spec[:m])
     gain_half = np.where(inside, s_p / np.where(total > 0, total, 1.0), 1.0)
     gain = np.interp(freqs, half, gain_half)  # the negative frequencies mirror the positive
     return np.real(np.fft.ifft(gain * spec))

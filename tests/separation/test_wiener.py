@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 import railldv
 from railldv.config import SeparationParams
@@ -24,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _invariants import (
     assert_separation_invariants,
     pilot_lengths,
+    spectral_line_bins,
     wiener_filtered,
     wiener_passes,
 )
@@ -126,6 +129,27 @@ def test_spectral_lines_are_kept_and_the_background_is_not():
     assert np.allclose(b[lines], a[lines]) and np.allclose(b[~lines], 0, atol=1e-9)
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.integers(40, 2000), st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.integers(0, 2**32 - 1))
+@example(60, 0.0, 1.0, 1)  # each of these two fails a background window shifted by +-1 bin
+@example(200, 0.0, 0.5, 1)  # or clamped at bin 0 or 2 instead of 1 (checked)
+def test_spectral_lines_equal_the_reference_for_any_band(n, lo, hi, seed):
+    """Every in-band bin's line decision against the independent reference (SciPy's
+    running median over bins 1..m-1), for bands starting at bin 0-2 (the clamp at bin 1),
+    ending at the Nyquist bin (the clamp at m - 1) and spectra shorter than the 65-bin
+    window, with a few planted lines among exponential bins."""
+    rng = generator(seed, "wiener-lines-any")
+    m = n // 2 + 1
+    g0 = int(lo * m)
+    g1 = min(m, g0 + 1 + int(hi * m))
+    spectrum = (rng.standard_normal(m) + 1j * rng.standard_normal(m))
+    spectrum[rng.integers(1, m, 3)] *= 30.0
+    got = wiener.spectral_lines(spectrum, g0, g1)
+    expected = spectral_line_bins(spectrum)[g0:g1]
+    assert got.shape == expected.shape
+    assert np.array_equal(got[g0 == 0:], expected[g0 == 0:])  # bin 0 is never filtered
+
+
 @pytest.mark.parametrize("window", [25, 101, 201])
 def test_one_pass_equals_the_independent_reference(window):
     vib, noise = sleeper_signal(1440, 5, "low")
@@ -219,7 +243,10 @@ def test_separate_with_the_wiener_filter_keeps_the_invariants(seed):
     for p in (SeparationParams(robust_wiener_passes=6),
               SeparationParams(robust_wiener_passes=2, robust_floor_subtraction=0.5,
                                f_low_hz=80.0)):
-        assert_separation_invariants(x, railldv.separate(x, FS_HZ, p), FS_HZ, p)
+        sep = railldv.separate(x, FS_HZ, p)
+        assert_separation_invariants(x, sep, FS_HZ, p)
+        off = railldv.separate(x, FS_HZ, p.model_copy(update={"robust_wiener_passes": 0}))
+        assert not np.array_equal(sep.vibration, off.vibration)  # the filter ran
 
 
 def test_it_gains_at_low_speed_on_a_track_model_outside_the_benchmark():

@@ -213,11 +213,12 @@ def step3_kernel(x1, shrunk, shrink, low_shrunk, low, low_zi, high, high_zi, pad
     ``shrunk`` (x1 after :func:`~railldv.separation.spectral.subtract_noise_floor` or the
     Wiener filter, equal to x1 above f_H) and xi2 = HP(x1) + LP(x1) - LP(shrunk): the
     high band plus the in-band background removed, so x0 = x2 + xi1 + xi2 holds as
-    without it (the filters are linear). ``low_shrunk``: LP(shrunk) where the caller has
-    it already (the Wiener filter's last pass), else an empty array."""
+    without it (the filters are linear). ``low_shrunk``: an empty array, or LP(shrunk)
+    computed with exactly these ``low``, ``low_zi`` and ``pad`` where the caller has it
+    already (the Wiener filter's last pass); it is used as given."""
     x2, xi2 = sosfiltfilt_odd_two(low, low_zi, high, high_zi, x1, pad)
     if shrink:
-        if low_shrunk.shape[0] != shrunk.shape[0]:
+        if low_shrunk.shape[0] == 0:
             low_shrunk = sosfiltfilt_odd(low, low_zi, shrunk, pad)
         for i in range(x2.shape[0]):
             xi2[i] += x2[i] - low_shrunk[i]
@@ -228,7 +229,8 @@ def step3_kernel(x1, shrunk, shrink, low_shrunk, low, low_zi, high, high_zi, pad
 
 
 def step3_settings(fs_hz: float, f_low_hz: float, f_high_hz: float, order: int, n: int):
-    """The filter arguments of :func:`step3_kernel` after ``(x1, shrunk, shrink)``."""
+    """The filter arguments of :func:`step3_kernel` after ``(x1, shrunk, shrink,
+    low_shrunk)``."""
     low, low_zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
     high, high_zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "highpass")
     band_low = f_low_hz > 0

@@ -169,13 +169,14 @@ def _posterior(r, var, finite, share, s0, s1, prob):
     pi = 1 / (1 + o), o the inlier-to-outlier odds ((1 - p) / p) sqrt(v1 / v0)
     exp(-r^2 (1 / v0 - 1 / v1) / 2), v_k = s_k^2 + var: one square root and one
     exponential, where the log-odds form takes a logarithm too (twice the time,
-    measured). v1 > v0, so the exponent is at most 0; its underflow (a sure outlier) and
-    an overflow of v1 / v0 (a sure inlier) give pi = 1 and 0, the limits."""
-    odds = (1.0 - share) / share
+    measured). v1 > v0, so the exponent is at most 0; its underflow (a sure outlier)
+    gives pi = 1, the limit."""
+    prior_inlier_odds = (1.0 - share) / share
     for i in range(r.shape[0]):
         v0, v1 = s0 + var[i], s1 + var[i]
-        inlier = odds * math.sqrt(v1 / v0) * math.exp(-0.5 * r[i] * r[i] * (1.0 / v0 - 1.0 / v1))
-        prob[i] = 1.0 / (1.0 + inlier) if finite[i] else 1.0
+        inlier_odds = prior_inlier_odds * math.sqrt(v1 / v0) * math.exp(
+            -0.5 * r[i] * r[i] * (1.0 / v0 - 1.0 / v1))
+        prob[i] = 1.0 / (1.0 + inlier_odds) if finite[i] else 1.0
 
 
 @njit(cache=True, error_model="numpy")

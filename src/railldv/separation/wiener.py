@@ -38,10 +38,10 @@ keeps its coefficient. On sleeper-like segments of 7 200 samples with modes at 7
 The filter runs only where the vote's window grew past its first, half a period of f_H
 (:func:`applies`). Where the window stayed there, the fit has content near f_H (high
 speed), the median of five (or of three, with dense spikes) votes at half a period, and
-the pilot's running median would cut that content. On by default since the ninth session:
-on 12 held-out seeds it meets every target of the benchmark (docs/separation.md) and it
-lowers the separated RMS towards the in-band truth (by about 2 dB on the ballasted
-synthetic recording). It costs about 12 % of the throughput, and it loses 0.002-0.003 of
+the pilot's running median would cut that content. On by default (since 0.2.0): on 12
+held-out seeds it meets every target of the benchmark (docs/separation.md) and it
+lowers the separated RMS towards the in-band truth (by 1.2-2.1 dB on the ballasted
+synthetic recording). It costs about 10 % of the throughput, and it loses 0.002-0.003 of
 correlation on signals with modes near f_H that the periodogram cannot resolve.
 
 What the gain removes goes into xi2 (:func:`~railldv.separation.filters.step3_kernel`),
@@ -102,11 +102,11 @@ def spectral_lines(spectrum, g0, g1):
     The median's indices are clamped to bins 1..m-1: the mean's bin 0 (counted 0) would
     pull the background of the lowest bins down and call them lines. The medians are one
     running median over the bins needed (O(K w), not a sort per bin)."""
+    if g1 <= g0:
+        return np.zeros(0, dtype=np.bool_)
     power = periodogram(spectrum)
     m = power.shape[0]
     h = LINE_HALF_WIDTH
-    if g1 <= g0:
-        return np.zeros(0, dtype=np.bool_)
     clamped = np.empty(g1 - g0 + 2 * h)  # bins g0 - h .. g1 - 1 + h, clamped
     for j in range(clamped.shape[0]):
         clamped[j] = power[min(max(g0 - h + j, 1), m - 1)]
