@@ -289,6 +289,7 @@ def _pytest(tests: tuple[str, ...], cwd: Path, cache: Path, timeout_s: float,
             boundscheck: bool = False) -> tuple[str, float, str]:
     cmd = [PYTHON, "-m", "pytest", *PYTEST_ARGS, "-x", *tests]
     env = _env(NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(cwd / "src"),
+               RAILLDV_KERNEL_CACHE_KEY="file",  # callers' caches are dropped here instead
                NUMBA_BOUNDSCHECK="1" if boundscheck else "0")
     t0 = os.times()
     proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

@@ -138,10 +138,11 @@ RECOMPUTE: set[str] = set()
 
 def check_kernel_cache(cases, names: list[str]) -> None:
     """Exit if the one-call kernel differs from the step-by-step path on a dropout-free
-    case of each speed: numba caches ``_fused.separate_kernel`` keyed on its own file, so
-    after a change to a kernel it calls, a warm cache runs the old code
-    (railldv.separation._fused; a held-out run of the eighth session was lost to it). Each
-    setting of the robust method among ``names``."""
+    case of each speed, for each setting of the robust method among ``names``. Numba alone
+    keys ``_fused.separate_kernel``'s cache on its own file, so after a change to a kernel
+    it calls a warm cache ran the old code (a held-out run of the eighth session was lost
+    to it); railldv._kernel_cache now keys it on every kernel module, and this stays as a
+    cheap guard (or where RAILLDV_KERNEL_CACHE_KEY=file)."""
     from railldv.config import SeparationParams
     from railldv.separation import method
     from railldv.separation.spikes import spike_count

@@ -13,14 +13,17 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from railldv import _compat
-from railldv.config import (
+from railldv import _compat, _kernel_cache
+
+_kernel_cache.install()  # before any kernel module is imported (railldv._kernel_cache)
+
+from railldv.config import (  # noqa: E402
     RailLdvConfig,
     SeparationParams,
     load_config,
     preset_names,
 )
-from railldv.provenance import package_version
+from railldv.provenance import package_version  # noqa: E402
 
 __version__ = package_version()
 _compat.install()

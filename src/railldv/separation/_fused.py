@@ -7,11 +7,11 @@ kernels run here back to back in one call; the result is bit for bit that of the
 step-by-step path (``method._separate_stepwise``, tests/separation/test_fused.py),
 which still serves every other case (dropouts, the statsmodels backend, P = 0).
 
-Numba's on-disk cache of :func:`separate_kernel` is keyed on this file alone, not on the
-kernels it calls from other modules: after a change to ``robust._refine_kernel`` (or
-another callee) a warm cache runs the old code here while the step-by-step path runs the
-new one (measured, when the median of five was added). Change this file with any such
-change (or clear the cache directory) so the cache is rebuilt.
+Numba alone would key the on-disk cache of :func:`separate_kernel` on this file, not on
+the kernels it calls from other modules: after a change to ``robust._refine_kernel`` (or
+another callee) a warm cache ran the old code here while the step-by-step path ran the
+new one (measured, when the median of five was added). :mod:`railldv._kernel_cache` keys
+every railldv kernel on all of railldv's kernel modules, so any such change rebuilds it.
 """
 
 from __future__ import annotations

@@ -47,10 +47,10 @@ correlation on signals with modes near f_H that the periodogram cannot resolve.
 What the gain removes goes into xi2 (:func:`~railldv.separation.filters.step3_kernel`),
 so x0 = x2 + xi holds as without it (up to the band below f_L, which Step 3 drops).
 
-Numba caches :func:`wiener_kernel` keyed on this file alone, not on the kernels it calls
-from :mod:`~railldv.separation.robust` and :mod:`~railldv.separation.filters` (see
-:mod:`~railldv.separation._fused`): change this file with any change to them, or clear
-the cache. FFTs in numba (Rocket-FFT, as :mod:`~railldv.separation.spectral`).
+Its numba cache is keyed on every railldv kernel module (:mod:`railldv._kernel_cache`),
+so a change to the kernels it calls from :mod:`~railldv.separation.robust` and
+:mod:`~railldv.separation.filters` rebuilds it. FFTs in numba (Rocket-FFT, as
+:mod:`~railldv.separation.spectral`).
 """
 
 from __future__ import annotations
