@@ -132,15 +132,18 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
 
 
 def _shrunk(x1s: np.ndarray, xs: np.ndarray, fs_hz: float, p: SeparationParams, ran: bool,
-            window: int, step3: tuple) -> tuple[np.ndarray, bool, np.ndarray]:
+            window: int, long_median: np.ndarray, step3: tuple
+            ) -> tuple[np.ndarray, bool, np.ndarray]:
     """(x1 after the robust method's last stages, whether they apply, its low-pass where
     the Wiener filter computed it or an empty array): the optional
     noise-floor subtraction (:mod:`~railldv.separation.spectral`) where the refinement ran
     and the Wiener filter (:mod:`~railldv.separation.wiener`) where the vote's running
     median grew past its first length (``window``, 0 where the despiking did not run), so
     that ``robust_iterations = 0`` still gives the paper's result. ``xs`` is the scaled
-    x0 (its dropouts filled from x1 for the pilot); ``step3`` Step 3's filter settings
-    (the passes adapt the pilot on Step 3's low-pass)."""
+    x0 (its dropouts filled from x1 for the pilot; x1 there is the despiked level the
+    vote's filling took, so ``long_median``, the vote's running median over ``window``,
+    is the first pilot); ``step3`` Step 3's filter settings (the passes adapt the pilot
+    on Step 3's low-pass)."""
     shrunk, shrink, low_shrunk = x1s, False, np.empty(0)
     if ran and p.robust_floor_subtraction > 0:
         shrunk, shrink = subtract_noise_floor(x1s, fs_hz, p.f_low_hz, p.f_high_hz,
@@ -151,7 +154,7 @@ def _shrunk(x1s: np.ndarray, xs: np.ndarray, fs_hz: float, p: SeparationParams, 
         _, _, g0, g1 = bins(x1s.shape[0], fs_hz, p.f_low_hz, p.f_high_hz)
         filled = np.where(np.isnan(xs), x1s, xs)
         (shrunk, low_shrunk), shrink = wiener.wiener_kernel(
-            shrunk, filled, robust.running_median(filled, window), window,
+            shrunk, filled, long_median, window,
             wiener.pilot_windows(fs_hz, p.f_high_hz), low, low_zi, pad,
             p.robust_wiener_passes, g0, g1), True
     return shrunk, shrink, low_shrunk
@@ -164,16 +167,17 @@ def _separate_stepwise(x0: np.ndarray, fs_hz: float, p: SeparationParams,
     labelled = label_spikes(xs, p.spike_percent)
     impute = arima.impute_statsmodels if p.arima_backend == "statsmodels" else arima.impute_numba
     x1s, model_f, model_b = impute(xs, labelled, p.ar_order, p.diff_order, p.ma_order)
-    ran, window = False, 0
+    ran, window, long_median = False, 0, np.empty(0)
     if p.method == "robust":
-        refined, kept, window = robust.refine_with_window(
+        refined, kept, window, long_median = robust.refine_with_window(
             xs, x1s, fs_hz, p.f_high_hz, p.filter_order, p.robust_threshold,
             p.robust_iterations, p.robust_min_kurtosis)
         if kept is not None:  # the refinement ran: the samples it changed are the labels
             x1s, labelled, ran = refined, ~(refined == xs), True  # (NaN != anything)
     x1s = np.ascontiguousarray(x1s)
     step3 = step3_settings(fs_hz, p.f_low_hz, p.f_high_hz, p.filter_order, x1s.shape[0])
-    shrunk, shrink, low_shrunk = _shrunk(x1s, xs, fs_hz, p, ran, window, step3)
+    shrunk, shrink, low_shrunk = _shrunk(x1s, xs, fs_hz, p, ran, window, long_median,
+                                         step3)
     x2s, xi2s = step3_kernel(x1s, shrunk, shrink, low_shrunk, *step3)
     parts = _fused.scaled_parts(x0, x1s, x2s, xi2s, labelled, scale)
     return _frozen_result(x0, *parts, labelled, p, fs_hz, _rescaled(model_f, scale),

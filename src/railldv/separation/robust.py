@@ -379,21 +379,22 @@ def refine(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float, order
     (the mixture's likelihood is not convex; the paper's x1 itself still holds the wide
     spikes Step 1 missed).
     """
-    current, kept, _ = refine_with_window(x0, x1, fs_hz, f_high_hz, order, threshold,
+    current, kept, _, _ = refine_with_window(x0, x1, fs_hz, f_high_hz, order, threshold,
                                           iterations, min_kurtosis)
     return current, kept
 
 
 def refine_with_window(x0: np.ndarray, x1: np.ndarray, fs_hz: float, f_high_hz: float,
                        order: int, threshold: float, iterations: int, min_kurtosis: float
-                       ) -> tuple[np.ndarray, np.ndarray | None, int]:
-    """:func:`refine` and the running-median length its median of three took (0 where
-    the despiking did not run: nothing refined or the light-tailed vote)."""
+                       ) -> tuple[np.ndarray, np.ndarray | None, int, np.ndarray]:
+    """:func:`refine`, its vote's running-median length and that running median of the
+    filled x0 (the Wiener filter's first pilot); 0 and an empty array where the
+    despiking did not run (nothing refined or the light-tailed vote)."""
     sos, zi = butterworth(int(order), float(f_high_hz), float(fs_hz), "lowpass")
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     x1 = np.ascontiguousarray(x1, dtype=np.float64)
-    current, kept, ran, window, _ = _refine_kernel(
+    current, kept, ran, window, long_median = _refine_kernel(
         x0, x1, sos, zi, pad_length(x0.shape[0], f_high_hz, fs_hz), float(threshold),
         int(iterations), float(min_kurtosis), candidate_windows(fs_hz, f_high_hz),
         *short_windows(fs_hz, f_high_hz), spline_lambda(CUTOFF_RATIO * f_high_hz, fs_hz))
-    return (current, kept, int(window)) if ran else (x1, None, 0)
+    return (current, kept, int(window), long_median) if ran else (x1, None, 0, np.empty(0))

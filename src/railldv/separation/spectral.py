@@ -98,7 +98,13 @@ def periodogram(spectrum):
 def smoothed_power(spectrum, g0, g1):
     """The :func:`periodogram` of ``spectrum`` at bins g0..g1-1, each averaged over
     SMOOTHING_BINS bins (indices clamped at the ends)."""
-    power = periodogram(spectrum)
+    return averaged(periodogram(spectrum), g0, g1)
+
+
+@njit(cache=True)
+def averaged(power, g0, g1):
+    """Bins g0..g1-1 of the periodogram ``power``, each averaged over SMOOTHING_BINS bins
+    (indices clamped at the ends)."""
     m = power.shape[0]
     half = SMOOTHING_BINS // 2
     out = np.empty(max(g1 - g0, 0))

@@ -67,7 +67,7 @@ from railldv.separation.robust import (
     candidate_windows,
     running_median,
 )
-from railldv.separation.spectral import periodogram, smoothed_power
+from railldv.separation.spectral import averaged, periodogram, smoothed_power
 
 #: A bin is a spectral line, kept as it is, where x1's periodogram averaged over 9 bins
 #: exceeds this many times the local background: the median of the periodogram over
@@ -111,8 +111,7 @@ def spectral_lines(spectrum, g0, g1):
     for j in range(clamped.shape[0]):
         clamped[j] = power[min(max(g0 - h + j, 1), m - 1)]
     background = running_median(clamped, 2 * h + 1)[h:h + g1 - g0]
-    smoothed = smoothed_power(spectrum, g0, g1)
-    return smoothed > LINE_RATIO * (background / math.log(2.0))
+    return averaged(power, g0, g1) > LINE_RATIO * (background / math.log(2.0))
 
 
 @njit(cache=True)
