@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import warnings
 from pathlib import Path
@@ -78,6 +79,26 @@ def test_one_call_path_equals_the_stepwise_path_bit_for_bit(name, x, p):
             b.sigma2, b.mean, b.status, b.scale, b.diff_order)
     # and separate() takes the one-call path here (no NaN, numba backend, P > 0)
     assert np.array_equal(method.separate(x, FS_HZ, p).vibration, fused.vibration)
+    # its results are read-only, as the step-by-step path's
+    for arr in [getattr(fused, f) for f in _FIELDS] + [fused.arima_forward.ar,
+                                                       fused.arima_backward.ma]:
+        assert not arr.flags.writeable
+
+
+def test_the_one_call_paths_construction_equals_the_constructors():
+    """method._frozen_instance (a frozen dataclass without its __init__) gives what the
+    constructor gives, field by field; a missing field is an error, not a missing
+    attribute."""
+    x = sum(sleeper_signal(720, 0, "low"))
+    sep = method.separate(x, FS_HZ)
+    for obj in (sep, sep.arima_forward):
+        values = tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
+        built, constructed = method._frozen_instance(type(obj), values), type(obj)(*values)
+        assert type(built) is type(constructed) and vars(built) == vars(constructed)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            built.scale = 2.0
+        with pytest.raises(ValueError):
+            method._frozen_instance(type(obj), values[:-1])
 
 
 def _reference_refine(x0, x1, fs, f_high, order, threshold, iterations, min_kurtosis):

@@ -132,33 +132,21 @@ def _cholesky_column(mat, low, j, d):
         low[r, j] = acc / d
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
-def _ar_residual(u, rev, t):
-    """u_t - sum_k phi_k u_{t-1-k} for t >= p, with ``rev`` = phi reversed."""
-    w = u[t - rev.shape[0] : t]
-    acc = 0.0
-    for k in range(rev.shape[0]):
-        acc += rev[k] * w[k]
-    return u[t] - acc
-
-
 @njit(cache=True, fastmath=_FAST)
 def _innovations(u, phi, theta):
     """Conditional innovations eps of the ARMA: AR residuals from t = p (zero before),
     then theta(B) eps = residuals (zero start)."""
-    rev = phi[::-1].copy()
-    r = np.zeros(u.shape[0])
-    for t in range(phi.shape[0], u.shape[0]):
-        r[t] = _ar_residual(u, rev, t)
-    return inverse_ma_filter(r, theta)
+    return inverse_ma_filter(ar_residuals(u, phi, phi.shape[0]), theta)
 
 
 @njit(cache=True, fastmath=_FAST)
 def _css(u, phi, theta, t0):
     """Conditional sum of squares sum_{t >= t0} eps_t^2 of the ARMA (zero start).
 
-    For q = 1 one pass: each residual is an inner product over the p lags, fed
-    straight into the MA recursion (no residual series is stored).
+    The AR residuals first (:func:`~railldv.separation._lagged.ar_residuals`, eight lags
+    per pass over the samples), then for q = 1 the MA recursion straight into the sum:
+    the recursion is latency-bound, and an inner product over the p lags inside it
+    (the former form) made each step wait for it (1.6x slower at 720 samples, measured).
     """
     n = u.shape[0]
     ss = 0.0
@@ -167,11 +155,11 @@ def _css(u, phi, theta, t0):
         for t in range(t0, n):
             ss += eps[t] * eps[t]
         return ss
-    rev = phi[::-1].copy()
+    r = ar_residuals(u, phi, phi.shape[0])
     th = theta[0]
     prev = 0.0
     for t in range(phi.shape[0], n):
-        prev = _ar_residual(u, rev, t) - th * prev
+        prev = r[t] - th * prev
         if t >= t0:
             ss += prev * prev
     return ss
@@ -194,7 +182,7 @@ def _gauss_newton_series(u, phi, theta, t0):
         for t in range(t0, n):
             ss += eps[t] * eps[t]
         return eps, inverse_ma_filter(u, theta), inverse_ma_filter(eps, theta), ss
-    rev = phi[::-1].copy()
+    r = ar_residuals(u, phi, p)
     th = theta[0]
     eps = np.zeros(n)  # zero before p, and so is eta
     eta = np.zeros(n)
@@ -205,7 +193,7 @@ def _gauss_newton_series(u, phi, theta, t0):
         v[t] = v_prev
     e_prev = h_prev = ss = 0.0
     for t in range(p, n):
-        e_prev = _ar_residual(u, rev, t) - th * e_prev
+        e_prev = r[t] - th * e_prev
         v_prev = u[t] - th * v_prev
         h_prev = e_prev - th * h_prev
         eps[t], v[t], eta[t] = e_prev, v_prev, h_prev

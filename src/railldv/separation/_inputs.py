@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from functools import cache
+from functools import cache, lru_cache
 from typing import Any
 
 import numpy as np
@@ -12,6 +12,8 @@ from pydantic import ValidationError
 
 from railldv.config import RailLdvConfig, SeparationParams
 from railldv.errors import InputSignalError, InvalidParameterError, format_validation_error
+from railldv.separation.filters import check_band
+from railldv.units import check_positive
 
 
 @cache
@@ -75,11 +77,12 @@ def scan_segment(x):
     return first_inf, n_finite, largest
 
 
-def check_segment(x: np.ndarray, n_min: int, name: str) -> None:
+def check_segment(x: np.ndarray, n_min: int, name: str) -> tuple[int, float]:
+    """Raise unless ``x`` is a valid segment; (finite samples, largest finite |x|)."""
     n = x.shape[0]
     if n == 0:
         raise InputSignalError(f"{name} is empty")
-    first, n_finite, _ = scan_segment(x)
+    first, n_finite, largest = scan_segment(x)
     if first >= 0:
         raise InputSignalError(
             f"{name} has an infinite value at sample {first}; replace it by NaN to have it "
@@ -91,6 +94,7 @@ def check_segment(x: np.ndarray, n_min: int, name: str) -> None:
             f"{n_min} finite samples with these ARIMA orders and spike share (lower "
             "ar_order/ma_order, or spike_percent, for shorter segments)"
         )
+    return n_finite, largest
 
 
 def _ndim(item: Any) -> int:
@@ -103,6 +107,8 @@ def _ndim(item: Any) -> int:
 
 def one_segment(x: Any, hint: str) -> np.ndarray:
     """``x`` as one float64 segment; a batch (2-D array, list of arrays) raises, with ``hint``."""
+    if isinstance(x, np.ndarray) and x.ndim == 1:  # the common case, without the ABC check
+        return as_segment(x)
     if isinstance(x, Sequence) and not isinstance(x, str) and any(_ndim(i) != 0 for i in x):
         raise InputSignalError(f"x is a list of arrays, not one segment; {hint}")
     if isinstance(x, np.ndarray) and x.ndim == 2:
@@ -131,14 +137,18 @@ def batch_segments(segments: Any) -> list[np.ndarray]:
     return [as_segment(item, f"segment {i}") for i, item in enumerate(segments)]
 
 
+@lru_cache(maxsize=256)
+def _checked_band(p: SeparationParams, fs: float) -> None:
+    # a frozen SeparationParams and a float: cached, as check_band costs a few us a call
+    # (an error is raised again each time: lru_cache keeps no exceptions)
+    check_band(p.f_low_hz, p.f_high_hz, fs)
+
+
 def _checked_settings(fs_hz: float, params: Any, n_min_for: Callable[[SeparationParams], int]
                       ) -> tuple[SeparationParams, float, int]:
-    from railldv.separation.filters import check_band
-    from railldv.units import check_positive
-
     p = resolve_params(params)
     fs = check_positive("fs_hz", fs_hz)
-    check_band(p.f_low_hz, p.f_high_hz, fs)
+    _checked_band(p, fs)
     return p, fs, n_min_for(p)
 
 
@@ -147,18 +157,28 @@ def prepare_one(x: Any, fs_hz: float, params: Any,
                 hint: str = "use separate_batch for several segments",
                 ) -> tuple[np.ndarray, SeparationParams, float]:
     """Validate a one-segment call: (segment, params, fs_hz) or a railldv error."""
+    x0, p, fs, _, _ = prepare_scanned(x, fs_hz, params, n_min_for, hint=hint)
+    return x0, p, fs
+
+
+def prepare_scanned(x: Any, fs_hz: float, params: Any,
+                    n_min_for: Callable[[SeparationParams], int], *,
+                    hint: str = "use separate_batch for several segments",
+                    ) -> tuple[np.ndarray, SeparationParams, float, int, float]:
+    """:func:`prepare_one` and the segment's finite samples and largest finite |x| (its
+    scan, not repeated by the caller)."""
     p, fs, n_min = _checked_settings(fs_hz, params, n_min_for)
     x0 = one_segment(x, hint)
-    check_segment(x0, n_min, "x")
-    return x0, p, fs
+    n_finite, largest = check_segment(x0, n_min, "x")
+    return x0, p, fs, n_finite, largest
 
 
 def prepare_batch(segments: Any, fs_hz: float, params: Any,
                   n_min_for: Callable[[SeparationParams], int]
-                  ) -> tuple[list[np.ndarray], SeparationParams, float]:
-    """Validate a batch call: (segments, params, fs_hz) or a railldv error."""
+                  ) -> tuple[list[np.ndarray], SeparationParams, float, list[tuple[int, float]]]:
+    """Validate a batch call: (segments, params, fs_hz, each segment's (finite samples,
+    largest finite |x|)) or a railldv error."""
     p, fs, n_min = _checked_settings(fs_hz, params, n_min_for)
     out = batch_segments(segments)
-    for i, seg in enumerate(out):
-        check_segment(seg, n_min, f"segment {i}")
-    return out, p, fs
+    scans = [check_segment(seg, n_min, f"segment {i}") for i, seg in enumerate(out)]
+    return out, p, fs, scans

@@ -27,7 +27,8 @@ the largest float (a filter's overshoot of a step between +-1.8e308) saturate th
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -35,7 +36,7 @@ import numpy as np
 from railldv.config import SeparationParams
 from railldv.errors import InputSignalError
 from railldv.separation import _fused, arima, robust, wiener
-from railldv.separation._inputs import prepare_batch, prepare_one, resolve_params, scan_segment
+from railldv.separation._inputs import prepare_batch, prepare_scanned, resolve_params
 from railldv.separation.filters import step3_kernel, step3_settings
 from railldv.separation.spectral import bins, subtract_noise_floor
 from railldv.separation.spikes import label_spikes, spike_count
@@ -96,7 +97,11 @@ def minimum_length(params: SeparationParams | None = None) -> int:
     run for d <= 2: a short segment with a large share P % (3 samples at P = 50 %)
     would otherwise be accepted and then fail to impute.
     """
-    p = resolve_params(params)
+    return _minimum_length(resolve_params(params))
+
+
+@lru_cache(maxsize=64)
+def _minimum_length(p: SeparationParams) -> int:
     n = max(2, arima.minimum_length(p.ar_order, p.diff_order, p.ma_order))
     if p.diff_order == 0:
         return n
@@ -105,8 +110,9 @@ def minimum_length(params: SeparationParams | None = None) -> int:
     return n
 
 
-def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams) -> Separation:
-    _, n_finite, scale = scan_segment(x0)  # scale: the largest finite |x0|
+def _separate_one(x0: np.ndarray, fs_hz: float, p: SeparationParams, n_finite: int,
+                  scale: float) -> Separation:
+    """``x0`` checked, with its number of finite samples and largest finite |x0|."""
     if not scale > 0:
         scale = 1.0
     n = x0.shape[0]
@@ -124,11 +130,14 @@ def _separate_fused(x0: np.ndarray, fs_hz: float, p: SeparationParams, scale: fl
         x0, scale, n_labels, *_fused.kernel_settings(p, fs_hz, x0.shape[0]))
     if n_lost:
         raise InputSignalError(arima.NO_RUN_MESSAGE)
-    ar, ma = p.ar_order, p.ma_order
-    models = [arima.ArimaModel(coefs[lo : lo + ar], coefs[lo + ar : lo + ar + ma], p.diff_order,
-                               float(sigma2), float(mean), int(status), scale)
-              for lo, (sigma2, mean, status) in ((0, forward), (ar + ma, backward))]
-    return _frozen_result(x0, *parts, labelled, p, fs_hz, *models)
+    for arr in (x0, parts, labelled, coefs):  # parts' rows are views: read-only with it
+        arr.setflags(write=False)
+    ar, ma, d = p.ar_order, p.ma_order, p.diff_order
+    models = [_frozen_instance(arima.ArimaModel, (
+        coefs[lo : lo + ar], coefs[lo + ar : lo + ar + ma], d, sigma2, mean, status, scale))
+        for lo, (sigma2, mean, status) in ((0, forward), (ar + ma, backward))]
+    return _frozen_instance(Separation, (x0, parts[0], parts[1], parts[3], parts[2], parts[4],
+                                         labelled, p, float(fs_hz), *models))
 
 
 def _shrunk(x1s: np.ndarray, xs: np.ndarray, fs_hz: float, p: SeparationParams, ran: bool,
@@ -205,6 +214,20 @@ def _frozen_result(raw, imputed, vibration, small_spikes, large, noise, labelled
                       float(fs_hz), arima_forward, arima_backward)
 
 
+def _frozen_instance(cls: type, values: tuple) -> Any:
+    """``cls(*values)`` for a frozen dataclass without ``__post_init__``, given every field
+    in order, without its ``__init__``. That sets each field through
+    ``object.__setattr__``: 3.5 us for a Separation and 3 us for an ArimaModel against about
+    1 us here (measured), and the one-call path builds three per segment
+    (tests/separation/test_fused.py checks them against the constructor's)."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(zip(_FIELD_NAMES[cls], values, strict=True))
+    return obj
+
+
+_FIELD_NAMES = {cls: tuple(f.name for f in fields(cls)) for cls in (Separation, arima.ArimaModel)}
+
+
 def _rescaled(model: arima.ArimaModel, scale: float) -> arima.ArimaModel:
     # the constructor, not dataclasses.replace (which costs about 10 us a call)
     return arima.ArimaModel(model.ar, model.ma, model.diff_order, model.sigma2, model.mean,
@@ -234,8 +257,8 @@ def separate(x: Any, fs_hz: float, params: Any = None) -> Separation:
     InvalidParameterError
         fs_hz not finite > 0, f_high_hz >= fs/2, invalid parameters.
     """
-    x0, p, fs = prepare_one(x, fs_hz, params, minimum_length)
-    return _separate_one(x0, fs, p)
+    x0, p, fs, n_finite, largest = prepare_scanned(x, fs_hz, params, minimum_length)
+    return _separate_one(x0, fs, p, n_finite, largest)
 
 
 def _with_method(params: Any, method: str) -> SeparationParams:
@@ -260,5 +283,5 @@ def separate_batch(segments: Any, fs_hz: float, params: Any = None) -> list[Sepa
     may differ); every segment is checked before any is separated. The results equal
     :func:`separate` on each segment, bit for bit.
     """
-    checked, p, fs = prepare_batch(segments, fs_hz, params, minimum_length)
-    return [_separate_one(seg, fs, p) for seg in checked]
+    checked, p, fs, scans = prepare_batch(segments, fs_hz, params, minimum_length)
+    return [_separate_one(seg, fs, p, *scan) for seg, scan in zip(checked, scans, strict=True)]
