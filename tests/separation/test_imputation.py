@@ -3,14 +3,17 @@ better than linear interpolation on a series with known ARIMA dynamics."""
 
 from __future__ import annotations
 
+import math
 import sys
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from railldv.separation import _kalman, arima
+from railldv.separation import _estimate, _kalman, arima
 from railldv.separation.spikes import label_spikes
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -146,3 +149,53 @@ def test_mean_is_restored_without_differencing():
     x1, model, _ = arima.impute_numba(x, labelled, 1, 0, 1)
     assert model.mean == pytest.approx(np.mean(x))
     assert abs(np.mean(x1[labelled]) - 5.0) < 0.5
+
+
+def _dense_prior(xz, start, phi, theta, sigma2, d):
+    """The filter's start written densely: the levels x_{T-d-j} as const + coef . z
+    row by row from Delta^d x_{T-j} = u_{T-j}, then B cov_z B' as two matrix products,
+    with the ARMA autocovariances from statsmodels."""
+    from statsmodels.tsa.arima_process import arma_acovf
+
+    p, q = len(phi), len(theta)
+    nz = p + q
+    gamma = arma_acovf(np.r_[1.0, -phi], np.r_[1.0, theta], max(p, 1), sigma2)
+    psi = np.r_[1.0, _kalman.psi_weights(phi, theta, max(p, q) + 1)[1:]]
+    cov_z = np.zeros((nz, nz))
+    for i in range(p):
+        for j in range(p):
+            cov_z[i, j] = gamma[abs(i - j)]
+        for j in range(i, q):
+            cov_z[i, p + j] = cov_z[p + j, i] = sigma2 * psi[j - i]
+    cov_z[p:, p:] = sigma2 * np.eye(q)
+    binom = [(-1) ** k * math.comb(d, k) for k in range(d + 1)]
+    big_t = start + d - 1
+    const, coef = np.zeros(d + p), np.zeros((d + p, nz))
+    const[:d] = xz[big_t - np.arange(d)]
+    for j in range(p):
+        unit = np.eye(nz)[j]
+        const[j + d] = -sum(binom[k] * const[j + k] for k in range(d)) / binom[d]
+        coef[j + d] = (unit - sum(binom[k] * coef[j + k] for k in range(d))) / binom[d]
+    b = np.zeros((nz, nz))
+    b[:p] = coef[d:]
+    b[p:, p:] = np.eye(q)
+    return np.r_[const[d:], np.zeros(q)], b @ cov_z @ b.T
+
+
+@settings(max_examples=60, deadline=None)
+@given(p=st.integers(0, 6), q=st.integers(0, 3), d=st.integers(0, 2),
+       seed=st.integers(0, 2**16))
+def test_the_filters_start_equals_its_dense_construction(p, q, d, seed):
+    """_initial_prior (running sums for the integration, Gaussian elimination for the
+    autocovariances) equals the dense products with statsmodels' autocovariances: a sign
+    of (-1)^d, a running sum off by one row, or a wrong pivot fails it."""
+    rng = np.random.default_rng(seed)
+    phi = _estimate.constrain(rng.normal(0.0, 0.5, p), 0.95)[0]
+    theta = rng.normal(0.0, 0.5, q)
+    if p + q == 0:
+        return
+    xz, start = rng.normal(size=40), int(rng.integers(0, 10))
+    mean, cov = _kalman._initial_prior(xz, start, phi, theta, 1.7, d)
+    ref_mean, ref_cov = _dense_prior(xz, start, phi, theta, 1.7, d)
+    np.testing.assert_allclose(mean, ref_mean, rtol=1e-9, atol=1e-9 * np.abs(xz).max())
+    np.testing.assert_allclose(cov, ref_cov, rtol=1e-9, atol=1e-9 * np.abs(ref_cov).max())

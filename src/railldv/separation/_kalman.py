@@ -73,13 +73,44 @@ def arma_autocovariance(phi, theta, sigma2, n_lags):
         for i in range(1, p + 1):
             mat[k, abs(k - i)] -= phi[i - 1]
     gamma = np.zeros(rhs_len)
-    gamma[: p + 1] = np.linalg.solve(mat, rhs[: p + 1].copy())
+    gamma[: p + 1] = _solve_pivoted(mat, rhs[: p + 1].copy())
     for k in range(p + 1, rhs_len):
         acc = rhs[k]
         for i in range(1, p + 1):
             acc += phi[i - 1] * gamma[k - i]
         gamma[k] = acc
     return gamma[:n_lags].copy()
+
+
+@njit(cache=True)
+def _solve_pivoted(mat, rhs):
+    """mat^-1 rhs by Gaussian elimination with partial pivoting, overwriting both: for the
+    21 x 21 system of ARIMA(20, d, 1) it takes half the time of np.linalg.solve, whose
+    LAPACK call from numba copies and checks (measured). ``mat`` nonsingular (a stationary
+    AR part: its autocovariances are unique)."""
+    n = mat.shape[0]
+    for col in range(n):
+        pivot = col
+        for r in range(col + 1, n):
+            if abs(mat[r, col]) > abs(mat[pivot, col]):
+                pivot = r
+        if pivot != col:
+            for c in range(col, n):
+                mat[col, c], mat[pivot, c] = mat[pivot, c], mat[col, c]
+            rhs[col], rhs[pivot] = rhs[pivot], rhs[col]
+        inv = 1.0 / mat[col, col]
+        for r in range(col + 1, n):
+            f = mat[r, col] * inv
+            if f != 0.0:
+                for c in range(col + 1, n):
+                    mat[r, c] -= f * mat[col, c]
+                rhs[r] -= f * rhs[col]
+    for r in range(n - 1, -1, -1):
+        acc = rhs[r]
+        for c in range(r + 1, n):
+            acc -= mat[r, c] * rhs[c]
+        rhs[r] = acc / mat[r, r]
+    return rhs
 
 
 @njit(cache=True)
@@ -114,36 +145,56 @@ def _initial_prior(xz, start, phi, theta, sigma2, d):
             cov_z[p + j, i] = cov_z[i, p + j]
     for j in range(q):
         cov_z[p + j, p + j] = sigma2
-    binom = np.zeros(d + 1)  # (-1)^k C(d, k)
+    mean = np.zeros(nz)
+    mean[:p] = _known_levels(xz, start + d - 1, d, p)[d:]
+    return mean, _integrated(cov_z, p, d)
+
+
+@njit(cache=True)
+def _known_levels(xz, big_t, d, p):
+    """x_T, x_{T-1}, ..., x_{T-d-p+1} (T = ``big_t``) as far as the last d levels
+    x_{T-d+1..T} give them: x_{T-j-d} = (u_{T-j} - sum_{k<d} binom_k x_{T-j-k}) / binom_d,
+    binom_k = (-1)^k C(d, k), with u = Delta^d x left out (its part is the covariance's,
+    :func:`_integrated`)."""
+    levels = np.zeros(d + p)
+    for k in range(d):
+        levels[k] = xz[big_t - k]
+    binom = np.zeros(d + 1)
     binom[0] = 1.0
     for k in range(1, d + 1):
         binom[k] = -binom[k - 1] * (d - k + 1) / k
-    n_lev = d + p
-    const = np.zeros(n_lev)  # levels x_T, x_{T-1}, ..., x_{T-d-p+1} = const + coef . z
-    coef = np.zeros((n_lev, nz))
-    big_t = start + d - 1
-    for k in range(d):
-        const[k] = xz[big_t - k]
     for j in range(p):
-        # Delta^d x_{T-j} = u_{T-j}, so
-        # x_{T-j-d} = (u_{T-j} - sum_{k<d} binom_k x_{T-j-k}) / binom_d
-        row = j + d
-        coef[row, j] = 1.0
+        acc = 0.0
         for k in range(d):
-            const[row] -= binom[k] * const[j + k]
+            acc -= binom[k] * levels[j + k]
+        levels[j + d] = acc / binom[d]
+    return levels
+
+
+@njit(cache=True)
+def _integrated(cov_z, p, d):
+    """B cov_z B' for z = (u_T..u_{T-p+1}, eps...) and B the map from z to
+    (x_{T-d}..x_{T-d-p+1}, eps...) given the last d levels: on the u part B is
+    (-1)^d L^d with L the lower triangle of ones (x_{T-1-j} = x_T - sum_{i<=j} u_{T-i}
+    for d = 1, and d such sums), the identity on the innovations. Each L is a running
+    sum down the rows and along the columns: O(p^2) per d where a product of two dense
+    (p+q)-square matrices is O((p+q)^3) (tests/separation/test_imputation.py compares
+    with those products)."""
+    out = cov_z.copy()
+    nz = out.shape[0]
+    for _ in range(d):
+        for i in range(1, p):  # L from the left on the u rows, negated
             for c in range(nz):
-                coef[row, c] -= binom[k] * coef[j + k, c]
-        const[row] /= binom[d]
-        for c in range(nz):
-            coef[row, c] /= binom[d]
-    b = np.zeros((nz, nz))
-    mean = np.zeros(nz)
-    for j in range(p):
-        mean[j] = const[d + j]
-        b[j, :] = coef[d + j, :]
-    for j in range(q):
-        b[p + j, p + j] = 1.0
-    return mean, b @ cov_z @ b.T
+                out[i, c] += out[i - 1, c]
+        for i in range(p):
+            for c in range(nz):
+                out[i, c] = -out[i, c]
+        for r in range(nz):  # L' from the right on the u columns, negated
+            for c in range(1, p):
+                out[r, c] += out[r, c - 1]
+            for c in range(p):
+                out[r, c] = -out[r, c]
+    return out
 
 
 @njit(cache=True)
