@@ -91,9 +91,10 @@ MODULES = {
             "spikes.py": (f"{_SEP}/test_spikes.py",),
             "_lagged.py": (f"{_SEP}/test_imputation.py", f"{_SEP}/test_estimate.py"),
             "_kalman.py": (f"{_SEP}/test_imputation.py", f"{_SEP}/test_method.py"),
+            "_arma_prior.py": (f"{_SEP}/test_imputation.py",),
             "_estimate.py": (f"{_SEP}/test_estimate.py",),
         },
-        njit_callers={"_lagged.py": ("_kalman", "_estimate")},
+        njit_callers={"_lagged.py": ("_kalman", "_estimate"), "_arma_prior.py": ("_kalman",)},
     ),
     "processing": Module(
         package="src/railldv/processing",

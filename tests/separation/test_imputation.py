@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from railldv.separation import _estimate, _kalman, arima
+from railldv.separation import _arma_prior, _estimate, _kalman, arima
 from railldv.separation.spikes import label_spikes
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -160,7 +160,7 @@ def _dense_prior(xz, start, phi, theta, sigma2, d):
     p, q = len(phi), len(theta)
     nz = p + q
     gamma = arma_acovf(np.r_[1.0, -phi], np.r_[1.0, theta], max(p, 1), sigma2)
-    psi = np.r_[1.0, _kalman.psi_weights(phi, theta, max(p, q) + 1)[1:]]
+    psi = np.r_[1.0, _arma_prior.psi_weights(phi, theta, max(p, q) + 1)[1:]]
     cov_z = np.zeros((nz, nz))
     for i in range(p):
         for j in range(p):
@@ -186,7 +186,7 @@ def _dense_prior(xz, start, phi, theta, sigma2, d):
 @given(p=st.integers(0, 6), q=st.integers(0, 3), d=st.integers(0, 2),
        seed=st.integers(0, 2**16))
 def test_the_filters_start_equals_its_dense_construction(p, q, d, seed):
-    """_initial_prior (running sums for the integration, Gaussian elimination for the
+    """initial_prior (running sums for the integration, Gaussian elimination for the
     autocovariances) equals the dense products with statsmodels' autocovariances: a sign
     of (-1)^d, a running sum off by one row, or a wrong pivot fails it."""
     rng = np.random.default_rng(seed)
@@ -195,7 +195,7 @@ def test_the_filters_start_equals_its_dense_construction(p, q, d, seed):
     if p + q == 0:
         return
     xz, start = rng.normal(size=40), int(rng.integers(0, 10))
-    mean, cov = _kalman._initial_prior(xz, start, phi, theta, 1.7, d)
+    mean, cov = _arma_prior.initial_prior(xz, start, phi, theta, 1.7, d)
     ref_mean, ref_cov = _dense_prior(xz, start, phi, theta, 1.7, d)
     np.testing.assert_allclose(mean, ref_mean, rtol=1e-9, atol=1e-9 * np.abs(xz).max())
     np.testing.assert_allclose(cov, ref_cov, rtol=1e-9, atol=1e-9 * np.abs(ref_cov).max())
