@@ -173,7 +173,7 @@ def test_posterior_is_bayes_rule_on_the_two_gaussians(share, s0, ratio, seed):
     r = rng.standard_normal(n) * np.sqrt(s0) * rng.choice([0.1, 1.0, 3.0, 30.0], n)
     finite = rng.uniform(size=n) > 0.1
     prob = np.empty(n)
-    smoother._posterior(r, var, finite, share, s0, s1, prob)
+    smoother._posterior(r, var, finite, share, s0, s1, prob, np.empty(n))
     out = share * norm.pdf(r, scale=np.sqrt(s1 + var))
     inl = (1 - share) * norm.pdf(r, scale=np.sqrt(s0 + var))
     with np.errstate(invalid="ignore"):
@@ -181,3 +181,24 @@ def test_posterior_is_bayes_rule_on_the_two_gaussians(share, s0, ratio, seed):
     both_underflow = finite & (out + inl == 0)  # |r| beyond ~38 sd of both: an outlier
     expected[both_underflow] = 1.0
     np.testing.assert_allclose(prob, expected, rtol=1e-9, atol=1e-300)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-800.0, 0.0), min_size=1, max_size=300),
+       st.sampled_from([0.0, -1e-300, -5e-324, -708.0, -708.5, -745.2, -1e300, -np.inf]))
+def test_the_vectorised_exp_is_numpys_to_an_ulp(values, special):
+    """exp_nonpositive within 1 ulp of np.exp on [-708, 0], 0 below (where np.exp is
+    below the normal floats): a wrong Taylor coefficient, a wrong split of ln 2 or an
+    exponent field off by one fails it."""
+    from railldv.separation._exp import LOWEST, exp_nonpositive
+
+    x = np.array([*values, special])
+    out = np.empty_like(x)
+    exp_nonpositive(x, out, np.empty_like(x))
+    ref = np.exp(x)
+    normal = x >= LOWEST
+    assert np.all(np.abs(out[normal] - ref[normal]) <= np.spacing(ref[normal]))
+    assert np.all(out[~normal] == 0.0) and np.all(ref[~normal] < 3e-308)
+    same = x.copy()
+    exp_nonpositive(same, same, np.empty_like(x))  # in place
+    assert np.array_equal(same, out)

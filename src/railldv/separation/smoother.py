@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
+from railldv.separation._exp import exp_nonpositive
 from railldv.separation._selection import MAD_TO_SIGMA, median_in_place
 
 #: Bounds of the outlier share and of the outlier-to-inlier variance ratio: EM on a
@@ -148,34 +149,42 @@ def robust_smoother(y, start, lam, passes, threshold):
     s1 = max(big2 / out if out else 0.0, _MIN_RATIO * s0)
     obs_var = np.empty(n)
     var = np.zeros(n)
+    scratch = np.empty(n)
     work = np.empty((12, n))
     for _ in range(passes):
-        _posterior(r, var, finite, share, s0, s1, prob)
+        _posterior(r, var, finite, share, s0, s1, prob, scratch)
         for i in range(n):
             obs_var[i] = 1.0 / ((1.0 - prob[i]) / s0 + prob[i] / s1) if finite[i] else np.inf
         spline_level(y, obs_var, s0 / lam, work, level, var)
         for i in range(n):
             r[i] = y[i] - level[i] if finite[i] else 0.0
         share, s0, s1 = _mixture_law(r, var, finite, prob, s0)
-    _posterior(r, var, finite, share, s0, s1, prob)
+    _posterior(r, var, finite, share, s0, s1, prob, scratch)
     return level, prob, share, s0, s1
 
 
-@njit(cache=True, error_model="numpy")
-def _posterior(r, var, finite, share, s0, s1, prob):
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+def _posterior(r, var, finite, share, s0, s1, prob, scratch):
     """Posterior outlier probability of each finite sample given its residual ``r`` from
-    the smoothed level of variance ``var``, in ``prob`` (1 at NaN).
+    the smoothed level of variance ``var``, in ``prob`` (1 at NaN); ``scratch`` a float64
+    array as long.
 
     pi = 1 / (1 + o), o the inlier-to-outlier odds ((1 - p) / p) sqrt(v1 / v0)
     exp(-r^2 (1 / v0 - 1 / v1) / 2), v_k = s_k^2 + var: one square root and one
     exponential, where the log-odds form takes a logarithm too (twice the time,
-    measured). v1 > v0, so the exponent is at most 0; its underflow (a sure outlier)
-    gives pi = 1, the limit."""
-    prior_inlier_odds = (1.0 - share) / share
-    for i in range(r.shape[0]):
+    measured). The exponentials are one vectorised pass
+    (:func:`~railldv.separation._exp.exp_nonpositive`; ``prob`` holds them meanwhile):
+    v1 > v0, so the exponent is at most 0; below -708 (a sure outlier) it gives 0 and
+    pi = 1, the limit."""
+    n = r.shape[0]
+    for i in range(n):
         v0, v1 = s0 + var[i], s1 + var[i]
-        inlier_odds = prior_inlier_odds * math.sqrt(v1 / v0) * math.exp(
-            -0.5 * r[i] * r[i] * (1.0 / v0 - 1.0 / v1))
+        prob[i] = -0.5 * r[i] * r[i] * (1.0 / v0 - 1.0 / v1)
+    exp_nonpositive(prob, prob, scratch)
+    prior_inlier_odds = (1.0 - share) / share
+    for i in range(n):
+        v0, v1 = s0 + var[i], s1 + var[i]
+        inlier_odds = prior_inlier_odds * math.sqrt(v1 / v0) * prob[i]
         prob[i] = 1.0 / (1.0 + inlier_odds) if finite[i] else 1.0
 
 
