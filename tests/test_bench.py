@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import math
 import os
+import time
 
 import pandas as pd
 import pytest
@@ -82,3 +83,23 @@ def test_unknown_suite_is_refused():
 
     with pytest.raises(InvalidParameterError, match="unknown bench suite"):
         run_suites(["nope"], quick=True)
+
+
+def test_interleaved_timing_takes_the_runs_in_turn():
+    """Every callable runs in every round, in turn (a slow spell falls on all alike), at
+    least ``rounds`` times, and its best time is the least of its own runs."""
+    from railldv.bench import best_wall_and_cpu_interleaved
+
+    calls: list[str] = []
+
+    def sleeper(name: str, seconds: float):
+        def run():
+            calls.append(name)
+            time.sleep(seconds)
+        return run
+
+    best = best_wall_and_cpu_interleaved({"a": sleeper("a", 0.002), "b": sleeper("b", 0.0)},
+                                         rounds=3, min_total_s=0.0)
+    assert calls == ["a", "b"] * 3
+    assert best["a"][0] >= 0.002 > best["b"][0] >= 0.0
+    assert best["a"][1] < best["a"][0]  # sleeping holds no CPU

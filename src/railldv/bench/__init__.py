@@ -87,6 +87,27 @@ def best_wall_and_cpu(fn: Callable[[], object], *, repeat: int = 5,
     return best_wall, best_cpu
 
 
+def best_wall_and_cpu_interleaved(fns: dict[str, Callable[[], object]], *, rounds: int = 9,
+                                  min_total_s: float = 1.0) -> dict[str, tuple[float, float]]:
+    """:func:`best_wall_and_cpu` of each of ``fns``, their runs taken in turn: ``rounds``
+    rounds (more while all of them together took under ``min_total_s``), each running
+    every callable once. A slow spell of a shared machine (seconds long: the same kernel
+    10-30 % slower, measured) then falls on all of them alike, where timed one after the
+    other it fell on whichever ran then; the rows compare like with like."""
+    best = {name: (float("inf"), float("inf")) for name in fns}
+    total = 0.0
+    runs = 0
+    while runs < rounds or (total < min_total_s and runs < 50 * rounds):
+        for name, fn in fns.items():
+            start, start_cpu = time.perf_counter(), time.thread_time()
+            fn()
+            elapsed, cpu = time.perf_counter() - start, time.thread_time() - start_cpu
+            best[name] = (min(best[name][0], elapsed), min(best[name][1], cpu))
+            total += elapsed
+        runs += 1
+    return best
+
+
 def run_suites(names: list[str] | None = None, *, quick: bool = False) -> list[BenchRow]:
     """Run the named suites (all by default) and return their rows."""
     from railldv.errors import InvalidParameterError

@@ -8,9 +8,11 @@ Both run on the same synthetic sleeper-like segments (damped 260 Hz / 720 Hz /
 background at 100 kHz), one core, and both are scored by their correlation
 with the known vibration and noise, so speed is compared at visible accuracy.
 The baseline is timed once per segment (it takes seconds to minutes); each method
-is the best of several repeats after a warm-up call, in wall time (the rows'
-throughput) and in CPU time of the thread (the notes and ``extra``: steadier on a
-shared machine, as it leaves out the time other processes held the core).
+is the best of nine or more passes over the segments after a warm-up call, the
+methods' passes taken in turn (:func:`~railldv.bench.best_wall_and_cpu_interleaved`),
+in wall time (the rows' throughput) and in CPU time of the thread (the notes and
+``extra``: steadier on a shared machine, as it leaves out the time other processes
+held the core).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import warnings
 
 import numpy as np
 
-from railldv.bench import BenchRow, best_wall_and_cpu
+from railldv.bench import BenchRow, best_wall_and_cpu_interleaved
 from railldv.metrics import pearson_correlation
 from railldv.rng import generator
 
@@ -140,11 +142,15 @@ def _case(n: int, n_segments: int, n_baseline: int) -> list[BenchRow]:
                      "baseline_vibration_corr": vib_c, "baseline_noise_corr": noise_c}
         ref_notes = f"{vib_c:.3f}/{noise_c:.3f} (on {n_baseline} segment(s))"
     rows = []
-    for name, fn in _methods().items():
+    methods, warm = _methods(), {}
+    for name, fn in methods.items():
         start = time.perf_counter()
         fn(signals[0], FS_HZ)  # warm-up (numba cache load or compilation)
-        warm_s = time.perf_counter() - start
-        wall, cpu = best_wall_and_cpu(lambda fn=fn: [fn(x, FS_HZ) for x in signals], repeat=5)
+        warm[name] = time.perf_counter() - start
+    timings = best_wall_and_cpu_interleaved(
+        {name: (lambda fn=fn: [fn(x, FS_HZ) for x in signals]) for name, fn in methods.items()})
+    for name, fn in methods.items():
+        (wall, cpu), warm_s = timings[name], warm[name]
         seconds, cpu_rate = wall / n_segments, n * n_segments / cpu
         results = [fn(x, FS_HZ) for x in signals]
         vib_c, noise_c = _scores([(r.vibration, r.noise) for r in results], segments)
