@@ -92,9 +92,18 @@ MODULES = {
             "_lagged.py": (f"{_SEP}/test_imputation.py", f"{_SEP}/test_estimate.py"),
             "_kalman.py": (f"{_SEP}/test_imputation.py", f"{_SEP}/test_method.py"),
             "_arma_prior.py": (f"{_SEP}/test_imputation.py",),
+            "_exp.py": (f"{_SEP}/test_smoother.py",),
             "_estimate.py": (f"{_SEP}/test_estimate.py",),
         },
-        njit_callers={"_lagged.py": ("_kalman", "_estimate"), "_arma_prior.py": ("_kalman",)},
+        # every kernel module's callers (the one-call kernel _fused calls them all); the
+        # modules whose kernels are mutated are listed in kernel_tests above
+        njit_callers={"filters.py": ("robust", "wiener", "_fused"),
+                      "spikes.py": ("_fused",),
+                      "_lagged.py": ("_kalman", "_estimate", "_fused"),
+                      "_kalman.py": ("_fused",),
+                      "_arma_prior.py": ("_kalman", "_fused"),
+                      "_exp.py": ("smoother", "robust", "wiener", "_fused"),
+                      "_estimate.py": ("_fused",)},
     ),
     "processing": Module(
         package="src/railldv/processing",
