@@ -53,17 +53,7 @@ class BenchRow:
 
 def best_time(fn: Callable[[], object], *, repeat: int = 5, min_total_s: float = 0.2) -> float:
     """Best wall time of ``fn()`` over ``repeat`` runs (more runs while under ``min_total_s``)."""
-    best = float("inf")
-    total = 0.0
-    runs = 0
-    while runs < repeat or (total < min_total_s and runs < 50 * repeat):
-        start = time.perf_counter()
-        fn()
-        elapsed = time.perf_counter() - start
-        best = min(best, elapsed)
-        total += elapsed
-        runs += 1
-    return best
+    return best_wall_and_cpu(fn, repeat=repeat, min_total_s=min_total_s)[0]
 
 
 def best_wall_and_cpu(fn: Callable[[], object], *, repeat: int = 5,
@@ -73,18 +63,7 @@ def best_wall_and_cpu(fn: Callable[[], object], *, repeat: int = 5,
     On a shared machine the CPU time is the steadier of the two: it leaves out the
     time other processes held the core (not their cache and memory traffic).
     """
-    best_wall = best_cpu = float("inf")
-    total = 0.0
-    runs = 0
-    while runs < repeat or (total < min_total_s and runs < 50 * repeat):
-        start, start_cpu = time.perf_counter(), time.thread_time()
-        fn()
-        elapsed = time.perf_counter() - start
-        best_cpu = min(best_cpu, time.thread_time() - start_cpu)
-        best_wall = min(best_wall, elapsed)
-        total += elapsed
-        runs += 1
-    return best_wall, best_cpu
+    return best_wall_and_cpu_interleaved({"": fn}, rounds=repeat, min_total_s=min_total_s)[""]
 
 
 def best_wall_and_cpu_interleaved(fns: dict[str, Callable[[], object]], *, rounds: int = 9,

@@ -143,19 +143,20 @@ def _integrated(cov_z, p, d):
     for d = 1, and d such sums), the identity on the innovations. Each L is a running
     sum down the rows and along the columns: O(p^2) per d where a product of two dense
     (p+q)-square matrices is O((p+q)^3) (tests/separation/test_imputation.py compares
-    with those products)."""
+    with those products). The sign (-1)^d cancels on the u block (B_u cov B_u') and stays
+    on the blocks between u and the innovations."""
     out = cov_z.copy()
     nz = out.shape[0]
     for _ in range(d):
-        for i in range(1, p):  # L from the left on the u rows, negated
+        for i in range(1, p):  # L from the left on the u rows
             for c in range(nz):
                 out[i, c] += out[i - 1, c]
-        for i in range(p):
-            for c in range(nz):
-                out[i, c] = -out[i, c]
-        for r in range(nz):  # L' from the right on the u columns, negated
+        for r in range(nz):  # L' from the right on the u columns
             for c in range(1, p):
                 out[r, c] += out[r, c - 1]
-            for c in range(p):
-                out[r, c] = -out[r, c]
+    if d % 2:
+        for i in range(p):
+            for c in range(p, nz):
+                out[i, c] = -out[i, c]
+                out[c, i] = -out[c, i]
     return out

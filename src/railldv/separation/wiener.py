@@ -60,13 +60,9 @@ import math
 import numpy as np
 from numba import njit
 
+from railldv.separation._sorted_window import running_median
 from railldv.separation.filters import sosfiltfilt_odd
-from railldv.separation.robust import (
-    WINDOW_LOSS,
-    _adapted_window,
-    candidate_windows,
-    running_median,
-)
+from railldv.separation.robust import WINDOW_LOSS, _adapted_window, candidate_windows
 from railldv.separation.spectral import averaged, periodogram, smoothed_power
 
 #: A bin is a spectral line, kept as it is, where x1's periodogram averaged over 9 bins
